@@ -1,1 +1,24 @@
-//! panonav-sim
+//! The PanoNav simulator: mesh scenes (glTF/GLB), object instances and targets, the agent's
+//! embodiment, collision-checked discrete motion, navigable grids and geodesic distances,
+//! ObjectNav metrics, a procedural house generator and a headless renderer.
+//!
+//! Knows nothing about models or prompts.
+
+pub mod collision;
+pub mod embodiment;
+mod error;
+pub mod house;
+pub mod metrics;
+pub mod motion;
+pub mod navgrid;
+pub mod scene;
+pub mod simulator;
+
+pub use collision::CollisionWorld;
+pub use embodiment::Embodiment;
+pub use error::{EmbodimentError, NavError, SceneError};
+pub use metrics::{EpisodeMetrics, SuccessCriterion};
+pub use motion::{parse_actions, Action, AgentState, StepOutcome};
+pub use navgrid::{DistanceField, NavGrid, NavGridOptions};
+pub use scene::{load_scene, Aabb, LoadOptions, ObjectInstance, Scene};
+pub use simulator::{Goal, Simulator};

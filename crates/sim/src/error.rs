@@ -1,0 +1,57 @@
+//! Errors of the simulator crate. Each message says what went wrong and what to do about it.
+
+use std::path::PathBuf;
+
+/// Loading or interpreting a scene failed.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    #[error("cannot read scene file {path}: {source}. Check that the path exists and is readable")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path} is not a valid glTF/GLB file: {detail}. Re-export it from your modelling tool or check it with a glTF validator")]
+    Format { path: PathBuf, detail: String },
+    #[error("{path} requires the glTF extension {extension}, which panonav does not support{hint}")]
+    UnsupportedExtension {
+        path: PathBuf,
+        extension: String,
+        hint: String,
+    },
+    #[error("{path}: {detail}")]
+    Invalid { path: PathBuf, detail: String },
+    #[error("the scene has no triangles to walk on or collide with ({path}); is it an empty or point/line-only file?")]
+    Empty { path: PathBuf },
+    #[error("unknown target '{target}'. This scene has: {available}. Pick one of these, or add the object with a scene.objects.json sidecar")]
+    UnknownTarget { target: String, available: String },
+    #[error("objects sidecar {path}: {detail}")]
+    Sidecar { path: PathBuf, detail: String },
+    #[error("cannot write {path}: {detail}")]
+    Write { path: PathBuf, detail: String },
+}
+
+/// Reading an embodiment (robot description) failed.
+#[derive(Debug, thiserror::Error)]
+pub enum EmbodimentError {
+    #[error("cannot read URDF {path}: {detail}. Check the file is a valid URDF (XML) robot description")]
+    Urdf { path: PathBuf, detail: String },
+    #[error("URDF {path}: {detail}")]
+    Invalid { path: PathBuf, detail: String },
+}
+
+/// Motion, navigability or episode setup failed.
+#[derive(Debug, thiserror::Error)]
+pub enum NavError {
+    #[error("the start position ({x:.2}, {y:.2}, {z:.2}) is not on a navigable floor cell: it is inside geometry, off the floor, or too close to a wall for an agent of radius {radius:.2} m. Pick another start (see `panonav scene info` for the bounds)")]
+    StartNotNavigable {
+        x: f32,
+        y: f32,
+        z: f32,
+        radius: f32,
+    },
+    #[error("no navigable cell lies within {distance:.2} m of any '{target}' from this start: the target is unreachable")]
+    Unreachable { target: String, distance: f32 },
+    #[error("no navigable start could be sampled: {0}")]
+    Sampling(String),
+}

@@ -1,0 +1,280 @@
+//! The simulator facade: a scene with its collision world and navigable grid, an agent, and
+//! the current episode's target with its distance field and metrics.
+
+use crate::collision::CollisionWorld;
+use crate::metrics::{spl, EpisodeMetrics, SuccessCriterion};
+use crate::motion::{apply_action, Action, AgentState, StepOutcome};
+use crate::navgrid::{DistanceField, NavGrid, NavGridOptions};
+use crate::scene::{canonical_category, Scene};
+use crate::{Embodiment, NavError, SceneError};
+use nalgebra::Point3;
+use rand::{Rng, SeedableRng};
+use std::sync::Arc;
+
+/// The goal of an episode: a target category, its instances and the distances to them.
+#[derive(Debug, Clone)]
+pub struct Goal {
+    pub category: String,
+    /// Ids of the target instances.
+    pub instance_ids: Vec<u32>,
+    pub criterion: SuccessCriterion,
+    pub field: Arc<DistanceField>,
+}
+
+/// A scene ready for navigation: collision world and navigable grid built once.
+pub struct Simulator {
+    pub scene: Arc<Scene>,
+    pub world: Arc<CollisionWorld>,
+    pub grid: Arc<NavGrid>,
+    pub embodiment: Embodiment,
+    state: AgentState,
+    goal: Option<Goal>,
+    start: AgentState,
+    path_length: f32,
+    steps: usize,
+    collisions: usize,
+    called_stop: bool,
+    shortest: f32,
+}
+
+impl std::fmt::Debug for Simulator {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Simulator").field("state", &self.state).field("steps", &self.steps).finish()
+    }
+}
+
+/// Estimates the main floor height: the median height of the lowest surface under a lattice of
+/// points (rays cast upwards from below the scene).
+pub fn estimate_floor_y(world: &CollisionWorld, scene: &Scene) -> f32 {
+    let b = scene.bounds();
+    let mut hs = Vec::new();
+    for i in 1..12 {
+        for j in 1..12 {
+            let x = b.min.x + (b.max.x - b.min.x) * i as f32 / 12.0;
+            let z = b.min.z + (b.max.z - b.min.z) * j as f32 / 12.0;
+            if let Some(y) = world.surface_above(x, z, b.min.y - 1.0, b.max.y - b.min.y + 2.0) {
+                hs.push(y);
+            }
+        }
+    }
+    if hs.is_empty() {
+        return b.min.y;
+    }
+    hs.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    hs[hs.len() / 2]
+}
+
+impl Simulator {
+    /// Builds the collision world and the navigable grid. `floor_y` None estimates it.
+    pub fn new(scene: Arc<Scene>, embodiment: Embodiment, cell_size: f32, floor_y: Option<f32>) -> Self {
+        let world = Arc::new(CollisionWorld::new(&scene));
+        let floor = floor_y.unwrap_or_else(|| estimate_floor_y(&world, &scene));
+        let grid = Arc::new(NavGrid::build(
+            &world,
+            &scene.bounds(),
+            &embodiment,
+            &NavGridOptions { cell_size, floor_y: floor },
+        ));
+        let start = AgentState::new(Point3::new(0.0, floor, 0.0), 0.0);
+        Self {
+            scene,
+            world,
+            grid,
+            embodiment,
+            state: start,
+            goal: None,
+            start,
+            path_length: 0.0,
+            steps: 0,
+            collisions: 0,
+            called_stop: false,
+            shortest: f32::INFINITY,
+        }
+    }
+
+    pub fn state(&self) -> &AgentState {
+        &self.state
+    }
+    pub fn start_state(&self) -> &AgentState {
+        &self.start
+    }
+    pub fn goal(&self) -> Option<&Goal> {
+        self.goal.as_ref()
+    }
+    pub fn steps(&self) -> usize {
+        self.steps
+    }
+
+    /// The goal for a target word (synonyms and open vocabulary as [`Scene::find_target`]).
+    pub fn make_goal(&self, target: &str, criterion: SuccessCriterion) -> Result<Goal, SceneError> {
+        let objects = self.scene.find_target(target)?;
+        let r = criterion.goal_radius();
+        let mut cells = Vec::new();
+        for c in 0..self.grid.free.len() {
+            if !self.grid.free[c] {
+                continue;
+            }
+            let p = self.grid.cell_center(c);
+            if objects.iter().any(|o| o.bounds.horizontal_distance(&p) <= r) {
+                cells.push(c);
+            }
+        }
+        Ok(Goal {
+            category: objects.first().map(|o| o.category.clone()).unwrap_or_else(|| canonical_category(target)),
+            instance_ids: objects.iter().map(|o| o.id).collect(),
+            criterion,
+            field: Arc::new(DistanceField::new(&self.grid, &cells)),
+        })
+    }
+
+    /// Starts an episode at `start` (snapped to the floor under it) with an optional goal.
+    pub fn reset(&mut self, start: AgentState, goal: Option<Goal>) -> Result<(), NavError> {
+        let e = &self.embodiment;
+        let y = self
+            .world
+            .ground_below(start.position.x, start.position.z, start.position.y + e.height, e.height + 1.0);
+        let not_nav = || NavError::StartNotNavigable {
+            x: start.position.x,
+            y: start.position.y,
+            z: start.position.z,
+            radius: e.radius,
+        };
+        let y = y.ok_or_else(not_nav)?;
+        let p = Point3::new(start.position.x, y, start.position.z);
+        if !self.world.body_is_clear(&p, e) {
+            return Err(not_nav());
+        }
+        self.state = AgentState { position: p, ..start };
+        self.start = self.state;
+        self.path_length = 0.0;
+        self.steps = 0;
+        self.collisions = 0;
+        self.called_stop = false;
+        self.shortest = match &goal {
+            Some(g) => {
+                let d = self.geodesic_with(g, &p);
+                if !d.is_finite() {
+                    self.goal = goal.clone();
+                    return Err(NavError::Unreachable {
+                        target: g.category.clone(),
+                        distance: g.criterion.goal_radius(),
+                    });
+                }
+                d
+            }
+            None => f32::INFINITY,
+        };
+        self.goal = goal;
+        Ok(())
+    }
+
+    /// Applies one action, counting steps, collisions and path length.
+    pub fn step(&mut self, action: Action) -> StepOutcome {
+        let out = apply_action(&self.world, &self.embodiment, &self.state, action);
+        self.state = out.state;
+        self.steps += 1;
+        self.path_length += out.moved;
+        if out.collided && action == Action::MoveAhead {
+            self.collisions += 1;
+        }
+        if action == Action::Stop {
+            self.called_stop = true;
+        }
+        out
+    }
+
+    /// Geodesic distance (m) from `p` to the goal set; infinite if unreachable or no goal.
+    pub fn geodesic_to_goal(&self, p: &Point3<f32>) -> f32 {
+        match &self.goal {
+            Some(g) => self.geodesic_with(g, p),
+            None => f32::INFINITY,
+        }
+    }
+
+    fn geodesic_with(&self, g: &Goal, p: &Point3<f32>) -> f32 {
+        let Some(c) = self.grid.nearest_free(p, self.embodiment.radius + 2.0 * self.grid.cell_size) else {
+            return f32::INFINITY;
+        };
+        let cc = self.grid.cell_center(c);
+        let snap = ((cc.x - p.x).powi(2) + (cc.z - p.z).powi(2)).sqrt();
+        let d = g.field.geodesic(&self.grid, c);
+        if g.field.is_goal(c) {
+            0.0
+        } else {
+            d + snap
+        }
+    }
+
+    /// Horizontal distance from `p` to the nearest target box.
+    pub fn distance_to_target(&self, p: &Point3<f32>) -> f32 {
+        let Some(g) = &self.goal else { return f32::INFINITY };
+        g.instance_ids
+            .iter()
+            .map(|&id| self.scene.objects[id as usize - 1].bounds.horizontal_distance(p))
+            .fold(f32::INFINITY, f32::min)
+    }
+
+    /// Whether stopping here would succeed.
+    pub fn is_success_position(&self, p: &Point3<f32>) -> bool {
+        match self.goal.as_ref().map(|g| g.criterion) {
+            Some(SuccessCriterion::Distance { distance }) => self.distance_to_target(p) <= distance,
+            Some(SuccessCriterion::ViewPoints { tolerance, .. }) => self.geodesic_to_goal(p) <= tolerance,
+            None => false,
+        }
+    }
+
+    /// Metrics of the episode so far (success needs a Stop at a success position).
+    pub fn metrics(&self) -> EpisodeMetrics {
+        let success = self.called_stop && self.is_success_position(&self.state.position);
+        let dts = if success { 0.0 } else { self.geodesic_to_goal(&self.state.position) };
+        EpisodeMetrics {
+            success,
+            spl: spl(success, self.shortest, self.path_length),
+            distance_to_success: dts,
+            shortest_path: self.shortest,
+            path_length: self.path_length,
+            steps: self.steps,
+            collisions: self.collisions,
+            called_stop: self.called_stop,
+        }
+    }
+
+    /// A random navigable start in the largest component (or the one that reaches the goal),
+    /// at least `min_geodesic` from the goal when one is given; seeded and reproducible.
+    pub fn sample_start(&self, seed: u64, goal: Option<&Goal>, min_geodesic: f32) -> Result<AgentState, NavError> {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let comps = self.grid.components_by_size();
+        let candidates: Vec<usize> = match goal {
+            Some(g) => (0..self.grid.free.len())
+                .filter(|&c| g.field.at(c).is_finite() && g.field.at(c) >= min_geodesic)
+                .collect(),
+            None => comps.first().map(|&(c, _)| self.grid.cells_of_component(c)).unwrap_or_default(),
+        };
+        // keep cells with some clearance margin (not the outermost ring), when there are any
+        let inner: Vec<usize> = candidates
+            .iter()
+            .copied()
+            .filter(|&c| {
+                let p = self.grid.cell_center(c);
+                [(0.1f32, 0.0f32), (-0.1, 0.0), (0.0, 0.1), (0.0, -0.1)].iter().all(|(dx, dz)| {
+                    self.grid
+                        .cell_of(&Point3::new(p.x + dx, p.y, p.z + dz))
+                        .is_some_and(|n| self.grid.free[n])
+                })
+            })
+            .collect();
+        let pool = if inner.is_empty() { candidates } else { inner };
+        if pool.is_empty() {
+            return Err(NavError::Sampling(match goal {
+                Some(g) => format!(
+                    "no navigable cell reaches '{}' from at least {min_geodesic:.1} m away; lower the minimum distance",
+                    g.category
+                ),
+                None => "the scene has no navigable floor for this agent".into(),
+            }));
+        }
+        let c = pool[rng.random_range(0..pool.len())];
+        let yaw = rng.random_range(-std::f32::consts::PI..std::f32::consts::PI);
+        Ok(AgentState::new(self.grid.cell_center(c), yaw))
+    }
+}
