@@ -39,8 +39,8 @@ fn room_furniture(kind: &str) -> &'static [(&'static str, f32, f32, f32)] {
     match kind {
         "living room" => &[
             ("sofa", 2.0, 0.9, 0.85),
-            ("tv", 1.1, 0.1, 0.65),
             ("cabinet", 1.3, 0.45, 0.5),
+            ("tv", 1.1, 0.1, 0.65),
             ("plant", 0.45, 0.45, 1.1),
             ("table", 1.0, 0.6, 0.45),
             ("chair", 0.55, 0.55, 0.9),
@@ -505,7 +505,12 @@ fn place_against_wall(rng: &mut ChaCha8Rng, room: (f32, f32, f32, f32), w: f32, 
         if fp.min.x < x0 + m_in - 1e-3 || fp.max.x > x1 - m_in + 1e-3 || fp.min.z < z0 + m_in - 1e-3 || fp.max.z > z1 - m_in + 1e-3 {
             continue;
         }
-        // keep 0.5 m between items so the agent (0.36 m wide) can pass
+        // no gap to a wall that the agent (0.36 m wide) could not pass but could get lost in
+        let gaps = [fp.min.x - x0, x1 - fp.max.x, fp.min.z - z0, z1 - fp.max.z];
+        if gaps.iter().any(|&g| g > 0.1 && g < 0.55) {
+            continue;
+        }
+        // keep 0.5 m between items so the agent can pass
         let grown = Aabb::new(fp.min - Vector3::new(0.5, 0.0, 0.5), fp.max + Vector3::new(0.5, 0.0, 0.5));
         if taken.iter().any(|t| overlaps(t, &grown)) {
             continue;

@@ -258,47 +258,81 @@ impl Ord for Entry {
 }
 
 /// Geodesic distance (m) from every navigable cell to a goal set.
+///
+/// Built with a multi-source Lazy Theta* (Nash et al. 2010): every cell keeps a parent towards
+/// the goal set that it sees in a straight line, so distances are any-angle (exact up to the
+/// cell size), not the 8- or 16-neighbour grid metric.
 #[derive(Debug, Clone)]
 pub struct DistanceField {
     pub distance: Vec<f32>,
+    parent: Vec<u32>,
     goals: Vec<bool>,
 }
 
 impl DistanceField {
-    /// Multi-source Dijkstra from the goal cells.
     pub fn new(grid: &NavGrid, goal_cells: &[usize]) -> DistanceField {
-        let mut distance = vec![f32::INFINITY; grid.free.len()];
-        let mut goals = vec![false; grid.free.len()];
+        let n = grid.free.len();
+        let mut g = vec![f32::INFINITY; n];
+        let mut parent = vec![u32::MAX; n];
+        let mut goals = vec![false; n];
+        let mut closed = vec![false; n];
         let mut heap = BinaryHeap::new();
-        for &g in goal_cells {
-            if grid.free[g] {
-                distance[g] = 0.0;
-                goals[g] = true;
-                heap.push(Entry(0.0, g));
+        for &c in goal_cells {
+            if grid.free[c] {
+                g[c] = 0.0;
+                parent[c] = c as u32;
+                goals[c] = true;
+                heap.push(Entry(0.0, c));
             }
         }
-        let lens: Vec<f32> = NEIGHBOURS
-            .iter()
-            .map(|&(dx, dz)| ((dx * dx + dz * dz) as f32).sqrt() * grid.cell_size)
-            .collect();
-        while let Some(Entry(d, c)) = heap.pop() {
-            if d > distance[c] {
+        let dist = |a: usize, b: usize| {
+            let (ax, az) = ((a % grid.nx) as f32, (a / grid.nx) as f32);
+            let (bx, bz) = ((b % grid.nx) as f32, (b / grid.nx) as f32);
+            ((ax - bx).powi(2) + (az - bz).powi(2)).sqrt() * grid.cell_size
+        };
+        while let Some(Entry(d, s)) = heap.pop() {
+            if closed[s] || d > g[s] + 1e-6 {
                 continue;
             }
-            for (k, &(dx, dz)) in NEIGHBOURS.iter().enumerate() {
-                if let Some(n) = grid.step(c, dx, dz) {
-                    let nd = d + lens[k];
-                    if nd < distance[n] {
-                        distance[n] = nd;
-                        heap.push(Entry(nd, n));
+            // lazy check: if the parent is not visible, take the best closed neighbour instead
+            let p = parent[s] as usize;
+            if p != s && !grid.line_of_sight(p, s) {
+                let mut best = (f32::INFINITY, s);
+                for &(dx, dz) in &NEIGHBOURS[..8] {
+                    if let Some(m) = grid.step(s, dx, dz) {
+                        if closed[m] {
+                            let v = g[m] + dist(m, s);
+                            if v < best.0 {
+                                best = (v, m);
+                            }
+                        }
+                    }
+                }
+                if best.1 != s {
+                    g[s] = best.0;
+                    parent[s] = best.1 as u32;
+                }
+            }
+            closed[s] = true;
+            let ps = parent[s] as usize;
+            for &(dx, dz) in &NEIGHBOURS[..8] {
+                if let Some(m) = grid.step(s, dx, dz) {
+                    if closed[m] {
+                        continue;
+                    }
+                    let v = g[ps] + dist(ps, m);
+                    if v < g[m] {
+                        g[m] = v;
+                        parent[m] = ps as u32;
+                        heap.push(Entry(v, m));
                     }
                 }
             }
         }
-        DistanceField { distance, goals }
+        DistanceField { distance: g, parent, goals }
     }
 
-    /// Grid (Dijkstra) distance at a cell.
+    /// Distance (m) from a cell's centre to the goal set.
     pub fn at(&self, cell: usize) -> f32 {
         self.distance[cell]
     }
@@ -307,54 +341,23 @@ impl DistanceField {
         self.goals[cell]
     }
 
-    /// The shortest path from `from` to the goal set: descent over the field, then pulled taut
-    /// with line-of-sight checks. Cell indices, start first. None when unreachable.
-    pub fn path(&self, grid: &NavGrid, from: usize) -> Option<Vec<usize>> {
+    /// The shortest path from `from` to the goal set as cell indices, start first: straight
+    /// segments between corners. None when unreachable.
+    pub fn path(&self, _grid: &NavGrid, from: usize) -> Option<Vec<usize>> {
         if !self.distance[from].is_finite() {
             return None;
         }
-        let mut raw = vec![from];
+        let mut out = vec![from];
         let mut c = from;
-        while !self.goals[c] {
-            let mut best = (self.distance[c], c);
-            for &(dx, dz) in NEIGHBOURS.iter() {
-                if let Some(n) = grid.step(c, dx, dz) {
-                    if self.distance[n] < best.0 {
-                        best = (self.distance[n], n);
-                    }
-                }
-            }
-            if best.1 == c {
-                break;
-            }
-            c = best.1;
-            raw.push(c);
+        while !self.goals[c] && out.len() < 100_000 {
+            c = self.parent[c] as usize;
+            out.push(c);
         }
-        // string pulling: from each anchor jump to the farthest visible raw cell
-        let mut pulled = vec![raw[0]];
-        let mut i = 0;
-        while i + 1 < raw.len() {
-            let mut j = raw.len() - 1;
-            while j > i + 1 && !grid.line_of_sight(raw[i], raw[j]) {
-                j -= 1;
-            }
-            pulled.push(raw[j]);
-            i = j;
-        }
-        Some(pulled)
+        Some(out)
     }
 
-    /// Geodesic distance (m) from a cell to the goal set along the taut path.
-    pub fn geodesic(&self, grid: &NavGrid, from: usize) -> f32 {
-        match self.path(grid, from) {
-            None => f32::INFINITY,
-            Some(p) => p
-                .windows(2)
-                .map(|w| {
-                    let (a, b) = (grid.cell_center(w[0]), grid.cell_center(w[1]));
-                    ((a.x - b.x).powi(2) + (a.z - b.z).powi(2)).sqrt()
-                })
-                .sum(),
-        }
+    /// Geodesic distance (m) from a cell to the goal set.
+    pub fn geodesic(&self, _grid: &NavGrid, from: usize) -> f32 {
+        self.distance[from]
     }
 }

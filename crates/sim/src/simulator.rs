@@ -195,14 +195,14 @@ impl Simulator {
         let Some(c) = self.grid.nearest_free(p, self.embodiment.radius + 2.0 * self.grid.cell_size) else {
             return f32::INFINITY;
         };
-        let cc = self.grid.cell_center(c);
-        let snap = ((cc.x - p.x).powi(2) + (cc.z - p.z).powi(2)).sqrt();
-        let d = g.field.geodesic(&self.grid, c);
         if g.field.is_goal(c) {
-            0.0
-        } else {
-            d + snap
+            return 0.0;
         }
+        // from the point itself to the first corner of the cell's path (no snapping error)
+        let Some(path) = g.field.path(&self.grid, c) else { return f32::INFINITY };
+        let corner = path.get(1).copied().unwrap_or(c);
+        let q = self.grid.cell_center(corner);
+        g.field.at(corner) + ((q.x - p.x).powi(2) + (q.z - p.z).powi(2)).sqrt()
     }
 
     /// Horizontal distance from `p` to the nearest target box.
