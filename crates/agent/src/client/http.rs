@@ -1,0 +1,286 @@
+//! [`OpenAiClient`]: a [`ChatModel`] over an OpenAI-compatible `/chat/completions` endpoint,
+//! with timeouts, retries (backoff, jitter, Retry-After), a bound on requests in flight shared
+//! by clones, token usage, and an API key that never appears in Debug output or errors.
+
+use super::config::{ConfigError, ModelConfig};
+use super::request::build_body;
+use super::response::{parse_reply, truncate};
+use super::retry::{is_retryable_status, parse_retry_after, Backoff};
+use super::secret::ApiKey;
+use super::semaphore::Semaphore;
+use panonav_panorama::{ChatModel, ChatRequest, ChatResponse, ModelError};
+use std::io::ErrorKind;
+use std::sync::Arc;
+use std::time::{Duration, Instant, SystemTime};
+
+/// How much of an error body goes into [`ModelError::Status`].
+const ERROR_BODY_CHARS: usize = 500;
+
+/// A chat client for one model on one OpenAI-compatible server. Clones share the connection
+/// pool and the in-flight bound.
+#[derive(Clone)]
+pub struct OpenAiClient {
+    shared: Arc<Shared>,
+}
+
+struct Shared {
+    config: ModelConfig,
+    endpoint: String,
+    agent: ureq::Agent,
+    api_key: Option<ApiKey>,
+    gate: Semaphore,
+}
+
+/// Why one attempt failed, and whether another may succeed.
+struct Failure {
+    error: ModelError,
+    retryable: bool,
+    retry_after: Option<Duration>,
+}
+
+impl OpenAiClient {
+    /// Validates `config` and reads the API key from the variable named by `api_key_env`.
+    pub fn new(config: ModelConfig) -> Result<Self, ConfigError> {
+        let key = match &config.api_key_env {
+            Some(var) => Some(ApiKey::from_env(var)?),
+            None => None,
+        };
+        Self::with_api_key(config, key)
+    }
+
+    /// Validates `config` and uses `api_key` (ignoring `api_key_env`).
+    pub fn with_api_key(config: ModelConfig, api_key: Option<ApiKey>) -> Result<Self, ConfigError> {
+        config.validate()?;
+        // ring rather than aws-lc-rs keeps the build light; rustls deprecates its ring provider
+        // only for lacking post-quantum key exchange, which these model servers do not need.
+        #[allow(deprecated)]
+        let provider = rustls::crypto::ring::default_provider();
+        let tls = ureq::tls::TlsConfig::builder()
+            .provider(ureq::tls::TlsProvider::Rustls)
+            .unversioned_rustls_crypto_provider(Arc::new(provider))
+            .build();
+        let agent: ureq::Agent = ureq::Agent::config_builder()
+            .http_status_as_error(false)
+            .timeout_global(Some(Duration::from_secs_f64(config.timeout_s)))
+            .timeout_connect(Some(Duration::from_secs_f64(config.connect_timeout_s)))
+            .max_idle_connections_per_host(config.max_in_flight)
+            .user_agent(concat!("panonav/", env!("CARGO_PKG_VERSION")))
+            .tls_config(tls)
+            .build()
+            .into();
+        Ok(Self {
+            shared: Arc::new(Shared {
+                endpoint: config.endpoint(),
+                gate: Semaphore::new(config.max_in_flight),
+                config,
+                agent,
+                api_key,
+            }),
+        })
+    }
+
+    pub fn config(&self) -> &ModelConfig {
+        &self.shared.config
+    }
+
+    /// The `/chat/completions` URL requests go to.
+    pub fn endpoint(&self) -> &str {
+        &self.shared.endpoint
+    }
+
+    /// Requests in flight now, over all clones.
+    pub fn in_flight(&self) -> usize {
+        self.shared.gate.in_use()
+    }
+
+    fn backoff(&self) -> Backoff {
+        Backoff {
+            base: Duration::from_secs_f64(self.shared.config.retry_base_delay_s),
+            max: Duration::from_secs_f64(self.shared.config.retry_max_delay_s),
+        }
+    }
+
+    /// One HTTP exchange, holding an in-flight permit.
+    fn attempt(&self, body: &[u8]) -> Result<ChatResponse, Failure> {
+        let s = &*self.shared;
+        let _permit = s.gate.acquire();
+        let mut req = s
+            .agent
+            .post(&s.endpoint)
+            .header("Content-Type", "application/json")
+            .header("Accept", "application/json");
+        if let Some(key) = &s.api_key {
+            req = req.header("Authorization", key.bearer());
+        }
+        let mut resp = req.send(body).map_err(|e| self.transport_failure(e))?;
+        let status = resp.status().as_u16();
+        let retry_after = resp
+            .headers()
+            .get("retry-after")
+            .and_then(|v| v.to_str().ok())
+            .and_then(|v| parse_retry_after(v, SystemTime::now()));
+        let text = resp
+            .body_mut()
+            .read_to_string()
+            .map_err(|e| self.transport_failure(e))?;
+        if !(200..300).contains(&status) {
+            return Err(Failure {
+                error: ModelError::Status {
+                    url: s.endpoint.clone(),
+                    status,
+                    body: truncate(text.trim(), ERROR_BODY_CHARS),
+                },
+                retryable: is_retryable_status(status),
+                retry_after,
+            });
+        }
+        let reply = parse_reply(&text).map_err(|error| Failure {
+            error,
+            retryable: false,
+            retry_after: None,
+        })?;
+        Ok(ChatResponse {
+            text: reply.text,
+            prompt_tokens: reply.prompt_tokens,
+            completion_tokens: reply.completion_tokens,
+            seconds: 0.0,
+        })
+    }
+
+    fn transport_failure(&self, e: ureq::Error) -> Failure {
+        let s = &*self.shared;
+        let url = s.endpoint.clone();
+        let unreachable = |detail: String, retryable: bool| Failure {
+            error: ModelError::Unreachable {
+                url: url.clone(),
+                detail,
+            },
+            retryable,
+            retry_after: None,
+        };
+        let timeout = || Failure {
+            error: ModelError::Timeout {
+                url: url.clone(),
+                seconds: s.config.timeout_s,
+            },
+            retryable: s.config.retry_on_timeout,
+            retry_after: None,
+        };
+        match e {
+            ureq::Error::Timeout(ureq::Timeout::Connect | ureq::Timeout::Resolve) => unreachable(
+                format!(
+                    "no connection within connect_timeout_s = {} s",
+                    s.config.connect_timeout_s
+                ),
+                true,
+            ),
+            ureq::Error::Timeout(_) => timeout(),
+            ureq::Error::Io(io) => match io.kind() {
+                ErrorKind::TimedOut | ErrorKind::WouldBlock => timeout(),
+                ErrorKind::ConnectionRefused => {
+                    unreachable("connection refused (nothing listens there)".into(), true)
+                }
+                _ => unreachable(format!("I/O error: {io}"), true),
+            },
+            ureq::Error::HostNotFound => unreachable("host name not found".into(), true),
+            ureq::Error::ConnectionFailed => unreachable("connection failed".into(), true),
+            ureq::Error::BadUri(detail) => Failure {
+                error: ModelError::Backend(format!(
+                    "bad URL {url}: {detail}; check base_url in the model config"
+                )),
+                retryable: false,
+                retry_after: None,
+            },
+            ureq::Error::Tls(detail) => unreachable(format!("TLS failed: {detail}"), false),
+            ureq::Error::Rustls(err) => unreachable(format!("TLS failed: {err}"), false),
+            ureq::Error::Protocol(err) => Failure {
+                error: ModelError::BadReply(format!(
+                    "the server broke the HTTP protocol ({err}); is base_url an HTTP API?"
+                )),
+                retryable: true,
+                retry_after: None,
+            },
+            other => Failure {
+                error: ModelError::Backend(format!("HTTP request to {url} failed: {other}")),
+                retryable: false,
+                retry_after: None,
+            },
+        }
+    }
+
+    /// `error` with the API key removed from every string it carries.
+    fn scrub(&self, error: ModelError) -> ModelError {
+        let Some(key) = &self.shared.api_key else {
+            return error;
+        };
+        match error {
+            ModelError::Unreachable { url, detail } => ModelError::Unreachable {
+                url: key.scrub(&url),
+                detail: key.scrub(&detail),
+            },
+            ModelError::Timeout { url, seconds } => ModelError::Timeout {
+                url: key.scrub(&url),
+                seconds,
+            },
+            ModelError::Status { url, status, body } => ModelError::Status {
+                url: key.scrub(&url),
+                status,
+                body: key.scrub(&body),
+            },
+            ModelError::BadReply(s) => ModelError::BadReply(key.scrub(&s)),
+            ModelError::Backend(s) => ModelError::Backend(key.scrub(&s)),
+            ModelError::Interrupted => ModelError::Interrupted,
+        }
+    }
+}
+
+impl ChatModel for OpenAiClient {
+    fn name(&self) -> String {
+        format!(
+            "openai:{}@{}",
+            self.shared.config.model, self.shared.config.base_url
+        )
+    }
+
+    /// Sends the request, retrying as configured. `seconds` in the answer is the whole call:
+    /// queueing for a permit, every attempt and the waits between them.
+    fn chat(&self, request: &ChatRequest) -> Result<ChatResponse, ModelError> {
+        let start = Instant::now();
+        let body = build_body(&self.shared.config, request)?;
+        let bytes = serde_json::to_vec(&body)
+            .map_err(|e| ModelError::Backend(format!("cannot serialise the request: {e}")))?;
+        let backoff = self.backoff();
+        let retries = self.shared.config.retries;
+        let mut attempt = 0;
+        loop {
+            match self.attempt(&bytes) {
+                Ok(mut reply) => {
+                    reply.seconds = start.elapsed().as_secs_f64();
+                    return Ok(reply);
+                }
+                Err(f) if f.retryable && attempt < retries => {
+                    std::thread::sleep(backoff.delay(attempt, f.retry_after));
+                    attempt += 1;
+                }
+                Err(f) => return Err(self.scrub(f.error)),
+            }
+        }
+    }
+}
+
+impl std::fmt::Debug for OpenAiClient {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let c = &self.shared.config;
+        f.debug_struct("OpenAiClient")
+            .field("endpoint", &self.shared.endpoint)
+            .field("model", &c.model)
+            .field("flavor", &c.flavor)
+            .field(
+                "api_key",
+                &self.shared.api_key.as_ref().map(|_| "<redacted>"),
+            )
+            .field("max_in_flight", &c.max_in_flight)
+            .field("in_flight", &self.in_flight())
+            .finish()
+    }
+}

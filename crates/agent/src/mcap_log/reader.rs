@@ -1,0 +1,107 @@
+//! Reading an episode log back (tests, tools, the CLI's summaries): every message with its
+//! topic and schema, the metadata records, and the statistics of the summary section.
+
+use super::error::LogError;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// One message as stored.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoggedMessage {
+    pub topic: String,
+    pub schema_name: String,
+    pub schema_encoding: String,
+    pub message_encoding: String,
+    pub sequence: u32,
+    pub log_time: u64,
+    pub data: Vec<u8>,
+}
+
+/// A whole log in memory.
+#[derive(Debug, Clone, Default)]
+pub struct ReadLog {
+    pub messages: Vec<LoggedMessage>,
+    /// Metadata records by name.
+    pub metadata: BTreeMap<String, BTreeMap<String, String>>,
+    /// Schema data by schema name.
+    pub schemas: BTreeMap<String, Vec<u8>>,
+    /// `message_count` of the summary's statistics record; None if the file has no summary.
+    pub summary_message_count: Option<u64>,
+}
+
+impl ReadLog {
+    pub fn counts(&self) -> BTreeMap<String, u64> {
+        let mut out = BTreeMap::new();
+        for m in &self.messages {
+            *out.entry(m.topic.clone()).or_insert(0) += 1;
+        }
+        out
+    }
+
+    pub fn on_topic<'a>(&'a self, topic: &'a str) -> impl Iterator<Item = &'a LoggedMessage> + 'a {
+        self.messages.iter().filter(move |m| m.topic == topic)
+    }
+}
+
+impl LoggedMessage {
+    /// Decodes a Protobuf message.
+    pub fn decode<M: prost::Message + Default>(&self) -> Result<M, LogError> {
+        M::decode(self.data.as_slice()).map_err(|e| LogError::Decode {
+            topic: self.topic.clone(),
+            schema: self.schema_name.clone(),
+            detail: e.to_string(),
+        })
+    }
+
+    /// Parses a JSON message.
+    pub fn json(&self) -> Result<serde_json::Value, LogError> {
+        serde_json::from_slice(&self.data).map_err(|e| LogError::Decode {
+            topic: self.topic.clone(),
+            schema: self.schema_name.clone(),
+            detail: e.to_string(),
+        })
+    }
+}
+
+/// Reads every message and metadata record of the MCAP file at `path`.
+pub fn read_log(path: impl AsRef<Path>) -> Result<ReadLog, LogError> {
+    let path: PathBuf = path.as_ref().to_path_buf();
+    let buf = std::fs::read(&path).map_err(|source| LogError::Read {
+        path: path.clone(),
+        source,
+    })?;
+    let mcap_err = |source| LogError::Mcap {
+        path: path.clone(),
+        source,
+    };
+    let mut out = ReadLog::default();
+    for m in mcap::MessageStream::new(&buf).map_err(mcap_err)? {
+        let m = m.map_err(mcap_err)?;
+        let (schema_name, schema_encoding) = match &m.channel.schema {
+            Some(s) => {
+                out.schemas
+                    .entry(s.name.clone())
+                    .or_insert_with(|| s.data.to_vec());
+                (s.name.clone(), s.encoding.clone())
+            }
+            None => (String::new(), String::new()),
+        };
+        out.messages.push(LoggedMessage {
+            topic: m.channel.topic.clone(),
+            schema_name,
+            schema_encoding,
+            message_encoding: m.channel.message_encoding.clone(),
+            sequence: m.sequence,
+            log_time: m.log_time,
+            data: m.data.into_owned(),
+        });
+    }
+    if let Some(summary) = mcap::Summary::read(&buf).map_err(mcap_err)? {
+        out.summary_message_count = summary.stats.as_ref().map(|s| s.message_count);
+        for index in &summary.metadata_indexes {
+            let md = mcap::read::metadata(&buf, index).map_err(mcap_err)?;
+            out.metadata.insert(md.name, md.metadata);
+        }
+    }
+    Ok(out)
+}
