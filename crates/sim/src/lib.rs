@@ -11,6 +11,7 @@ pub mod house;
 pub mod metrics;
 pub mod motion;
 pub mod navgrid;
+pub mod render;
 pub mod scene;
 pub mod simulator;
 
@@ -19,6 +20,7 @@ pub use embodiment::Embodiment;
 pub use error::{EmbodimentError, NavError, SceneError};
 pub use metrics::{EpisodeMetrics, SuccessCriterion};
 pub use motion::{parse_actions, Action, AgentState, StepOutcome};
+pub use render::{CameraIntrinsics, RenderError, Renderer};
 pub use navgrid::{DistanceField, NavGrid, NavGridOptions};
 pub use scene::{load_scene, Aabb, LoadOptions, ObjectInstance, Scene};
 pub use simulator::{Goal, Simulator};

@@ -1,0 +1,8 @@
+//! Headless rendering: the wgpu renderer, panoramic capture and image output.
+
+pub mod image_io;
+mod panorama;
+mod renderer;
+
+pub use panorama::{capture_panorama, Panorama, PanoramaView, ViewLayout};
+pub use renderer::{CameraIntrinsics, RenderError, RenderedView, Renderer};

@@ -1,0 +1,683 @@
+//! The offscreen wgpu renderer: one device and one upload of the scene, then any number of
+//! views per frame rendered into the layers of one texture array and read back in one copy.
+//!
+//! Backend: Vulkan (lavapipe on CPU-only machines), then GL/EGL (llvmpipe); `WGPU_BACKEND`
+//! (`vulkan`, `gl`, ...) overrides. Colour is written to an sRGB target, so the bytes read back
+//! are 8-bit sRGB as everywhere else in PanoNav.
+
+use crate::scene::{AlphaMode, Scene, WrapMode};
+use bytemuck::{Pod, Zeroable};
+use image::RgbImage;
+use nalgebra::{Isometry3, Matrix4, Perspective3, Point3, Vector3};
+use wgpu::util::DeviceExt;
+
+/// Rendering failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    #[error("no GPU or software renderer found ({detail}). On Debian/Ubuntu install the Mesa drivers: `apt-get install -y mesa-vulkan-drivers libvulkan1 libegl1 libgl1-mesa-dri` (lavapipe/llvmpipe run on the CPU), or set WGPU_BACKEND=gl / vulkan to pick one")]
+    NoAdapter { detail: String },
+    #[error("the graphics device could not be created: {0}")]
+    Device(String),
+    #[error("{0}")]
+    Limits(String),
+    #[error("reading the rendered image back failed: {0}")]
+    Readback(String),
+}
+
+/// Image size and field of view.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CameraIntrinsics {
+    pub width: u32,
+    pub height: u32,
+    pub hfov_deg: f32,
+}
+
+impl CameraIntrinsics {
+    pub fn vfov_rad(&self) -> f32 {
+        let t = (self.hfov_deg.to_radians() * 0.5).tan() * self.height as f32 / self.width as f32;
+        2.0 * t.atan()
+    }
+    /// Projection matrix with wgpu's [0, 1] depth range.
+    pub fn projection(&self, near: f32, far: f32) -> Matrix4<f32> {
+        let gl = Perspective3::new(self.width as f32 / self.height as f32, self.vfov_rad(), near, far).to_homogeneous();
+        #[rustfmt::skip]
+        let to_wgpu = Matrix4::new(
+            1.0, 0.0, 0.0, 0.0,
+            0.0, 1.0, 0.0, 0.0,
+            0.0, 0.0, 0.5, 0.5,
+            0.0, 0.0, 0.0, 1.0,
+        );
+        to_wgpu * gl
+    }
+    /// Pixel of a camera-frame point (x right, y up, -z forward), if in front of the camera.
+    pub fn project(&self, point_in_camera: &Point3<f32>) -> Option<(f32, f32)> {
+        if point_in_camera.z >= -1e-6 {
+            return None;
+        }
+        let fx = self.width as f32 * 0.5 / (self.hfov_deg.to_radians() * 0.5).tan();
+        let x = self.width as f32 * 0.5 + fx * point_in_camera.x / -point_in_camera.z;
+        let y = self.height as f32 * 0.5 - fx * point_in_camera.y / -point_in_camera.z;
+        Some((x, y))
+    }
+}
+
+/// One rendered view.
+#[derive(Debug, Clone)]
+pub struct RenderedView {
+    pub rgb: RgbImage,
+    /// Per-pixel object instance id (0 = no object), row-major, when ground truth was asked.
+    pub instance: Option<Vec<u32>>,
+    /// Per-pixel depth along the optical axis in metres (0 where nothing was hit).
+    pub depth: Option<Vec<f32>>,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct Vertex {
+    pos: [f32; 3],
+    normal: [f32; 3],
+    uv: [f32; 2],
+    color: [f32; 4],
+    id: u32,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct CameraUniform {
+    view_proj: [[f32; 4]; 4],
+    eye: [f32; 4],
+    forward: [f32; 4],
+    light_dir: [f32; 4],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct MaterialUniform {
+    color: [f32; 4],
+    params: [f32; 4],
+}
+
+struct Targets {
+    layers: u32,
+    color: wgpu::Texture,
+    id: wgpu::Texture,
+    depth_out: wgpu::Texture,
+    depth: wgpu::Texture,
+    color_buf: wgpu::Buffer,
+    id_buf: wgpu::Buffer,
+    depth_buf: wgpu::Buffer,
+}
+
+/// The renderer of one scene.
+pub struct Renderer {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    info: wgpu::AdapterInfo,
+    intrinsics: CameraIntrinsics,
+    vertex_buf: wgpu::Buffer,
+    index_buf: wgpu::Buffer,
+    /// (material bind group index, first index, index count)
+    draws: Vec<(usize, u32, u32)>,
+    material_groups: Vec<wgpu::BindGroup>,
+    camera_layout: wgpu::BindGroupLayout,
+    camera_buf: wgpu::Buffer,
+    camera_group: wgpu::BindGroup,
+    camera_stride: u64,
+    max_views: u32,
+    pipeline_color: wgpu::RenderPipeline,
+    pipeline_gt: wgpu::RenderPipeline,
+    targets: Option<Targets>,
+    clear: wgpu::Color,
+}
+
+const MAX_VIEWS: u32 = 16;
+const MAX_TEXTURE: u32 = 2048;
+
+fn align(v: u32, a: u32) -> u32 {
+    v.div_ceil(a) * a
+}
+
+impl Renderer {
+    /// Creates the device and uploads the scene (geometry, materials, mipmapped textures).
+    pub fn new(scene: &Scene, intrinsics: CameraIntrinsics) -> Result<Renderer, RenderError> {
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+        if std::env::var_os("WGPU_BACKEND").is_none() {
+            desc.backends = wgpu::Backends::VULKAN | wgpu::Backends::GL | wgpu::Backends::METAL | wgpu::Backends::DX12;
+        }
+        let instance = wgpu::Instance::new(desc);
+        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::HighPerformance,
+            force_fallback_adapter: false,
+            compatible_surface: None,
+            apply_limit_buckets: false,
+        }))
+        .map_err(|e| RenderError::NoAdapter { detail: e.to_string() })?;
+        let info = adapter.get_info();
+        let limits = adapter.limits();
+        if intrinsics.width > limits.max_texture_dimension_2d || intrinsics.height > limits.max_texture_dimension_2d {
+            return Err(RenderError::Limits(format!(
+                "{}x{} images exceed this adapter's {} px texture limit",
+                intrinsics.width, intrinsics.height, limits.max_texture_dimension_2d
+            )));
+        }
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("panonav"),
+            required_features: wgpu::Features::empty(),
+            required_limits: limits.clone(),
+            experimental_features: Default::default(),
+            memory_hints: wgpu::MemoryHints::Performance,
+            trace: Default::default(),
+        }))
+        .map_err(|e| RenderError::Device(e.to_string()))?;
+        let max_views = MAX_VIEWS.min(limits.max_texture_array_layers);
+
+        // geometry, sorted by material so that each material is one draw
+        let n_mat = scene.materials.len();
+        let mut by_mat: Vec<Vec<usize>> = vec![Vec::new(); n_mat + 1];
+        for (pi, p) in scene.primitives.iter().enumerate() {
+            by_mat[p.material.filter(|&m| m < n_mat).unwrap_or(n_mat)].push(pi);
+        }
+        let mut vertices: Vec<Vertex> = Vec::new();
+        let mut indices: Vec<u32> = Vec::new();
+        let mut draws = Vec::new();
+        for (m, prims) in by_mat.iter().enumerate() {
+            let first = indices.len() as u32;
+            for &pi in prims {
+                let p = &scene.primitives[pi];
+                let id = scene.primitive_object.get(pi).copied().unwrap_or(0);
+                let base = vertices.len() as u32;
+                for (k, pos) in p.positions.iter().enumerate() {
+                    vertices.push(Vertex {
+                        pos: [pos.x, pos.y, pos.z],
+                        normal: p.normals.get(k).map(|n| [n.x, n.y, n.z]).unwrap_or([0.0, 1.0, 0.0]),
+                        uv: p.uvs.as_ref().map(|u| u[k]).unwrap_or([0.0, 0.0]),
+                        color: p.colors.as_ref().map(|c| c[k]).unwrap_or([1.0; 4]),
+                        id,
+                    });
+                }
+                indices.extend(p.indices.iter().map(|i| i + base));
+            }
+            let count = indices.len() as u32 - first;
+            if count > 0 {
+                draws.push((m, first, count));
+            }
+        }
+        if vertices.is_empty() {
+            vertices.push(Vertex::zeroed());
+            indices.extend_from_slice(&[0, 0, 0]);
+        }
+        let vertex_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("vertices"),
+            contents: bytemuck::cast_slice(&vertices),
+            usage: wgpu::BufferUsages::VERTEX,
+        });
+        let index_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("indices"),
+            contents: bytemuck::cast_slice(&indices),
+            usage: wgpu::BufferUsages::INDEX,
+        });
+
+        // bind group layouts
+        let camera_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("camera"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: true,
+                    min_binding_size: None,
+                },
+                count: None,
+            }],
+        });
+        let material_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("material"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 2,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
+            ],
+        });
+
+        // textures (mipmapped on the CPU) and one bind group per material
+        let white = image::RgbaImage::from_pixel(1, 1, image::Rgba([255, 255, 255, 255]));
+        let texture_views: Vec<wgpu::TextureView> = scene
+            .textures
+            .iter()
+            .map(|t| upload_texture(&device, &queue, &t.image))
+            .collect();
+        let white_view = upload_texture(&device, &queue, &white);
+        let address = |w: WrapMode| match w {
+            WrapMode::Repeat => wgpu::AddressMode::Repeat,
+            WrapMode::MirroredRepeat => wgpu::AddressMode::MirrorRepeat,
+            WrapMode::ClampToEdge => wgpu::AddressMode::ClampToEdge,
+        };
+        let default_material = crate::scene::Material::default();
+        let mut material_groups = Vec::new();
+        for m in 0..=n_mat {
+            let mat = scene.materials.get(m).unwrap_or(&default_material);
+            let tex = mat.base_color_texture.filter(|&t| t < texture_views.len());
+            let (wu, wv) = tex
+                .map(|t| (scene.textures[t].wrap_u, scene.textures[t].wrap_v))
+                .unwrap_or((WrapMode::Repeat, WrapMode::Repeat));
+            let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+                label: Some("base colour"),
+                address_mode_u: address(wu),
+                address_mode_v: address(wv),
+                address_mode_w: wgpu::AddressMode::Repeat,
+                mag_filter: wgpu::FilterMode::Linear,
+                min_filter: wgpu::FilterMode::Linear,
+                mipmap_filter: wgpu::MipmapFilterMode::Linear,
+                ..Default::default()
+            });
+            let cutoff = match mat.alpha_mode {
+                AlphaMode::Mask(c) => c,
+                _ => -1.0,
+            };
+            let uniform = MaterialUniform {
+                color: mat.base_color,
+                params: [
+                    if mat.unlit { 1.0 } else { 0.0 },
+                    cutoff,
+                    if tex.is_some() { 1.0 } else { 0.0 },
+                    0.0,
+                ],
+            };
+            let buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("material"),
+                contents: bytemuck::bytes_of(&uniform),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+            let view = tex.map(|t| &texture_views[t]).unwrap_or(&white_view);
+            material_groups.push(device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("material"),
+                layout: &material_layout,
+                entries: &[
+                    wgpu::BindGroupEntry { binding: 0, resource: buf.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(view) },
+                    wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&sampler) },
+                ],
+            }));
+        }
+
+        let camera_stride = align(
+            std::mem::size_of::<CameraUniform>() as u32,
+            limits.min_uniform_buffer_offset_alignment,
+        ) as u64;
+        let camera_buf = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("cameras"),
+            size: camera_stride * max_views as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let camera_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("camera"),
+            layout: &camera_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                    buffer: &camera_buf,
+                    offset: 0,
+                    size: wgpu::BufferSize::new(std::mem::size_of::<CameraUniform>() as u64),
+                }),
+            }],
+        });
+
+        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("panonav shader"),
+            source: wgpu::ShaderSource::Wgsl(include_str!("shader.wgsl").into()),
+        });
+        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("panonav"),
+            bind_group_layouts: &[Some(&camera_layout), Some(&material_layout)],
+            immediate_size: 0,
+        });
+        let attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x2, 3 => Float32x4, 4 => Uint32];
+        let vlayout = wgpu::VertexBufferLayout {
+            array_stride: std::mem::size_of::<Vertex>() as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &attrs,
+        };
+        let make_pipeline = |gt: bool| {
+            let color_targets: Vec<Option<wgpu::ColorTargetState>> = if gt {
+                vec![
+                    Some(wgpu::TextureFormat::Rgba8UnormSrgb.into()),
+                    Some(wgpu::TextureFormat::R32Uint.into()),
+                    Some(wgpu::TextureFormat::R32Float.into()),
+                ]
+            } else {
+                vec![Some(wgpu::TextureFormat::Rgba8UnormSrgb.into())]
+            };
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(if gt { "ground truth" } else { "colour" }),
+                layout: Some(&layout),
+                vertex: wgpu::VertexState {
+                    module: &shader,
+                    entry_point: Some("vs_main"),
+                    compilation_options: Default::default(),
+                    buffers: &[Some(vlayout.clone())],
+                },
+                primitive: wgpu::PrimitiveState {
+                    topology: wgpu::PrimitiveTopology::TriangleList,
+                    cull_mode: None,
+                    ..Default::default()
+                },
+                depth_stencil: Some(wgpu::DepthStencilState {
+                    format: wgpu::TextureFormat::Depth32Float,
+                    depth_write_enabled: Some(true),
+                    depth_compare: Some(wgpu::CompareFunction::Less),
+                    stencil: Default::default(),
+                    bias: Default::default(),
+                }),
+                multisample: Default::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: &shader,
+                    entry_point: Some(if gt { "fs_ground_truth" } else { "fs_color" }),
+                    compilation_options: Default::default(),
+                    targets: &color_targets,
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        let pipeline_color = make_pipeline(false);
+        let pipeline_gt = make_pipeline(true);
+        // the sky / outside colour: a neutral grey-blue, in linear space
+        let clear = wgpu::Color { r: 0.45, g: 0.5, b: 0.56, a: 1.0 };
+        Ok(Renderer {
+            device,
+            queue,
+            info,
+            intrinsics,
+            vertex_buf,
+            index_buf,
+            draws,
+            material_groups,
+            camera_layout,
+            camera_buf,
+            camera_group,
+            camera_stride,
+            max_views,
+            pipeline_color,
+            pipeline_gt,
+            targets: None,
+            clear,
+        })
+    }
+
+    /// "Vulkan llvmpipe (LLVM 15.0.6, 256 bits)" and the like.
+    pub fn adapter_description(&self) -> String {
+        format!("{:?} {} ({})", self.info.backend, self.info.name, self.info.driver_info)
+    }
+
+    /// The backend in use: "vulkan", "gl", ...
+    pub fn backend(&self) -> String {
+        format!("{:?}", self.info.backend).to_lowercase()
+    }
+
+    pub fn intrinsics(&self) -> CameraIntrinsics {
+        self.intrinsics
+    }
+
+    fn ensure_targets(&mut self, layers: u32) {
+        if self.targets.as_ref().is_some_and(|t| t.layers == layers) {
+            return;
+        }
+        let (w, h) = (self.intrinsics.width, self.intrinsics.height);
+        let tex = |label, format, extra: wgpu::TextureUsages| {
+            self.device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size: wgpu::Extent3d { width: w, height: h, depth_or_array_layers: layers },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT | extra,
+                view_formats: &[],
+            })
+        };
+        let row = align(w * 4, wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) as u64;
+        let buf = |label| {
+            self.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: row * h as u64 * layers as u64,
+                usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+                mapped_at_creation: false,
+            })
+        };
+        self.targets = Some(Targets {
+            layers,
+            color: tex("colour", wgpu::TextureFormat::Rgba8UnormSrgb, wgpu::TextureUsages::COPY_SRC),
+            id: tex("instance", wgpu::TextureFormat::R32Uint, wgpu::TextureUsages::COPY_SRC),
+            depth_out: tex("depth out", wgpu::TextureFormat::R32Float, wgpu::TextureUsages::COPY_SRC),
+            depth: tex("depth", wgpu::TextureFormat::Depth32Float, wgpu::TextureUsages::empty()),
+            color_buf: buf("colour readback"),
+            id_buf: buf("instance readback"),
+            depth_buf: buf("depth readback"),
+        });
+    }
+
+    /// Renders one view per camera pose (`world_from_camera`, glTF camera convention); with
+    /// `ground_truth` also the instance-id and depth images, from the same draw.
+    pub fn render(&mut self, world_from_cameras: &[Isometry3<f32>], ground_truth: bool) -> Result<Vec<RenderedView>, RenderError> {
+        if world_from_cameras.is_empty() {
+            return Ok(vec![]);
+        }
+        let mut out = Vec::with_capacity(world_from_cameras.len());
+        for chunk in world_from_cameras.chunks(self.max_views as usize) {
+            out.extend(self.render_batch(chunk, ground_truth)?);
+        }
+        Ok(out)
+    }
+
+    fn render_batch(&mut self, cams: &[Isometry3<f32>], gt: bool) -> Result<Vec<RenderedView>, RenderError> {
+        let n = cams.len() as u32;
+        self.ensure_targets(n);
+        let (w, h) = (self.intrinsics.width, self.intrinsics.height);
+        let proj = self.intrinsics.projection(0.05, 100.0);
+        let mut uniforms = vec![0u8; (self.camera_stride * n as u64) as usize];
+        let light = Vector3::new(-0.35f32, -0.8, -0.45).normalize();
+        for (i, c) in cams.iter().enumerate() {
+            let view = c.inverse().to_homogeneous();
+            let vp = proj * view;
+            let fwd = c.rotation * -Vector3::z();
+            let u = CameraUniform {
+                view_proj: vp.into(),
+                eye: [c.translation.x, c.translation.y, c.translation.z, 1.0],
+                forward: [fwd.x, fwd.y, fwd.z, 0.0],
+                light_dir: [light.x, light.y, light.z, 0.0],
+            };
+            let off = i * self.camera_stride as usize;
+            uniforms[off..off + std::mem::size_of::<CameraUniform>()].copy_from_slice(bytemuck::bytes_of(&u));
+        }
+        self.queue.write_buffer(&self.camera_buf, 0, &uniforms);
+        let t = self.targets.as_ref().unwrap();
+        let mut enc = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("panorama") });
+        let layer_view = |tex: &wgpu::Texture, layer: u32| {
+            tex.create_view(&wgpu::TextureViewDescriptor {
+                dimension: Some(wgpu::TextureViewDimension::D2),
+                base_array_layer: layer,
+                array_layer_count: Some(1),
+                ..Default::default()
+            })
+        };
+        for layer in 0..n {
+            let cv = layer_view(&t.color, layer);
+            let iv = layer_view(&t.id, layer);
+            let dv = layer_view(&t.depth_out, layer);
+            let zv = layer_view(&t.depth, layer);
+            let att = |v| {
+                Some(wgpu::RenderPassColorAttachment {
+                    view: v,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT), store: wgpu::StoreOp::Store },
+                })
+            };
+            let mut colors = vec![Some(wgpu::RenderPassColorAttachment {
+                view: &cv,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations { load: wgpu::LoadOp::Clear(self.clear), store: wgpu::StoreOp::Store },
+            })];
+            if gt {
+                colors.push(att(&iv));
+                colors.push(att(&dv));
+            }
+            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("view"),
+                color_attachments: &colors,
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &zv,
+                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Discard }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(if gt { &self.pipeline_gt } else { &self.pipeline_color });
+            pass.set_bind_group(0, &self.camera_group, &[(layer as u64 * self.camera_stride) as u32]);
+            pass.set_vertex_buffer(0, self.vertex_buf.slice(..));
+            pass.set_index_buffer(self.index_buf.slice(..), wgpu::IndexFormat::Uint32);
+            for &(m, first, count) in &self.draws {
+                pass.set_bind_group(1, &self.material_groups[m], &[]);
+                pass.draw_indexed(first..first + count, 0, 0..1);
+            }
+        }
+        let row = align(w * 4, wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
+        let copy = |enc: &mut wgpu::CommandEncoder, tex: &wgpu::Texture, buf: &wgpu::Buffer| {
+            enc.copy_texture_to_buffer(
+                wgpu::TexelCopyTextureInfo { texture: tex, mip_level: 0, origin: wgpu::Origin3d::ZERO, aspect: wgpu::TextureAspect::All },
+                wgpu::TexelCopyBufferInfo {
+                    buffer: buf,
+                    layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(row), rows_per_image: Some(h) },
+                },
+                wgpu::Extent3d { width: w, height: h, depth_or_array_layers: n },
+            );
+        };
+        copy(&mut enc, &t.color, &t.color_buf);
+        if gt {
+            copy(&mut enc, &t.id, &t.id_buf);
+            copy(&mut enc, &t.depth_out, &t.depth_buf);
+        }
+        self.queue.submit(Some(enc.finish()));
+        let bufs: Vec<&wgpu::Buffer> = if gt { vec![&t.color_buf, &t.id_buf, &t.depth_buf] } else { vec![&t.color_buf] };
+        let (tx, rx) = std::sync::mpsc::channel();
+        for (k, b) in bufs.iter().enumerate() {
+            let tx = tx.clone();
+            b.slice(..).map_async(wgpu::MapMode::Read, move |r| {
+                let _ = tx.send((k, r));
+            });
+        }
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| RenderError::Readback(e.to_string()))?;
+        for _ in 0..bufs.len() {
+            let (_, r) = rx.recv().map_err(|e| RenderError::Readback(e.to_string()))?;
+            r.map_err(|e| RenderError::Readback(e.to_string()))?;
+        }
+        let mut views = Vec::with_capacity(n as usize);
+        {
+            let map = |b: &wgpu::Buffer| b.slice(..).get_mapped_range().map_err(|e| RenderError::Readback(format!("{e:?}")));
+            let color = map(&t.color_buf)?;
+            let ids = if gt { Some(map(&t.id_buf)?) } else { None };
+            let depth = if gt { Some(map(&t.depth_buf)?) } else { None };
+            let layer_bytes = (row * h) as usize;
+            for layer in 0..n as usize {
+                let mut rgb = RgbImage::new(w, h);
+                let base = layer * layer_bytes;
+                for y in 0..h as usize {
+                    let src = &color[base + y * row as usize..base + y * row as usize + w as usize * 4];
+                    let dst = &mut rgb.as_mut()[y * w as usize * 3..(y + 1) * w as usize * 3];
+                    for (d, s) in dst.chunks_exact_mut(3).zip(src.chunks_exact(4)) {
+                        d.copy_from_slice(&s[..3]);
+                    }
+                }
+                let read32 = |m: &wgpu::BufferView| -> Vec<[u8; 4]> {
+                    let mut v = Vec::with_capacity((w * h) as usize);
+                    for y in 0..h as usize {
+                        let src = &m[base + y * row as usize..base + y * row as usize + w as usize * 4];
+                        v.extend(src.chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]]));
+                    }
+                    v
+                };
+                views.push(RenderedView {
+                    rgb,
+                    instance: ids.as_ref().map(|m| read32(m).into_iter().map(u32::from_le_bytes).collect()),
+                    depth: depth.as_ref().map(|m| read32(m).into_iter().map(f32::from_le_bytes).collect()),
+                });
+            }
+        }
+        t.color_buf.unmap();
+        if gt {
+            t.id_buf.unmap();
+            t.depth_buf.unmap();
+        }
+        let _ = &self.camera_layout;
+        Ok(views)
+    }
+}
+
+/// Uploads an sRGB texture with a CPU-built mip chain (box-filtered), capped at 2048 px.
+fn upload_texture(device: &wgpu::Device, queue: &wgpu::Queue, img: &image::RgbaImage) -> wgpu::TextureView {
+    let mut level = img.clone();
+    let longest = level.width().max(level.height());
+    if longest > MAX_TEXTURE {
+        let s = MAX_TEXTURE as f32 / longest as f32;
+        level = image::imageops::resize(
+            &level,
+            ((level.width() as f32 * s) as u32).max(1),
+            ((level.height() as f32 * s) as u32).max(1),
+            image::imageops::FilterType::Triangle,
+        );
+    }
+    let mips = 32 - level.width().max(level.height()).leading_zeros();
+    let tex = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("base colour"),
+        size: wgpu::Extent3d { width: level.width(), height: level.height(), depth_or_array_layers: 1 },
+        mip_level_count: mips,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba8UnormSrgb,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    for mip in 0..mips {
+        if mip > 0 {
+            let (nw, nh) = ((level.width() / 2).max(1), (level.height() / 2).max(1));
+            level = image::imageops::resize(&level, nw, nh, image::imageops::FilterType::Triangle);
+        }
+        queue.write_texture(
+            wgpu::TexelCopyTextureInfo { texture: &tex, mip_level: mip, origin: wgpu::Origin3d::ZERO, aspect: wgpu::TextureAspect::All },
+            level.as_raw(),
+            wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(level.width() * 4), rows_per_image: Some(level.height()) },
+            wgpu::Extent3d { width: level.width(), height: level.height(), depth_or_array_layers: 1 },
+        );
+    }
+    tex.create_view(&Default::default())
+}
