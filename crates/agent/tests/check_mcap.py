@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Check a PanoNav episode log with the official Python MCAP reader.
 
-Decodes EVERY message (Protobuf with mcap_protobuf's decoder, built from the descriptors stored
+Reads the file twice: front to back (CRCs checked, Header first, Footer last) and through its
+index. Decodes EVERY message (Protobuf with mcap_protobuf's decoder, built from the descriptors stored
 in the file; JSON with json.loads), checks schema names and encodings, compares the summary's
 message count, prints the count per topic, and exits non-zero on any failure.
 
@@ -16,6 +17,8 @@ import sys
 
 try:
     from mcap.reader import make_reader
+    from mcap.records import Footer, Header, Message
+    from mcap.stream_reader import StreamReader
     from mcap_protobuf.decoder import DecoderFactory
 except ImportError as e:  # pragma: no cover - environment problem, not a log problem
     sys.exit(f"{e}: run `pip install mcap mcap-protobuf-support`")
@@ -34,12 +37,24 @@ PROTOBUF_SCHEMAS = {
 }
 
 
-def check(path, expect):
+def linear_pass(path):
+    """Reads every record front to back, checking CRCs: (failures, messages seen)."""
     failures = []
+    with open(path, "rb") as f:
+        records = list(StreamReader(f, validate_crcs=True).records)
+    if not records or not isinstance(records[0], Header):
+        failures.append("the first record is not a Header")
+    if not records or not isinstance(records[-1], Footer):
+        failures.append("the last record is not a Footer: the log was not finished")
+    return failures, sum(isinstance(r, Message) for r in records)
+
+
+def check(path, expect):
+    failures, linear_messages = linear_pass(path)
     counts = collections.Counter()
     schemas = {}
     with open(path, "rb") as f:
-        reader = make_reader(f)
+        reader = make_reader(f, validate_crcs=True)
         summary = reader.get_summary()
         if summary is None:
             failures.append("no summary section: the log was not finished")
@@ -92,6 +107,9 @@ def check(path, expect):
                 failures.append(
                     f"summary counts {summary.statistics.message_count} messages, read {total}")
         metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+    if linear_messages != sum(counts.values()):
+        failures.append(
+            f"a linear read finds {linear_messages} messages, the indexed read {sum(counts.values())}")
 
     for topic in sorted(counts):
         name, enc, msg_enc = schemas.get(topic, ("?", "?", "?"))

@@ -1,0 +1,151 @@
+//! The official Python MCAP reader (`tests/check_mcap.py`) accepts the episode logs: a finished
+//! one and one dropped without `finish`. Needs `pip install mcap mcap-protobuf-support`; without
+//! them the test prints a notice and passes, except under CI (env CI set), where it fails.
+
+use panonav_agent::mcap_log::{EpisodeLog, LogLevel, PinholeCalibration};
+use serde_json::json;
+use std::path::Path;
+use std::process::Command;
+
+fn python_with_mcap() -> Option<&'static str> {
+    let ok = Command::new("python3")
+        .args(["-c", "import mcap, mcap_protobuf"])
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false);
+    if ok {
+        return Some("python3");
+    }
+    if std::env::var_os("CI").is_some() {
+        panic!(
+            "python3 with the mcap packages is missing under CI: .ci/run must run \
+             `pip install mcap mcap-protobuf-support`"
+        );
+    }
+    eprintln!("notice: python3 with mcap and mcap-protobuf-support not found; skipping");
+    None
+}
+
+fn write(log: &mut EpisodeLog) {
+    let img = image::RgbImage::from_fn(32, 24, |x, y| image::Rgb([x as u8 * 8, y as u8 * 10, 50]));
+    for step in 0..4u64 {
+        let t = 1_000_000_000 + step * 500_000_000;
+        log.log_rgb_image("/panorama/view1", t, "camera_optical", &img, None)
+            .unwrap();
+        log.log_rgb_image("/panorama/view2", t, "camera_optical", &img, Some(75))
+            .unwrap();
+        log.log_frame_transform(
+            "/tf",
+            t,
+            "world",
+            "agent",
+            [step as f64, 0.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+        )
+        .unwrap();
+        log.log_pose_in_frame(
+            "/agent/pose",
+            t,
+            "world",
+            [step as f64, 0.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+        )
+        .unwrap();
+        log.log_poses_in_frame(
+            "/agent/trajectory",
+            t,
+            "world",
+            &[([0.0; 3], [0.0, 0.0, 0.0, 1.0])],
+        )
+        .unwrap();
+        log.log_text("/log", t, LogLevel::Info, "agent", "step")
+            .unwrap();
+        log.log_json(
+            "/decision",
+            t,
+            "panonav.Decision",
+            &json!({"type": "object", "properties": {"direction": {"type": "integer"}}}),
+            &json!({"direction": 1 + step}),
+        )
+        .unwrap();
+    }
+    log.log_camera_calibration(
+        "/camera/calibration",
+        0,
+        "camera_optical",
+        &PinholeCalibration::from_hfov(32, 24, 1.0),
+    )
+    .unwrap();
+}
+
+fn check(python: &str, file: &Path) {
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/check_mcap.py");
+    let out = Command::new(python)
+        .arg(script)
+        .arg(file)
+        .args([
+            "--expect",
+            "/tf=4",
+            "--expect",
+            "/decision=4",
+            "--expect",
+            "/camera/calibration=1",
+        ])
+        .output()
+        .unwrap();
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        out.status.success(),
+        "check_mcap.py failed on {}:\n{text}",
+        file.display()
+    );
+    assert!(
+        text.contains("OK: 29 messages in 8 topics decoded"),
+        "{text}"
+    );
+}
+
+#[test]
+fn official_python_reader_decodes_every_message() {
+    let Some(python) = python_with_mcap() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let finished = dir.path().join("finished.mcap");
+    let mut log = EpisodeLog::create(&finished).unwrap();
+    write(&mut log);
+    log.finish().unwrap();
+    check(python, &finished);
+
+    let dropped = dir.path().join("dropped.mcap");
+    {
+        let mut log = EpisodeLog::create(&dropped).unwrap();
+        write(&mut log);
+    }
+    check(python, &dropped);
+}
+
+#[test]
+fn the_checker_rejects_a_cut_file() {
+    let Some(python) = python_with_mcap() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let full = dir.path().join("full.mcap");
+    let mut log = EpisodeLog::create(&full).unwrap();
+    write(&mut log);
+    log.finish().unwrap();
+    let bytes = std::fs::read(&full).unwrap();
+    let cut = dir.path().join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    let out = Command::new(python)
+        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/check_mcap.py"))
+        .arg(&cut)
+        .output()
+        .unwrap();
+    assert!(!out.status.success(), "a half file must fail the check");
+}
