@@ -543,6 +543,16 @@ seed = 7
     }
 
     #[test]
+    fn the_shipped_example_loads() {
+        let text = include_str!("../../models.example.toml");
+        let c = AgentModelsConfig::from_toml_str(text, "models.example.toml").unwrap();
+        assert_eq!(c.mllm.unwrap().flavor, ServerFlavor::Vllm);
+        let llm = c.llm.unwrap();
+        assert_eq!(llm.flavor, ServerFlavor::LlamaCpp);
+        assert_eq!(llm.extra["seed"], serde_json::json!(7));
+    }
+
+    #[test]
     fn config_round_trips_through_toml() {
         let mut c = ModelConfig::new("http://h/v1", "m").with_flavor(ServerFlavor::Ollama);
         c.extra.insert("top_k".into(), serde_json::json!(20));

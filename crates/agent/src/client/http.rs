@@ -59,7 +59,12 @@ impl OpenAiClient {
             .provider(ureq::tls::TlsProvider::Rustls)
             .unversioned_rustls_crypto_provider(Arc::new(provider))
             .build();
-        let agent: ureq::Agent = ureq::Agent::config_builder()
+        let mut builder = ureq::Agent::config_builder();
+        if is_loopback(&config.base_url) {
+            // A proxy from the environment (HTTP_PROXY, ...) never serves a local server.
+            builder = builder.proxy(None);
+        }
+        let agent: ureq::Agent = builder
             .http_status_as_error(false)
             .timeout_global(Some(Duration::from_secs_f64(config.timeout_s)))
             .timeout_connect(Some(Duration::from_secs_f64(config.connect_timeout_s)))
@@ -234,6 +239,22 @@ impl OpenAiClient {
     }
 }
 
+/// Whether `url`'s host is this machine (localhost, 127.0.0.0/8, ::1).
+fn is_loopback(url: &str) -> bool {
+    let rest = url.split_once("://").map_or(url, |(_, r)| r);
+    let authority = rest.split('/').next().unwrap_or("");
+    let authority = authority.rsplit_once('@').map_or(authority, |(_, a)| a);
+    let host = if let Some(v6) = authority.strip_prefix('[') {
+        v6.split(']').next().unwrap_or("")
+    } else {
+        authority.split(':').next().unwrap_or("")
+    };
+    host.eq_ignore_ascii_case("localhost")
+        || host
+            .parse::<std::net::IpAddr>()
+            .is_ok_and(|ip| ip.is_loopback())
+}
+
 impl ChatModel for OpenAiClient {
     fn name(&self) -> String {
         format!(
@@ -282,5 +303,30 @@ impl std::fmt::Debug for OpenAiClient {
             .field("max_in_flight", &c.max_in_flight)
             .field("in_flight", &self.in_flight())
             .finish()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn loopback_hosts_are_recognised() {
+        for url in [
+            "http://127.0.0.1:8080/v1",
+            "http://localhost/v1",
+            "http://127.1.2.3:1/v1",
+            "http://[::1]:8000/v1",
+            "https://user@LOCALHOST:9/v1",
+        ] {
+            assert!(is_loopback(url), "{url}");
+        }
+        for url in [
+            "http://10.0.0.1:8080/v1",
+            "https://api.example.invalid/v1",
+            "http://[2001:db8::1]/v1",
+        ] {
+            assert!(!is_loopback(url), "{url}");
+        }
     }
 }
