@@ -9,6 +9,7 @@ use panonav_agent::mcap_log::{read_log, EpisodeLog, LogError, LogLevel, PinholeC
 use prost_reflect::{DescriptorPool, DynamicMessage, Value as PValue};
 use serde_json::json;
 use std::collections::BTreeMap;
+use std::f64::consts::FRAC_1_SQRT_2;
 use std::path::Path;
 
 fn decision_schema() -> serde_json::Value {
@@ -49,7 +50,7 @@ fn write_sample(log: &mut EpisodeLog) {
         "world",
         "agent",
         [1.0, 0.0, -2.5],
-        [0.0, 0.7071067811865476, 0.0, 0.7071067811865476],
+        [0.0, FRAC_1_SQRT_2, 0.0, FRAC_1_SQRT_2],
     )
     .unwrap();
     log.log_pose_in_frame(
@@ -198,7 +199,7 @@ fn every_kind_round_trips_through_the_mcap_reader() {
                 assert_eq!(tf.translation.unwrap().to_array(), [1.0, 0.0, -2.5]);
                 assert_eq!(
                     tf.rotation.unwrap().to_array(),
-                    [0.0, 0.7071067811865476, 0.0, 0.7071067811865476]
+                    [0.0, FRAC_1_SQRT_2, 0.0, FRAC_1_SQRT_2]
                 );
                 assert_eq!(
                     field(&dynm, "child_frame_id"),
@@ -211,7 +212,7 @@ fn every_kind_round_trips_through_the_mcap_reader() {
                 let PValue::Message(r) = field(&dynm, "rotation") else {
                     panic!()
                 };
-                assert_eq!(field(&r, "w"), PValue::F64(0.7071067811865476));
+                assert_eq!(field(&r, "w"), PValue::F64(FRAC_1_SQRT_2));
                 let PValue::Message(ts) = field(&dynm, "timestamp") else {
                     panic!()
                 };
