@@ -1,1 +1,408 @@
-fn main() {}
+//! The `panonav` command line.
+
+mod cli;
+
+use anyhow::{anyhow, bail, Context, Result};
+use clap::Parser;
+use cli::{Cli, Command, RunArgs, SceneCommand, SceneSource};
+use nalgebra::Point3;
+use panonav_agent::client::{AgentModelsConfig, ModelConfig, OpenAiClient};
+use panonav_agent::episode::{run_episode, Decider, DecisionMode, EpisodeConfig, HeuristicPlanner, LlmDecider};
+use panonav_agent::mcap_log::EpisodeLog;
+use panonav_memory::MemoryPolicy;
+use panonav_panorama::parser::{GroundTruthParser, MllmParser, SceneParser};
+use panonav_panorama::prompts::PromptSet;
+use panonav_panorama::{draw_dot_matrix, ChatModel, DotGrid};
+use panonav_sim::house::{generate_house, write_house, HouseSpec};
+use panonav_sim::render::{capture_panorama, image_io, CameraIntrinsics, Renderer, ViewLayout};
+use panonav_sim::scene::UpAxis;
+use panonav_sim::{load_scene, parse_actions, AgentState, Embodiment, LoadOptions, Scene, Simulator, SuccessCriterion};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+/// Exit codes scripts can rely on.
+const EXIT_FAILURE: i32 = 1; // the episode ran but did not succeed
+const EXIT_INPUT: i32 = 2; // bad input: scene, target, options
+const EXIT_INTERRUPTED: i32 = 130;
+
+fn main() {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
+        // Mesa warns without it; a private folder keeps the output clean
+        let dir = std::env::temp_dir().join(format!("panonav-xdg-{}", std::process::id()));
+        if std::fs::create_dir_all(&dir).is_ok() {
+            #[cfg(unix)]
+            {
+                use std::os::unix::fs::PermissionsExt;
+                let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
+            }
+            std::env::set_var("XDG_RUNTIME_DIR", &dir);
+        }
+    }
+    let cli = Cli::parse();
+    let code = match dispatch(cli) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            EXIT_INPUT
+        }
+    };
+    std::process::exit(code);
+}
+
+fn dispatch(cli: Cli) -> Result<i32> {
+    match cli.command {
+        Command::Run(args) => run(args),
+        Command::Scene(SceneCommand::Gen { seed, rooms, furniture, output }) => {
+            let scene = generate_house(&HouseSpec { seed, rooms, furniture_dir: furniture })?;
+            write_house(&scene, &output)?;
+            eprintln!(
+                "wrote {} ({} rooms, {} objects, {} triangles) and its objects sidecar",
+                output.display(),
+                scene.rooms.len(),
+                scene.objects.len(),
+                scene.triangle_count()
+            );
+            Ok(0)
+        }
+        Command::Scene(SceneCommand::Info { source, json }) => scene_info(&source, json),
+        Command::Sim(args) => sim_cmd(args),
+        Command::Render(args) => render_cmd(args),
+        Command::Dots(args) => {
+            let grid: DotGrid = args.grid.parse().map_err(|e| anyhow!("--grid: {e}"))?;
+            let img = image::open(&args.input).with_context(|| format!("cannot read image {}", args.input.display()))?.to_rgb8();
+            let out = draw_dot_matrix(&img, grid);
+            image_io::save_image(&out, &args.output).with_context(|| format!("cannot write {}", args.output.display()))?;
+            Ok(0)
+        }
+    }
+}
+
+fn load(source: &SceneSource) -> Result<Arc<Scene>> {
+    let scene = match &source.scene {
+        Some(p) => load_scene(p, &LoadOptions { up_axis: if source.z_up { UpAxis::Z } else { UpAxis::Y }, ..Default::default() })?,
+        None => generate_house(&HouseSpec::default())?,
+    };
+    Ok(Arc::new(scene))
+}
+
+fn floor_hint(source: &SceneSource) -> Option<f32> {
+    source.scene.is_none().then_some(0.0)
+}
+
+fn parse_point(s: &str, sim: &Simulator) -> Result<Point3<f32>> {
+    let v: Vec<f32> = s.split(',').map(|x| x.trim().parse::<f32>()).collect::<Result<_, _>>().map_err(|_| anyhow!("'{s}' is not x,z or x,y,z in metres"))?;
+    match v.as_slice() {
+        [x, z] => {
+            let floor = sim.grid.nearest_free(&Point3::new(*x, 0.0, *z), 0.5).map(|c| sim.grid.ground[c]).unwrap_or(0.0);
+            Ok(Point3::new(*x, floor, *z))
+        }
+        [x, y, z] => Ok(Point3::new(*x, *y, *z)),
+        _ => bail!("'{s}' is not x,z or x,y,z"),
+    }
+}
+
+fn scene_info(source: &SceneSource, json: bool) -> Result<i32> {
+    let scene = load(source)?;
+    let sim = Simulator::new(scene.clone(), Embodiment::default(), source.cell, floor_hint(source));
+    let b = scene.bounds();
+    let mut by_cat: std::collections::BTreeMap<String, Vec<&panonav_sim::ObjectInstance>> = Default::default();
+    for o in &scene.objects {
+        by_cat.entry(o.category.clone()).or_default().push(o);
+    }
+    let area = sim.grid.largest_area();
+    if json {
+        let v = serde_json::json!({
+            "source": scene.source, "triangles": scene.triangle_count(),
+            "bounds": {"min": [b.min.x, b.min.y, b.min.z], "max": [b.max.x, b.max.y, b.max.z]},
+            "navigable_area_m2": area, "objects": scene.objects, "rooms": scene.rooms,
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(0);
+    }
+    println!("scene      {}", scene.source.display());
+    println!("triangles  {}", scene.triangle_count());
+    println!("bounds     ({:.2}, {:.2}, {:.2}) .. ({:.2}, {:.2}, {:.2}) m", b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z);
+    println!("navigable  {area:.1} m² (largest connected area, agent radius {} m)", sim.embodiment.radius);
+    if !scene.rooms.is_empty() {
+        println!("rooms      {}", scene.rooms.iter().map(|r| r.name.as_str()).collect::<Vec<_>>().join(", "));
+    }
+    println!("objects    {} in {} categories", scene.objects.len(), by_cat.len());
+    for (cat, objs) in by_cat {
+        println!("  {cat}");
+        for o in objs {
+            let (mn, mx) = (o.bounds.min, o.bounds.max);
+            println!(
+                "    #{:<3} {:<28} ({:.2}, {:.2}, {:.2}) .. ({:.2}, {:.2}, {:.2}){}",
+                o.id,
+                o.name,
+                mn.x,
+                mn.y,
+                mn.z,
+                mx.x,
+                mx.y,
+                mx.z,
+                o.room.as_ref().map(|r| format!("  [{r}]")).unwrap_or_default()
+            );
+        }
+    }
+    Ok(0)
+}
+
+fn sim_cmd(args: cli::SimArgs) -> Result<i32> {
+    let scene = load(&args.source)?;
+    let mut e = Embodiment::default();
+    e.allow_sliding = args.sliding;
+    let mut sim = Simulator::new(scene, e, args.source.cell, floor_hint(&args.source));
+    let actions = parse_actions(&args.actions).map_err(|e| anyhow!(e))?;
+    let goal = match &args.target {
+        Some(t) => Some(sim.make_goal(t, SuccessCriterion::default())?),
+        None => None,
+    };
+    let start = match &args.start {
+        Some(s) => AgentState::new(parse_point(s, &sim)?, args.yaw.to_radians()),
+        None => {
+            let mut s = sim.sample_start(0, None, 0.0)?;
+            s.yaw = args.yaw.to_radians();
+            s
+        }
+    };
+    sim.reset(start, goal)?;
+    let row = |sim: &Simulator, action: &str, collided: bool| {
+        let s = sim.state();
+        let g = sim.geodesic_to_goal(&s.position);
+        serde_json::json!({
+            "action": action, "position": [s.position.x, s.position.y, s.position.z],
+            "yaw_deg": s.yaw.to_degrees(), "pitch_deg": s.pitch.to_degrees(), "collided": collided,
+            "geodesic_to_goal_m": if g.is_finite() { serde_json::json!(g) } else { serde_json::Value::Null },
+        })
+    };
+    let mut rows = vec![row(&sim, "start", false)];
+    for a in actions {
+        let out = sim.step(a);
+        rows.push(row(&sim, &a.to_string(), out.collided));
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+    } else {
+        for r in rows {
+            let p = &r["position"];
+            println!(
+                "{:<11} pos ({:>6.2}, {:>5.2}, {:>6.2})  yaw {:>7.1}°  pitch {:>5.1}°  {}{}",
+                r["action"].as_str().unwrap_or(""),
+                p[0].as_f64().unwrap_or(0.0),
+                p[1].as_f64().unwrap_or(0.0),
+                p[2].as_f64().unwrap_or(0.0),
+                r["yaw_deg"].as_f64().unwrap_or(0.0),
+                r["pitch_deg"].as_f64().unwrap_or(0.0),
+                if r["collided"].as_bool() == Some(true) { "COLLIDED" } else { "" },
+                r["geodesic_to_goal_m"].as_f64().map(|g| format!("  geodesic {g:.2} m")).unwrap_or_default()
+            );
+        }
+    }
+    Ok(0)
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32)> {
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| anyhow!("--size '{s}': use WIDTHxHEIGHT, e.g. 640x480"))?;
+    Ok((w.parse().context("--size width")?, h.parse().context("--size height")?))
+}
+
+fn render_cmd(args: cli::RenderArgs) -> Result<i32> {
+    let scene = load(&args.source)?;
+    let (w, h) = parse_size(&args.size)?;
+    let mut e = Embodiment { image_width: w, image_height: h, hfov_deg: args.hfov, ..Default::default() };
+    e.hfov_deg = args.hfov;
+    let sim = Simulator::new(scene.clone(), e.clone(), args.source.cell, floor_hint(&args.source));
+    let state = match &args.at {
+        Some(s) => AgentState::new(parse_point(s, &sim)?, args.yaw.to_radians()),
+        None => {
+            let mut s = sim.sample_start(0, None, 0.0)?;
+            s.yaw = args.yaw.to_radians();
+            s
+        }
+    };
+    let mut r = Renderer::new(&scene, CameraIntrinsics { width: w, height: h, hfov_deg: args.hfov })?;
+    let gt = args.depth || args.instances;
+    let pano = capture_panorama(&mut r, &state, &e, ViewLayout::Full(args.views), gt)?;
+    std::fs::create_dir_all(&args.output).with_context(|| format!("cannot create {}", args.output.display()))?;
+    for v in &pano.views {
+        let name = format!("view_{}_{:03.0}deg", v.direction, v.angle_deg);
+        image_io::save_image(&v.view.rgb, &args.output.join(format!("{name}.png")))?;
+        if args.depth {
+            if let Some(d) = &v.view.depth {
+                image_io::save_image(&image_io::depth_image(d, w, h, 8.0), &args.output.join(format!("{name}_depth.png")))?;
+            }
+        }
+        if args.instances {
+            if let Some(ids) = &v.view.instance {
+                image_io::save_image(&image_io::instance_image(ids, w, h), &args.output.join(format!("{name}_instances.png")))?;
+            }
+        }
+    }
+    let sheet = image_io::contact_sheet(&pano.views.iter().map(|v| &v.view.rgb).collect::<Vec<_>>(), 3);
+    image_io::save_image(&sheet, &args.output.join("contact_sheet.png"))?;
+    eprintln!(
+        "rendered {} views at ({:.2}, {:.2}) yaw {:.0}° with {} into {}",
+        pano.views.len(),
+        state.position.x,
+        state.position.z,
+        args.yaw,
+        r.adapter_description(),
+        args.output.display()
+    );
+    Ok(0)
+}
+
+/// The chat models from the config file and flags (flags win).
+fn models(args: &RunArgs) -> Result<(Option<Arc<dyn ChatModel>>, Option<Arc<dyn ChatModel>>)> {
+    let mut cfg = match &args.config {
+        Some(p) => AgentModelsConfig::load(p)?,
+        None => AgentModelsConfig::default(),
+    };
+    let apply = |slot: &mut Option<ModelConfig>, url: &Option<String>, model: &Option<String>| {
+        if let Some(u) = url {
+            let m = model.clone().or_else(|| slot.as_ref().map(|c| c.model.clone())).unwrap_or_else(|| "default".into());
+            let mut c = slot.take().unwrap_or_else(|| ModelConfig::new(u.clone(), m.clone()));
+            c.base_url = u.clone();
+            c.model = m;
+            *slot = Some(c);
+        } else if let (Some(m), Some(c)) = (model, slot.as_mut()) {
+            c.model = m.clone();
+        }
+    };
+    apply(&mut cfg.mllm, &args.mllm_url, &args.mllm_model);
+    apply(&mut cfg.llm, &args.llm_url, &args.llm_model);
+    if let Some(k) = &args.api_key_env {
+        for c in [cfg.mllm.as_mut(), cfg.llm.as_mut()].into_iter().flatten() {
+            c.api_key_env = Some(k.clone());
+        }
+    }
+    let make = |c: Option<ModelConfig>| -> Result<Option<Arc<dyn ChatModel>>> {
+        Ok(match c {
+            Some(c) => Some(Arc::new(OpenAiClient::new(c)?) as Arc<dyn ChatModel>),
+            None => None,
+        })
+    };
+    Ok((make(cfg.mllm)?, make(cfg.llm)?))
+}
+
+fn run(args: RunArgs) -> Result<i32> {
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        let _ = ctrlc::set_handler(move || {
+            if stop.swap(true, Ordering::SeqCst) {
+                eprintln!("second Ctrl-C: exiting now");
+                std::process::exit(EXIT_INTERRUPTED);
+            }
+            eprintln!("Ctrl-C: finishing this step, closing the log (Ctrl-C again to quit at once)");
+        });
+    }
+    let scene = load(&args.source)?;
+    let e = Embodiment::default();
+    let mut sim = Simulator::new(scene.clone(), e.clone(), args.source.cell, floor_hint(&args.source));
+    let criterion = SuccessCriterion::Distance { distance: args.success_distance };
+    let goal = sim.make_goal(&args.target, criterion)?;
+    let start = match &args.start {
+        Some(s) => AgentState::new(parse_point(s, &sim)?, args.yaw.to_radians()),
+        None => sim.sample_start(args.seed, Some(&goal), args.min_distance)?,
+    };
+    sim.reset(start, Some(goal))?;
+    let policy: MemoryPolicy = args.memory_policy.parse().map_err(|e| anyhow!("--memory-policy: {e}"))?;
+    let layout = match args.views {
+        6 => ViewLayout::Full(6),
+        3 => ViewLayout::ForwardThree,
+        n => bail!("--views {n}: use 6 (panorama) or 3 (left, ahead, right)"),
+    };
+    let prompts = match &args.prompts {
+        Some(d) => PromptSet::load_dir(d)?,
+        None => PromptSet::builtin(),
+    };
+    let (mllm, llm) = models(&args)?;
+    let grid = DotGrid::default();
+    let parser: Box<dyn SceneParser> = match &mllm {
+        Some(m) => Box::new(MllmParser::new(m.clone()).with_prompts(prompts.clone())),
+        None => Box::new(GroundTruthParser::default()),
+    };
+    let mode = if args.one_step { DecisionMode::OneStep } else { DecisionMode::Decoupled };
+    if mode == DecisionMode::OneStep && mllm.is_none() {
+        bail!("--one-step needs a multimodal model: give --mllm-url (or [mllm] in --config)");
+    }
+    let decider: Box<dyn Decider> = match (mode, &llm, &mllm) {
+        (DecisionMode::OneStep, _, Some(m)) => Box::new(LlmDecider { model: m.clone(), prompts: prompts.clone(), mode, grid }),
+        (_, Some(l), _) => Box::new(LlmDecider { model: l.clone(), prompts: prompts.clone(), mode, grid }),
+        _ => Box::new(HeuristicPlanner::default()),
+    };
+    let mut renderer = Renderer::new(&scene, CameraIntrinsics { width: e.image_width, height: e.image_height, hfov_deg: e.hfov_deg })?;
+    let config = EpisodeConfig {
+        target: args.target.clone(),
+        layout,
+        memory_capacity: args.memory,
+        memory_policy: policy,
+        mode,
+        max_steps: args.max_steps,
+        rig_360: args.rig_360,
+        grid,
+        ..Default::default()
+    };
+    if !args.quiet {
+        eprintln!("scene    {} ({} triangles)", scene.source.display(), scene.triangle_count());
+        eprintln!("target   {}   start ({:.2}, {:.2}) yaw {:.0}°   shortest path {:.2} m", args.target, start.position.x, start.position.z, start.yaw.to_degrees(), sim.metrics().shortest_path);
+        eprintln!("parser   {}{}", parser.name(), if mllm.is_none() { "  [offline default: GROUND TRUTH from the simulator, not a model]" } else { "" });
+        eprintln!("decider  {}", decider.name());
+        eprintln!("renderer {}", renderer.adapter_description());
+    }
+    let mut log = match &args.log {
+        Some(p) => {
+            let mut l = EpisodeLog::create(p)?;
+            let mut md = std::collections::BTreeMap::new();
+            md.insert("scene".into(), scene.source.display().to_string());
+            md.insert("target".into(), args.target.clone());
+            md.insert("parser".into(), parser.name());
+            md.insert("decider".into(), decider.name());
+            md.insert("config".into(), serde_json::to_string(&config)?);
+            md.insert("start".into(), serde_json::to_string(&start)?);
+            l.write_metadata("episode", md)?;
+            Some(l)
+        }
+        None => None,
+    };
+    let quiet = args.quiet;
+    let mut progress = |s: &str| {
+        if !quiet {
+            eprintln!("{s}");
+        }
+    };
+    let result = run_episode(&mut sim, &mut renderer, parser.as_ref(), decider.as_ref(), &config, log.as_mut(), &stop, &mut progress);
+    // the log is closed whatever happened
+    let log_summary = match log {
+        Some(l) => Some(l.finish()?),
+        None => None,
+    };
+    let report = result?;
+    let m = &report.metrics;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!("success              {}", m.success);
+        println!("spl                  {:.3}", m.spl);
+        println!("distance to success  {:.2} m", m.distance_to_success);
+        println!("steps                {} ({} decisions, {} fallbacks, {} collisions)", m.steps, report.decisions, report.fallbacks, m.collisions);
+        println!("path length          {:.2} m (shortest {:.2} m)", m.path_length, m.shortest_path);
+        println!("wall time            {:.2} s ({:.2} s in {} model calls)", report.wall_seconds, report.model_seconds, report.model_calls);
+        println!("backends             parser: {}; decider: {}", report.parser, report.decider);
+        if report.interrupted {
+            println!("interrupted          yes (Ctrl-C): the figures are for the steps so far");
+        }
+    }
+    if let Some(s) = log_summary {
+        eprintln!("log      {} ({} messages, {} bytes)", s.path.display(), s.total_messages, s.bytes);
+    }
+    Ok(if report.interrupted {
+        EXIT_INTERRUPTED
+    } else if m.success {
+        0
+    } else {
+        EXIT_FAILURE
+    })
+}

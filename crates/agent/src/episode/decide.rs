@@ -1,0 +1,288 @@
+//! The decision `r_t`: which direction to take and whether the target is found.
+//!
+//! [`LlmDecider`] asks a language model with the paper's memory-guided prompt (repair retry,
+//! then a logged fallback). [`HeuristicPlanner`] is the offline default: object–room
+//! co-occurrence priors, openness, and a penalty for directions that look like remembered
+//! places — deterministic, so that `panonav run` always works and is reproducible.
+
+use panonav_memory::{MemoryPolicy, MemoryQueue};
+use panonav_panorama::answer::{Decision, Distance, GlobalSummary, LocalDescription};
+use panonav_panorama::parser::{CallRecord, PanoramaInput, ParsedPanorama};
+use panonav_panorama::prompts::PromptSet;
+use panonav_panorama::{
+    ask, categories::same_category, priors::co_occurrence, requests, ChatModel, DotGrid,
+};
+use std::sync::Arc;
+
+/// What a decider produced.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct DecisionOutcome {
+    pub decision: Decision,
+    /// Set when the model's answers were unusable and a safe fallback was taken instead.
+    pub fallback: Option<String>,
+    #[serde(skip)]
+    pub calls: Vec<CallRecord>,
+    /// Whether the memory entered the decision input (the policy's verdict this step).
+    pub used_memory: bool,
+}
+
+/// Chooses a direction from one step's parse and the memory.
+pub trait Decider: Send + Sync {
+    fn name(&self) -> String;
+    fn decide(
+        &self,
+        target: &str,
+        input: &PanoramaInput,
+        parsed: Option<&ParsedPanorama>,
+        memory: &MemoryQueue<GlobalSummary>,
+        policy: MemoryPolicy,
+    ) -> DecisionOutcome;
+}
+
+/// Decoupled (the paper) or one-step (the MLLM decides from the images) decisions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DecisionMode {
+    Decoupled,
+    OneStep,
+}
+
+/// The memory-guided decision by a (multimodal, for one-step) language model.
+pub struct LlmDecider {
+    pub model: Arc<dyn ChatModel>,
+    pub prompts: PromptSet,
+    pub mode: DecisionMode,
+    pub grid: DotGrid,
+}
+
+impl Decider for LlmDecider {
+    fn name(&self) -> String {
+        format!("llm:{}", self.model.name())
+    }
+    fn decide(
+        &self,
+        target: &str,
+        input: &PanoramaInput,
+        parsed: Option<&ParsedPanorama>,
+        memory: &MemoryQueue<GlobalSummary>,
+        policy: MemoryPolicy,
+    ) -> DecisionOutcome {
+        let allowed: Vec<u8> = input.views.iter().map(|v| v.direction).collect();
+        let used_memory = policy.include(memory);
+        let request = match (self.mode, parsed) {
+            (DecisionMode::Decoupled, Some(p)) => requests::decision_request(
+                &self.prompts,
+                target,
+                &p.locals,
+                &p.global,
+                memory,
+                policy,
+            ),
+            _ => requests::onestep_request(
+                &self.prompts,
+                target,
+                &input.views,
+                self.grid,
+                memory,
+                policy,
+            ),
+        };
+        let request = match request {
+            Ok(r) => r,
+            Err(e) => {
+                return fallback(
+                    parsed,
+                    &allowed,
+                    format!("the decision prompt could not be built: {e}"),
+                    vec![],
+                    used_memory,
+                )
+            }
+        };
+        match ask::ask::<Decision, _>(&*self.model, &self.prompts, &request, |d: &Decision| {
+            d.validate(&allowed)
+        }) {
+            Ok((decision, calls)) => DecisionOutcome {
+                decision,
+                fallback: None,
+                calls,
+                used_memory,
+            },
+            Err(e) => {
+                let calls = e.calls().to_vec();
+                fallback(parsed, &allowed, e.to_string(), calls, used_memory)
+            }
+        }
+    }
+}
+
+/// The safe fallback: the most open explorable direction of the parse (or straight ahead),
+/// never "found".
+fn fallback(
+    parsed: Option<&ParsedPanorama>,
+    allowed: &[u8],
+    why: String,
+    calls: Vec<CallRecord>,
+    used_memory: bool,
+) -> DecisionOutcome {
+    let direction = parsed
+        .and_then(|p| {
+            p.locals
+                .iter()
+                .filter(|l| l.explorable && allowed.contains(&l.direction))
+                .max_by(|a, b| {
+                    a.information_richness
+                        .partial_cmp(&b.information_richness)
+                        .unwrap_or(std::cmp::Ordering::Equal)
+                })
+                .map(|l| l.direction)
+        })
+        .unwrap_or_else(|| if allowed.contains(&1) { 1 } else { allowed[0] });
+    DecisionOutcome {
+        decision: Decision {
+            direction,
+            found: false,
+            reason: format!("fallback: {why}"),
+        },
+        fallback: Some(why),
+        calls,
+        used_memory,
+    }
+}
+
+/// The offline planner.
+#[derive(Debug, Clone)]
+pub struct HeuristicPlanner {
+    /// Weight of the memory penalty for a direction resembling remembered places.
+    pub memory_weight: f32,
+}
+
+impl Default for HeuristicPlanner {
+    fn default() -> Self {
+        Self { memory_weight: 0.6 }
+    }
+}
+
+/// How much a direction's description resembles a remembered summary: shared room type and
+/// the Jaccard overlap of object names.
+fn resemblance(local: &LocalDescription, remembered: &GlobalSummary) -> f32 {
+    let room = if !local.room_type.is_empty()
+        && local.room_type != "unknown"
+        && local.room_type == remembered.room_type
+    {
+        0.5
+    } else {
+        0.0
+    };
+    let a: Vec<&str> = local.objects.iter().map(|o| o.name.as_str()).collect();
+    let b: Vec<&str> = remembered.objects.iter().map(|s| s.as_str()).collect();
+    if a.is_empty() || b.is_empty() {
+        return room;
+    }
+    let inter = a
+        .iter()
+        .filter(|x| b.iter().any(|y| same_category(x, y)))
+        .count() as f32;
+    let union = (a.len() + b.len()) as f32 - inter;
+    room + 0.5 * inter / union.max(1.0)
+}
+
+impl HeuristicPlanner {
+    /// Score of one direction (higher is better) and whether the target is in it, near enough.
+    pub fn score(
+        &self,
+        target: &str,
+        local: &LocalDescription,
+        memory: &[&GlobalSummary],
+    ) -> (f32, bool) {
+        let sees_target = local
+            .objects
+            .iter()
+            .find(|o| same_category(&o.name, target));
+        if let Some(o) = sees_target {
+            let found = matches!(o.distance, Some(Distance::Near) | Some(Distance::Mid));
+            return (10.0 + if found { 1.0 } else { 0.0 }, found);
+        }
+        let prior = local
+            .objects
+            .iter()
+            .map(|o| co_occurrence(target, &o.name))
+            .fold(co_occurrence(target, &local.room_type), f32::max);
+        let open = if local.explorable { 1.0 } else { -2.0 };
+        let penalty = memory
+            .iter()
+            .map(|m| resemblance(local, m))
+            .fold(0.0, f32::max);
+        (
+            1.5 * prior + 0.8 * local.target_likelihood + 0.6 * local.information_richness + open
+                - self.memory_weight * penalty,
+            false,
+        )
+    }
+}
+
+impl Decider for HeuristicPlanner {
+    fn name(&self) -> String {
+        "heuristic (co-occurrence priors, openness, memory penalty)".into()
+    }
+    fn decide(
+        &self,
+        target: &str,
+        input: &PanoramaInput,
+        parsed: Option<&ParsedPanorama>,
+        memory: &MemoryQueue<GlobalSummary>,
+        policy: MemoryPolicy,
+    ) -> DecisionOutcome {
+        let allowed: Vec<u8> = input.views.iter().map(|v| v.direction).collect();
+        let used_memory = policy.include(memory);
+        let Some(parsed) = parsed else {
+            return fallback(
+                None,
+                &allowed,
+                "the heuristic planner needs a parsed panorama (decoupled mode)".into(),
+                vec![],
+                used_memory,
+            );
+        };
+        let remembered: Vec<&GlobalSummary> = if used_memory {
+            memory.iter().collect()
+        } else {
+            vec![]
+        };
+        let mut best: Option<(f32, &LocalDescription, bool)> = None;
+        for l in &parsed.locals {
+            let (s, found) = self.score(target, l, &remembered);
+            // ties go to the smaller turn (direction 1, then 2/6, ...)
+            let turn = (l.direction as f32 - 1.0).min(7.0 - l.direction as f32);
+            let s = s - 0.01 * turn;
+            if best.is_none_or(|(b, _, _)| s > b) {
+                best = Some((s, l, found));
+            }
+        }
+        let (score, l, found) = best.expect("a panorama has at least one view");
+        DecisionOutcome {
+            decision: Decision {
+                direction: l.direction,
+                found,
+                reason: format!(
+                    "score {score:.2}: room {}, objects [{}], explorable {}{}",
+                    l.room_type,
+                    l.objects
+                        .iter()
+                        .map(|o| o.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    l.explorable,
+                    if found {
+                        format!("; {target} in view")
+                    } else {
+                        String::new()
+                    }
+                ),
+            },
+            fallback: None,
+            calls: vec![],
+            used_memory,
+        }
+    }
+}

@@ -1,0 +1,484 @@
+//! The episode loop in the simulator: capture the panorama, parse it, decide with memory, move
+//! with the geometric controller, log everything, stop, measure.
+
+use super::decide::{Decider, DecisionMode, DecisionOutcome};
+use super::observation::panorama_input;
+use crate::mcap_log::EpisodeLog;
+use panonav_memory::{MemoryPolicy, MemoryQueue};
+use panonav_panorama::answer::{Distance, GlobalSummary};
+use panonav_panorama::categories::same_category;
+use panonav_panorama::parser::{ParsedPanorama, SceneParser};
+use panonav_panorama::DotGrid;
+use panonav_sim::render::{capture_panorama, Renderer, ViewLayout};
+use panonav_sim::{Action, AgentState, EpisodeMetrics, Simulator};
+use serde_json::json;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Options of one episode.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct EpisodeConfig {
+    pub target: String,
+    pub layout: ViewLayout,
+    pub memory_capacity: usize,
+    pub memory_policy: MemoryPolicy,
+    pub mode: DecisionMode,
+    /// Step budget (every action counts, panorama turns included unless `rig_360`).
+    pub max_steps: usize,
+    /// MoveAhead steps per decision while not blocked.
+    pub forward_steps: usize,
+    /// Extra MoveAhead steps once the target is near, before Stop.
+    pub approach_steps: usize,
+    /// The camera rig sees 360° at once: panorama capture costs no turns.
+    pub rig_360: bool,
+    pub grid: DotGrid,
+    /// JPEG quality of the logged images.
+    pub jpeg_quality: u8,
+}
+
+impl Default for EpisodeConfig {
+    fn default() -> Self {
+        Self {
+            target: "sofa".into(),
+            layout: ViewLayout::Full(6),
+            memory_capacity: 5,
+            memory_policy: MemoryPolicy::WhenFull,
+            mode: DecisionMode::Decoupled,
+            max_steps: 500,
+            forward_steps: 6,
+            approach_steps: 3,
+            rig_360: false,
+            grid: DotGrid::default(),
+            jpeg_quality: 80,
+        }
+    }
+}
+
+/// What happened, for the summary and `--json`.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct EpisodeReport {
+    pub target: String,
+    pub metrics: EpisodeMetrics,
+    pub decisions: usize,
+    pub fallbacks: usize,
+    pub interrupted: bool,
+    pub wall_seconds: f64,
+    pub model_seconds: f64,
+    pub model_calls: usize,
+    pub prompt_tokens: u64,
+    pub completion_tokens: u64,
+    pub parser: String,
+    pub decider: String,
+    pub renderer: String,
+    pub start: AgentState,
+    pub trajectory: Vec<[f32; 3]>,
+    pub decision_points: Vec<[f32; 3]>,
+}
+
+/// Progress lines for the caller (stderr in the CLI).
+pub type Progress<'a> = &'a mut dyn FnMut(&str);
+
+/// Runs one episode. The simulator must have been `reset` with the goal.
+#[allow(clippy::too_many_arguments)]
+pub fn run_episode(
+    sim: &mut Simulator,
+    renderer: &mut Renderer,
+    parser: &dyn SceneParser,
+    decider: &dyn Decider,
+    config: &EpisodeConfig,
+    mut log: Option<&mut EpisodeLog>,
+    stop: &AtomicBool,
+    progress: Progress,
+) -> Result<EpisodeReport, crate::AgentError> {
+    let t0 = Instant::now();
+    let mut memory: MemoryQueue<GlobalSummary> = MemoryQueue::new(config.memory_capacity.max(1))
+        .map_err(|e| crate::AgentError::Config(e.to_string()))?;
+    let mut trajectory = vec![pos3(sim.state())];
+    let mut decision_points = Vec::new();
+    let (mut decisions, mut fallbacks, mut calls_n) = (0, 0, 0);
+    let (mut model_s, mut ptok, mut ctok) = (0.0f64, 0u64, 0u64);
+    let needs_gt = parser.name().contains("ground-truth");
+    let e = sim.embodiment.clone();
+    let ns = |t: &Instant| t.elapsed().as_nanos() as u64;
+    let start = *sim.start_state();
+    let mut interrupted = false;
+    let mut act = |sim: &mut Simulator,
+                   a: Action,
+                   log: &mut Option<&mut EpisodeLog>,
+                   traj: &mut Vec<[f32; 3]>|
+     -> Result<bool, crate::AgentError> {
+        let out = sim.step(a);
+        traj.push(pos3(&out.state));
+        if let Some(l) = log.as_deref_mut() {
+            let t = ns(&t0);
+            log_pose(l, t, &out.state, e.camera_height)?;
+            l.log_json(
+                "/panonav/action",
+                t,
+                "panonav.Action",
+                &action_schema(),
+                &json!({
+                    "step": sim.steps(), "action": a.to_string(), "collided": out.collided,
+                    "geodesic_to_goal_m": finite(sim.geodesic_to_goal(&out.state.position)),
+                }),
+            )?;
+        }
+        Ok(out.collided)
+    };
+    'episode: while sim.steps() < config.max_steps {
+        if stop.load(Ordering::SeqCst) {
+            interrupted = true;
+            break;
+        }
+        // 1. panorama (a single-camera robot turns a full circle for it)
+        if !config.rig_360 {
+            let turns = (360.0 / e.turn_deg).round() as usize;
+            for _ in 0..turns {
+                sim.step(Action::TurnLeft);
+            }
+        }
+        let pano = capture_panorama(renderer, sim.state(), &e, config.layout, needs_gt)
+            .map_err(|e| crate::AgentError::Render(e.to_string()))?;
+        let room = sim
+            .scene
+            .room_at(&sim.state().position)
+            .map(|r| r.name.clone());
+        let input = panorama_input(&sim.scene, &pano, &config.target, config.grid, room);
+        // 2-3. parse (decoupled mode)
+        let parsed: Option<ParsedPanorama> = match config.mode {
+            DecisionMode::Decoupled => match parser.parse(&input) {
+                Ok(p) => Some(p),
+                Err(err) => {
+                    progress(&format!("parse failed, deciding without it: {err}"));
+                    if let Some(l) = log.as_deref_mut() {
+                        l.log_json(
+                            "/panonav/error",
+                            ns(&t0),
+                            "panonav.Error",
+                            &json!({"type": "object"}),
+                            &json!({"step": sim.steps(), "error": err.to_string()}),
+                        )?;
+                    }
+                    None
+                }
+            },
+            DecisionMode::OneStep => None,
+        };
+        // 4-5. decide
+        let outcome: DecisionOutcome = decider.decide(
+            &config.target,
+            &input,
+            parsed.as_ref(),
+            &memory,
+            config.memory_policy,
+        );
+        decisions += 1;
+        if outcome.fallback.is_some() {
+            fallbacks += 1;
+        }
+        let all_calls = parsed
+            .iter()
+            .flat_map(|p| p.calls.iter())
+            .chain(outcome.calls.iter());
+        for c in all_calls {
+            calls_n += 1;
+            model_s += c.seconds;
+            ptok += c.prompt_tokens.unwrap_or(0);
+            ctok += c.completion_tokens.unwrap_or(0);
+        }
+        decision_points.push(pos3(sim.state()));
+        if let Some(l) = log.as_deref_mut() {
+            log_step(
+                l,
+                ns(&t0),
+                sim,
+                &input,
+                parsed.as_ref(),
+                &outcome,
+                &memory,
+                config,
+            )?;
+        }
+        // 6. memory
+        if let Some(p) = &parsed {
+            memory.push(p.global.clone());
+        }
+        let d = outcome.decision.direction;
+        let angle = input
+            .views
+            .iter()
+            .find(|v| v.direction == d)
+            .map(|v| v.angle_deg)
+            .unwrap_or(0.0);
+        progress(&format!(
+            "step {:>3}  decision {:>2}  direction {d} ({})  found {}  geodesic {:.2} m{}",
+            sim.steps(),
+            decisions,
+            panonav_panorama::Direction::new(d)
+                .map(|x| x.angle_text())
+                .unwrap_or_default(),
+            outcome.decision.found,
+            sim.geodesic_to_goal(&sim.state().position),
+            if outcome.fallback.is_some() {
+                "  [fallback]"
+            } else {
+                ""
+            }
+        ));
+        // 7. controller: turn to the direction (clockwise angle → right turns)
+        let turns = (angle / e.turn_deg).round() as i32;
+        let n_turns = (360.0 / e.turn_deg).round() as i32;
+        let (a, k) = if turns <= n_turns / 2 {
+            (Action::TurnRight, turns)
+        } else {
+            (Action::TurnLeft, n_turns - turns)
+        };
+        for _ in 0..k {
+            act(sim, a, &mut log, &mut trajectory)?;
+        }
+        if outcome.decision.found {
+            // approach: keep the target's dot column centred until it is near, then a few steps
+            let mut near_steps = 0;
+            let mut lost = 0;
+            while sim.steps() + 1 < config.max_steps {
+                if stop.load(Ordering::SeqCst) {
+                    interrupted = true;
+                    break 'episode;
+                }
+                let ahead =
+                    capture_panorama(renderer, sim.state(), &e, ViewLayout::Full(1), needs_gt)
+                        .map_err(|e| crate::AgentError::Render(e.to_string()))?;
+                let room = sim
+                    .scene
+                    .room_at(&sim.state().position)
+                    .map(|r| r.name.clone());
+                let one = panorama_input(&sim.scene, &ahead, &config.target, config.grid, room);
+                let local = parser
+                    .parse(&one)
+                    .ok()
+                    .and_then(|p| p.locals.into_iter().next());
+                let seen = local.as_ref().and_then(|l| {
+                    l.objects
+                        .iter()
+                        .find(|o| same_category(&o.name, &config.target))
+                        .cloned()
+                });
+                let Some(obj) = seen else {
+                    lost += 1;
+                    if lost > 2 {
+                        break; // lost it: back to exploring
+                    }
+                    act(sim, Action::TurnLeft, &mut log, &mut trajectory)?;
+                    continue;
+                };
+                lost = 0;
+                let col = obj.dot.map(|d| d.col).unwrap_or((config.grid.cols + 1) / 2);
+                let near = matches!(obj.distance, Some(Distance::Near));
+                if near_steps == 0 && col == 1 {
+                    act(sim, Action::TurnLeft, &mut log, &mut trajectory)?;
+                    continue;
+                }
+                if near_steps == 0 && col == config.grid.cols {
+                    act(sim, Action::TurnRight, &mut log, &mut trajectory)?;
+                    continue;
+                }
+                let blocked = act(sim, Action::MoveAhead, &mut log, &mut trajectory)?;
+                if near {
+                    near_steps += 1;
+                }
+                if blocked || near_steps >= config.approach_steps {
+                    act(sim, Action::Stop, &mut log, &mut trajectory)?;
+                    break 'episode;
+                }
+            }
+            continue;
+        }
+        for _ in 0..config.forward_steps {
+            if sim.steps() >= config.max_steps {
+                break;
+            }
+            if act(sim, Action::MoveAhead, &mut log, &mut trajectory)? {
+                break;
+            }
+        }
+    }
+    let metrics = sim.metrics();
+    let report = EpisodeReport {
+        target: config.target.clone(),
+        metrics,
+        decisions,
+        fallbacks,
+        interrupted,
+        wall_seconds: t0.elapsed().as_secs_f64(),
+        model_seconds: model_s,
+        model_calls: calls_n,
+        prompt_tokens: ptok,
+        completion_tokens: ctok,
+        parser: parser.name(),
+        decider: decider.name(),
+        renderer: renderer.adapter_description(),
+        start,
+        trajectory,
+        decision_points,
+    };
+    if let Some(l) = log {
+        let t = ns(&t0);
+        let poses: Vec<([f64; 3], [f64; 4])> = report
+            .trajectory
+            .iter()
+            .map(|p| {
+                (
+                    [p[0] as f64, p[1] as f64, p[2] as f64],
+                    [0.0, 0.0, 0.0, 1.0],
+                )
+            })
+            .collect();
+        l.log_poses_in_frame("/agent/trajectory", t, "world", &poses)?;
+        l.log_json(
+            "/panonav/result",
+            t,
+            "panonav.EpisodeReport",
+            &json!({"type": "object"}),
+            &report,
+        )?;
+        let mut md = std::collections::BTreeMap::new();
+        md.insert("success".into(), report.metrics.success.to_string());
+        md.insert("spl".into(), format!("{:.4}", report.metrics.spl));
+        md.insert(
+            "distance_to_success_m".into(),
+            format!("{:.3}", report.metrics.distance_to_success),
+        );
+        md.insert("steps".into(), report.metrics.steps.to_string());
+        md.insert(
+            "path_length_m".into(),
+            format!("{:.3}", report.metrics.path_length),
+        );
+        md.insert("interrupted".into(), report.interrupted.to_string());
+        l.write_metadata("result", md)?;
+    }
+    Ok(report)
+}
+
+fn finite(x: f32) -> serde_json::Value {
+    if x.is_finite() {
+        json!(x)
+    } else {
+        serde_json::Value::Null
+    }
+}
+
+fn pos3(s: &AgentState) -> [f32; 3] {
+    [s.position.x, s.position.y, s.position.z]
+}
+
+fn quat(s: &AgentState) -> [f64; 4] {
+    let q = s.world_from_agent().rotation;
+    [q.i as f64, q.j as f64, q.k as f64, q.w as f64]
+}
+
+fn action_schema() -> serde_json::Value {
+    json!({"type": "object", "properties": {
+        "step": {"type": "integer"}, "action": {"type": "string"}, "collided": {"type": "boolean"},
+        "geodesic_to_goal_m": {"type": ["number", "null"]}}})
+}
+
+fn log_pose(
+    l: &mut EpisodeLog,
+    t: u64,
+    s: &AgentState,
+    camera_height: f32,
+) -> Result<(), crate::AgentError> {
+    let p = [
+        s.position.x as f64,
+        s.position.y as f64,
+        s.position.z as f64,
+    ];
+    l.log_frame_transform("/tf", t, "world", "base_link", p, quat(s))?;
+    let cam = s.world_from_camera(camera_height, 0.0);
+    let q = cam.rotation;
+    l.log_frame_transform(
+        "/tf",
+        t,
+        "world",
+        "camera",
+        [
+            cam.translation.x as f64,
+            cam.translation.y as f64,
+            cam.translation.z as f64,
+        ],
+        [q.i as f64, q.j as f64, q.k as f64, q.w as f64],
+    )?;
+    l.log_pose_in_frame("/agent/pose", t, "world", p, quat(s))?;
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn log_step(
+    l: &mut EpisodeLog,
+    t: u64,
+    sim: &Simulator,
+    input: &panonav_panorama::parser::PanoramaInput,
+    parsed: Option<&ParsedPanorama>,
+    outcome: &DecisionOutcome,
+    memory: &MemoryQueue<GlobalSummary>,
+    config: &EpisodeConfig,
+) -> Result<(), crate::AgentError> {
+    log_pose(l, t, sim.state(), sim.embodiment.camera_height)?;
+    for v in &input.views {
+        let frame = format!("camera_{}", v.direction);
+        l.log_rgb_image(
+            &format!("/camera/{}/image", v.direction),
+            t,
+            &frame,
+            &v.rgb,
+            Some(config.jpeg_quality),
+        )?;
+        l.log_rgb_image(
+            &format!("/camera/{}/dots", v.direction),
+            t,
+            &frame,
+            &v.dots,
+            Some(config.jpeg_quality),
+        )?;
+    }
+    if let Some(p) = parsed {
+        l.log_json(
+            "/panonav/parse",
+            t,
+            "panonav.ParsedPanorama",
+            &json!({"type": "object"}),
+            &json!({
+            "step": sim.steps(), "source": p.source, "locals": p.locals, "global": p.global}),
+        )?;
+    }
+    for c in parsed
+        .iter()
+        .flat_map(|p| p.calls.iter())
+        .chain(outcome.calls.iter())
+    {
+        l.log_json(
+            "/panonav/model_call",
+            t,
+            "panonav.CallRecord",
+            &json!({"type": "object"}),
+            c,
+        )?;
+    }
+    let entries: Vec<&GlobalSummary> = memory.iter().collect();
+    l.log_json(
+        "/panonav/memory",
+        t,
+        "panonav.MemoryQueue",
+        &json!({"type": "object"}),
+        &json!({
+        "step": sim.steps(), "capacity": memory.capacity(), "full": memory.is_full(),
+        "used_in_decision": outcome.used_memory, "entries": entries}),
+    )?;
+    l.log_json("/panonav/decision", t, "panonav.Decision", &json!({"type": "object", "properties": {
+        "direction": {"type": "integer"}, "found": {"type": "boolean"}, "reason": {"type": "string"}}}), &json!({
+        "step": sim.steps(), "direction": outcome.decision.direction, "found": outcome.decision.found,
+        "reason": outcome.decision.reason, "fallback": outcome.fallback,
+        "geodesic_to_goal_m": finite(sim.geodesic_to_goal(&sim.state().position))}))?;
+    Ok(())
+}
