@@ -4,15 +4,37 @@
 //!
 //! Pure logic: no HTTP, no Python, no simulator.
 
+pub mod answer;
+pub mod ask;
+pub mod categories;
 pub mod direction;
 pub mod dots;
 pub mod model;
+pub mod parser;
+pub mod priors;
+pub mod prompts;
+pub mod requests;
 mod text;
 
+pub use answer::{
+    parse_answer, parse_decision, Answer, AnswerError, Decision, Distance, Dot, GlobalSummary,
+    LocalDescription, LocalObject, Relation,
+};
+pub use ask::{ask, AskError};
+pub use categories::{canonical_category, same_category};
 pub use direction::{Direction, DirectionError, ViewSet};
 pub use dots::{
     dot_center, dot_label, dot_pixel, draw_dot_matrix, nearest_dot, DotGrid, DotGridError,
 };
 pub use model::{
     ChatModel, ChatRequest, ChatResponse, Message, ModelError, Part, ResponseSchema, Role,
+};
+pub use parser::{
+    CallRecord, GroundTruthParser, GroundTruthView, MllmParser, PanoramaInput, ParsedPanorama,
+    ParserSource, SceneParseError, SceneParser, ViewInput, VisibleObject,
+};
+pub use priors::{co_occurrence, infer_room};
+pub use prompts::{PromptError, PromptKind, PromptSet, RenderedPrompt, PROMPT_VERSION};
+pub use requests::{
+    decision_request, global_request, local_request, onestep_request, repair_request,
 };

@@ -1,0 +1,10 @@
+//! Typed model answers, their published JSON Schemas and the forgiving parser.
+
+mod coerce;
+mod loose_json;
+mod parse;
+mod schema;
+mod types;
+
+pub use parse::{parse_answer, parse_decision, Answer, AnswerError};
+pub use types::{Decision, Distance, Dot, GlobalSummary, LocalDescription, LocalObject, Relation};

@@ -1,0 +1,25 @@
+//! The [`SceneParser`] trait: one step's panorama in, six local descriptions and a global
+//! summary out, plus a record of every model call for the episode log.
+//!
+//! Implementations: [`MllmParser`] (the paper's Panoramic Scene Parsing with a multimodal
+//! model) and [`GroundTruthParser`] (the same outputs from simulator ground truth).
+
+mod error;
+mod ground_truth;
+mod input;
+mod mllm;
+mod output;
+
+pub use error::SceneParseError;
+pub use ground_truth::{GroundTruthParser, MID_MAX_M, NEAR_MAX_M};
+pub use input::{GroundTruthView, PanoramaInput, ViewInput, VisibleObject};
+pub use mllm::MllmParser;
+pub use output::{CallRecord, ParsedPanorama, ParserSource};
+
+/// Turns one step's panorama into local descriptions and a global summary.
+pub trait SceneParser: Send + Sync {
+    /// A name for logs ("mllm:<model>", "ground-truth").
+    fn name(&self) -> String;
+    /// Parses one panorama. `locals` come back in the order of `input.views`.
+    fn parse(&self, input: &PanoramaInput) -> Result<ParsedPanorama, SceneParseError>;
+}
