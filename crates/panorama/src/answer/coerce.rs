@@ -468,7 +468,12 @@ fn relation_from_text(s: &str) -> Option<Relation> {
     if t.is_empty() {
         return None;
     }
-    let lower = t.to_lowercase();
+    // Search case-insensitively where lowercasing keeps byte offsets (ASCII), else as written.
+    let lower = if t.is_ascii() {
+        t.to_ascii_lowercase()
+    } else {
+        t.to_string()
+    };
     for p in RELATION_PHRASES {
         let needle = format!(" {p} ");
         if let Some(i) = lower.find(&needle) {

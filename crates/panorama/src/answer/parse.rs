@@ -179,6 +179,18 @@ fn key_value_lines(raw: &str) -> Option<Map<String, Value>> {
         let Some((k, v)) = line.split_once(':') else {
             continue;
         };
+        // A key is a few plain words, optionally in markdown bold or quotes.
+        let k = k
+            .trim()
+            .trim_matches(|c: char| c == '*' || c == '"' || c == '\'' || c == '`')
+            .trim();
+        if k.is_empty()
+            || !k
+                .chars()
+                .all(|c| c.is_ascii_alphabetic() || c == ' ' || c == '_' || c == '-')
+        {
+            continue;
+        }
         let key = norm_key(k);
         if key.is_empty() || key.split('_').count() > 4 {
             continue;
