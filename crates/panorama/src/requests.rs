@@ -304,3 +304,95 @@ fn snake(s: &str) -> String {
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use image::RgbImage;
+    use std::sync::Arc;
+
+    fn view(direction: u8) -> ViewInput {
+        ViewInput {
+            direction,
+            angle_deg: (direction - 1) as f32 * 60.0,
+            rgb: Arc::new(RgbImage::new(2, 2)),
+            dots: Arc::new(RgbImage::new(2, 2)),
+            ground_truth: None,
+        }
+    }
+
+    fn no_leftover_placeholders(text: &str) {
+        for kind in PromptKind::ALL {
+            for p in kind.placeholders().0 {
+                assert!(
+                    !text.contains(&format!("{{{p}}}")),
+                    "unrendered {{{p}}} in:\n{text}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn local_prompt_asks_for_everything_the_paper_parses() {
+        let req = local_request(
+            &PromptSet::builtin(),
+            "potted plant",
+            &view(6),
+            DotGrid { rows: 4, cols: 5 },
+        )
+        .unwrap();
+        let sys = req.messages[0].text();
+        let user = req.messages[1].text();
+        no_leftover_placeholders(&sys);
+        no_leftover_placeholders(&user);
+        for needle in [
+            "potted plant",
+            "direction 6 (60° left)",
+            "4 rows x 5 columns",
+            "(row,col)",
+            "Row 1 is at the top",
+            "nearest",
+            "\"near\"",
+            "\"mid\"",
+            "\"far\"",
+            "relations",
+            "room_type",
+            "target_likelihood",
+            "information_richness",
+            "explorable",
+            "Set \"direction\" to 6",
+        ] {
+            assert!(user.contains(needle), "missing {needle:?} in:\n{user}");
+        }
+        assert!(user.contains(&schema_text(&LocalDescription::json_schema())));
+        assert_eq!(req.purpose, "local:6");
+    }
+
+    #[test]
+    fn global_and_repair_prompts_render_fully() {
+        let views: Vec<_> = (1..=6).map(view).collect();
+        let g = global_request(&PromptSet::builtin(), "bed", &views).unwrap();
+        let text = g.messages[1].text();
+        no_leftover_placeholders(&text);
+        assert!(text.contains("bed") && text.contains("description") && text.contains("room_type"));
+        assert!(text.contains("Direction 4 (180° behind):"));
+        let r = repair_request(
+            &PromptSet::builtin(),
+            "local:2",
+            "LocalDescription",
+            &LocalDescription::json_schema(),
+            "RAW {x}",
+            "no JSON",
+        )
+        .unwrap();
+        let text = r.messages[1].text();
+        no_leftover_placeholders(&text);
+        assert!(
+            text.contains("RAW {x}")
+                && text.contains("no JSON")
+                && text.contains("LocalDescription")
+        );
+        assert_eq!(r.purpose, "local:2");
+        assert_eq!(r.response_schema.unwrap().name, "local_description");
+    }
+}

@@ -24,6 +24,9 @@ fn font() -> &'static FontRef<'static> {
     })
 }
 
+/// Rasterised labels by (pixels per em, text).
+type MaskCache = HashMap<(u32, String), Arc<TextMask>>;
+
 /// A rasterised text: coverage per pixel, placed relative to the text's top-left corner.
 #[derive(Debug, Clone)]
 pub(crate) struct TextMask {
@@ -106,7 +109,7 @@ impl TextMask {
 
     /// The cached mask of `text` at `em_px` pixels per em.
     pub(crate) fn get(text: &str, em_px: u32) -> Arc<TextMask> {
-        static CACHE: OnceLock<Mutex<HashMap<(u32, String), Arc<TextMask>>>> = OnceLock::new();
+        static CACHE: OnceLock<Mutex<MaskCache>> = OnceLock::new();
         let cache = CACHE.get_or_init(Default::default);
         let key = (em_px, text.to_string());
         if let Some(m) = cache.lock().unwrap_or_else(|e| e.into_inner()).get(&key) {
@@ -156,7 +159,7 @@ mod tests {
     fn label_mask_has_ink_and_is_cached() {
         let m = TextMask::get("(1,2)", 16);
         assert!(m.width > 10 && m.height > 5, "{}x{}", m.width, m.height);
-        assert!(m.coverage.iter().any(|&c| c == 255));
+        assert!(m.coverage.contains(&255));
         assert!(m.dy >= 0, "glyphs start below the ascender line");
         let again = TextMask::get("(1,2)", 16);
         assert!(Arc::ptr_eq(&m, &again));

@@ -71,7 +71,7 @@ proptest! {
 
     #[test]
     fn deep_nesting_is_rejected_not_overflowing(n in 60usize..3000) {
-        let s = "[".repeat(n) + &"{\"direction\": 1}" + &"]".repeat(n);
+        let s = "[".repeat(n) + "{\"direction\": 1}" + &"]".repeat(n);
         let _ = parse_answer::<Decision>(&s);
         let s = "{\"a\":".repeat(n) + "1" + &"}".repeat(n);
         let _ = parse_answer::<GlobalSummary>(&s);
