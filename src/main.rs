@@ -7,7 +7,9 @@ use clap::Parser;
 use cli::{Cli, Command, RunArgs, SceneCommand, SceneSource};
 use nalgebra::Point3;
 use panonav_agent::client::{AgentModelsConfig, ModelConfig, OpenAiClient};
-use panonav_agent::episode::{run_episode, Decider, DecisionMode, EpisodeConfig, HeuristicPlanner, LlmDecider};
+use panonav_agent::episode::{
+    run_episode, Decider, DecisionMode, EpisodeConfig, HeuristicPlanner, LlmDecider,
+};
 use panonav_agent::mcap_log::EpisodeLog;
 use panonav_memory::MemoryPolicy;
 use panonav_panorama::parser::{GroundTruthParser, MllmParser, SceneParser};
@@ -16,7 +18,10 @@ use panonav_panorama::{draw_dot_matrix, ChatModel, DotGrid};
 use panonav_sim::house::{generate_house, write_house, HouseSpec};
 use panonav_sim::render::{capture_panorama, image_io, CameraIntrinsics, Renderer, ViewLayout};
 use panonav_sim::scene::UpAxis;
-use panonav_sim::{load_scene, parse_actions, AgentState, Embodiment, LoadOptions, Scene, Simulator, SuccessCriterion};
+use panonav_sim::{
+    load_scene, parse_actions, AgentState, Embodiment, LoadOptions, Scene, Simulator,
+    SuccessCriterion,
+};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
@@ -52,8 +57,17 @@ fn main() {
 fn dispatch(cli: Cli) -> Result<i32> {
     match cli.command {
         Command::Run(args) => run(args),
-        Command::Scene(SceneCommand::Gen { seed, rooms, furniture, output }) => {
-            let scene = generate_house(&HouseSpec { seed, rooms, furniture_dir: furniture })?;
+        Command::Scene(SceneCommand::Gen {
+            seed,
+            rooms,
+            furniture,
+            output,
+        }) => {
+            let scene = generate_house(&HouseSpec {
+                seed,
+                rooms,
+                furniture_dir: furniture,
+            })?;
             write_house(&scene, &output)?;
             eprintln!(
                 "wrote {} ({} rooms, {} objects, {} triangles) and its objects sidecar",
@@ -69,9 +83,12 @@ fn dispatch(cli: Cli) -> Result<i32> {
         Command::Render(args) => render_cmd(args),
         Command::Dots(args) => {
             let grid: DotGrid = args.grid.parse().map_err(|e| anyhow!("--grid: {e}"))?;
-            let img = image::open(&args.input).with_context(|| format!("cannot read image {}", args.input.display()))?.to_rgb8();
+            let img = image::open(&args.input)
+                .with_context(|| format!("cannot read image {}", args.input.display()))?
+                .to_rgb8();
             let out = draw_dot_matrix(&img, grid);
-            image_io::save_image(&out, &args.output).with_context(|| format!("cannot write {}", args.output.display()))?;
+            image_io::save_image(&out, &args.output)
+                .with_context(|| format!("cannot write {}", args.output.display()))?;
             Ok(0)
         }
     }
@@ -79,7 +96,13 @@ fn dispatch(cli: Cli) -> Result<i32> {
 
 fn load(source: &SceneSource) -> Result<Arc<Scene>> {
     let scene = match &source.scene {
-        Some(p) => load_scene(p, &LoadOptions { up_axis: if source.z_up { UpAxis::Z } else { UpAxis::Y }, ..Default::default() })?,
+        Some(p) => load_scene(
+            p,
+            &LoadOptions {
+                up_axis: if source.z_up { UpAxis::Z } else { UpAxis::Y },
+                ..Default::default()
+            },
+        )?,
         None => generate_house(&HouseSpec::default())?,
     };
     Ok(Arc::new(scene))
@@ -90,10 +113,18 @@ fn floor_hint(source: &SceneSource) -> Option<f32> {
 }
 
 fn parse_point(s: &str, sim: &Simulator) -> Result<Point3<f32>> {
-    let v: Vec<f32> = s.split(',').map(|x| x.trim().parse::<f32>()).collect::<Result<_, _>>().map_err(|_| anyhow!("'{s}' is not x,z or x,y,z in metres"))?;
+    let v: Vec<f32> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f32>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| anyhow!("'{s}' is not x,z or x,y,z in metres"))?;
     match v.as_slice() {
         [x, z] => {
-            let floor = sim.grid.nearest_free(&Point3::new(*x, 0.0, *z), 0.5).map(|c| sim.grid.ground[c]).unwrap_or(0.0);
+            let floor = sim
+                .grid
+                .nearest_free(&Point3::new(*x, 0.0, *z), 0.5)
+                .map(|c| sim.grid.ground[c])
+                .unwrap_or(0.0);
             Ok(Point3::new(*x, floor, *z))
         }
         [x, y, z] => Ok(Point3::new(*x, *y, *z)),
@@ -103,9 +134,15 @@ fn parse_point(s: &str, sim: &Simulator) -> Result<Point3<f32>> {
 
 fn scene_info(source: &SceneSource, json: bool) -> Result<i32> {
     let scene = load(source)?;
-    let sim = Simulator::new(scene.clone(), Embodiment::default(), source.cell, floor_hint(source));
+    let sim = Simulator::new(
+        scene.clone(),
+        Embodiment::default(),
+        source.cell,
+        floor_hint(source),
+    );
     let b = scene.bounds();
-    let mut by_cat: std::collections::BTreeMap<String, Vec<&panonav_sim::ObjectInstance>> = Default::default();
+    let mut by_cat: std::collections::BTreeMap<String, Vec<&panonav_sim::ObjectInstance>> =
+        Default::default();
     for o in &scene.objects {
         by_cat.entry(o.category.clone()).or_default().push(o);
     }
@@ -121,12 +158,30 @@ fn scene_info(source: &SceneSource, json: bool) -> Result<i32> {
     }
     println!("scene      {}", scene.source.display());
     println!("triangles  {}", scene.triangle_count());
-    println!("bounds     ({:.2}, {:.2}, {:.2}) .. ({:.2}, {:.2}, {:.2}) m", b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z);
-    println!("navigable  {area:.1} m² (largest connected area, agent radius {} m)", sim.embodiment.radius);
+    println!(
+        "bounds     ({:.2}, {:.2}, {:.2}) .. ({:.2}, {:.2}, {:.2}) m",
+        b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z
+    );
+    println!(
+        "navigable  {area:.1} m² (largest connected area, agent radius {} m)",
+        sim.embodiment.radius
+    );
     if !scene.rooms.is_empty() {
-        println!("rooms      {}", scene.rooms.iter().map(|r| r.name.as_str()).collect::<Vec<_>>().join(", "));
+        println!(
+            "rooms      {}",
+            scene
+                .rooms
+                .iter()
+                .map(|r| r.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
     }
-    println!("objects    {} in {} categories", scene.objects.len(), by_cat.len());
+    println!(
+        "objects    {} in {} categories",
+        scene.objects.len(),
+        by_cat.len()
+    );
     for (cat, objs) in by_cat {
         println!("  {cat}");
         for o in objs {
@@ -141,7 +196,10 @@ fn scene_info(source: &SceneSource, json: bool) -> Result<i32> {
                 mx.x,
                 mx.y,
                 mx.z,
-                o.room.as_ref().map(|r| format!("  [{r}]")).unwrap_or_default()
+                o.room
+                    .as_ref()
+                    .map(|r| format!("  [{r}]"))
+                    .unwrap_or_default()
             );
         }
     }
@@ -194,8 +252,15 @@ fn sim_cmd(args: cli::SimArgs) -> Result<i32> {
                 p[2].as_f64().unwrap_or(0.0),
                 r["yaw_deg"].as_f64().unwrap_or(0.0),
                 r["pitch_deg"].as_f64().unwrap_or(0.0),
-                if r["collided"].as_bool() == Some(true) { "COLLIDED" } else { "" },
-                r["geodesic_to_goal_m"].as_f64().map(|g| format!("  geodesic {g:.2} m")).unwrap_or_default()
+                if r["collided"].as_bool() == Some(true) {
+                    "COLLIDED"
+                } else {
+                    ""
+                },
+                r["geodesic_to_goal_m"]
+                    .as_f64()
+                    .map(|g| format!("  geodesic {g:.2} m"))
+                    .unwrap_or_default()
             );
         }
     }
@@ -203,16 +268,31 @@ fn sim_cmd(args: cli::SimArgs) -> Result<i32> {
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32)> {
-    let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| anyhow!("--size '{s}': use WIDTHxHEIGHT, e.g. 640x480"))?;
-    Ok((w.parse().context("--size width")?, h.parse().context("--size height")?))
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| anyhow!("--size '{s}': use WIDTHxHEIGHT, e.g. 640x480"))?;
+    Ok((
+        w.parse().context("--size width")?,
+        h.parse().context("--size height")?,
+    ))
 }
 
 fn render_cmd(args: cli::RenderArgs) -> Result<i32> {
     let scene = load(&args.source)?;
     let (w, h) = parse_size(&args.size)?;
-    let mut e = Embodiment { image_width: w, image_height: h, hfov_deg: args.hfov, ..Default::default() };
+    let mut e = Embodiment {
+        image_width: w,
+        image_height: h,
+        hfov_deg: args.hfov,
+        ..Default::default()
+    };
     e.hfov_deg = args.hfov;
-    let sim = Simulator::new(scene.clone(), e.clone(), args.source.cell, floor_hint(&args.source));
+    let sim = Simulator::new(
+        scene.clone(),
+        e.clone(),
+        args.source.cell,
+        floor_hint(&args.source),
+    );
     let state = match &args.at {
         Some(s) => AgentState::new(parse_point(s, &sim)?, args.yaw.to_radians()),
         None => {
@@ -221,25 +301,42 @@ fn render_cmd(args: cli::RenderArgs) -> Result<i32> {
             s
         }
     };
-    let mut r = Renderer::new(&scene, CameraIntrinsics { width: w, height: h, hfov_deg: args.hfov })?;
+    let mut r = Renderer::new(
+        &scene,
+        CameraIntrinsics {
+            width: w,
+            height: h,
+            hfov_deg: args.hfov,
+        },
+    )?;
     let gt = args.depth || args.instances;
     let pano = capture_panorama(&mut r, &state, &e, ViewLayout::Full(args.views), gt)?;
-    std::fs::create_dir_all(&args.output).with_context(|| format!("cannot create {}", args.output.display()))?;
+    std::fs::create_dir_all(&args.output)
+        .with_context(|| format!("cannot create {}", args.output.display()))?;
     for v in &pano.views {
         let name = format!("view_{}_{:03.0}deg", v.direction, v.angle_deg);
         image_io::save_image(&v.view.rgb, &args.output.join(format!("{name}.png")))?;
         if args.depth {
             if let Some(d) = &v.view.depth {
-                image_io::save_image(&image_io::depth_image(d, w, h, 8.0), &args.output.join(format!("{name}_depth.png")))?;
+                image_io::save_image(
+                    &image_io::depth_image(d, w, h, 8.0),
+                    &args.output.join(format!("{name}_depth.png")),
+                )?;
             }
         }
         if args.instances {
             if let Some(ids) = &v.view.instance {
-                image_io::save_image(&image_io::instance_image(ids, w, h), &args.output.join(format!("{name}_instances.png")))?;
+                image_io::save_image(
+                    &image_io::instance_image(ids, w, h),
+                    &args.output.join(format!("{name}_instances.png")),
+                )?;
             }
         }
     }
-    let sheet = image_io::contact_sheet(&pano.views.iter().map(|v| &v.view.rgb).collect::<Vec<_>>(), 3);
+    let sheet = image_io::contact_sheet(
+        &pano.views.iter().map(|v| &v.view.rgb).collect::<Vec<_>>(),
+        3,
+    );
     image_io::save_image(&sheet, &args.output.join("contact_sheet.png"))?;
     eprintln!(
         "rendered {} views at ({:.2}, {:.2}) yaw {:.0}° with {} into {}",
@@ -261,8 +358,13 @@ fn models(args: &RunArgs) -> Result<(Option<Arc<dyn ChatModel>>, Option<Arc<dyn 
     };
     let apply = |slot: &mut Option<ModelConfig>, url: &Option<String>, model: &Option<String>| {
         if let Some(u) = url {
-            let m = model.clone().or_else(|| slot.as_ref().map(|c| c.model.clone())).unwrap_or_else(|| "default".into());
-            let mut c = slot.take().unwrap_or_else(|| ModelConfig::new(u.clone(), m.clone()));
+            let m = model
+                .clone()
+                .or_else(|| slot.as_ref().map(|c| c.model.clone()))
+                .unwrap_or_else(|| "default".into());
+            let mut c = slot
+                .take()
+                .unwrap_or_else(|| ModelConfig::new(u.clone(), m.clone()));
             c.base_url = u.clone();
             c.model = m;
             *slot = Some(c);
@@ -295,20 +397,32 @@ fn run(args: RunArgs) -> Result<i32> {
                 eprintln!("second Ctrl-C: exiting now");
                 std::process::exit(EXIT_INTERRUPTED);
             }
-            eprintln!("Ctrl-C: finishing this step, closing the log (Ctrl-C again to quit at once)");
+            eprintln!(
+                "Ctrl-C: finishing this step, closing the log (Ctrl-C again to quit at once)"
+            );
         });
     }
     let scene = load(&args.source)?;
     let e = Embodiment::default();
-    let mut sim = Simulator::new(scene.clone(), e.clone(), args.source.cell, floor_hint(&args.source));
-    let criterion = SuccessCriterion::Distance { distance: args.success_distance };
+    let mut sim = Simulator::new(
+        scene.clone(),
+        e.clone(),
+        args.source.cell,
+        floor_hint(&args.source),
+    );
+    let criterion = SuccessCriterion::Distance {
+        distance: args.success_distance,
+    };
     let goal = sim.make_goal(&args.target, criterion)?;
     let start = match &args.start {
         Some(s) => AgentState::new(parse_point(s, &sim)?, args.yaw.to_radians()),
         None => sim.sample_start(args.seed, Some(&goal), args.min_distance)?,
     };
     sim.reset(start, Some(goal))?;
-    let policy: MemoryPolicy = args.memory_policy.parse().map_err(|e| anyhow!("--memory-policy: {e}"))?;
+    let policy: MemoryPolicy = args
+        .memory_policy
+        .parse()
+        .map_err(|e| anyhow!("--memory-policy: {e}"))?;
     let layout = match args.views {
         6 => ViewLayout::Full(6),
         3 => ViewLayout::ForwardThree,
@@ -324,16 +438,37 @@ fn run(args: RunArgs) -> Result<i32> {
         Some(m) => Box::new(MllmParser::new(m.clone()).with_prompts(prompts.clone())),
         None => Box::new(GroundTruthParser::default()),
     };
-    let mode = if args.one_step { DecisionMode::OneStep } else { DecisionMode::Decoupled };
+    let mode = if args.one_step {
+        DecisionMode::OneStep
+    } else {
+        DecisionMode::Decoupled
+    };
     if mode == DecisionMode::OneStep && mllm.is_none() {
         bail!("--one-step needs a multimodal model: give --mllm-url (or [mllm] in --config)");
     }
     let decider: Box<dyn Decider> = match (mode, &llm, &mllm) {
-        (DecisionMode::OneStep, _, Some(m)) => Box::new(LlmDecider { model: m.clone(), prompts: prompts.clone(), mode, grid }),
-        (_, Some(l), _) => Box::new(LlmDecider { model: l.clone(), prompts: prompts.clone(), mode, grid }),
+        (DecisionMode::OneStep, _, Some(m)) => Box::new(LlmDecider {
+            model: m.clone(),
+            prompts: prompts.clone(),
+            mode,
+            grid,
+        }),
+        (_, Some(l), _) => Box::new(LlmDecider {
+            model: l.clone(),
+            prompts: prompts.clone(),
+            mode,
+            grid,
+        }),
         _ => Box::new(HeuristicPlanner::default()),
     };
-    let mut renderer = Renderer::new(&scene, CameraIntrinsics { width: e.image_width, height: e.image_height, hfov_deg: e.hfov_deg })?;
+    let mut renderer = Renderer::new(
+        &scene,
+        CameraIntrinsics {
+            width: e.image_width,
+            height: e.image_height,
+            hfov_deg: e.hfov_deg,
+        },
+    )?;
     let config = EpisodeConfig {
         target: args.target.clone(),
         layout,
@@ -346,9 +481,28 @@ fn run(args: RunArgs) -> Result<i32> {
         ..Default::default()
     };
     if !args.quiet {
-        eprintln!("scene    {} ({} triangles)", scene.source.display(), scene.triangle_count());
-        eprintln!("target   {}   start ({:.2}, {:.2}) yaw {:.0}°   shortest path {:.2} m", args.target, start.position.x, start.position.z, start.yaw.to_degrees(), sim.metrics().shortest_path);
-        eprintln!("parser   {}{}", parser.name(), if mllm.is_none() { "  [offline default: GROUND TRUTH from the simulator, not a model]" } else { "" });
+        eprintln!(
+            "scene    {} ({} triangles)",
+            scene.source.display(),
+            scene.triangle_count()
+        );
+        eprintln!(
+            "target   {}   start ({:.2}, {:.2}) yaw {:.0}°   shortest path {:.2} m",
+            args.target,
+            start.position.x,
+            start.position.z,
+            start.yaw.to_degrees(),
+            sim.metrics().shortest_path
+        );
+        eprintln!(
+            "parser   {}{}",
+            parser.name(),
+            if mllm.is_none() {
+                "  [offline default: GROUND TRUTH from the simulator, not a model]"
+            } else {
+                ""
+            }
+        );
         eprintln!("decider  {}", decider.name());
         eprintln!("renderer {}", renderer.adapter_description());
     }
@@ -373,7 +527,16 @@ fn run(args: RunArgs) -> Result<i32> {
             eprintln!("{s}");
         }
     };
-    let result = run_episode(&mut sim, &mut renderer, parser.as_ref(), decider.as_ref(), &config, log.as_mut(), &stop, &mut progress);
+    let result = run_episode(
+        &mut sim,
+        &mut renderer,
+        parser.as_ref(),
+        decider.as_ref(),
+        &config,
+        log.as_mut(),
+        &stop,
+        &mut progress,
+    );
     // the log is closed whatever happened
     let log_summary = match log {
         Some(l) => Some(l.finish()?),
@@ -387,16 +550,33 @@ fn run(args: RunArgs) -> Result<i32> {
         println!("success              {}", m.success);
         println!("spl                  {:.3}", m.spl);
         println!("distance to success  {:.2} m", m.distance_to_success);
-        println!("steps                {} ({} decisions, {} fallbacks, {} collisions)", m.steps, report.decisions, report.fallbacks, m.collisions);
-        println!("path length          {:.2} m (shortest {:.2} m)", m.path_length, m.shortest_path);
-        println!("wall time            {:.2} s ({:.2} s in {} model calls)", report.wall_seconds, report.model_seconds, report.model_calls);
-        println!("backends             parser: {}; decider: {}", report.parser, report.decider);
+        println!(
+            "steps                {} ({} decisions, {} fallbacks, {} collisions)",
+            m.steps, report.decisions, report.fallbacks, m.collisions
+        );
+        println!(
+            "path length          {:.2} m (shortest {:.2} m)",
+            m.path_length, m.shortest_path
+        );
+        println!(
+            "wall time            {:.2} s ({:.2} s in {} model calls)",
+            report.wall_seconds, report.model_seconds, report.model_calls
+        );
+        println!(
+            "backends             parser: {}; decider: {}",
+            report.parser, report.decider
+        );
         if report.interrupted {
             println!("interrupted          yes (Ctrl-C): the figures are for the steps so far");
         }
     }
     if let Some(s) = log_summary {
-        eprintln!("log      {} ({} messages, {} bytes)", s.path.display(), s.total_messages, s.bytes);
+        eprintln!(
+            "log      {} ({} messages, {} bytes)",
+            s.path.display(),
+            s.total_messages,
+            s.bytes
+        );
     }
     Ok(if report.interrupted {
         EXIT_INTERRUPTED

@@ -14,20 +14,27 @@ pub struct CollisionWorld {
 
 impl std::fmt::Debug for CollisionWorld {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("CollisionWorld").field("triangles", &self.mesh.indices().len()).finish()
+        f.debug_struct("CollisionWorld")
+            .field("triangles", &self.mesh.indices().len())
+            .finish()
     }
 }
 
 impl CollisionWorld {
     /// Builds the mesh from every primitive of the scene (degenerate triangles dropped).
     pub fn new(scene: &Scene) -> Self {
-        let mut vertices: Vec<Point3<f32>> = Vec::with_capacity(scene.primitives.iter().map(|p| p.positions.len()).sum());
+        let mut vertices: Vec<Point3<f32>> =
+            Vec::with_capacity(scene.primitives.iter().map(|p| p.positions.len()).sum());
         let mut indices: Vec<[u32; 3]> = Vec::with_capacity(scene.triangle_count());
         for p in &scene.primitives {
             let base = vertices.len() as u32;
             vertices.extend_from_slice(&p.positions);
             for t in p.indices.chunks_exact(3) {
-                let (a, b, c) = (p.positions[t[0] as usize], p.positions[t[1] as usize], p.positions[t[2] as usize]);
+                let (a, b, c) = (
+                    p.positions[t[0] as usize],
+                    p.positions[t[1] as usize],
+                    p.positions[t[2] as usize],
+                );
                 if (b - a).cross(&(c - a)).norm_squared() > 1e-14 {
                     indices.push([base + t[0], base + t[1], base + t[2]]);
                 }
@@ -55,13 +62,17 @@ impl CollisionWorld {
     /// Height of the first surface below `(x, from_y, z)` within `max_drop`.
     pub fn ground_below(&self, x: f32, z: f32, from_y: f32, max_drop: f32) -> Option<f32> {
         let ray = Ray::new(Point3::new(x, from_y, z), -Vector3::y());
-        self.mesh.cast_local_ray(&ray, max_drop, true).map(|toi| from_y - toi)
+        self.mesh
+            .cast_local_ray(&ray, max_drop, true)
+            .map(|toi| from_y - toi)
     }
 
     /// Height of the first surface above `(x, from_y, z)` within `max_rise`.
     pub fn surface_above(&self, x: f32, z: f32, from_y: f32, max_rise: f32) -> Option<f32> {
         let ray = Ray::new(Point3::new(x, from_y, z), Vector3::y());
-        self.mesh.cast_local_ray(&ray, max_rise, true).map(|toi| from_y + toi)
+        self.mesh
+            .cast_local_ray(&ray, max_rise, true)
+            .map(|toi| from_y + toi)
     }
 
     /// Distance along a ray to the first surface (for tests and line-of-sight checks).
@@ -78,7 +89,11 @@ impl CollisionWorld {
         let bottom = e.max_step_height.min(e.height * 0.5);
         let half = ((e.height - bottom) * 0.5).max(0.01);
         let cyl = Cylinder::new(half, e.radius);
-        let pos = Isometry3::from_parts(Translation3::new(foot.x, foot.y + bottom + half, foot.z), Default::default());
-        !parry3d::query::intersection_test(&pos, &cyl, &Isometry3::identity(), &self.mesh).unwrap_or(true)
+        let pos = Isometry3::from_parts(
+            Translation3::new(foot.x, foot.y + bottom + half, foot.z),
+            Default::default(),
+        );
+        !parry3d::query::intersection_test(&pos, &cyl, &Isometry3::identity(), &self.mesh)
+            .unwrap_or(true)
     }
 }

@@ -66,7 +66,11 @@ impl Embodiment {
     /// half its horizontal diagonal and its height; sphere: its radius); the camera height is the
     /// height of `camera_link` above the base link's origin, composed through the fixed joints
     /// between them, plus `base_height` (the base origin's height above the floor, often 0).
-    pub fn from_urdf(path: &Path, camera_link: &str, base_link: Option<&str>) -> Result<Self, EmbodimentError> {
+    pub fn from_urdf(
+        path: &Path,
+        camera_link: &str,
+        base_link: Option<&str>,
+    ) -> Result<Self, EmbodimentError> {
         let urdf_err = |detail: String| EmbodimentError::Urdf {
             path: path.to_path_buf(),
             detail,
@@ -134,7 +138,12 @@ impl Embodiment {
                 .joints
                 .iter()
                 .find(|j| j.child.link == cur)
-                .ok_or_else(|| invalid(format!("the camera link '{camera_link}' is not connected to the base '{}'", base.name)))?;
+                .ok_or_else(|| {
+                    invalid(format!(
+                        "the camera link '{camera_link}' is not connected to the base '{}'",
+                        base.name
+                    ))
+                })?;
             chain.push(j);
             cur = j.parent.link.clone();
             if chain.len() > robot.joints.len() {
@@ -179,7 +188,10 @@ mod tests {
     fn defaults_are_hm3d_objectnav() {
         let e = Embodiment::default();
         assert_eq!((e.radius, e.height, e.camera_height), (0.18, 0.88, 0.88));
-        assert_eq!((e.image_width, e.image_height, e.hfov_deg), (640, 480, 79.0));
+        assert_eq!(
+            (e.image_width, e.image_height, e.hfov_deg),
+            (640, 480, 79.0)
+        );
     }
 
     #[test]
@@ -198,12 +210,20 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("bad.urdf");
         std::fs::write(&p, "<robot name='x'><link name='a'>").unwrap();
-        let err = Embodiment::from_urdf(&p, "camera", None).unwrap_err().to_string();
+        let err = Embodiment::from_urdf(&p, "camera", None)
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("URDF"), "{err}");
         std::fs::write(&p, ROBOT).unwrap();
-        let err = Embodiment::from_urdf(&p, "lidar", None).unwrap_err().to_string();
-        assert!(err.contains("no link named 'lidar'") && err.contains("camera"), "{err}");
-        let missing = Embodiment::from_urdf(&dir.path().join("none.urdf"), "camera", None).unwrap_err();
+        let err = Embodiment::from_urdf(&p, "lidar", None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("no link named 'lidar'") && err.contains("camera"),
+            "{err}"
+        );
+        let missing =
+            Embodiment::from_urdf(&dir.path().join("none.urdf"), "camera", None).unwrap_err();
         assert!(missing.to_string().contains("cannot read URDF"));
     }
 }

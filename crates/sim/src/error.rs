@@ -13,7 +13,9 @@ pub enum SceneError {
     },
     #[error("{path} is not a valid glTF/GLB file: {detail}. Re-export it from your modelling tool or check it with a glTF validator")]
     Format { path: PathBuf, detail: String },
-    #[error("{path} requires the glTF extension {extension}, which panonav does not support{hint}")]
+    #[error(
+        "{path} requires the glTF extension {extension}, which panonav does not support{hint}"
+    )]
     UnsupportedExtension {
         path: PathBuf,
         extension: String,
@@ -34,7 +36,9 @@ pub enum SceneError {
 /// Reading an embodiment (robot description) failed.
 #[derive(Debug, thiserror::Error)]
 pub enum EmbodimentError {
-    #[error("cannot read URDF {path}: {detail}. Check the file is a valid URDF (XML) robot description")]
+    #[error(
+        "cannot read URDF {path}: {detail}. Check the file is a valid URDF (XML) robot description"
+    )]
     Urdf { path: PathBuf, detail: String },
     #[error("URDF {path}: {detail}")]
     Invalid { path: PathBuf, detail: String },
@@ -44,12 +48,7 @@ pub enum EmbodimentError {
 #[derive(Debug, thiserror::Error)]
 pub enum NavError {
     #[error("the start position ({x:.2}, {y:.2}, {z:.2}) is not on a navigable floor cell: it is inside geometry, off the floor, or too close to a wall for an agent of radius {radius:.2} m. Pick another start (see `panonav scene info` for the bounds)")]
-    StartNotNavigable {
-        x: f32,
-        y: f32,
-        z: f32,
-        radius: f32,
-    },
+    StartNotNavigable { x: f32, y: f32, z: f32, radius: f32 },
     #[error("no navigable cell lies within {distance:.2} m of any '{target}' from this start: the target is unreachable")]
     Unreachable { target: String, distance: f32 },
     #[error("no navigable start could be sampled: {0}")]

@@ -3,8 +3,8 @@
 //! real GLB assets (`--furniture DIR`). Seeded: the same seed gives the same house.
 
 use crate::scene::{
-    canonical_category, categories_in_name, load_scene, Aabb, LoadOptions, Material, ObjectInstance, Primitive, Room,
-    Scene, SceneNode,
+    canonical_category, categories_in_name, load_scene, Aabb, LoadOptions, Material,
+    ObjectInstance, Primitive, Room, Scene, SceneNode,
 };
 use crate::SceneError;
 use nalgebra::{Matrix4, Point3, Rotation3, Vector3};
@@ -25,7 +25,11 @@ pub struct HouseSpec {
 
 impl Default for HouseSpec {
     fn default() -> Self {
-        Self { seed: 0, rooms: 4, furniture_dir: None }
+        Self {
+            seed: 0,
+            rooms: 4,
+            furniture_dir: None,
+        }
     }
 }
 
@@ -69,16 +73,32 @@ fn room_furniture(kind: &str) -> &'static [(&'static str, f32, f32, f32)] {
             ("bookshelf", 1.0, 0.35, 1.9),
             ("plant", 0.4, 0.4, 1.0),
         ],
-        _ => &[("table", 1.4, 0.9, 0.75), ("chair", 0.5, 0.5, 0.9), ("chair", 0.5, 0.5, 0.9)],
+        _ => &[
+            ("table", 1.4, 0.9, 0.75),
+            ("chair", 0.5, 0.5, 0.9),
+            ("chair", 0.5, 0.5, 0.9),
+        ],
     }
 }
 
-const ROOM_ORDER: &[&str] = &["living room", "kitchen", "bedroom", "bathroom", "office", "dining room", "bedroom"];
+const ROOM_ORDER: &[&str] = &[
+    "living room",
+    "kitchen",
+    "bedroom",
+    "bathroom",
+    "office",
+    "dining room",
+    "bedroom",
+];
 
 fn srgb(r: u8, g: u8, b: u8) -> [f32; 4] {
     let f = |c: u8| {
         let c = c as f32 / 255.0;
-        if c <= 0.04045 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) }
+        if c <= 0.04045 {
+            c / 12.92
+        } else {
+            ((c + 0.055) / 1.055).powf(2.4)
+        }
     };
     [f(r), f(g), f(b), 1.0]
 }
@@ -94,17 +114,32 @@ impl Builder {
         if let Some(&m) = self.materials.get(name) {
             return m;
         }
-        self.scene.materials.push(Material { name: name.into(), base_color: color, ..Default::default() });
+        self.scene.materials.push(Material {
+            name: name.into(),
+            base_color: color,
+            ..Default::default()
+        });
         let m = self.scene.materials.len() - 1;
         self.materials.insert(name.into(), m);
         m
     }
     fn node(&mut self, name: &str) -> usize {
-        self.scene.nodes.push(SceneNode { name: name.into(), parent: None, world_from_node: Matrix4::identity() });
+        self.scene.nodes.push(SceneNode {
+            name: name.into(),
+            parent: None,
+            world_from_node: Matrix4::identity(),
+        });
         self.scene.nodes.len() - 1
     }
     /// A box given by its min/max corner in a local frame, placed by `m`.
-    fn add_box(&mut self, node: usize, min: [f32; 3], max: [f32; 3], material: usize, m: &Matrix4<f32>) {
+    fn add_box(
+        &mut self,
+        node: usize,
+        min: [f32; 3],
+        max: [f32; 3],
+        material: usize,
+        m: &Matrix4<f32>,
+    ) {
         let faces: [([f32; 3], [usize; 4]); 6] = [
             ([1.0, 0.0, 0.0], [1, 3, 7, 5]),
             ([-1.0, 0.0, 0.0], [0, 4, 6, 2]),
@@ -120,7 +155,11 @@ impl Builder {
                 if i & 4 == 0 { min[2] } else { max[2] },
             )
         };
-        let mut prim = Primitive { material: Some(material), node, ..Default::default() };
+        let mut prim = Primitive {
+            material: Some(material),
+            node,
+            ..Default::default()
+        };
         let nm = m.fixed_view::<3, 3>(0, 0).into_owned();
         for (n, quad) in faces {
             let base = prim.positions.len() as u32;
@@ -129,42 +168,108 @@ impl Builder {
                 prim.positions.push(m.transform_point(&corner(c)));
                 prim.normals.push(wn);
             }
-            prim.indices.extend_from_slice(&[base, base + 1, base + 2, base, base + 2, base + 3]);
+            prim.indices
+                .extend_from_slice(&[base, base + 1, base + 2, base, base + 2, base + 3]);
         }
         self.scene.primitives.push(prim);
     }
     /// An upward-facing floor or downward-facing ceiling quad.
-    fn add_quad(&mut self, node: usize, x0: f32, z0: f32, x1: f32, z1: f32, y: f32, up: bool, material: usize) {
-        let mut prim = Primitive { material: Some(material), node, ..Default::default() };
+    fn add_quad(
+        &mut self,
+        node: usize,
+        x0: f32,
+        z0: f32,
+        x1: f32,
+        z1: f32,
+        y: f32,
+        up: bool,
+        material: usize,
+    ) {
+        let mut prim = Primitive {
+            material: Some(material),
+            node,
+            ..Default::default()
+        };
         let n = if up { Vector3::y() } else { -Vector3::y() };
-        prim.positions = vec![Point3::new(x0, y, z0), Point3::new(x0, y, z1), Point3::new(x1, y, z1), Point3::new(x1, y, z0)];
+        prim.positions = vec![
+            Point3::new(x0, y, z0),
+            Point3::new(x0, y, z1),
+            Point3::new(x1, y, z1),
+            Point3::new(x1, y, z0),
+        ];
         prim.normals = vec![n; 4];
-        prim.indices = if up { vec![0, 1, 2, 0, 2, 3] } else { vec![0, 2, 1, 0, 3, 2] };
+        prim.indices = if up {
+            vec![0, 1, 2, 0, 2, 3]
+        } else {
+            vec![0, 2, 1, 0, 3, 2]
+        };
         self.scene.primitives.push(prim);
     }
 }
 
 /// The procedural mesh of one furniture category, as boxes in a frame where the item stands on
 /// y = 0, centred on x, with its back at z = -d/2 and its front towards +z.
-fn furniture_boxes(cat: &str, w: f32, d: f32, h: f32) -> Vec<([f32; 3], [f32; 3], &'static str, [f32; 4])> {
+fn furniture_boxes(
+    cat: &str,
+    w: f32,
+    d: f32,
+    h: f32,
+) -> Vec<([f32; 3], [f32; 3], &'static str, [f32; 4])> {
     let (hw, hd) = (w / 2.0, d / 2.0);
-    let leg = |x: f32, z: f32, top: f32, c: [f32; 4]| ([x - 0.03, 0.0, z - 0.03], [x + 0.03, top, z + 0.03], "leg", c);
+    let leg = |x: f32, z: f32, top: f32, c: [f32; 4]| {
+        (
+            [x - 0.03, 0.0, z - 0.03],
+            [x + 0.03, top, z + 0.03],
+            "leg",
+            c,
+        )
+    };
     let wood = srgb(130, 90, 55);
     match cat {
         "sofa" => {
             let c = srgb(60, 90, 160);
             vec![
                 ([-hw, 0.0, -hd], [hw, 0.45, hd], "sofa_seat", c),
-                ([-hw, 0.45, -hd], [hw, h, -hd + 0.22], "sofa_back", srgb(50, 75, 140)),
-                ([-hw, 0.45, -hd], [-hw + 0.2, 0.65, hd], "sofa_arm", srgb(50, 75, 140)),
-                ([hw - 0.2, 0.45, -hd], [hw, 0.65, hd], "sofa_arm", srgb(50, 75, 140)),
+                (
+                    [-hw, 0.45, -hd],
+                    [hw, h, -hd + 0.22],
+                    "sofa_back",
+                    srgb(50, 75, 140),
+                ),
+                (
+                    [-hw, 0.45, -hd],
+                    [-hw + 0.2, 0.65, hd],
+                    "sofa_arm",
+                    srgb(50, 75, 140),
+                ),
+                (
+                    [hw - 0.2, 0.45, -hd],
+                    [hw, 0.65, hd],
+                    "sofa_arm",
+                    srgb(50, 75, 140),
+                ),
             ]
         }
         "bed" => vec![
             ([-hw, 0.0, -hd], [hw, 0.35, hd], "bed_frame", wood),
-            ([-hw + 0.02, 0.35, -hd + 0.02], [hw - 0.02, h, hd - 0.02], "bed_mattress", srgb(200, 60, 60)),
-            ([-hw + 0.15, h, -hd + 0.1], [hw - 0.15, h + 0.12, -hd + 0.45], "bed_pillow", srgb(245, 245, 245)),
-            ([-hw, 0.0, -hd], [hw, 1.1, -hd + 0.08], "bed_headboard", wood),
+            (
+                [-hw + 0.02, 0.35, -hd + 0.02],
+                [hw - 0.02, h, hd - 0.02],
+                "bed_mattress",
+                srgb(200, 60, 60),
+            ),
+            (
+                [-hw + 0.15, h, -hd + 0.1],
+                [hw - 0.15, h + 0.12, -hd + 0.45],
+                "bed_pillow",
+                srgb(245, 245, 245),
+            ),
+            (
+                [-hw, 0.0, -hd],
+                [hw, 1.1, -hd + 0.08],
+                "bed_headboard",
+                wood,
+            ),
         ],
         "chair" => {
             let c = srgb(170, 110, 60);
@@ -180,21 +285,50 @@ fn furniture_boxes(cat: &str, w: f32, d: f32, h: f32) -> Vec<([f32; 3], [f32; 3]
         "toilet" => {
             let white = srgb(240, 240, 245);
             vec![
-                ([-0.18, 0.0, -hd + 0.2], [0.18, 0.42, hd], "toilet_bowl", white),
+                (
+                    [-0.18, 0.0, -hd + 0.2],
+                    [0.18, 0.42, hd],
+                    "toilet_bowl",
+                    white,
+                ),
                 ([-hw, 0.0, -hd], [hw, h, -hd + 0.2], "toilet_tank", white),
-                ([-0.2, 0.42, -hd + 0.2], [0.2, 0.45, hd], "toilet_seat", srgb(225, 225, 230)),
+                (
+                    [-0.2, 0.42, -hd + 0.2],
+                    [0.2, 0.45, hd],
+                    "toilet_seat",
+                    srgb(225, 225, 230),
+                ),
             ]
         }
         "tv" => vec![
             ([-hw, 0.0, -hd], [hw, h, hd], "tv_screen", srgb(15, 15, 20)),
-            ([-hw - 0.03, -0.03, -hd - 0.01], [hw + 0.03, h + 0.03, hd - 0.02], "tv_bezel", srgb(40, 40, 45)),
+            (
+                [-hw - 0.03, -0.03, -hd - 0.01],
+                [hw + 0.03, h + 0.03, hd - 0.02],
+                "tv_bezel",
+                srgb(40, 40, 45),
+            ),
         ],
         "plant" => vec![
-            ([-hw * 0.6, 0.0, -hd * 0.6], [hw * 0.6, 0.35, hd * 0.6], "plant_pot", srgb(170, 80, 45)),
-            ([-hw, 0.35, -hd], [hw, h, hd], "plant_leaves", srgb(40, 140, 50)),
+            (
+                [-hw * 0.6, 0.0, -hd * 0.6],
+                [hw * 0.6, 0.35, hd * 0.6],
+                "plant_pot",
+                srgb(170, 80, 45),
+            ),
+            (
+                [-hw, 0.35, -hd],
+                [hw, h, hd],
+                "plant_leaves",
+                srgb(40, 140, 50),
+            ),
         ],
         "table" | "desk" => {
-            let c = if cat == "desk" { srgb(90, 70, 50) } else { wood };
+            let c = if cat == "desk" {
+                srgb(90, 70, 50)
+            } else {
+                wood
+            };
             vec![
                 ([-hw, h - 0.05, -hd], [hw, h, hd], "top", c),
                 leg(-hw + 0.05, -hd + 0.05, h - 0.05, c),
@@ -204,30 +338,100 @@ fn furniture_boxes(cat: &str, w: f32, d: f32, h: f32) -> Vec<([f32; 3], [f32; 3]
             ]
         }
         "refrigerator" => vec![
-            ([-hw, 0.0, -hd], [hw, h, hd], "fridge_body", srgb(225, 228, 232)),
-            ([hw - 0.08, h * 0.45, hd], [hw - 0.04, h * 0.75, hd + 0.04], "fridge_handle", srgb(90, 90, 90)),
+            (
+                [-hw, 0.0, -hd],
+                [hw, h, hd],
+                "fridge_body",
+                srgb(225, 228, 232),
+            ),
+            (
+                [hw - 0.08, h * 0.45, hd],
+                [hw - 0.04, h * 0.75, hd + 0.04],
+                "fridge_handle",
+                srgb(90, 90, 90),
+            ),
         ],
         "counter" => vec![
-            ([-hw, 0.0, -hd], [hw, h - 0.04, hd], "counter_body", srgb(235, 235, 230)),
-            ([-hw, h - 0.04, -hd], [hw, h, hd], "counter_top", srgb(70, 70, 75)),
+            (
+                [-hw, 0.0, -hd],
+                [hw, h - 0.04, hd],
+                "counter_body",
+                srgb(235, 235, 230),
+            ),
+            (
+                [-hw, h - 0.04, -hd],
+                [hw, h, hd],
+                "counter_top",
+                srgb(70, 70, 75),
+            ),
         ],
         "sink" => vec![
-            ([-hw, 0.0, -hd], [hw, h - 0.1, hd], "sink_cabinet", srgb(240, 240, 240)),
-            ([-hw, h - 0.1, -hd], [hw, h, hd], "sink_basin", srgb(200, 215, 225)),
+            (
+                [-hw, 0.0, -hd],
+                [hw, h - 0.1, hd],
+                "sink_cabinet",
+                srgb(240, 240, 240),
+            ),
+            (
+                [-hw, h - 0.1, -hd],
+                [hw, h, hd],
+                "sink_basin",
+                srgb(200, 215, 225),
+            ),
         ],
-        "bathtub" => vec![([-hw, 0.0, -hd], [hw, h, hd], "bathtub_body", srgb(245, 245, 250))],
+        "bathtub" => vec![(
+            [-hw, 0.0, -hd],
+            [hw, h, hd],
+            "bathtub_body",
+            srgb(245, 245, 250),
+        )],
         "wardrobe" => vec![
-            ([-hw, 0.0, -hd], [hw, h, hd], "wardrobe_body", srgb(110, 75, 45)),
-            ([-0.02, 0.2, hd], [0.02, h - 0.1, hd + 0.01], "wardrobe_gap", srgb(40, 30, 20)),
+            (
+                [-hw, 0.0, -hd],
+                [hw, h, hd],
+                "wardrobe_body",
+                srgb(110, 75, 45),
+            ),
+            (
+                [-0.02, 0.2, hd],
+                [0.02, h - 0.1, hd + 0.01],
+                "wardrobe_gap",
+                srgb(40, 30, 20),
+            ),
         ],
         "bookshelf" => vec![
-            ([-hw, 0.0, -hd], [hw, h, hd], "bookshelf_body", srgb(120, 85, 50)),
-            ([-hw + 0.05, 0.3, hd], [hw - 0.05, 0.6, hd + 0.01], "bookshelf_books", srgb(160, 40, 40)),
-            ([-hw + 0.05, 1.0, hd], [hw - 0.05, 1.3, hd + 0.01], "bookshelf_books", srgb(40, 90, 160)),
+            (
+                [-hw, 0.0, -hd],
+                [hw, h, hd],
+                "bookshelf_body",
+                srgb(120, 85, 50),
+            ),
+            (
+                [-hw + 0.05, 0.3, hd],
+                [hw - 0.05, 0.6, hd + 0.01],
+                "bookshelf_books",
+                srgb(160, 40, 40),
+            ),
+            (
+                [-hw + 0.05, 1.0, hd],
+                [hw - 0.05, 1.3, hd + 0.01],
+                "bookshelf_books",
+                srgb(40, 90, 160),
+            ),
         ],
         "nightstand" | "cabinet" => vec![
-            ([-hw, 0.0, -hd], [hw, h, hd], "cabinet_body", srgb(150, 110, 70)),
-            ([-0.1, h * 0.55, hd], [0.1, h * 0.6, hd + 0.02], "cabinet_handle", srgb(60, 60, 60)),
+            (
+                [-hw, 0.0, -hd],
+                [hw, h, hd],
+                "cabinet_body",
+                srgb(150, 110, 70),
+            ),
+            (
+                [-0.1, h * 0.55, hd],
+                [0.1, h * 0.6, hd + 0.02],
+                "cabinet_handle",
+                srgb(60, 60, 60),
+            ),
         ],
         _ => vec![([-hw, 0.0, -hd], [hw, h, hd], "body", srgb(150, 150, 150))],
     }
@@ -236,9 +440,15 @@ fn furniture_boxes(cat: &str, w: f32, d: f32, h: f32) -> Vec<([f32; 3], [f32; 3]
 /// Asset files of a furniture folder by category (first file per category, sorted by name).
 fn asset_catalog(dir: &Path) -> Result<HashMap<String, PathBuf>, SceneError> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(|source| SceneError::Io { path: dir.to_path_buf(), source })?
+        .map_err(|source| SceneError::Io {
+            path: dir.to_path_buf(),
+            source,
+        })?
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x.eq_ignore_ascii_case("glb") || x.eq_ignore_ascii_case("gltf")))
+        .filter(|p| {
+            p.extension()
+                .is_some_and(|x| x.eq_ignore_ascii_case("glb") || x.eq_ignore_ascii_case("gltf"))
+        })
         .collect();
     files.sort();
     let mut out = HashMap::new();
@@ -274,7 +484,10 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
     per_row[rows - 1] = k - cols * (rows - 1);
     let total_w: f32 = cols as f32 * rng.random_range(3.6..4.6);
     let depths: Vec<f32> = (0..rows).map(|_| rng.random_range(3.4..4.6)).collect();
-    let mut b = Builder { scene: Scene::default(), materials: HashMap::new() };
+    let mut b = Builder {
+        scene: Scene::default(),
+        materials: HashMap::new(),
+    };
     let wall_m = b.material("wall", srgb(225, 218, 200));
     let ceiling_m = b.material("ceiling", srgb(245, 245, 245));
     let structure = b.node("structure");
@@ -306,7 +519,7 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
     }
     let total_d = z;
     let mut doors: Vec<(bool, f32, f32)> = Vec::new(); // (wall along x?, position along wall, fixed coord)
-    // walls along x (constant z): the outer ones and those between rows
+                                                       // walls along x (constant z): the outer ones and those between rows
     let mut zs = vec![0.0f32];
     let mut acc = 0.0;
     for d in &depths {
@@ -326,15 +539,24 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
                     let mut x = rng.random_range(lo..hi);
                     // keep away from the row above's internal walls
                     for &ax in &above[1..above.len() - 1] {
-                        if (x - ax).abs() < 0.5 || (x + DOOR_W - ax).abs() < 0.5 || (x < ax && x + DOOR_W > ax) {
-                            x = if ax + 0.5 + DOOR_W <= hi + DOOR_W { ax + 0.5 } else { ax - 0.5 - DOOR_W };
+                        if (x - ax).abs() < 0.5
+                            || (x + DOOR_W - ax).abs() < 0.5
+                            || (x < ax && x + DOOR_W > ax)
+                        {
+                            x = if ax + 0.5 + DOOR_W <= hi + DOOR_W {
+                                ax + 0.5
+                            } else {
+                                ax - 0.5 - DOOR_W
+                            };
                         }
                     }
                     openings.push(x);
                 }
             }
         }
-        add_wall(&mut b, structure, wall_m, true, wz, 0.0, total_w, &openings, &mut doors);
+        add_wall(
+            &mut b, structure, wall_m, true, wz, 0.0, total_w, &openings, &mut doors,
+        );
     }
     // walls along z (constant x): outer left/right and between rooms of a row
     for r in 0..rows {
@@ -347,12 +569,24 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
             } else {
                 vec![]
             };
-            add_wall(&mut b, structure, wall_m, false, wx, z0, z1, &openings, &mut doors);
+            add_wall(
+                &mut b, structure, wall_m, false, wx, z0, z1, &openings, &mut doors,
+            );
         }
         // a shorter last row leaves a gap on the right: close it
         let end = *xs.last().unwrap();
         if end < total_w - 1e-3 {
-            add_wall(&mut b, structure, wall_m, false, end, z0, z1, &[], &mut doors);
+            add_wall(
+                &mut b,
+                structure,
+                wall_m,
+                false,
+                end,
+                z0,
+                z1,
+                &[],
+                &mut doors,
+            );
         }
     }
     // floors and ceilings per room
@@ -379,8 +613,15 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
         let mut taken: Vec<Aabb> = Vec::new();
         // keep door approaches free
         for &(along_x, pos, fixed) in &doors {
-            let (cx, cz) = if along_x { (pos + DOOR_W / 2.0, fixed) } else { (fixed, pos + DOOR_W / 2.0) };
-            taken.push(Aabb::new(Point3::new(cx - 1.0, 0.0, cz - 1.0), Point3::new(cx + 1.0, 2.0, cz + 1.0)));
+            let (cx, cz) = if along_x {
+                (pos + DOOR_W / 2.0, fixed)
+            } else {
+                (fixed, pos + DOOR_W / 2.0)
+            };
+            taken.push(Aabb::new(
+                Point3::new(cx - 1.0, 0.0, cz - 1.0),
+                Point3::new(cx + 1.0, 2.0, cz + 1.0),
+            ));
         }
         let mut tv_wall: Option<(Matrix4<f32>, f32)> = None;
         for &(cat, w, d, h) in room_furniture(kind) {
@@ -392,7 +633,14 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
                 }
                 continue;
             }
-            let Some(m) = place_against_wall(&mut rng, (*x0, *z0, *x1, *z1), w, d, &mut taken, cat == "table") else {
+            let Some(m) = place_against_wall(
+                &mut rng,
+                (*x0, *z0, *x1, *z1),
+                w,
+                d,
+                &mut taken,
+                cat == "table",
+            ) else {
                 continue;
             };
             if cat == "cabinet" && kind == "living room" {
@@ -416,7 +664,11 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
     let mut scene = b.scene;
     scene.primitive_object = vec![0; scene.primitives.len()];
     for item in &placed {
-        let node = scene.nodes.iter().position(|n| n.name == item.name).unwrap();
+        let node = scene
+            .nodes
+            .iter()
+            .position(|n| n.name == item.name)
+            .unwrap();
         let id = scene.objects.len() as u32 + 1;
         let mut bounds = Aabb::empty();
         for (pi, p) in scene.primitives.iter().enumerate() {
@@ -446,17 +698,44 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
 }
 
 #[allow(clippy::too_many_arguments)]
-fn push_item(placed: &mut Vec<Placed>, counts: &mut HashMap<String, usize>, cat: &str, room: &str, m: Matrix4<f32>, w: f32, d: f32, h: f32) {
+fn push_item(
+    placed: &mut Vec<Placed>,
+    counts: &mut HashMap<String, usize>,
+    cat: &str,
+    room: &str,
+    m: Matrix4<f32>,
+    w: f32,
+    d: f32,
+    h: f32,
+) {
     let n = counts.entry(cat.to_string()).or_insert(0);
     let name = format!("{}_{}", cat.replace(' ', "_"), n);
     *n += 1;
-    placed.push(Placed { category: cat.into(), name, room: room.into(), m, w, d, h });
+    placed.push(Placed {
+        category: cat.into(),
+        name,
+        room: room.into(),
+        m,
+        w,
+        d,
+        h,
+    });
 }
 
 /// A wall segment list along x (at z = fixed) or along z (at x = fixed) from `a` to `b`, with
 /// door openings starting at the given positions.
 #[allow(clippy::too_many_arguments)]
-fn add_wall(b: &mut Builder, node: usize, mat: usize, along_x: bool, fixed: f32, a: f32, bnd: f32, openings: &[f32], doors: &mut Vec<(bool, f32, f32)>) {
+fn add_wall(
+    b: &mut Builder,
+    node: usize,
+    mat: usize,
+    along_x: bool,
+    fixed: f32,
+    a: f32,
+    bnd: f32,
+    openings: &[f32],
+    doors: &mut Vec<(bool, f32, f32)>,
+) {
     let mut cuts: Vec<f32> = openings.to_vec();
     cuts.sort_by(|x, y| x.partial_cmp(y).unwrap());
     let mut start = a;
@@ -483,7 +762,14 @@ fn add_wall(b: &mut Builder, node: usize, mat: usize, along_x: bool, fixed: f32,
 
 /// Finds a free spot against one of the room's walls (or in the middle for tables), facing into
 /// the room; returns world_from_item.
-fn place_against_wall(rng: &mut ChaCha8Rng, room: (f32, f32, f32, f32), w: f32, d: f32, taken: &mut Vec<Aabb>, centre: bool) -> Option<Matrix4<f32>> {
+fn place_against_wall(
+    rng: &mut ChaCha8Rng,
+    room: (f32, f32, f32, f32),
+    w: f32,
+    d: f32,
+    taken: &mut Vec<Aabb>,
+    centre: bool,
+) -> Option<Matrix4<f32>> {
     let (x0, z0, x1, z1) = room;
     let m_in = WALL_T / 2.0 + 0.02;
     for _ in 0..60 {
@@ -494,15 +780,48 @@ fn place_against_wall(rng: &mut ChaCha8Rng, room: (f32, f32, f32, f32), w: f32, 
         } else {
             match rng.random_range(0..4) {
                 // back against the wall at z0, facing +z
-                0 => (rng.random_range(x0 + m_in + w / 2.0..(x1 - m_in - w / 2.0).max(x0 + m_in + w / 2.0 + 0.01)), z0 + m_in + d / 2.0, 0.0),
-                1 => (rng.random_range(x0 + m_in + w / 2.0..(x1 - m_in - w / 2.0).max(x0 + m_in + w / 2.0 + 0.01)), z1 - m_in - d / 2.0, std::f32::consts::PI),
-                2 => (x0 + m_in + d / 2.0, rng.random_range(z0 + m_in + w / 2.0..(z1 - m_in - w / 2.0).max(z0 + m_in + w / 2.0 + 0.01)), std::f32::consts::FRAC_PI_2),
-                _ => (x1 - m_in - d / 2.0, rng.random_range(z0 + m_in + w / 2.0..(z1 - m_in - w / 2.0).max(z0 + m_in + w / 2.0 + 0.01)), -std::f32::consts::FRAC_PI_2),
+                0 => (
+                    rng.random_range(
+                        x0 + m_in + w / 2.0..(x1 - m_in - w / 2.0).max(x0 + m_in + w / 2.0 + 0.01),
+                    ),
+                    z0 + m_in + d / 2.0,
+                    0.0,
+                ),
+                1 => (
+                    rng.random_range(
+                        x0 + m_in + w / 2.0..(x1 - m_in - w / 2.0).max(x0 + m_in + w / 2.0 + 0.01),
+                    ),
+                    z1 - m_in - d / 2.0,
+                    std::f32::consts::PI,
+                ),
+                2 => (
+                    x0 + m_in + d / 2.0,
+                    rng.random_range(
+                        z0 + m_in + w / 2.0..(z1 - m_in - w / 2.0).max(z0 + m_in + w / 2.0 + 0.01),
+                    ),
+                    std::f32::consts::FRAC_PI_2,
+                ),
+                _ => (
+                    x1 - m_in - d / 2.0,
+                    rng.random_range(
+                        z0 + m_in + w / 2.0..(z1 - m_in - w / 2.0).max(z0 + m_in + w / 2.0 + 0.01),
+                    ),
+                    -std::f32::consts::FRAC_PI_2,
+                ),
             }
         };
-        let m = Matrix4::new_translation(&Vector3::new(cx, 0.0, cz)) * Rotation3::from_axis_angle(&Vector3::y_axis(), yaw).to_homogeneous();
-        let fp = Aabb::new(Point3::new(-w / 2.0, 0.0, -d / 2.0), Point3::new(w / 2.0, 1.0, d / 2.0)).transformed(&m);
-        if fp.min.x < x0 + m_in - 1e-3 || fp.max.x > x1 - m_in + 1e-3 || fp.min.z < z0 + m_in - 1e-3 || fp.max.z > z1 - m_in + 1e-3 {
+        let m = Matrix4::new_translation(&Vector3::new(cx, 0.0, cz))
+            * Rotation3::from_axis_angle(&Vector3::y_axis(), yaw).to_homogeneous();
+        let fp = Aabb::new(
+            Point3::new(-w / 2.0, 0.0, -d / 2.0),
+            Point3::new(w / 2.0, 1.0, d / 2.0),
+        )
+        .transformed(&m);
+        if fp.min.x < x0 + m_in - 1e-3
+            || fp.max.x > x1 - m_in + 1e-3
+            || fp.min.z < z0 + m_in - 1e-3
+            || fp.max.z > z1 - m_in + 1e-3
+        {
             continue;
         }
         // no gap to a wall that the agent (0.36 m wide) could not pass but could get lost in
@@ -511,7 +830,10 @@ fn place_against_wall(rng: &mut ChaCha8Rng, room: (f32, f32, f32, f32), w: f32, 
             continue;
         }
         // keep 0.5 m between items so the agent can pass
-        let grown = Aabb::new(fp.min - Vector3::new(0.5, 0.0, 0.5), fp.max + Vector3::new(0.5, 0.0, 0.5));
+        let grown = Aabb::new(
+            fp.min - Vector3::new(0.5, 0.0, 0.5),
+            fp.max + Vector3::new(0.5, 0.0, 0.5),
+        );
         if taken.iter().any(|t| overlaps(t, &grown)) {
             continue;
         }
@@ -529,13 +851,25 @@ fn overlaps(a: &Aabb, b: &Aabb) -> bool {
 /// proportions; assets that are not real-size are scaled to the slot height), standing on the
 /// floor, its +Z front facing into the room.
 fn add_asset(b: &mut Builder, node: usize, path: &Path, item: &Placed) -> Result<(), SceneError> {
-    let asset = load_scene(path, &LoadOptions { ignore_sidecar: true, ..Default::default() })?;
+    let asset = load_scene(
+        path,
+        &LoadOptions {
+            ignore_sidecar: true,
+            ..Default::default()
+        },
+    )?;
     let bb = asset.bounds();
     let ext = bb.extents();
     let real_size = ext.y > 0.2 && ext.y < 3.0;
-    let mut s = if real_size { 1.0 } else { item.h / ext.y.max(1e-3) };
+    let mut s = if real_size {
+        1.0
+    } else {
+        item.h / ext.y.max(1e-3)
+    };
     // never wider or deeper than the slot (avoids blocking doors and neighbours)
-    let fit = (item.w / (ext.x * s).max(1e-3)).min(item.d.max(0.3) / (ext.z * s).max(1e-3)).min(1.0);
+    let fit = (item.w / (ext.x * s).max(1e-3))
+        .min(item.d.max(0.3) / (ext.z * s).max(1e-3))
+        .min(1.0);
     if fit < 1.0 && ext.x * s > item.w * 1.3 {
         s *= fit.max(0.5);
     }
@@ -574,11 +908,29 @@ pub fn write_house(scene: &Scene, path: &Path) -> Result<(), SceneError> {
         objects: scene
             .objects
             .iter()
-            .map(|o| crate::scene::SidecarObject { category: o.category.clone(), node: Some(o.name.clone()), bounds: None, room: o.room.clone() })
+            .map(|o| crate::scene::SidecarObject {
+                category: o.category.clone(),
+                node: Some(o.name.clone()),
+                bounds: None,
+                room: o.room.clone(),
+            })
             .collect(),
-        rooms: scene.rooms.iter().map(|r| crate::scene::SidecarRoom { name: r.name.clone(), bounds: r.bounds }).collect(),
+        rooms: scene
+            .rooms
+            .iter()
+            .map(|r| crate::scene::SidecarRoom {
+                name: r.name.clone(),
+                bounds: r.bounds,
+            })
+            .collect(),
     };
     let sp = crate::scene::sidecar_path(path);
-    let text = serde_json::to_string_pretty(&sidecar).map_err(|e| SceneError::Write { path: sp.clone(), detail: e.to_string() })?;
-    std::fs::write(&sp, text).map_err(|e| SceneError::Write { path: sp, detail: e.to_string() })
+    let text = serde_json::to_string_pretty(&sidecar).map_err(|e| SceneError::Write {
+        path: sp.clone(),
+        detail: e.to_string(),
+    })?;
+    std::fs::write(&sp, text).map_err(|e| SceneError::Write {
+        path: sp,
+        detail: e.to_string(),
+    })
 }

@@ -20,7 +20,7 @@ pub use embodiment::Embodiment;
 pub use error::{EmbodimentError, NavError, SceneError};
 pub use metrics::{EpisodeMetrics, SuccessCriterion};
 pub use motion::{parse_actions, Action, AgentState, StepOutcome};
-pub use render::{CameraIntrinsics, RenderError, Renderer};
 pub use navgrid::{DistanceField, NavGrid, NavGridOptions};
+pub use render::{CameraIntrinsics, RenderError, Renderer};
 pub use scene::{load_scene, Aabb, LoadOptions, ObjectInstance, Scene};
 pub use simulator::{Goal, Simulator};

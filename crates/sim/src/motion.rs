@@ -94,7 +94,11 @@ pub struct AgentState {
 
 impl AgentState {
     pub fn new(position: Point3<f32>, yaw: f32) -> Self {
-        Self { position, yaw, pitch: 0.0 }
+        Self {
+            position,
+            yaw,
+            pitch: 0.0,
+        }
     }
     /// Unit vector the agent faces, in the horizontal plane.
     pub fn forward(&self) -> Vector3<f32> {
@@ -112,7 +116,11 @@ impl AgentState {
         let rot = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), self.yaw + yaw_offset)
             * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), self.pitch);
         Isometry3::from_parts(
-            Translation3::new(self.position.x, self.position.y + camera_height, self.position.z),
+            Translation3::new(
+                self.position.x,
+                self.position.y + camera_height,
+                self.position.z,
+            ),
             rot,
         )
     }
@@ -135,7 +143,12 @@ pub struct StepOutcome {
 }
 
 /// Applies an action to a state against the collision world.
-pub fn apply_action(world: &CollisionWorld, e: &Embodiment, state: &AgentState, action: Action) -> StepOutcome {
+pub fn apply_action(
+    world: &CollisionWorld,
+    e: &Embodiment,
+    state: &AgentState,
+    action: Action,
+) -> StepOutcome {
     let mut s = *state;
     let mut collided = false;
     let mut moved = 0.0;
@@ -166,7 +179,8 @@ pub fn apply_action(world: &CollisionWorld, e: &Embodiment, state: &AgentState, 
                             let mut best = None;
                             for sign in [1.0f32, -1.0] {
                                 let a = s.yaw + sign * deg.to_radians();
-                                let d = forward_from_yaw(a) * (e.forward_step * deg.to_radians().cos());
+                                let d =
+                                    forward_from_yaw(a) * (e.forward_step * deg.to_radians().cos());
                                 if let Some(p) = try_move(world, e, &s.position, &d) {
                                     best = Some(p);
                                     break;
@@ -183,12 +197,22 @@ pub fn apply_action(world: &CollisionWorld, e: &Embodiment, state: &AgentState, 
             }
         }
     }
-    StepOutcome { action, state: s, collided, moved }
+    StepOutcome {
+        action,
+        state: s,
+        collided,
+        moved,
+    }
 }
 
 /// Moves the foot by `delta` (horizontal) if the body stays clear and the floor is within a step
 /// up or down; returns the new foot position on the floor.
-pub fn try_move(world: &CollisionWorld, e: &Embodiment, foot: &Point3<f32>, delta: &Vector3<f32>) -> Option<Point3<f32>> {
+pub fn try_move(
+    world: &CollisionWorld,
+    e: &Embodiment,
+    foot: &Point3<f32>,
+    delta: &Vector3<f32>,
+) -> Option<Point3<f32>> {
     let x = foot.x + delta.x;
     let z = foot.z + delta.z;
     let from = foot.y + e.max_step_height + 0.01;
@@ -198,7 +222,11 @@ pub fn try_move(world: &CollisionWorld, e: &Embodiment, foot: &Point3<f32>, delt
     }
     let p = Point3::new(x, ground, z);
     // the half-way point too, so that a thin obstacle cannot be stepped over
-    let mid = Point3::new(foot.x + delta.x * 0.5, (foot.y + ground) * 0.5, foot.z + delta.z * 0.5);
+    let mid = Point3::new(
+        foot.x + delta.x * 0.5,
+        (foot.y + ground) * 0.5,
+        foot.z + delta.z * 0.5,
+    );
     (world.body_is_clear(&p, e) && world.body_is_clear(&mid, e)).then_some(p)
 }
 

@@ -24,7 +24,10 @@ pub struct NavGridOptions {
 
 impl Default for NavGridOptions {
     fn default() -> Self {
-        Self { cell_size: 0.05, floor_y: 0.0 }
+        Self {
+            cell_size: 0.05,
+            floor_y: 0.0,
+        }
     }
 }
 
@@ -46,15 +49,32 @@ pub struct NavGrid {
 }
 
 const NEIGHBOURS: [(i32, i32); 16] = [
-    (1, 0), (-1, 0), (0, 1), (0, -1),
-    (1, 1), (1, -1), (-1, 1), (-1, -1),
-    (2, 1), (2, -1), (-2, 1), (-2, -1),
-    (1, 2), (1, -2), (-1, 2), (-1, -2),
+    (1, 0),
+    (-1, 0),
+    (0, 1),
+    (0, -1),
+    (1, 1),
+    (1, -1),
+    (-1, 1),
+    (-1, -1),
+    (2, 1),
+    (2, -1),
+    (-2, 1),
+    (-2, -1),
+    (1, 2),
+    (1, -2),
+    (-1, 2),
+    (-1, -2),
 ];
 
 impl NavGrid {
     /// Builds the grid over the horizontal extent of `bounds`, using both cores.
-    pub fn build(world: &CollisionWorld, bounds: &Aabb, e: &Embodiment, options: &NavGridOptions) -> NavGrid {
+    pub fn build(
+        world: &CollisionWorld,
+        bounds: &Aabb,
+        e: &Embodiment,
+        options: &NavGridOptions,
+    ) -> NavGrid {
         let cs = options.cell_size.max(0.01);
         let origin_x = bounds.min.x;
         let origin_z = bounds.min.z;
@@ -62,10 +82,17 @@ impl NavGrid {
         let nz = (((bounds.max.z - bounds.min.z) / cs).ceil() as usize).max(1);
         let mut ground = vec![f32::NAN; nx * nz];
         let mut free = vec![false; nx * nz];
-        let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1).min(8);
+        let threads = std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+            .min(8);
         let rows_per = nz.div_ceil(threads);
         std::thread::scope(|s| {
-            for (chunk, (g, f)) in ground.chunks_mut(rows_per * nx).zip(free.chunks_mut(rows_per * nx)).enumerate() {
+            for (chunk, (g, f)) in ground
+                .chunks_mut(rows_per * nx)
+                .zip(free.chunks_mut(rows_per * nx))
+                .enumerate()
+            {
                 s.spawn(move || {
                     for (k, (gc, fc)) in g.iter_mut().zip(f.iter_mut()).enumerate() {
                         let idx = chunk * rows_per * nx + k;
@@ -75,7 +102,8 @@ impl NavGrid {
                         let from = options.floor_y + e.height;
                         if let Some(y) = world.ground_below(x, z, from, e.height + 1.0) {
                             *gc = y;
-                            *fc = (y - options.floor_y).abs() <= e.height && world.body_is_clear(&Point3::new(x, y, z), e);
+                            *fc = (y - options.floor_y).abs() <= e.height
+                                && world.body_is_clear(&Point3::new(x, y, z), e);
                         }
                     }
                 });
@@ -207,12 +235,17 @@ impl NavGrid {
 
     /// Navigable area (m²) of the largest component.
     pub fn largest_area(&self) -> f32 {
-        self.components_by_size().first().map(|&(_, n)| n as f32 * self.cell_size * self.cell_size).unwrap_or(0.0)
+        self.components_by_size()
+            .first()
+            .map(|&(_, n)| n as f32 * self.cell_size * self.cell_size)
+            .unwrap_or(0.0)
     }
 
     /// Cells of one component.
     pub fn cells_of_component(&self, comp: u32) -> Vec<usize> {
-        (0..self.free.len()).filter(|&c| self.component[c] == comp).collect()
+        (0..self.free.len())
+            .filter(|&c| self.component[c] == comp)
+            .collect()
     }
 
     /// Whether the straight segment between two cell centres stays on free cells whose floor
@@ -227,7 +260,12 @@ impl NavGrid {
             let t = i as f32 / n as f32;
             let (x, z) = (ax + (bx - ax) * t, az + (bz - az) * t);
             // the four cells around the sample point must be free (the body sweeps them)
-            for (ox, oz) in [(-0.25f32, -0.25f32), (0.25, -0.25), (-0.25, 0.25), (0.25, 0.25)] {
+            for (ox, oz) in [
+                (-0.25f32, -0.25f32),
+                (0.25, -0.25),
+                (-0.25, 0.25),
+                (0.25, 0.25),
+            ] {
                 let (cx, cz) = ((x + ox).floor(), (z + oz).floor());
                 if cx < 0.0 || cz < 0.0 || cx as usize >= self.nx || cz as usize >= self.nz {
                     return false;
@@ -253,7 +291,9 @@ impl PartialOrd for Entry {
 }
 impl Ord for Entry {
     fn cmp(&self, o: &Self) -> Ordering {
-        o.0.partial_cmp(&self.0).unwrap_or(Ordering::Equal).then(o.1.cmp(&self.1))
+        o.0.partial_cmp(&self.0)
+            .unwrap_or(Ordering::Equal)
+            .then(o.1.cmp(&self.1))
     }
 }
 
@@ -329,7 +369,11 @@ impl DistanceField {
                 }
             }
         }
-        DistanceField { distance: g, parent, goals }
+        DistanceField {
+            distance: g,
+            parent,
+            goals,
+        }
     }
 
     /// Distance (m) from a cell's centre to the goal set.

@@ -39,7 +39,10 @@ pub struct Simulator {
 
 impl std::fmt::Debug for Simulator {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Simulator").field("state", &self.state).field("steps", &self.steps).finish()
+        f.debug_struct("Simulator")
+            .field("state", &self.state)
+            .field("steps", &self.steps)
+            .finish()
     }
 }
 
@@ -66,14 +69,22 @@ pub fn estimate_floor_y(world: &CollisionWorld, scene: &Scene) -> f32 {
 
 impl Simulator {
     /// Builds the collision world and the navigable grid. `floor_y` None estimates it.
-    pub fn new(scene: Arc<Scene>, embodiment: Embodiment, cell_size: f32, floor_y: Option<f32>) -> Self {
+    pub fn new(
+        scene: Arc<Scene>,
+        embodiment: Embodiment,
+        cell_size: f32,
+        floor_y: Option<f32>,
+    ) -> Self {
         let world = Arc::new(CollisionWorld::new(&scene));
         let floor = floor_y.unwrap_or_else(|| estimate_floor_y(&world, &scene));
         let grid = Arc::new(NavGrid::build(
             &world,
             &scene.bounds(),
             &embodiment,
-            &NavGridOptions { cell_size, floor_y: floor },
+            &NavGridOptions {
+                cell_size,
+                floor_y: floor,
+            },
         ));
         let start = AgentState::new(Point3::new(0.0, floor, 0.0), 0.0);
         Self {
@@ -115,12 +126,18 @@ impl Simulator {
                 continue;
             }
             let p = self.grid.cell_center(c);
-            if objects.iter().any(|o| o.bounds.horizontal_distance(&p) <= r) {
+            if objects
+                .iter()
+                .any(|o| o.bounds.horizontal_distance(&p) <= r)
+            {
                 cells.push(c);
             }
         }
         Ok(Goal {
-            category: objects.first().map(|o| o.category.clone()).unwrap_or_else(|| canonical_category(target)),
+            category: objects
+                .first()
+                .map(|o| o.category.clone())
+                .unwrap_or_else(|| canonical_category(target)),
             instance_ids: objects.iter().map(|o| o.id).collect(),
             criterion,
             field: Arc::new(DistanceField::new(&self.grid, &cells)),
@@ -130,9 +147,12 @@ impl Simulator {
     /// Starts an episode at `start` (snapped to the floor under it) with an optional goal.
     pub fn reset(&mut self, start: AgentState, goal: Option<Goal>) -> Result<(), NavError> {
         let e = &self.embodiment;
-        let y = self
-            .world
-            .ground_below(start.position.x, start.position.z, start.position.y + e.height, e.height + 1.0);
+        let y = self.world.ground_below(
+            start.position.x,
+            start.position.z,
+            start.position.y + e.height,
+            e.height + 1.0,
+        );
         let not_nav = || NavError::StartNotNavigable {
             x: start.position.x,
             y: start.position.y,
@@ -144,7 +164,10 @@ impl Simulator {
         if !self.world.body_is_clear(&p, e) {
             return Err(not_nav());
         }
-        self.state = AgentState { position: p, ..start };
+        self.state = AgentState {
+            position: p,
+            ..start
+        };
         self.start = self.state;
         self.path_length = 0.0;
         self.steps = 0;
@@ -192,14 +215,19 @@ impl Simulator {
     }
 
     fn geodesic_with(&self, g: &Goal, p: &Point3<f32>) -> f32 {
-        let Some(c) = self.grid.nearest_free(p, self.embodiment.radius + 2.0 * self.grid.cell_size) else {
+        let Some(c) = self
+            .grid
+            .nearest_free(p, self.embodiment.radius + 2.0 * self.grid.cell_size)
+        else {
             return f32::INFINITY;
         };
         if g.field.is_goal(c) {
             return 0.0;
         }
         // from the point itself to the first corner of the cell's path (no snapping error)
-        let Some(path) = g.field.path(&self.grid, c) else { return f32::INFINITY };
+        let Some(path) = g.field.path(&self.grid, c) else {
+            return f32::INFINITY;
+        };
         let corner = path.get(1).copied().unwrap_or(c);
         let q = self.grid.cell_center(corner);
         g.field.at(corner) + ((q.x - p.x).powi(2) + (q.z - p.z).powi(2)).sqrt()
@@ -207,10 +235,16 @@ impl Simulator {
 
     /// Horizontal distance from `p` to the nearest target box.
     pub fn distance_to_target(&self, p: &Point3<f32>) -> f32 {
-        let Some(g) = &self.goal else { return f32::INFINITY };
+        let Some(g) = &self.goal else {
+            return f32::INFINITY;
+        };
         g.instance_ids
             .iter()
-            .map(|&id| self.scene.objects[id as usize - 1].bounds.horizontal_distance(p))
+            .map(|&id| {
+                self.scene.objects[id as usize - 1]
+                    .bounds
+                    .horizontal_distance(p)
+            })
             .fold(f32::INFINITY, f32::min)
     }
 
@@ -218,7 +252,9 @@ impl Simulator {
     pub fn is_success_position(&self, p: &Point3<f32>) -> bool {
         match self.goal.as_ref().map(|g| g.criterion) {
             Some(SuccessCriterion::Distance { distance }) => self.distance_to_target(p) <= distance,
-            Some(SuccessCriterion::ViewPoints { tolerance, .. }) => self.geodesic_to_goal(p) <= tolerance,
+            Some(SuccessCriterion::ViewPoints { tolerance, .. }) => {
+                self.geodesic_to_goal(p) <= tolerance
+            }
             None => false,
         }
     }
@@ -226,7 +262,11 @@ impl Simulator {
     /// Metrics of the episode so far (success needs a Stop at a success position).
     pub fn metrics(&self) -> EpisodeMetrics {
         let success = self.called_stop && self.is_success_position(&self.state.position);
-        let dts = if success { 0.0 } else { self.geodesic_to_goal(&self.state.position) };
+        let dts = if success {
+            0.0
+        } else {
+            self.geodesic_to_goal(&self.state.position)
+        };
         EpisodeMetrics {
             success,
             spl: spl(success, self.shortest, self.path_length),
@@ -241,14 +281,22 @@ impl Simulator {
 
     /// A random navigable start in the largest component (or the one that reaches the goal),
     /// at least `min_geodesic` from the goal when one is given; seeded and reproducible.
-    pub fn sample_start(&self, seed: u64, goal: Option<&Goal>, min_geodesic: f32) -> Result<AgentState, NavError> {
+    pub fn sample_start(
+        &self,
+        seed: u64,
+        goal: Option<&Goal>,
+        min_geodesic: f32,
+    ) -> Result<AgentState, NavError> {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let comps = self.grid.components_by_size();
         let candidates: Vec<usize> = match goal {
             Some(g) => (0..self.grid.free.len())
                 .filter(|&c| g.field.at(c).is_finite() && g.field.at(c) >= min_geodesic)
                 .collect(),
-            None => comps.first().map(|&(c, _)| self.grid.cells_of_component(c)).unwrap_or_default(),
+            None => comps
+                .first()
+                .map(|&(c, _)| self.grid.cells_of_component(c))
+                .unwrap_or_default(),
         };
         // keep cells with some clearance margin (not the outermost ring), when there are any
         let inner: Vec<usize> = candidates
@@ -256,11 +304,13 @@ impl Simulator {
             .copied()
             .filter(|&c| {
                 let p = self.grid.cell_center(c);
-                [(0.1f32, 0.0f32), (-0.1, 0.0), (0.0, 0.1), (0.0, -0.1)].iter().all(|(dx, dz)| {
-                    self.grid
-                        .cell_of(&Point3::new(p.x + dx, p.y, p.z + dz))
-                        .is_some_and(|n| self.grid.free[n])
-                })
+                [(0.1f32, 0.0f32), (-0.1, 0.0), (0.0, 0.1), (0.0, -0.1)]
+                    .iter()
+                    .all(|(dx, dz)| {
+                        self.grid
+                            .cell_of(&Point3::new(p.x + dx, p.y, p.z + dz))
+                            .is_some_and(|n| self.grid.free[n])
+                    })
             })
             .collect();
         let pool = if inner.is_empty() { candidates } else { inner };

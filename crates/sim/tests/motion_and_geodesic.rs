@@ -8,7 +8,12 @@ use rand::{Rng, SeedableRng};
 use std::sync::Arc;
 
 fn house_sim(seed: u64, rooms: usize) -> Simulator {
-    let scene = generate_house(&HouseSpec { seed, rooms, furniture_dir: None }).unwrap();
+    let scene = generate_house(&HouseSpec {
+        seed,
+        rooms,
+        furniture_dir: None,
+    })
+    .unwrap();
     Simulator::new(Arc::new(scene), Embodiment::default(), 0.05, Some(0.0))
 }
 
@@ -28,7 +33,11 @@ fn no_pose_is_ever_inside_geometry_over_10000_random_actions() {
             _ => Action::TurnRight,
         };
         let out = sim.step(a);
-        assert!(sim.world.body_is_clear(&out.state.position, &e), "inside geometry at {:?}", out.state.position);
+        assert!(
+            sim.world.body_is_clear(&out.state.position, &e),
+            "inside geometry at {:?}",
+            out.state.position
+        );
         if a == Action::MoveAhead {
             if out.collided {
                 blocked += 1;
@@ -37,7 +46,10 @@ fn no_pose_is_ever_inside_geometry_over_10000_random_actions() {
             }
         }
     }
-    assert!(blocked > 100, "a random walk in a house must hit walls ({blocked})");
+    assert!(
+        blocked > 100,
+        "a random walk in a house must hit walls ({blocked})"
+    );
     assert!(moved > 1000, "and must also move ({moved})");
 }
 
@@ -62,7 +74,10 @@ fn a_wall_blocks_move_ahead() {
     }
     let before = *sim.state();
     let out = sim.step(Action::MoveAhead);
-    assert!(out.collided, "moving 0.25 m into a wall 0.2 m away must be blocked");
+    assert!(
+        out.collided,
+        "moving 0.25 m into a wall 0.2 m away must be blocked"
+    );
     assert_eq!(out.state.position, before.position);
     // turning around, the same move goes through
     sim.step(Action::TurnLeft);
@@ -95,19 +110,45 @@ fn turning_twelve_times_returns_to_the_start_heading() {
 fn l_corridor() -> Scene {
     let mut scene = Scene::default();
     scene.materials.push(Material::default());
-    scene.nodes.push(SceneNode { name: "corridor".into(), parent: None, world_from_node: nalgebra::Matrix4::identity() });
-    scene.nodes.push(SceneNode { name: "sofa".into(), parent: None, world_from_node: nalgebra::Matrix4::identity() });
+    scene.nodes.push(SceneNode {
+        name: "corridor".into(),
+        parent: None,
+        world_from_node: nalgebra::Matrix4::identity(),
+    });
+    scene.nodes.push(SceneNode {
+        name: "sofa".into(),
+        parent: None,
+        world_from_node: nalgebra::Matrix4::identity(),
+    });
     let add_box = |scene: &mut Scene, node: usize, min: [f32; 3], max: [f32; 3]| {
-        let c = |i: usize| Point3::new(if i & 1 == 0 { min[0] } else { max[0] }, if i & 2 == 0 { min[1] } else { max[1] }, if i & 4 == 0 { min[2] } else { max[2] });
-        let quads = [[1, 3, 7, 5], [0, 4, 6, 2], [2, 6, 7, 3], [0, 1, 5, 4], [4, 5, 7, 6], [0, 2, 3, 1]];
-        let mut p = Primitive { material: Some(0), node, ..Default::default() };
+        let c = |i: usize| {
+            Point3::new(
+                if i & 1 == 0 { min[0] } else { max[0] },
+                if i & 2 == 0 { min[1] } else { max[1] },
+                if i & 4 == 0 { min[2] } else { max[2] },
+            )
+        };
+        let quads = [
+            [1, 3, 7, 5],
+            [0, 4, 6, 2],
+            [2, 6, 7, 3],
+            [0, 1, 5, 4],
+            [4, 5, 7, 6],
+            [0, 2, 3, 1],
+        ];
+        let mut p = Primitive {
+            material: Some(0),
+            node,
+            ..Default::default()
+        };
         for q in quads {
             let b = p.positions.len() as u32;
             for i in q {
                 p.positions.push(c(i));
                 p.normals.push(nalgebra::Vector3::y());
             }
-            p.indices.extend_from_slice(&[b, b + 1, b + 2, b, b + 2, b + 3]);
+            p.indices
+                .extend_from_slice(&[b, b + 1, b + 2, b, b + 2, b + 3]);
         }
         scene.primitives.push(p);
     };
@@ -120,7 +161,7 @@ fn l_corridor() -> Scene {
     add_box(&mut scene, 0, [-0.5, 0.0, -0.5], [0.0, 2.0, 6.5]); // wall x<0
     add_box(&mut scene, 0, [5.0, 0.0, -0.5], [6.5, 2.0, 6.5]); // wall x>5
     add_box(&mut scene, 0, [3.9, 0.0, 6.0], [6.5, 2.0, 6.5]); // wall z>6
-    // the target: a small box at the end of leg B
+                                                              // the target: a small box at the end of leg B
     add_box(&mut scene, 1, [4.3, 0.0, 5.6], [4.7, 0.5, 5.95]);
     scene.primitive_object = vec![0, 0, 0, 0, 0, 0, 1];
     scene.objects.push(panonav_sim::ObjectInstance {
@@ -139,7 +180,9 @@ fn geodesic_distance_matches_the_hand_computed_value_in_a_bent_corridor() {
     let e = Embodiment::default();
     let sim_scene = Arc::new(l_corridor());
     let mut sim = Simulator::new(sim_scene, e.clone(), 0.05, Some(0.0));
-    let goal = sim.make_goal("sofa", SuccessCriterion::Distance { distance: 0.3 }).unwrap();
+    let goal = sim
+        .make_goal("sofa", SuccessCriterion::Distance { distance: 0.3 })
+        .unwrap();
     let start = AgentState::new(Point3::new(0.5, 0.0, 0.5), 0.0);
     sim.reset(start, Some(goal)).unwrap();
     // Hand computation. The agent centre keeps r = 0.18 m from walls, so the free space of leg A
@@ -166,7 +209,9 @@ fn spl_is_one_for_the_shortest_path_and_lower_for_a_detour() {
     let e = Embodiment::default();
     let scene = Arc::new(l_corridor());
     let mut sim = Simulator::new(scene, e, 0.05, Some(0.0));
-    let goal = sim.make_goal("sofa", SuccessCriterion::Distance { distance: 1.0 }).unwrap();
+    let goal = sim
+        .make_goal("sofa", SuccessCriterion::Distance { distance: 1.0 })
+        .unwrap();
     // start in leg B facing the goal (+Z is yaw 180°), 2.5 m before the goal region
     let start = AgentState::new(Point3::new(4.5, 0.0, 2.1), std::f32::consts::PI);
     sim.reset(start, Some(goal.clone())).unwrap();
@@ -177,7 +222,12 @@ fn spl_is_one_for_the_shortest_path_and_lower_for_a_detour() {
     sim.step(Action::Stop);
     let m = sim.metrics();
     assert!(m.success);
-    assert!(m.spl > 0.9, "straight run: SPL {} (shortest {shortest}, walked {})", m.spl, m.path_length);
+    assert!(
+        m.spl > 0.9,
+        "straight run: SPL {} (shortest {shortest}, walked {})",
+        m.spl,
+        m.path_length
+    );
     // a detour: back and forth before going
     sim.reset(start, Some(goal)).unwrap();
     for _ in 0..6 {
@@ -195,7 +245,12 @@ fn spl_is_one_for_the_shortest_path_and_lower_for_a_detour() {
     sim.step(Action::Stop);
     let d = sim.metrics();
     assert!(d.success);
-    assert!(d.spl < m.spl - 0.2, "detour SPL {} vs straight {}", d.spl, m.spl);
+    assert!(
+        d.spl < m.spl - 0.2,
+        "detour SPL {} vs straight {}",
+        d.spl,
+        m.spl
+    );
     // not stopping is not a success
     sim.reset(start, Some(sim.goal().unwrap().clone())).unwrap();
     for _ in 0..20 {
@@ -212,22 +267,51 @@ fn generated_houses_hold_the_six_objectnav_categories_and_are_connected() {
         assert!(cats.contains(&c.to_string()), "house lacks {c}: {cats:?}");
     }
     // every floor-level cell (not furniture tops) is in one component: doors connect the rooms
-    let floor: Vec<usize> = (0..sim.grid.free.len()).filter(|&c| sim.grid.free[c] && sim.grid.ground[c].abs() < 0.05).collect();
+    let floor: Vec<usize> = (0..sim.grid.free.len())
+        .filter(|&c| sim.grid.free[c] && sim.grid.ground[c].abs() < 0.05)
+        .collect();
     let main = sim.grid.components_by_size()[0].0;
-    let in_main = floor.iter().filter(|&&c| sim.grid.component[c] == main).count();
-    assert!(in_main as f32 > 0.97 * floor.len() as f32, "rooms must be connected by doors: {in_main} of {}", floor.len());
+    let in_main = floor
+        .iter()
+        .filter(|&&c| sim.grid.component[c] == main)
+        .count();
+    assert!(
+        in_main as f32 > 0.97 * floor.len() as f32,
+        "rooms must be connected by doors: {in_main} of {}",
+        floor.len()
+    );
     for c in ["sofa", "bed", "toilet", "tv", "plant", "chair"] {
         let g = sim.make_goal(c, SuccessCriterion::default()).unwrap();
         let s = sim.sample_start(3, Some(&g), 1.0).unwrap();
-        assert!(g.field.at(sim.grid.cell_of(&s.position).unwrap()).is_finite(), "{c} unreachable");
+        assert!(
+            g.field
+                .at(sim.grid.cell_of(&s.position).unwrap())
+                .is_finite(),
+            "{c} unreachable"
+        );
     }
 }
 
 #[test]
 fn the_same_seed_gives_the_same_house() {
-    let a = generate_house(&HouseSpec { seed: 9, rooms: 4, furniture_dir: None }).unwrap();
-    let b = generate_house(&HouseSpec { seed: 9, rooms: 4, furniture_dir: None }).unwrap();
-    let c = generate_house(&HouseSpec { seed: 10, rooms: 4, furniture_dir: None }).unwrap();
+    let a = generate_house(&HouseSpec {
+        seed: 9,
+        rooms: 4,
+        furniture_dir: None,
+    })
+    .unwrap();
+    let b = generate_house(&HouseSpec {
+        seed: 9,
+        rooms: 4,
+        furniture_dir: None,
+    })
+    .unwrap();
+    let c = generate_house(&HouseSpec {
+        seed: 10,
+        rooms: 4,
+        furniture_dir: None,
+    })
+    .unwrap();
     assert_eq!(a.objects, b.objects);
     assert_ne!(a.objects, c.objects);
 }
@@ -235,9 +319,11 @@ fn the_same_seed_gives_the_same_house() {
 #[test]
 fn unknown_target_lists_the_scene_categories() {
     let sim = house_sim(2, 3);
-    let err = sim.make_goal("grand piano", SuccessCriterion::default()).unwrap_err().to_string();
+    let err = sim
+        .make_goal("grand piano", SuccessCriterion::default())
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("grand piano") && err.contains("sofa"), "{err}");
     // synonyms work
     assert!(sim.make_goal("couch", SuccessCriterion::default()).is_ok());
 }
-

@@ -9,10 +9,24 @@ use std::sync::Arc;
 
 fn setup() -> (Arc<Scene>, Renderer) {
     std::env::set_var("XDG_RUNTIME_DIR", std::env::temp_dir());
-    let scene = Arc::new(generate_house(&HouseSpec { seed: 4, rooms: 3, furniture_dir: None }).unwrap());
+    let scene = Arc::new(
+        generate_house(&HouseSpec {
+            seed: 4,
+            rooms: 3,
+            furniture_dir: None,
+        })
+        .unwrap(),
+    );
     let e = Embodiment::default();
-    let r = Renderer::new(&scene, CameraIntrinsics { width: e.image_width, height: e.image_height, hfov_deg: e.hfov_deg })
-        .expect("a renderer (install mesa-vulkan-drivers; CI must not skip rendering)");
+    let r = Renderer::new(
+        &scene,
+        CameraIntrinsics {
+            width: e.image_width,
+            height: e.image_height,
+            hfov_deg: e.hfov_deg,
+        },
+    )
+    .expect("a renderer (install mesa-vulkan-drivers; CI must not skip rendering)");
     (scene, r)
 }
 
@@ -59,10 +73,16 @@ fn a_view_facing_an_object_shows_its_instance_id_and_colour_at_the_centre() {
             }
         }
     }
-    assert!(hits > 40, "sofa id at its projected centre: {hits}/49 (px {px},{py} of {w}x{h})");
+    assert!(
+        hits > 40,
+        "sofa id at its projected centre: {hits}/49 (px {px},{py} of {w}x{h})"
+    );
     // its colour: the procedural sofa is blue fabric
     let p = v.rgb.get_pixel(px as u32, py as u32);
-    assert!(p[2] > p[0] + 30 && p[2] > p[1], "sofa pixel should be blue, got {p:?}");
+    assert!(
+        p[2] > p[0] + 30 && p[2] > p[1],
+        "sofa pixel should be blue, got {p:?}"
+    );
     let depth = v.depth.as_ref().unwrap()[py * w + px];
     assert!(depth > 0.5 && depth < 2.5, "depth at the sofa {depth}");
 }
@@ -79,20 +99,35 @@ fn a_view_facing_a_wall_is_not_blank_and_has_no_object_pixels() {
     for k in 0..80 {
         let x = room.bounds.min.x + 0.4 + k as f32 * 0.05;
         let p = Point3::new(x, 0.0, 0.45);
-        let clear = scene.objects.iter().all(|o| o.bounds.horizontal_distance(&p) > 1.2);
+        let clear = scene
+            .objects
+            .iter()
+            .all(|o| o.bounds.horizontal_distance(&p) > 1.2);
         if clear && sim.grid.cell_of(&p).is_some_and(|c| sim.grid.free[c]) {
             pose = Some(AgentState::new(p, 0.0));
             break;
         }
     }
     let s = pose.expect("a free spot along the wall");
-    let v = r.render(&[s.world_from_camera(e.camera_height, 0.0)], true).unwrap().remove(0);
+    let v = r
+        .render(&[s.world_from_camera(e.camera_height, 0.0)], true)
+        .unwrap()
+        .remove(0);
     let ids = v.instance.unwrap();
     assert!(ids.iter().all(|&i| i == 0), "a bare wall shows no object");
     let px: Vec<_> = v.rgb.pixels().collect();
     let first = px[0];
-    assert!(px.iter().any(|p| *p != first), "the view is not one flat colour");
-    assert!(px.iter().map(|p| p[0] as u32 + p[1] as u32 + p[2] as u32).sum::<u32>() > 100 * px.len() as u32, "not black");
+    assert!(
+        px.iter().any(|p| *p != first),
+        "the view is not one flat colour"
+    );
+    assert!(
+        px.iter()
+            .map(|p| p[0] as u32 + p[1] as u32 + p[2] as u32)
+            .sum::<u32>()
+            > 100 * px.len() as u32,
+        "not black"
+    );
 }
 
 #[test]
@@ -104,10 +139,17 @@ fn views_are_deterministic_and_six_views_cover_the_circle() {
     let a = capture_panorama(&mut r, &s, &e, ViewLayout::Full(6), false).unwrap();
     let b = capture_panorama(&mut r, &s, &e, ViewLayout::Full(6), false).unwrap();
     for (x, y) in a.views.iter().zip(&b.views) {
-        assert_eq!(x.view.rgb, y.view.rgb, "direction {} differs between two runs", x.direction);
+        assert_eq!(
+            x.view.rgb, y.view.rgb,
+            "direction {} differs between two runs",
+            x.direction
+        );
     }
     assert_eq!(a.views.len(), 6);
-    assert_eq!(a.views.iter().map(|v| v.direction).collect::<Vec<_>>(), [1, 2, 3, 4, 5, 6]);
+    assert_eq!(
+        a.views.iter().map(|v| v.direction).collect::<Vec<_>>(),
+        [1, 2, 3, 4, 5, 6]
+    );
     // coverage: every horizontal bearing falls inside some view's HFOV (79° > 60° spacing), and
     // the right edge of view i shows what the left edge of view i+1 shows (overlap, no gap)
     let half = e.hfov_deg / 2.0;
@@ -125,11 +167,24 @@ fn views_are_deterministic_and_six_views_cover_the_circle() {
     let p = s.position + dir * 2.0 + Vector3::new(0.0, e.camera_height, 0.0);
     for v in &a.views[..2] {
         let cam = s.world_from_camera(e.camera_height, -v.angle_deg.to_radians());
-        let (x, _) = r.intrinsics().project(&cam.inverse_transform_point(&p)).unwrap();
-        assert!(x >= 0.0 && x < e.image_width as f32, "direction {} misses the 30° bearing (x {x})", v.direction);
+        let (x, _) = r
+            .intrinsics()
+            .project(&cam.inverse_transform_point(&p))
+            .unwrap();
+        assert!(
+            x >= 0.0 && x < e.image_width as f32,
+            "direction {} misses the 30° bearing (x {x})",
+            v.direction
+        );
     }
     // and the second view's point is on its left half, the first's on its right half
     let cam1 = s.world_from_camera(e.camera_height, 0.0);
-    let (x1, _) = r.intrinsics().project(&cam1.inverse_transform_point(&p)).unwrap();
-    assert!(x1 > e.image_width as f32 / 2.0, "30° clockwise is to the right in direction 1");
+    let (x1, _) = r
+        .intrinsics()
+        .project(&cam1.inverse_transform_point(&p))
+        .unwrap();
+    assert!(
+        x1 > e.image_width as f32 / 2.0,
+        "30° clockwise is to the right in direction 1"
+    );
 }

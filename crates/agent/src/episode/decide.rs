@@ -155,11 +155,16 @@ fn fallback(
 pub struct HeuristicPlanner {
     /// Weight of the memory penalty for a direction resembling remembered places.
     pub memory_weight: f32,
+    /// Penalty for direction 4 (straight back, where the last move came from).
+    pub backtrack_penalty: f32,
 }
 
 impl Default for HeuristicPlanner {
     fn default() -> Self {
-        Self { memory_weight: 0.6 }
+        Self {
+            memory_weight: 0.6,
+            backtrack_penalty: 0.8,
+        }
     }
 }
 
@@ -201,7 +206,9 @@ impl HeuristicPlanner {
             .find(|o| same_category(&o.name, target));
         if let Some(o) = sees_target {
             let found = matches!(o.distance, Some(Distance::Near) | Some(Distance::Mid));
-            return (10.0 + if found { 1.0 } else { 0.0 }, found);
+            // seen but the way is blocked right ahead: still promising, not a sure thing
+            let base = if local.explorable || found { 10.0 } else { 3.0 };
+            return (base + if found { 1.0 } else { 0.0 }, found);
         }
         let prior = local
             .objects
@@ -250,8 +257,14 @@ impl Decider for HeuristicPlanner {
             vec![]
         };
         let mut best: Option<(f32, &LocalDescription, bool)> = None;
+        let mut table = Vec::new();
         for l in &parsed.locals {
-            let (s, found) = self.score(target, l, &remembered);
+            let (mut s, found) = self.score(target, l, &remembered);
+            // going straight back where the last move came from undoes it: discourage it
+            if l.direction == 4 && parsed.locals.len() == 6 {
+                s -= self.backtrack_penalty;
+            }
+            table.push(format!("{}:{s:.2}", l.direction));
             // ties go to the smaller turn (direction 1, then 2/6, ...)
             let turn = (l.direction as f32 - 1.0).min(7.0 - l.direction as f32);
             let s = s - 0.01 * turn;
@@ -265,7 +278,9 @@ impl Decider for HeuristicPlanner {
                 direction: l.direction,
                 found,
                 reason: format!(
-                    "score {score:.2}: room {}, objects [{}], explorable {}{}",
+                    "scores [{}]; chose {} (score {score:.2}): room {}, objects [{}], explorable {}{}",
+                    table.join(" "),
+                    l.direction,
                     l.room_type,
                     l.objects
                         .iter()

@@ -110,7 +110,17 @@ pub fn panorama_input(
             let dots = Arc::new(draw_dot_matrix(&rgb, grid));
             let (w, h) = (rgb.width(), rgb.height());
             let ground_truth = match (&v.view.instance, &v.view.depth) {
-                (Some(ids), Some(d)) => Some(ground_truth_view(scene, ids, d, w, h, room.clone())),
+                (Some(ids), Some(d)) => {
+                    let mut gt = ground_truth_view(scene, ids, d, w, h, room.clone());
+                    // the room a direction shows is the annotated room of its largest object
+                    // (seen through a door it differs from the agent's own room)
+                    if let Some(big) = gt.objects.iter().max_by_key(|o| o.pixel_count) {
+                        if let Some(r) = scene.objects[big.instance_id as usize - 1].room.clone() {
+                            gt.room = Some(r);
+                        }
+                    }
+                    Some(gt)
+                }
                 _ => None,
             };
             ViewInput {

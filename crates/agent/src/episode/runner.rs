@@ -13,7 +13,6 @@ use panonav_sim::render::{capture_panorama, Renderer, ViewLayout};
 use panonav_sim::{Action, AgentState, EpisodeMetrics, Simulator};
 use serde_json::json;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::time::Instant;
 
 /// Options of one episode.
@@ -103,10 +102,10 @@ pub fn run_episode(
     let ns = |t: &Instant| t.elapsed().as_nanos() as u64;
     let start = *sim.start_state();
     let mut interrupted = false;
-    let mut act = |sim: &mut Simulator,
-                   a: Action,
-                   log: &mut Option<&mut EpisodeLog>,
-                   traj: &mut Vec<[f32; 3]>|
+    let act = |sim: &mut Simulator,
+               a: Action,
+               log: &mut Option<&mut EpisodeLog>,
+               traj: &mut Vec<[f32; 3]>|
      -> Result<bool, crate::AgentError> {
         let out = sim.step(a);
         traj.push(pos3(&out.state));
@@ -212,7 +211,7 @@ pub fn run_episode(
             .map(|v| v.angle_deg)
             .unwrap_or(0.0);
         progress(&format!(
-            "step {:>3}  decision {:>2}  direction {d} ({})  found {}  geodesic {:.2} m{}",
+            "step {:>3}  decision {:>2}  direction {d} ({})  found {}  geodesic {:.2} m{}\n          {}",
             sim.steps(),
             decisions,
             panonav_panorama::Direction::new(d)
@@ -224,7 +223,8 @@ pub fn run_episode(
                 "  [fallback]"
             } else {
                 ""
-            }
+            },
+            outcome.decision.reason
         ));
         // 7. controller: turn to the direction (clockwise angle → right turns)
         let turns = (angle / e.turn_deg).round() as i32;
@@ -241,6 +241,7 @@ pub fn run_episode(
             // approach: keep the target's dot column centred until it is near, then a few steps
             let mut near_steps = 0;
             let mut lost = 0;
+            let mut sidesteps = 0;
             while sim.steps() + 1 < config.max_steps {
                 if stop.load(Ordering::SeqCst) {
                     interrupted = true;
@@ -287,18 +288,52 @@ pub fn run_episode(
                 if near {
                     near_steps += 1;
                 }
-                if blocked || near_steps >= config.approach_steps {
+                if near && (blocked || near_steps >= config.approach_steps) {
                     act(sim, Action::Stop, &mut log, &mut trajectory)?;
                     break 'episode;
+                }
+                if blocked {
+                    // something in the way before the target: step around it (right, else left)
+                    sidesteps += 1;
+                    if sidesteps > 4 {
+                        break; // back to exploring
+                    }
+                    let (first, back) = if sidesteps % 2 == 1 {
+                        (Action::TurnRight, Action::TurnLeft)
+                    } else {
+                        (Action::TurnLeft, Action::TurnRight)
+                    };
+                    act(sim, first, &mut log, &mut trajectory)?;
+                    act(sim, first, &mut log, &mut trajectory)?;
+                    let mut moved = 0;
+                    for _ in 0..2 {
+                        if !act(sim, Action::MoveAhead, &mut log, &mut trajectory)? {
+                            moved += 1;
+                        }
+                    }
+                    act(sim, back, &mut log, &mut trajectory)?;
+                    act(sim, back, &mut log, &mut trajectory)?;
+                    if moved == 0 {
+                        continue;
+                    }
                 }
             }
             continue;
         }
-        for _ in 0..config.forward_steps {
+        for k in 0..config.forward_steps {
             if sim.steps() >= config.max_steps {
                 break;
             }
             if act(sim, Action::MoveAhead, &mut log, &mut trajectory)? {
+                if k == 0 {
+                    // blocked at once: sidestep by turning 30° right, else 30° left of it
+                    act(sim, Action::TurnRight, &mut log, &mut trajectory)?;
+                    if act(sim, Action::MoveAhead, &mut log, &mut trajectory)? {
+                        act(sim, Action::TurnLeft, &mut log, &mut trajectory)?;
+                        act(sim, Action::TurnLeft, &mut log, &mut trajectory)?;
+                        act(sim, Action::MoveAhead, &mut log, &mut trajectory)?;
+                    }
+                }
                 break;
             }
         }

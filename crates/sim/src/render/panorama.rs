@@ -36,7 +36,9 @@ impl ViewLayout {
         match *self {
             ViewLayout::Full(n) => {
                 let n = n.max(1);
-                (0..n).map(|i| (i + 1, i as f32 * 360.0 / n as f32)).collect()
+                (0..n)
+                    .map(|i| (i + 1, i as f32 * 360.0 / n as f32))
+                    .collect()
             }
             ViewLayout::ForwardThree => vec![(6, 300.0), (1, 0.0), (2, 60.0)],
         }
@@ -62,7 +64,11 @@ pub fn capture_panorama(
         views: dirs
             .into_iter()
             .zip(views)
-            .map(|((direction, angle_deg), view)| PanoramaView { direction, angle_deg, view })
+            .map(|((direction, angle_deg), view)| PanoramaView {
+                direction,
+                angle_deg,
+                view,
+            })
             .collect(),
     })
 }

@@ -39,7 +39,13 @@ impl CameraIntrinsics {
     }
     /// Projection matrix with wgpu's [0, 1] depth range.
     pub fn projection(&self, near: f32, far: f32) -> Matrix4<f32> {
-        let gl = Perspective3::new(self.width as f32 / self.height as f32, self.vfov_rad(), near, far).to_homogeneous();
+        let gl = Perspective3::new(
+            self.width as f32 / self.height as f32,
+            self.vfov_rad(),
+            near,
+            far,
+        )
+        .to_homogeneous();
         #[rustfmt::skip]
         let to_wgpu = Matrix4::new(
             1.0, 0.0, 0.0, 0.0,
@@ -142,7 +148,10 @@ impl Renderer {
     pub fn new(scene: &Scene, intrinsics: CameraIntrinsics) -> Result<Renderer, RenderError> {
         let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
         if std::env::var_os("WGPU_BACKEND").is_none() {
-            desc.backends = wgpu::Backends::VULKAN | wgpu::Backends::GL | wgpu::Backends::METAL | wgpu::Backends::DX12;
+            desc.backends = wgpu::Backends::VULKAN
+                | wgpu::Backends::GL
+                | wgpu::Backends::METAL
+                | wgpu::Backends::DX12;
         }
         let instance = wgpu::Instance::new(desc);
         let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
@@ -151,10 +160,14 @@ impl Renderer {
             compatible_surface: None,
             apply_limit_buckets: false,
         }))
-        .map_err(|e| RenderError::NoAdapter { detail: e.to_string() })?;
+        .map_err(|e| RenderError::NoAdapter {
+            detail: e.to_string(),
+        })?;
         let info = adapter.get_info();
         let limits = adapter.limits();
-        if intrinsics.width > limits.max_texture_dimension_2d || intrinsics.height > limits.max_texture_dimension_2d {
+        if intrinsics.width > limits.max_texture_dimension_2d
+            || intrinsics.height > limits.max_texture_dimension_2d
+        {
             return Err(RenderError::Limits(format!(
                 "{}x{} images exceed this adapter's {} px texture limit",
                 intrinsics.width, intrinsics.height, limits.max_texture_dimension_2d
@@ -189,7 +202,11 @@ impl Renderer {
                 for (k, pos) in p.positions.iter().enumerate() {
                     vertices.push(Vertex {
                         pos: [pos.x, pos.y, pos.z],
-                        normal: p.normals.get(k).map(|n| [n.x, n.y, n.z]).unwrap_or([0.0, 1.0, 0.0]),
+                        normal: p
+                            .normals
+                            .get(k)
+                            .map(|n| [n.x, n.y, n.z])
+                            .unwrap_or([0.0, 1.0, 0.0]),
                         uv: p.uvs.as_ref().map(|u| u[k]).unwrap_or([0.0, 0.0]),
                         color: p.colors.as_ref().map(|c| c[k]).unwrap_or([1.0; 4]),
                         id,
@@ -317,9 +334,18 @@ impl Renderer {
                 label: Some("material"),
                 layout: &material_layout,
                 entries: &[
-                    wgpu::BindGroupEntry { binding: 0, resource: buf.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(view) },
-                    wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&sampler) },
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: buf.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: wgpu::BindingResource::TextureView(view),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 2,
+                        resource: wgpu::BindingResource::Sampler(&sampler),
+                    },
                 ],
             }));
         }
@@ -407,7 +433,12 @@ impl Renderer {
         let pipeline_color = make_pipeline(false);
         let pipeline_gt = make_pipeline(true);
         // the sky / outside colour: a neutral grey-blue, in linear space
-        let clear = wgpu::Color { r: 0.45, g: 0.5, b: 0.56, a: 1.0 };
+        let clear = wgpu::Color {
+            r: 0.45,
+            g: 0.5,
+            b: 0.56,
+            a: 1.0,
+        };
         Ok(Renderer {
             device,
             queue,
@@ -431,7 +462,10 @@ impl Renderer {
 
     /// "Vulkan llvmpipe (LLVM 15.0.6, 256 bits)" and the like.
     pub fn adapter_description(&self) -> String {
-        format!("{:?} {} ({})", self.info.backend, self.info.name, self.info.driver_info)
+        format!(
+            "{:?} {} ({})",
+            self.info.backend, self.info.name, self.info.driver_info
+        )
     }
 
     /// The backend in use: "vulkan", "gl", ...
@@ -451,7 +485,11 @@ impl Renderer {
         let tex = |label, format, extra: wgpu::TextureUsages| {
             self.device.create_texture(&wgpu::TextureDescriptor {
                 label: Some(label),
-                size: wgpu::Extent3d { width: w, height: h, depth_or_array_layers: layers },
+                size: wgpu::Extent3d {
+                    width: w,
+                    height: h,
+                    depth_or_array_layers: layers,
+                },
                 mip_level_count: 1,
                 sample_count: 1,
                 dimension: wgpu::TextureDimension::D2,
@@ -471,10 +509,26 @@ impl Renderer {
         };
         self.targets = Some(Targets {
             layers,
-            color: tex("colour", wgpu::TextureFormat::Rgba8UnormSrgb, wgpu::TextureUsages::COPY_SRC),
-            id: tex("instance", wgpu::TextureFormat::R32Uint, wgpu::TextureUsages::COPY_SRC),
-            depth_out: tex("depth out", wgpu::TextureFormat::R32Float, wgpu::TextureUsages::COPY_SRC),
-            depth: tex("depth", wgpu::TextureFormat::Depth32Float, wgpu::TextureUsages::empty()),
+            color: tex(
+                "colour",
+                wgpu::TextureFormat::Rgba8UnormSrgb,
+                wgpu::TextureUsages::COPY_SRC,
+            ),
+            id: tex(
+                "instance",
+                wgpu::TextureFormat::R32Uint,
+                wgpu::TextureUsages::COPY_SRC,
+            ),
+            depth_out: tex(
+                "depth out",
+                wgpu::TextureFormat::R32Float,
+                wgpu::TextureUsages::COPY_SRC,
+            ),
+            depth: tex(
+                "depth",
+                wgpu::TextureFormat::Depth32Float,
+                wgpu::TextureUsages::empty(),
+            ),
             color_buf: buf("colour readback"),
             id_buf: buf("instance readback"),
             depth_buf: buf("depth readback"),
@@ -483,7 +537,11 @@ impl Renderer {
 
     /// Renders one view per camera pose (`world_from_camera`, glTF camera convention); with
     /// `ground_truth` also the instance-id and depth images, from the same draw.
-    pub fn render(&mut self, world_from_cameras: &[Isometry3<f32>], ground_truth: bool) -> Result<Vec<RenderedView>, RenderError> {
+    pub fn render(
+        &mut self,
+        world_from_cameras: &[Isometry3<f32>],
+        ground_truth: bool,
+    ) -> Result<Vec<RenderedView>, RenderError> {
         if world_from_cameras.is_empty() {
             return Ok(vec![]);
         }
@@ -494,7 +552,11 @@ impl Renderer {
         Ok(out)
     }
 
-    fn render_batch(&mut self, cams: &[Isometry3<f32>], gt: bool) -> Result<Vec<RenderedView>, RenderError> {
+    fn render_batch(
+        &mut self,
+        cams: &[Isometry3<f32>],
+        gt: bool,
+    ) -> Result<Vec<RenderedView>, RenderError> {
         let n = cams.len() as u32;
         self.ensure_targets(n);
         let (w, h) = (self.intrinsics.width, self.intrinsics.height);
@@ -512,11 +574,16 @@ impl Renderer {
                 light_dir: [light.x, light.y, light.z, 0.0],
             };
             let off = i * self.camera_stride as usize;
-            uniforms[off..off + std::mem::size_of::<CameraUniform>()].copy_from_slice(bytemuck::bytes_of(&u));
+            uniforms[off..off + std::mem::size_of::<CameraUniform>()]
+                .copy_from_slice(bytemuck::bytes_of(&u));
         }
         self.queue.write_buffer(&self.camera_buf, 0, &uniforms);
         let t = self.targets.as_ref().unwrap();
-        let mut enc = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("panorama") });
+        let mut enc = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("panorama"),
+            });
         let layer_view = |tex: &wgpu::Texture, layer: u32| {
             tex.create_view(&wgpu::TextureViewDescriptor {
                 dimension: Some(wgpu::TextureViewDimension::D2),
@@ -535,14 +602,20 @@ impl Renderer {
                     view: v,
                     depth_slice: None,
                     resolve_target: None,
-                    ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT), store: wgpu::StoreOp::Store },
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                        store: wgpu::StoreOp::Store,
+                    },
                 })
             };
             let mut colors = vec![Some(wgpu::RenderPassColorAttachment {
                 view: &cv,
                 depth_slice: None,
                 resolve_target: None,
-                ops: wgpu::Operations { load: wgpu::LoadOp::Clear(self.clear), store: wgpu::StoreOp::Store },
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(self.clear),
+                    store: wgpu::StoreOp::Store,
+                },
             })];
             if gt {
                 colors.push(att(&iv));
@@ -553,15 +626,26 @@ impl Renderer {
                 color_attachments: &colors,
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: &zv,
-                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Discard }),
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Discard,
+                    }),
                     stencil_ops: None,
                 }),
                 timestamp_writes: None,
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            pass.set_pipeline(if gt { &self.pipeline_gt } else { &self.pipeline_color });
-            pass.set_bind_group(0, &self.camera_group, &[(layer as u64 * self.camera_stride) as u32]);
+            pass.set_pipeline(if gt {
+                &self.pipeline_gt
+            } else {
+                &self.pipeline_color
+            });
+            pass.set_bind_group(
+                0,
+                &self.camera_group,
+                &[(layer as u64 * self.camera_stride) as u32],
+            );
             pass.set_vertex_buffer(0, self.vertex_buf.slice(..));
             pass.set_index_buffer(self.index_buf.slice(..), wgpu::IndexFormat::Uint32);
             for &(m, first, count) in &self.draws {
@@ -572,12 +656,25 @@ impl Renderer {
         let row = align(w * 4, wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
         let copy = |enc: &mut wgpu::CommandEncoder, tex: &wgpu::Texture, buf: &wgpu::Buffer| {
             enc.copy_texture_to_buffer(
-                wgpu::TexelCopyTextureInfo { texture: tex, mip_level: 0, origin: wgpu::Origin3d::ZERO, aspect: wgpu::TextureAspect::All },
+                wgpu::TexelCopyTextureInfo {
+                    texture: tex,
+                    mip_level: 0,
+                    origin: wgpu::Origin3d::ZERO,
+                    aspect: wgpu::TextureAspect::All,
+                },
                 wgpu::TexelCopyBufferInfo {
                     buffer: buf,
-                    layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(row), rows_per_image: Some(h) },
+                    layout: wgpu::TexelCopyBufferLayout {
+                        offset: 0,
+                        bytes_per_row: Some(row),
+                        rows_per_image: Some(h),
+                    },
                 },
-                wgpu::Extent3d { width: w, height: h, depth_or_array_layers: n },
+                wgpu::Extent3d {
+                    width: w,
+                    height: h,
+                    depth_or_array_layers: n,
+                },
             );
         };
         copy(&mut enc, &t.color, &t.color_buf);
@@ -586,7 +683,11 @@ impl Renderer {
             copy(&mut enc, &t.depth_out, &t.depth_buf);
         }
         self.queue.submit(Some(enc.finish()));
-        let bufs: Vec<&wgpu::Buffer> = if gt { vec![&t.color_buf, &t.id_buf, &t.depth_buf] } else { vec![&t.color_buf] };
+        let bufs: Vec<&wgpu::Buffer> = if gt {
+            vec![&t.color_buf, &t.id_buf, &t.depth_buf]
+        } else {
+            vec![&t.color_buf]
+        };
         let (tx, rx) = std::sync::mpsc::channel();
         for (k, b) in bufs.iter().enumerate() {
             let tx = tx.clone();
@@ -598,12 +699,18 @@ impl Renderer {
             .poll(wgpu::PollType::wait_indefinitely())
             .map_err(|e| RenderError::Readback(e.to_string()))?;
         for _ in 0..bufs.len() {
-            let (_, r) = rx.recv().map_err(|e| RenderError::Readback(e.to_string()))?;
+            let (_, r) = rx
+                .recv()
+                .map_err(|e| RenderError::Readback(e.to_string()))?;
             r.map_err(|e| RenderError::Readback(e.to_string()))?;
         }
         let mut views = Vec::with_capacity(n as usize);
         {
-            let map = |b: &wgpu::Buffer| b.slice(..).get_mapped_range().map_err(|e| RenderError::Readback(format!("{e:?}")));
+            let map = |b: &wgpu::Buffer| {
+                b.slice(..)
+                    .get_mapped_range()
+                    .map_err(|e| RenderError::Readback(format!("{e:?}")))
+            };
             let color = map(&t.color_buf)?;
             let ids = if gt { Some(map(&t.id_buf)?) } else { None };
             let depth = if gt { Some(map(&t.depth_buf)?) } else { None };
@@ -612,7 +719,8 @@ impl Renderer {
                 let mut rgb = RgbImage::new(w, h);
                 let base = layer * layer_bytes;
                 for y in 0..h as usize {
-                    let src = &color[base + y * row as usize..base + y * row as usize + w as usize * 4];
+                    let src =
+                        &color[base + y * row as usize..base + y * row as usize + w as usize * 4];
                     let dst = &mut rgb.as_mut()[y * w as usize * 3..(y + 1) * w as usize * 3];
                     for (d, s) in dst.chunks_exact_mut(3).zip(src.chunks_exact(4)) {
                         d.copy_from_slice(&s[..3]);
@@ -621,15 +729,20 @@ impl Renderer {
                 let read32 = |m: &wgpu::BufferView| -> Vec<[u8; 4]> {
                     let mut v = Vec::with_capacity((w * h) as usize);
                     for y in 0..h as usize {
-                        let src = &m[base + y * row as usize..base + y * row as usize + w as usize * 4];
+                        let src =
+                            &m[base + y * row as usize..base + y * row as usize + w as usize * 4];
                         v.extend(src.chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]]));
                     }
                     v
                 };
                 views.push(RenderedView {
                     rgb,
-                    instance: ids.as_ref().map(|m| read32(m).into_iter().map(u32::from_le_bytes).collect()),
-                    depth: depth.as_ref().map(|m| read32(m).into_iter().map(f32::from_le_bytes).collect()),
+                    instance: ids
+                        .as_ref()
+                        .map(|m| read32(m).into_iter().map(u32::from_le_bytes).collect()),
+                    depth: depth
+                        .as_ref()
+                        .map(|m| read32(m).into_iter().map(f32::from_le_bytes).collect()),
                 });
             }
         }
@@ -644,7 +757,11 @@ impl Renderer {
 }
 
 /// Uploads an sRGB texture with a CPU-built mip chain (box-filtered), capped at 2048 px.
-fn upload_texture(device: &wgpu::Device, queue: &wgpu::Queue, img: &image::RgbaImage) -> wgpu::TextureView {
+fn upload_texture(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    img: &image::RgbaImage,
+) -> wgpu::TextureView {
     let mut level = img.clone();
     let longest = level.width().max(level.height());
     if longest > MAX_TEXTURE {
@@ -659,7 +776,11 @@ fn upload_texture(device: &wgpu::Device, queue: &wgpu::Queue, img: &image::RgbaI
     let mips = 32 - level.width().max(level.height()).leading_zeros();
     let tex = device.create_texture(&wgpu::TextureDescriptor {
         label: Some("base colour"),
-        size: wgpu::Extent3d { width: level.width(), height: level.height(), depth_or_array_layers: 1 },
+        size: wgpu::Extent3d {
+            width: level.width(),
+            height: level.height(),
+            depth_or_array_layers: 1,
+        },
         mip_level_count: mips,
         sample_count: 1,
         dimension: wgpu::TextureDimension::D2,
@@ -673,10 +794,23 @@ fn upload_texture(device: &wgpu::Device, queue: &wgpu::Queue, img: &image::RgbaI
             level = image::imageops::resize(&level, nw, nh, image::imageops::FilterType::Triangle);
         }
         queue.write_texture(
-            wgpu::TexelCopyTextureInfo { texture: &tex, mip_level: mip, origin: wgpu::Origin3d::ZERO, aspect: wgpu::TextureAspect::All },
+            wgpu::TexelCopyTextureInfo {
+                texture: &tex,
+                mip_level: mip,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
             level.as_raw(),
-            wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(level.width() * 4), rows_per_image: Some(level.height()) },
-            wgpu::Extent3d { width: level.width(), height: level.height(), depth_or_array_layers: 1 },
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(level.width() * 4),
+                rows_per_image: Some(level.height()),
+            },
+            wgpu::Extent3d {
+                width: level.width(),
+                height: level.height(),
+                depth_or_array_layers: 1,
+            },
         );
     }
     tex.create_view(&Default::default())

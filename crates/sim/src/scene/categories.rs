@@ -78,19 +78,86 @@ const SYNONYMS: &[(&str, &str)] = &[
 
 /// Words a name may carry that say nothing about the category.
 const NOISE: &[&str] = &[
-    "clone", "base", "body", "mesh", "node", "geo", "geometry", "object", "model", "group",
-    "lod", "primitive", "round", "small", "large", "big", "modern", "vintage", "wooden", "worn",
-    "painted", "single", "double", "lounge", "kitchen", "bathroom", "dining", "floor", "hanging",
-    "closed", "open", "cover", "door", "left", "right", "l", "r", "stem", "leaves",
-    "seat", "seater", "the", "a", "of",
+    "clone",
+    "base",
+    "body",
+    "mesh",
+    "node",
+    "geo",
+    "geometry",
+    "object",
+    "model",
+    "group",
+    "lod",
+    "primitive",
+    "round",
+    "small",
+    "large",
+    "big",
+    "modern",
+    "vintage",
+    "wooden",
+    "worn",
+    "painted",
+    "single",
+    "double",
+    "lounge",
+    "kitchen",
+    "bathroom",
+    "dining",
+    "floor",
+    "hanging",
+    "closed",
+    "open",
+    "cover",
+    "door",
+    "left",
+    "right",
+    "l",
+    "r",
+    "stem",
+    "leaves",
+    "seat",
+    "seater",
+    "the",
+    "a",
+    "of",
 ];
 
 /// The categories the table knows, sorted and de-duplicated.
 pub const CATEGORY_VOCABULARY: &[&str] = &[
-    "bathtub", "bed", "books", "bookshelf", "box", "cabinet", "chair", "coffee machine",
-    "counter", "desk", "dresser", "lamp", "microwave", "mirror", "nightstand", "oven", "picture",
-    "pillow", "plant", "refrigerator", "rug", "shower", "sink", "sofa", "stove", "table",
-    "toaster", "toilet", "trash can", "tv", "wardrobe", "washing machine",
+    "bathtub",
+    "bed",
+    "books",
+    "bookshelf",
+    "box",
+    "cabinet",
+    "chair",
+    "coffee machine",
+    "counter",
+    "desk",
+    "dresser",
+    "lamp",
+    "microwave",
+    "mirror",
+    "nightstand",
+    "oven",
+    "picture",
+    "pillow",
+    "plant",
+    "refrigerator",
+    "rug",
+    "shower",
+    "sink",
+    "sofa",
+    "stove",
+    "table",
+    "toaster",
+    "toilet",
+    "trash can",
+    "tv",
+    "wardrobe",
+    "washing machine",
 ];
 
 /// Splits a name into lowercase words: on non-alphanumerics, on camelCase boundaries and
@@ -105,7 +172,9 @@ pub fn tokenize(name: &str) -> Vec<String> {
             Some(p) => {
                 !ch.is_alphanumeric()
                     || (p.is_lowercase() && ch.is_uppercase())
-                    || (p.is_alphabetic() != ch.is_alphabetic() && ch.is_alphanumeric() && p.is_alphanumeric())
+                    || (p.is_alphabetic() != ch.is_alphabetic()
+                        && ch.is_alphanumeric()
+                        && p.is_alphanumeric())
             }
         };
         if boundary && !cur.is_empty() {
@@ -197,12 +266,27 @@ mod tests {
     #[test]
     fn names_of_real_assets_give_categories() {
         assert_eq!(categories_in_name("loungeSofa").as_deref(), Some("sofa"));
-        assert_eq!(categories_in_name("modern_arm_chair_01").as_deref(), Some("chair"));
-        assert_eq!(categories_in_name("potted_plant_01_stem").as_deref(), Some("plant"));
-        assert_eq!(categories_in_name("televisionVintage").as_deref(), Some("tv"));
+        assert_eq!(
+            categories_in_name("modern_arm_chair_01").as_deref(),
+            Some("chair")
+        );
+        assert_eq!(
+            categories_in_name("potted_plant_01_stem").as_deref(),
+            Some("plant")
+        );
+        assert_eq!(
+            categories_in_name("televisionVintage").as_deref(),
+            Some("tv")
+        );
         assert_eq!(categories_in_name("tv-stand").as_deref(), Some("cabinet"));
-        assert_eq!(categories_in_name("kitchenFridgeSmall").as_deref(), Some("refrigerator"));
-        assert_eq!(categories_in_name("toilet(Clone)").as_deref(), Some("toilet"));
+        assert_eq!(
+            categories_in_name("kitchenFridgeSmall").as_deref(),
+            Some("refrigerator")
+        );
+        assert_eq!(
+            categories_in_name("toilet(Clone)").as_deref(),
+            Some("toilet")
+        );
         assert_eq!(categories_in_name("cover"), None);
         assert_eq!(categories_in_name("wall_3"), None);
     }

@@ -79,17 +79,25 @@ fn invalid(path: &Path, detail: impl Into<String>) -> SceneError {
 /// Splits a GLB container into its JSON and BIN chunks.
 fn split_glb<'a>(path: &Path, bytes: &'a [u8]) -> Result<(&'a [u8], Option<&'a [u8]>), SceneError> {
     let u32_at = |o: usize| -> Option<u32> {
-        bytes.get(o..o + 4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        bytes
+            .get(o..o + 4)
+            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
     };
     let version = u32_at(4).ok_or_else(|| fmt_err(path, "truncated GLB header"))?;
     if version != 2 {
-        return Err(fmt_err(path, format!("GLB version {version}; only glTF 2.0 is supported")));
+        return Err(fmt_err(
+            path,
+            format!("GLB version {version}; only glTF 2.0 is supported"),
+        ));
     }
     let total = u32_at(8).ok_or_else(|| fmt_err(path, "truncated GLB header"))? as usize;
     if total > bytes.len() {
         return Err(fmt_err(
             path,
-            format!("GLB header says {total} bytes but the file has {} (truncated download?)", bytes.len()),
+            format!(
+                "GLB header says {total} bytes but the file has {} (truncated download?)",
+                bytes.len()
+            ),
         ));
     }
     let mut offset = 12;
@@ -102,7 +110,12 @@ fn split_glb<'a>(path: &Path, bytes: &'a [u8]) -> Result<(&'a [u8], Option<&'a [
         let end = start
             .checked_add(len)
             .filter(|&e| e <= total)
-            .ok_or_else(|| fmt_err(path, "a GLB chunk runs past the end of the file (truncated?)"))?;
+            .ok_or_else(|| {
+                fmt_err(
+                    path,
+                    "a GLB chunk runs past the end of the file (truncated?)",
+                )
+            })?;
         match kind {
             0x4E4F_534A => json = Some(&bytes[start..end]),
             0x004E_4942 => {
@@ -134,7 +147,10 @@ fn parse_gltf(path: &Path, bytes: &[u8], options: &LoadOptions) -> Result<Scene,
         .and_then(Value::as_str)
         .ok_or_else(|| fmt_err(path, "missing asset.version"))?;
     if !version.starts_with('2') {
-        return Err(fmt_err(path, format!("asset.version is {version}; only glTF 2.x is supported")));
+        return Err(fmt_err(
+            path,
+            format!("asset.version is {version}; only glTF 2.x is supported"),
+        ));
     }
     for ext in json
         .get("extensionsRequired")
@@ -183,12 +199,19 @@ fn parse_gltf(path: &Path, bytes: &[u8], options: &LoadOptions) -> Result<Scene,
         }
         buffers.push(data);
     }
-    let doc = Doc { path, json, buffers };
+    let doc = Doc {
+        path,
+        json,
+        buffers,
+    };
     build_scene(&doc, &base_dir, options)
 }
 
 fn arr<'v>(v: &'v Value, key: &str) -> &'v [Value] {
-    v.get(key).and_then(Value::as_array).map(Vec::as_slice).unwrap_or(&[])
+    v.get(key)
+        .and_then(Value::as_array)
+        .map(Vec::as_slice)
+        .unwrap_or(&[])
 }
 
 fn load_uri(path: &Path, base_dir: &Path, uri: &str) -> Result<Vec<u8>, SceneError> {
@@ -205,7 +228,10 @@ fn load_uri(path: &Path, base_dir: &Path, uri: &str) -> Result<Vec<u8>, SceneErr
     std::fs::read(&file).map_err(|e| {
         invalid(
             path,
-            format!("cannot read the external file {} it refers to: {e}", file.display()),
+            format!(
+                "cannot read the external file {} it refers to: {e}",
+                file.display()
+            ),
         )
     })
 }
@@ -238,7 +264,10 @@ impl<'a> Doc<'a> {
     /// The bytes of a buffer view, decoding `EXT_meshopt_compression` when present.
     fn buffer_view(&self, index: usize) -> Result<(Cow<'_, [u8]>, Option<usize>), SceneError> {
         let view = self.get("bufferViews", index)?;
-        let stride = view.get("byteStride").and_then(Value::as_u64).map(|s| s as usize);
+        let stride = view
+            .get("byteStride")
+            .and_then(Value::as_u64)
+            .map(|s| s as usize);
         let meshopt = view
             .pointer("/extensions/EXT_meshopt_compression")
             .or_else(|| view.pointer("/extensions/KHR_meshopt_compression"));
@@ -254,7 +283,10 @@ impl<'a> Doc<'a> {
             as usize;
         let data = self.buffer(buffer)?;
         let slice = data.get(offset..offset + len).ok_or_else(|| {
-            invalid(self.path, format!("bufferViews[{index}] runs past the end of buffer {buffer}"))
+            invalid(
+                self.path,
+                format!("bufferViews[{index}] runs past the end of buffer {buffer}"),
+            )
         })?;
         Ok((Cow::Borrowed(slice), stride))
     }
@@ -277,14 +309,23 @@ impl<'a> Doc<'a> {
         let len = g("byteLength").unwrap_or(0);
         let stride = g("byteStride").unwrap_or(0);
         let count = g("count").unwrap_or(0);
-        let mode = ext.get("mode").and_then(Value::as_str).unwrap_or("ATTRIBUTES");
+        let mode = ext
+            .get("mode")
+            .and_then(Value::as_str)
+            .unwrap_or("ATTRIBUTES");
         let filter = ext.get("filter").and_then(Value::as_str).unwrap_or("NONE");
         let data = self.buffer(buffer)?;
         let src = data.get(offset..offset + len).ok_or_else(|| {
-            invalid(self.path, format!("bufferViews[{index}]: meshopt data runs past buffer {buffer}"))
+            invalid(
+                self.path,
+                format!("bufferViews[{index}]: meshopt data runs past buffer {buffer}"),
+            )
         })?;
         if stride == 0 || count == 0 || stride > 256 {
-            return Err(invalid(self.path, format!("bufferViews[{index}]: bad meshopt stride/count")));
+            return Err(invalid(
+                self.path,
+                format!("bufferViews[{index}]: bad meshopt stride/count"),
+            ));
         }
         let mut out = vec![0u8; stride * count];
         // SAFETY: `out` holds count * stride bytes, `src` is a valid slice; meshoptimizer's
@@ -313,7 +354,10 @@ impl<'a> Doc<'a> {
                     src.len(),
                 ),
                 other => {
-                    return Err(invalid(self.path, format!("bufferViews[{index}]: unknown meshopt mode {other}")))
+                    return Err(invalid(
+                        self.path,
+                        format!("bufferViews[{index}]: unknown meshopt mode {other}"),
+                    ))
                 }
             }
         };
@@ -333,7 +377,10 @@ impl<'a> Doc<'a> {
                 "EXPONENTIAL" => meshopt::ffi::meshopt_decodeFilterExp(p, count, stride),
                 "COLOR" => meshopt::ffi::meshopt_decodeFilterColor(p, count, stride),
                 other => {
-                    return Err(invalid(self.path, format!("bufferViews[{index}]: unknown meshopt filter {other}")))
+                    return Err(invalid(
+                        self.path,
+                        format!("bufferViews[{index}]: unknown meshopt filter {other}"),
+                    ))
                 }
             }
         }
@@ -344,8 +391,14 @@ impl<'a> Doc<'a> {
     fn read_accessor(&self, index: usize) -> Result<(Vec<f32>, usize), SceneError> {
         let acc = self.get("accessors", index)?;
         let count = acc.get("count").and_then(Value::as_u64).unwrap_or(0) as usize;
-        let ctype = acc.get("componentType").and_then(Value::as_u64).unwrap_or(0);
-        let normalized = acc.get("normalized").and_then(Value::as_bool).unwrap_or(false);
+        let ctype = acc
+            .get("componentType")
+            .and_then(Value::as_u64)
+            .unwrap_or(0);
+        let normalized = acc
+            .get("normalized")
+            .and_then(Value::as_bool)
+            .unwrap_or(false);
         let ncomp = match acc.get("type").and_then(Value::as_str).unwrap_or("") {
             "SCALAR" => 1,
             "VEC2" => 2,
@@ -354,10 +407,19 @@ impl<'a> Doc<'a> {
             "MAT2" => 4,
             "MAT3" => 9,
             "MAT4" => 16,
-            t => return Err(invalid(self.path, format!("accessors[{index}] has unknown type '{t}'"))),
+            t => {
+                return Err(invalid(
+                    self.path,
+                    format!("accessors[{index}] has unknown type '{t}'"),
+                ))
+            }
         };
-        let csize = component_size(ctype)
-            .ok_or_else(|| invalid(self.path, format!("accessors[{index}] has componentType {ctype}")))?;
+        let csize = component_size(ctype).ok_or_else(|| {
+            invalid(
+                self.path,
+                format!("accessors[{index}] has componentType {ctype}"),
+            )
+        })?;
         let mut out = vec![0f32; count * ncomp];
         if let Some(view) = acc.get("bufferView").and_then(Value::as_u64) {
             let (bytes, stride) = self.buffer_view(view as usize)?;
@@ -365,24 +427,37 @@ impl<'a> Doc<'a> {
             let elem = csize * ncomp;
             let stride = stride.unwrap_or(elem);
             if count > 0 && offset + stride * (count - 1) + elem > bytes.len() {
-                return Err(invalid(self.path, format!("accessors[{index}] reads past the end of its buffer view")));
+                return Err(invalid(
+                    self.path,
+                    format!("accessors[{index}] reads past the end of its buffer view"),
+                ));
             }
             for i in 0..count {
                 let base = offset + i * stride;
                 for c in 0..ncomp {
-                    out[i * ncomp + c] = read_component(&bytes[base + c * csize..], ctype, normalized);
+                    out[i * ncomp + c] =
+                        read_component(&bytes[base + c * csize..], ctype, normalized);
                 }
             }
         }
         if let Some(sparse) = acc.get("sparse") {
             let n = sparse.get("count").and_then(Value::as_u64).unwrap_or(0) as usize;
-            let idx = sparse.get("indices").ok_or_else(|| invalid(self.path, "sparse without indices"))?;
-            let val = sparse.get("values").ok_or_else(|| invalid(self.path, "sparse without values"))?;
-            let ityp = idx.get("componentType").and_then(Value::as_u64).unwrap_or(5125);
+            let idx = sparse
+                .get("indices")
+                .ok_or_else(|| invalid(self.path, "sparse without indices"))?;
+            let val = sparse
+                .get("values")
+                .ok_or_else(|| invalid(self.path, "sparse without values"))?;
+            let ityp = idx
+                .get("componentType")
+                .and_then(Value::as_u64)
+                .unwrap_or(5125);
             let isz = component_size(ityp).unwrap_or(4);
-            let (ib, _) = self.buffer_view(idx.get("bufferView").and_then(Value::as_u64).unwrap_or(0) as usize)?;
+            let (ib, _) = self
+                .buffer_view(idx.get("bufferView").and_then(Value::as_u64).unwrap_or(0) as usize)?;
             let ioff = idx.get("byteOffset").and_then(Value::as_u64).unwrap_or(0) as usize;
-            let (vb, _) = self.buffer_view(val.get("bufferView").and_then(Value::as_u64).unwrap_or(0) as usize)?;
+            let (vb, _) = self
+                .buffer_view(val.get("bufferView").and_then(Value::as_u64).unwrap_or(0) as usize)?;
             let voff = val.get("byteOffset").and_then(Value::as_u64).unwrap_or(0) as usize;
             for k in 0..n {
                 let ip = ioff + k * isz;
@@ -424,19 +499,35 @@ fn read_component(b: &[u8], ctype: u64, normalized: bool) -> f32 {
     match ctype {
         5120 => {
             let v = b[0] as i8 as f32;
-            if normalized { (v / 127.0).max(-1.0) } else { v }
+            if normalized {
+                (v / 127.0).max(-1.0)
+            } else {
+                v
+            }
         }
         5121 => {
             let v = b[0] as f32;
-            if normalized { v / 255.0 } else { v }
+            if normalized {
+                v / 255.0
+            } else {
+                v
+            }
         }
         5122 => {
             let v = i16::from_le_bytes([b[0], b[1]]) as f32;
-            if normalized { (v / 32767.0).max(-1.0) } else { v }
+            if normalized {
+                (v / 32767.0).max(-1.0)
+            } else {
+                v
+            }
         }
         5123 => {
             let v = u16::from_le_bytes([b[0], b[1]]) as f32;
-            if normalized { v / 65535.0 } else { v }
+            if normalized {
+                v / 65535.0
+            } else {
+                v
+            }
         }
         5125 => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f32,
         _ => f32::from_le_bytes([b[0], b[1], b[2], b[3]]),
@@ -484,7 +575,12 @@ fn texture_transform(info: &Value) -> (Matrix3<f32>, usize) {
         t.get(k)
             .and_then(Value::as_array)
             .filter(|a| a.len() == 2)
-            .map(|a| [a[0].as_f64().unwrap_or(d[0] as f64) as f32, a[1].as_f64().unwrap_or(d[1] as f64) as f32])
+            .map(|a| {
+                [
+                    a[0].as_f64().unwrap_or(d[0] as f64) as f32,
+                    a[1].as_f64().unwrap_or(d[1] as f64) as f32,
+                ]
+            })
             .unwrap_or(d)
     };
     let offset = v2("offset", [0.0, 0.0]);
@@ -512,16 +608,23 @@ fn build_scene(doc: &Doc, base_dir: &Path, options: &LoadOptions) -> Result<Scen
         ..Default::default()
     };
     // textures: one decoded image per (texture index)
-    let mut image_cache: Vec<Option<Arc<image::RgbaImage>>> = vec![None; arr(&doc.json, "images").len()];
+    let mut image_cache: Vec<Option<Arc<image::RgbaImage>>> =
+        vec![None; arr(&doc.json, "images").len()];
     let mut texture_slot: Vec<Option<usize>> = Vec::new();
     for (ti, tex) in arr(&doc.json, "textures").iter().enumerate() {
-        let source = tex.get("source").and_then(Value::as_u64).map(|s| s as usize);
+        let source = tex
+            .get("source")
+            .and_then(Value::as_u64)
+            .map(|s| s as usize);
         let Some(src) = source else {
             texture_slot.push(None);
             continue;
         };
         if image_cache.get(src).is_none() {
-            return Err(invalid(path, format!("textures[{ti}] uses images[{src}], which does not exist")));
+            return Err(invalid(
+                path,
+                format!("textures[{ti}] uses images[{src}], which does not exist"),
+            ));
         }
         if image_cache[src].is_none() {
             let img = doc.get("images", src)?;
@@ -530,10 +633,16 @@ fn build_scene(doc: &Doc, base_dir: &Path, options: &LoadOptions) -> Result<Scen
             } else if let Some(uri) = img.get("uri").and_then(Value::as_str) {
                 load_uri(path, base_dir, uri)?
             } else {
-                return Err(invalid(path, format!("images[{src}] has neither bufferView nor uri")));
+                return Err(invalid(
+                    path,
+                    format!("images[{src}] has neither bufferView nor uri"),
+                ));
             };
             let decoded = image::load_from_memory(&bytes).map_err(|e| {
-                fmt_err(path, format!("images[{src}] does not decode as PNG or JPEG: {e}"))
+                fmt_err(
+                    path,
+                    format!("images[{src}] does not decode as PNG or JPEG: {e}"),
+                )
             })?;
             image_cache[src] = Some(Arc::new(decoded.to_rgba8()));
         }
@@ -561,14 +670,24 @@ fn build_scene(doc: &Doc, base_dir: &Path, options: &LoadOptions) -> Result<Scen
             })
             .unwrap_or([1.0; 4]);
         let tex_info = pbr.and_then(|p| p.get("baseColorTexture"));
-        let base_color_texture = match tex_info.and_then(|t| t.get("index")).and_then(Value::as_u64) {
+        let base_color_texture = match tex_info
+            .and_then(|t| t.get("index"))
+            .and_then(Value::as_u64)
+        {
             Some(i) => match texture_slot.get(i as usize) {
                 Some(slot) => *slot,
-                None => return Err(invalid(path, format!("materials[{mi}] uses textures[{i}], which does not exist"))),
+                None => {
+                    return Err(invalid(
+                        path,
+                        format!("materials[{mi}] uses textures[{i}], which does not exist"),
+                    ))
+                }
             },
             None => None,
         };
-        let (uv_transform, tex_coord) = tex_info.map(texture_transform).unwrap_or((Matrix3::identity(), 0));
+        let (uv_transform, tex_coord) = tex_info
+            .map(texture_transform)
+            .unwrap_or((Matrix3::identity(), 0));
         let cutoff = m.get("alphaCutoff").and_then(Value::as_f64).unwrap_or(0.5) as f32;
         let alpha_mode = match m.get("alphaMode").and_then(Value::as_str) {
             Some("MASK") => AlphaMode::Mask(cutoff),
@@ -576,14 +695,24 @@ fn build_scene(doc: &Doc, base_dir: &Path, options: &LoadOptions) -> Result<Scen
             _ => AlphaMode::Opaque,
         };
         scene.materials.push(Material {
-            name: m.get("name").and_then(Value::as_str).unwrap_or("").to_string(),
+            name: m
+                .get("name")
+                .and_then(Value::as_str)
+                .unwrap_or("")
+                .to_string(),
             base_color,
             base_color_texture,
             alpha_mode,
-            double_sided: m.get("doubleSided").and_then(Value::as_bool).unwrap_or(false),
+            double_sided: m
+                .get("doubleSided")
+                .and_then(Value::as_bool)
+                .unwrap_or(false),
             unlit: m.pointer("/extensions/KHR_materials_unlit").is_some(),
         });
-        infos.push(MaterialInfo { uv_transform, tex_coord });
+        infos.push(MaterialInfo {
+            uv_transform,
+            tex_coord,
+        });
     }
 
     // node tree: roots of the default scene (or every parentless node)
@@ -593,17 +722,28 @@ fn build_scene(doc: &Doc, base_dir: &Path, options: &LoadOptions) -> Result<Scen
         for c in arr(n, "children").iter().filter_map(Value::as_u64) {
             let c = c as usize;
             if c >= nodes.len() || parent[c].is_some() || c == i {
-                return Err(invalid(path, format!("nodes[{i}] has a bad or shared child {c}")));
+                return Err(invalid(
+                    path,
+                    format!("nodes[{i}] has a bad or shared child {c}"),
+                ));
             }
             parent[c] = Some(i);
         }
     }
     let scene_index = doc.json.get("scene").and_then(Value::as_u64).unwrap_or(0) as usize;
     let roots: Vec<usize> = match arr(&doc.json, "scenes").get(scene_index) {
-        Some(s) => arr(s, "nodes").iter().filter_map(Value::as_u64).map(|v| v as usize).collect(),
+        Some(s) => arr(s, "nodes")
+            .iter()
+            .filter_map(Value::as_u64)
+            .map(|v| v as usize)
+            .collect(),
         None => (0..nodes.len()).filter(|&i| parent[i].is_none()).collect(),
     };
-    let scale = if options.scale > 0.0 { options.scale } else { 1.0 };
+    let scale = if options.scale > 0.0 {
+        options.scale
+    } else {
+        1.0
+    };
     let mut world_from_file = Matrix4::new_scaling(scale);
     if options.up_axis == UpAxis::Z {
         // +Z up → +Y up: (x, y, z) ↦ (x, z, -y)
@@ -615,20 +755,33 @@ fn build_scene(doc: &Doc, base_dir: &Path, options: &LoadOptions) -> Result<Scen
         ) * world_from_file;
     }
     let mut node_slot: Vec<Option<usize>> = vec![None; nodes.len()];
-    let mut stack: Vec<(usize, Option<usize>, Matrix4<f32>)> =
-        roots.iter().rev().map(|&r| (r, None, world_from_file)).collect();
+    let mut stack: Vec<(usize, Option<usize>, Matrix4<f32>)> = roots
+        .iter()
+        .rev()
+        .map(|&r| (r, None, world_from_file))
+        .collect();
     let mut visited = vec![false; nodes.len()];
     while let Some((ni, parent_slot, parent_m)) = stack.pop() {
-        let node = nodes
-            .get(ni)
-            .ok_or_else(|| invalid(path, format!("scene refers to nodes[{ni}], which does not exist")))?;
+        let node = nodes.get(ni).ok_or_else(|| {
+            invalid(
+                path,
+                format!("scene refers to nodes[{ni}], which does not exist"),
+            )
+        })?;
         if visited[ni] {
-            return Err(invalid(path, format!("nodes[{ni}] is reachable twice (a cycle in the node tree)")));
+            return Err(invalid(
+                path,
+                format!("nodes[{ni}] is reachable twice (a cycle in the node tree)"),
+            ));
         }
         visited[ni] = true;
         let world = parent_m * local_transform(node);
         scene.nodes.push(SceneNode {
-            name: node.get("name").and_then(Value::as_str).unwrap_or("").to_string(),
+            name: node
+                .get("name")
+                .and_then(Value::as_str)
+                .unwrap_or("")
+                .to_string(),
             parent: parent_slot,
             world_from_node: world,
         });
@@ -642,7 +795,9 @@ fn build_scene(doc: &Doc, base_dir: &Path, options: &LoadOptions) -> Result<Scen
         }
     }
     if scene.primitives.iter().all(|p| p.indices.is_empty()) {
-        return Err(SceneError::Empty { path: path.to_path_buf() });
+        return Err(SceneError::Empty {
+            path: path.to_path_buf(),
+        });
     }
     Ok(scene)
 }
@@ -658,10 +813,16 @@ fn load_mesh(
     let path = doc.path;
     let mesh = doc.get("meshes", mesh_index)?;
     let normal_m = world.fixed_view::<3, 3>(0, 0).into_owned();
-    let normal_m = normal_m.try_inverse().map(|m| m.transpose()).unwrap_or(normal_m);
+    let normal_m = normal_m
+        .try_inverse()
+        .map(|m| m.transpose())
+        .unwrap_or(normal_m);
     let flips = world.fixed_view::<3, 3>(0, 0).determinant() < 0.0;
     for (pi, prim) in arr(mesh, "primitives").iter().enumerate() {
-        if prim.pointer("/extensions/KHR_draco_mesh_compression").is_some() {
+        if prim
+            .pointer("/extensions/KHR_draco_mesh_compression")
+            .is_some()
+        {
             return Err(SceneError::UnsupportedExtension {
                 path: path.to_path_buf(),
                 extension: "KHR_draco_mesh_compression".into(),
@@ -672,12 +833,19 @@ fn load_mesh(
         if !(4..=6).contains(&mode) {
             continue; // points and lines have no surface to see or collide with
         }
-        let attrs = prim
-            .get("attributes")
-            .ok_or_else(|| invalid(path, format!("meshes[{mesh_index}].primitives[{pi}] has no attributes")))?;
+        let attrs = prim.get("attributes").ok_or_else(|| {
+            invalid(
+                path,
+                format!("meshes[{mesh_index}].primitives[{pi}] has no attributes"),
+            )
+        })?;
         let attr = |k: &str| attrs.get(k).and_then(Value::as_u64).map(|v| v as usize);
-        let pos_acc = attr("POSITION")
-            .ok_or_else(|| invalid(path, format!("meshes[{mesh_index}].primitives[{pi}] has no POSITION")))?;
+        let pos_acc = attr("POSITION").ok_or_else(|| {
+            invalid(
+                path,
+                format!("meshes[{mesh_index}].primitives[{pi}] has no POSITION"),
+            )
+        })?;
         let (pos, nc) = doc.read_accessor(pos_acc)?;
         if nc != 3 {
             return Err(invalid(path, "POSITION is not VEC3"));
@@ -710,10 +878,16 @@ fn load_mesh(
                 t.swap(1, 2);
             }
         }
-        let material = prim.get("material").and_then(Value::as_u64).map(|m| m as usize);
+        let material = prim
+            .get("material")
+            .and_then(Value::as_u64)
+            .map(|m| m as usize);
         if let Some(m) = material {
             if m >= scene.materials.len() {
-                return Err(invalid(path, format!("a primitive uses materials[{m}], which does not exist")));
+                return Err(invalid(
+                    path,
+                    format!("a primitive uses materials[{m}], which does not exist"),
+                ));
             }
         }
         let normals = match attr("NORMAL") {
@@ -738,7 +912,9 @@ fn load_mesh(
         let uvs = match attr(&format!("TEXCOORD_{tex_coord}")) {
             Some(a) => {
                 let (t, _) = doc.read_accessor(a)?;
-                let m = info.map(|i| i.uv_transform).unwrap_or_else(Matrix3::identity);
+                let m = info
+                    .map(|i| i.uv_transform)
+                    .unwrap_or_else(Matrix3::identity);
                 Some(
                     t.chunks_exact(2)
                         .map(|uv| {
@@ -800,7 +976,11 @@ fn fan_to_list(s: &[u32]) -> Vec<u32> {
 pub(crate) fn compute_normals(positions: &[Point3<f32>], indices: &[u32]) -> Vec<Vector3<f32>> {
     let mut n = vec![Vector3::zeros(); positions.len()];
     for t in indices.chunks_exact(3) {
-        let (a, b, c) = (positions[t[0] as usize], positions[t[1] as usize], positions[t[2] as usize]);
+        let (a, b, c) = (
+            positions[t[0] as usize],
+            positions[t[1] as usize],
+            positions[t[2] as usize],
+        );
         let f = (b - a).cross(&(c - a));
         for &i in t {
             n[i as usize] += f;

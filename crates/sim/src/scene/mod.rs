@@ -258,7 +258,10 @@ impl Scene {
     /// The annotated room whose footprint holds `p`, if any.
     pub fn room_at(&self, p: &Point3<f32>) -> Option<&Room> {
         self.rooms.iter().find(|r| {
-            p.x >= r.bounds.min.x && p.x <= r.bounds.max.x && p.z >= r.bounds.min.z && p.z <= r.bounds.max.z
+            p.x >= r.bounds.min.x
+                && p.x <= r.bounds.max.x
+                && p.z >= r.bounds.min.z
+                && p.z <= r.bounds.max.z
         })
     }
     /// Instance id (1-based) of an object.

@@ -3,7 +3,7 @@
 //! The sidecar `NAME.objects.json` beside `NAME.glb` lists objects by node name or by world
 //! box, with optional rooms; when present it replaces name detection.
 
-use super::{categories_in_name, canonical_category, Aabb, Room, Scene};
+use super::{canonical_category, categories_in_name, Aabb, Room, Scene};
 use crate::SceneError;
 use nalgebra::Point3;
 use std::path::{Path, PathBuf};
@@ -60,12 +60,19 @@ pub struct ObjectsSidecar {
 
 /// `dir/house.glb` → `dir/house.objects.json`.
 pub fn sidecar_path(scene_path: &Path) -> PathBuf {
-    let stem = scene_path.file_stem().and_then(|s| s.to_str()).unwrap_or("scene");
+    let stem = scene_path
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("scene");
     scene_path.with_file_name(format!("{stem}.objects.json"))
 }
 
 /// Fills `scene.objects`, `scene.primitive_object` and `scene.rooms`.
-pub(crate) fn detect_objects(scene: &mut Scene, path: &Path, ignore_sidecar: bool) -> Result<(), SceneError> {
+pub(crate) fn detect_objects(
+    scene: &mut Scene,
+    path: &Path,
+    ignore_sidecar: bool,
+) -> Result<(), SceneError> {
     let sidecar = sidecar_path(path);
     if !ignore_sidecar && sidecar.exists() {
         let text = std::fs::read_to_string(&sidecar).map_err(|e| SceneError::Sidecar {
@@ -129,17 +136,27 @@ fn renumber(scene: &mut Scene) {
     }
 }
 
-fn apply_sidecar(scene: &mut Scene, path: &Path, sidecar: &ObjectsSidecar) -> Result<(), SceneError> {
+fn apply_sidecar(
+    scene: &mut Scene,
+    path: &Path,
+    sidecar: &ObjectsSidecar,
+) -> Result<(), SceneError> {
     scene.primitive_object = vec![0; scene.primitives.len()];
     scene.objects.clear();
     for (k, o) in sidecar.objects.iter().enumerate() {
         let id = k as u32 + 1;
         let (node, bounds) = match (&o.node, &o.bounds) {
             (Some(name), _) => {
-                let node = scene.nodes.iter().position(|n| &n.name == name).ok_or_else(|| SceneError::Sidecar {
-                    path: path.to_path_buf(),
-                    detail: format!("objects[{k}] names node '{name}', which the scene does not have"),
-                })?;
+                let node = scene
+                    .nodes
+                    .iter()
+                    .position(|n| &n.name == name)
+                    .ok_or_else(|| SceneError::Sidecar {
+                        path: path.to_path_buf(),
+                        detail: format!(
+                            "objects[{k}] names node '{name}', which the scene does not have"
+                        ),
+                    })?;
                 let mut b = Aabb::empty();
                 for (pi, prim) in scene.primitives.iter().enumerate() {
                     if is_descendant(scene, prim.node, node) {
@@ -165,7 +182,10 @@ fn apply_sidecar(scene: &mut Scene, path: &Path, sidecar: &ObjectsSidecar) -> Re
                 // primitives wholly inside the box belong to it
                 for (pi, prim) in scene.primitives.iter().enumerate() {
                     let pb = prim.bounds();
-                    if scene.primitive_object[pi] == 0 && contains(b, &pb.min) && contains(b, &pb.max) {
+                    if scene.primitive_object[pi] == 0
+                        && contains(b, &pb.min)
+                        && contains(b, &pb.max)
+                    {
                         scene.primitive_object[pi] = id;
                     }
                 }
@@ -181,7 +201,10 @@ fn apply_sidecar(scene: &mut Scene, path: &Path, sidecar: &ObjectsSidecar) -> Re
         scene.objects.push(ObjectInstance {
             id,
             category: canonical_category(&o.category),
-            name: o.node.clone().unwrap_or_else(|| format!("{}_{k}", o.category)),
+            name: o
+                .node
+                .clone()
+                .unwrap_or_else(|| format!("{}_{k}", o.category)),
             node,
             bounds,
             room: o.room.clone(),
@@ -200,7 +223,12 @@ fn apply_sidecar(scene: &mut Scene, path: &Path, sidecar: &ObjectsSidecar) -> Re
 
 fn contains(b: &Aabb, p: &Point3<f32>) -> bool {
     let e = 1e-4;
-    p.x >= b.min.x - e && p.y >= b.min.y - e && p.z >= b.min.z - e && p.x <= b.max.x + e && p.y <= b.max.y + e && p.z <= b.max.z + e
+    p.x >= b.min.x - e
+        && p.y >= b.min.y - e
+        && p.z >= b.min.z - e
+        && p.x <= b.max.x + e
+        && p.y <= b.max.y + e
+        && p.z <= b.max.z + e
 }
 
 fn is_descendant(scene: &Scene, mut node: usize, ancestor: usize) -> bool {

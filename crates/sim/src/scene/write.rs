@@ -125,7 +125,14 @@ pub fn write_glb(scene: &Scene, path: &Path) -> Result<(), SceneError> {
         let key = if oid > 0 {
             (oid, scene.objects[oid as usize - 1].name.clone())
         } else {
-            (0, scene.nodes.get(prim.node).map(|n| n.name.clone()).unwrap_or_default())
+            (
+                0,
+                scene
+                    .nodes
+                    .get(prim.node)
+                    .map(|n| n.name.clone())
+                    .unwrap_or_default(),
+            )
         };
         groups.entry(key).or_default().push(pi);
     }
@@ -152,7 +159,8 @@ pub fn write_glb(scene: &Scene, path: &Path) -> Result<(), SceneError> {
                 let v: Vec<f32> = c.iter().flatten().copied().collect();
                 attrs["COLOR_0"] = json!(bin.push_f32(&v, 4, "VEC4", false));
             }
-            let mut gp = json!({"attributes": attrs, "indices": bin.push_indices(&p.indices), "mode": 4});
+            let mut gp =
+                json!({"attributes": attrs, "indices": bin.push_indices(&p.indices), "mode": 4});
             if let Some(m) = p.material {
                 gp["material"] = json!(m);
             }
