@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# The test command of the README: installs what the tests need, starts the local llama.cpp
+# server for the real-server test, runs the whole workspace's tests, stops the server.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/install-deps.sh --test
+export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
+chmod 700 "$XDG_RUNTIME_DIR"
+log=$(mktemp)
+python3 crates/agent/tests/llama_server.py > "$log" 2>&1 &
+server=$!
+trap 'kill $server 2>/dev/null || true' EXIT
+for _ in $(seq 1 240); do
+  if grep -q '^READY ' "$log"; then break; fi
+  if ! kill -0 $server 2>/dev/null; then cat "$log" >&2; echo "the llama.cpp test server did not start" >&2; exit 1; fi
+  sleep 0.5
+done
+url=$(grep '^READY ' "$log" | head -n1 | cut -d' ' -f2)
+if [ -z "$url" ]; then cat "$log" >&2; echo "the llama.cpp test server did not become ready" >&2; exit 1; fi
+export PANONAV_TEST_LLM_URL="$url"
+echo "llama.cpp test server at $url" >&2
+cargo test --workspace "$@"
