@@ -46,14 +46,14 @@ fn room_furniture(kind: &str) -> &'static [(&'static str, f32, f32, f32)] {
             ("cabinet", 1.3, 0.45, 0.5),
             ("tv", 1.1, 0.1, 0.65),
             ("plant", 0.45, 0.45, 1.1),
-            ("table", 1.0, 0.6, 0.45),
             ("chair", 0.55, 0.55, 0.9),
+            ("table", 1.0, 0.6, 0.45),
         ],
         "kitchen" => &[
             ("refrigerator", 0.75, 0.7, 1.8),
+            ("chair", 0.5, 0.5, 0.9),
             ("counter", 1.8, 0.6, 0.9),
             ("table", 1.2, 0.8, 0.75),
-            ("chair", 0.5, 0.5, 0.9),
             ("chair", 0.5, 0.5, 0.9),
         ],
         "bedroom" => &[
@@ -619,12 +619,14 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
                 (fixed, pos + DOOR_W / 2.0)
             };
             taken.push(Aabb::new(
-                Point3::new(cx - 1.0, 0.0, cz - 1.0),
-                Point3::new(cx + 1.0, 2.0, cz + 1.0),
+                Point3::new(cx - 0.8, 0.0, cz - 0.8),
+                Point3::new(cx + 0.8, 2.0, cz + 0.8),
             ));
         }
         let mut tv_wall: Option<(Matrix4<f32>, f32)> = None;
-        for &(cat, w, d, h) in room_furniture(kind) {
+        // in list order: the ObjectNav categories come first in each room's list
+        let items: Vec<(&str, f32, f32, f32)> = room_furniture(kind).to_vec();
+        for &(cat, w, d, h) in &items {
             if cat == "tv" {
                 // the tv stands on the cabinet placed just before it
                 if let Some((m, top)) = tv_wall {
@@ -772,40 +774,43 @@ fn place_against_wall(
 ) -> Option<Matrix4<f32>> {
     let (x0, z0, x1, z1) = room;
     let m_in = WALL_T / 2.0 + 0.02;
-    for _ in 0..60 {
+    for _ in 0..200 {
         let (cx, cz, yaw) = if centre {
             let cx = rng.random_range(x0 + 1.2..(x1 - 1.2).max(x0 + 1.21));
             let cz = rng.random_range(z0 + 1.2..(z1 - 1.2).max(z0 + 1.21));
             (cx, cz, 0.0f32)
         } else {
-            match rng.random_range(0..4) {
+            // along the wall: flush with a corner, or in the middle with room to pass
+            let side = rng.random_range(0..4);
+            let pick = rng.random_range(0..3);
+            let t: f32 = rng.random_range(0.0..1.0);
+            let along = |lo: f32, hi: f32| -> f32 {
+                let (a, b) = (lo + m_in + w / 2.0, hi - m_in - w / 2.0);
+                match pick {
+                    0 => a,
+                    1 => b.max(a),
+                    _ => {
+                        let (c, e) = (a + 0.6, b - 0.6);
+                        if e > c {
+                            c + t * (e - c)
+                        } else {
+                            a
+                        }
+                    }
+                }
+            };
+            match side {
                 // back against the wall at z0, facing +z
-                0 => (
-                    rng.random_range(
-                        x0 + m_in + w / 2.0..(x1 - m_in - w / 2.0).max(x0 + m_in + w / 2.0 + 0.01),
-                    ),
-                    z0 + m_in + d / 2.0,
-                    0.0,
-                ),
-                1 => (
-                    rng.random_range(
-                        x0 + m_in + w / 2.0..(x1 - m_in - w / 2.0).max(x0 + m_in + w / 2.0 + 0.01),
-                    ),
-                    z1 - m_in - d / 2.0,
-                    std::f32::consts::PI,
-                ),
+                0 => (along(x0, x1), z0 + m_in + d / 2.0, 0.0),
+                1 => (along(x0, x1), z1 - m_in - d / 2.0, std::f32::consts::PI),
                 2 => (
                     x0 + m_in + d / 2.0,
-                    rng.random_range(
-                        z0 + m_in + w / 2.0..(z1 - m_in - w / 2.0).max(z0 + m_in + w / 2.0 + 0.01),
-                    ),
+                    along(z0, z1),
                     std::f32::consts::FRAC_PI_2,
                 ),
                 _ => (
                     x1 - m_in - d / 2.0,
-                    rng.random_range(
-                        z0 + m_in + w / 2.0..(z1 - m_in - w / 2.0).max(z0 + m_in + w / 2.0 + 0.01),
-                    ),
+                    along(z0, z1),
                     -std::f32::consts::FRAC_PI_2,
                 ),
             }
@@ -860,12 +865,11 @@ fn add_asset(b: &mut Builder, node: usize, path: &Path, item: &Placed) -> Result
     )?;
     let bb = asset.bounds();
     let ext = bb.extents();
-    let real_size = ext.y > 0.2 && ext.y < 3.0;
-    let mut s = if real_size {
-        1.0
-    } else {
-        item.h / ext.y.max(1e-3)
-    };
+    // real-size assets keep their scale; toy-scale ones (height far from the slot's) are
+    // scaled to the slot height
+    let ratio = item.h / ext.y.max(1e-3);
+    let real_size = ext.y > 0.2 && ext.y < 3.0 && (0.6..1.7).contains(&ratio);
+    let mut s = if real_size { 1.0 } else { ratio };
     // never wider or deeper than the slot (avoids blocking doors and neighbours)
     let fit = (item.w / (ext.x * s).max(1e-3))
         .min(item.d.max(0.3) / (ext.z * s).max(1e-3))

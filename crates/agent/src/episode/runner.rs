@@ -1,17 +1,19 @@
 //! The episode loop in the simulator: capture the panorama, parse it, decide with memory, move
 //! with the geometric controller, log everything, stop, measure.
 
+use super::controller::{turns_to, Turn};
 use super::decide::{Decider, DecisionMode, DecisionOutcome};
 use super::observation::panorama_input;
-use crate::mcap_log::EpisodeLog;
+use crate::mcap_log::{EpisodeLog, PinholeCalibration};
 use panonav_memory::{MemoryPolicy, MemoryQueue};
-use panonav_panorama::answer::{Distance, GlobalSummary};
+use panonav_panorama::answer::{Distance, GlobalSummary, LocalDescription};
 use panonav_panorama::categories::same_category;
 use panonav_panorama::parser::{ParsedPanorama, SceneParser};
 use panonav_panorama::DotGrid;
 use panonav_sim::render::{capture_panorama, Renderer, ViewLayout};
 use panonav_sim::{Action, AgentState, EpisodeMetrics, Simulator};
 use serde_json::json;
+use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
@@ -78,6 +80,36 @@ pub struct EpisodeReport {
 /// Progress lines for the caller (stderr in the CLI).
 pub type Progress<'a> = &'a mut dyn FnMut(&str);
 
+/// The `episode` metadata record of a log: scene source, target, parser, decider, the config,
+/// start and embodiment as JSON, and the navigable grid's cell size and floor height (what
+/// [`crate::plot::plot_episode`] needs to rebuild the map). Call after `reset`.
+pub fn episode_metadata(
+    sim: &Simulator,
+    config: &EpisodeConfig,
+    parser: &dyn SceneParser,
+    decider: &dyn Decider,
+) -> BTreeMap<String, String> {
+    let mut md = BTreeMap::new();
+    md.insert("scene".into(), sim.scene.source.display().to_string());
+    md.insert("target".into(), config.target.clone());
+    md.insert("parser".into(), parser.name());
+    md.insert("decider".into(), decider.name());
+    // these types always serialise
+    let json = |r: Result<String, serde_json::Error>| r.unwrap_or_default();
+    md.insert("config".into(), json(serde_json::to_string(config)));
+    md.insert(
+        "start".into(),
+        json(serde_json::to_string(sim.start_state())),
+    );
+    md.insert(
+        "embodiment".into(),
+        json(serde_json::to_string(&sim.embodiment)),
+    );
+    md.insert("cell_size".into(), sim.grid.cell_size.to_string());
+    md.insert("floor_y".into(), sim.start_state().position.y.to_string());
+    md
+}
+
 /// Runs one episode. The simulator must have been `reset` with the goal.
 #[allow(clippy::too_many_arguments)]
 pub fn run_episode(
@@ -107,6 +139,9 @@ pub fn run_episode(
                log: &mut Option<&mut EpisodeLog>,
                traj: &mut Vec<[f32; 3]>|
      -> Result<bool, crate::AgentError> {
+        if sim.steps() >= config.max_steps {
+            return Ok(true); // the step budget is spent: nothing moves any more
+        }
         let out = sim.step(a);
         traj.push(pos3(&out.state));
         if let Some(l) = log.as_deref_mut() {
@@ -125,6 +160,10 @@ pub fn run_episode(
         }
         Ok(out.collided)
     };
+    if let Some(l) = log.as_deref_mut() {
+        log_cameras(l, config.layout, &e)?;
+        log_pose(l, 0, sim.state(), e.camera_height)?;
+    }
     'episode: while sim.steps() < config.max_steps {
         if stop.load(Ordering::SeqCst) {
             interrupted = true;
@@ -150,12 +189,30 @@ pub fn run_episode(
                 Ok(p) => Some(p),
                 Err(err) => {
                     progress(&format!("parse failed, deciding without it: {err}"));
+                    // the failed parse's calls (prompts, raw answers, errors) count and are logged
+                    for c in err.calls() {
+                        calls_n += 1;
+                        model_s += c.seconds;
+                        ptok += c.prompt_tokens.unwrap_or(0);
+                        ctok += c.completion_tokens.unwrap_or(0);
+                    }
                     if let Some(l) = log.as_deref_mut() {
+                        let t = ns(&t0);
+                        for c in err.calls() {
+                            l.log_json(
+                                "/panonav/model_call",
+                                t,
+                                "panonav.CallRecord",
+                                &call_schema(),
+                                c,
+                            )?;
+                        }
                         l.log_json(
                             "/panonav/error",
-                            ns(&t0),
+                            t,
                             "panonav.Error",
-                            &json!({"type": "object"}),
+                            &json!({"type": "object", "properties": {
+                                "step": {"type": "integer"}, "error": {"type": "string"}}}),
                             &json!({"step": sim.steps(), "error": err.to_string()}),
                         )?;
                     }
@@ -227,12 +284,9 @@ pub fn run_episode(
             outcome.decision.reason
         ));
         // 7. controller: turn to the direction (clockwise angle → right turns)
-        let turns = (angle / e.turn_deg).round() as i32;
-        let n_turns = (360.0 / e.turn_deg).round() as i32;
-        let (a, k) = if turns <= n_turns / 2 {
-            (Action::TurnRight, turns)
-        } else {
-            (Action::TurnLeft, n_turns - turns)
+        let (a, k) = match turns_to(angle, e.turn_deg) {
+            (Turn::Right, k) => (Action::TurnRight, k),
+            (Turn::Left, k) => (Action::TurnLeft, k),
         };
         for _ in 0..k {
             act(sim, a, &mut log, &mut trajectory)?;
@@ -255,10 +309,41 @@ pub fn run_episode(
                     .room_at(&sim.state().position)
                     .map(|r| r.name.clone());
                 let one = panorama_input(&sim.scene, &ahead, &config.target, config.grid, room);
-                let local = parser
-                    .parse(&one)
-                    .ok()
-                    .and_then(|p| p.locals.into_iter().next());
+                let parsed_one = parser.parse(&one);
+                let one_calls = match &parsed_one {
+                    Ok(p) => p.calls.as_slice(),
+                    Err(e) => e.calls(),
+                };
+                for c in one_calls {
+                    calls_n += 1;
+                    model_s += c.seconds;
+                    ptok += c.prompt_tokens.unwrap_or(0);
+                    ctok += c.completion_tokens.unwrap_or(0);
+                }
+                if let Some(l) = log.as_deref_mut() {
+                    let t = ns(&t0);
+                    for c in one_calls {
+                        l.log_json(
+                            "/panonav/model_call",
+                            t,
+                            "panonav.CallRecord",
+                            &call_schema(),
+                            c,
+                        )?;
+                    }
+                    let (local, error) = match &parsed_one {
+                        Ok(p) => (p.locals.first(), None),
+                        Err(e) => (None, Some(e.to_string())),
+                    };
+                    l.log_json(
+                        "/panonav/approach",
+                        t,
+                        "panonav.Approach",
+                        &approach_schema(),
+                        &json!({"step": sim.steps(), "local": local, "error": error}),
+                    )?;
+                }
+                let local = parsed_one.ok().and_then(|p| p.locals.into_iter().next());
                 let seen = local.as_ref().and_then(|l| {
                     l.objects
                         .iter()
@@ -303,16 +388,20 @@ pub fn run_episode(
                     } else {
                         (Action::TurnLeft, Action::TurnRight)
                     };
-                    act(sim, first, &mut log, &mut trajectory)?;
-                    act(sim, first, &mut log, &mut trajectory)?;
-                    let mut moved = 0;
-                    for _ in 0..2 {
-                        if !act(sim, Action::MoveAhead, &mut log, &mut trajectory)? {
-                            moved += 1;
-                        }
+                    // a quarter turn, up to three steps along the obstacle, and back
+                    for _ in 0..3 {
+                        act(sim, first, &mut log, &mut trajectory)?;
                     }
-                    act(sim, back, &mut log, &mut trajectory)?;
-                    act(sim, back, &mut log, &mut trajectory)?;
+                    let mut moved = 0;
+                    for _ in 0..3 {
+                        if act(sim, Action::MoveAhead, &mut log, &mut trajectory)? {
+                            break;
+                        }
+                        moved += 1;
+                    }
+                    for _ in 0..3 {
+                        act(sim, back, &mut log, &mut trajectory)?;
+                    }
                     if moved == 0 {
                         continue;
                     }
@@ -448,6 +537,83 @@ fn log_pose(
     Ok(())
 }
 
+/// Once per episode: each view's pinhole calibration and the transform from the agent's frame
+/// to that view's optical frame (`camera_<d>`: +x right, +y down, +z forward), so that viewers
+/// can place the logged images.
+fn log_cameras(
+    l: &mut EpisodeLog,
+    layout: ViewLayout,
+    e: &panonav_sim::Embodiment,
+) -> Result<(), crate::AgentError> {
+    use nalgebra::{UnitQuaternion, Vector3};
+    let cal = PinholeCalibration::from_hfov(
+        e.image_width,
+        e.image_height,
+        (e.hfov_deg as f64).to_radians(),
+    );
+    for (d, angle) in layout.directions() {
+        let frame = format!("camera_{d}");
+        l.log_camera_calibration(&format!("/camera/{d}/calibration"), 0, &frame, &cal)?;
+        // clockwise is a negative yaw; the glTF camera (y up, -z forward) to the optical frame
+        // is half a turn about x
+        let q = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -(angle as f64).to_radians())
+            * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI);
+        l.log_frame_transform(
+            "/tf",
+            0,
+            "base_link",
+            &frame,
+            [0.0, e.camera_height as f64, 0.0],
+            [q.i, q.j, q.k, q.w],
+        )?;
+    }
+    Ok(())
+}
+
+fn parse_schema() -> serde_json::Value {
+    json!({"type": "object", "properties": {
+        "step": {"type": "integer"},
+        "source": {"type": "object"},
+        "locals": {"type": "array", "items": LocalDescription::json_schema()},
+        "global": GlobalSummary::json_schema()}})
+}
+
+fn call_schema() -> serde_json::Value {
+    json!({"type": "object", "properties": {
+        "purpose": {"type": "string"}, "prompt": {"type": "string"},
+        "raw_answer": {"type": "string"}, "seconds": {"type": "number"},
+        "prompt_tokens": {"type": ["integer", "null"]},
+        "completion_tokens": {"type": ["integer", "null"]},
+        "repaired": {"type": "boolean"}, "error": {"type": ["string", "null"]}}})
+}
+
+fn approach_schema() -> serde_json::Value {
+    json!({"type": "object", "description": "the forward view parsed while approaching the target",
+        "properties": {
+        "step": {"type": "integer"},
+        "local": {"anyOf": [LocalDescription::json_schema(), {"type": "null"}]},
+        "error": {"type": ["string", "null"]}}})
+}
+
+fn memory_schema() -> serde_json::Value {
+    json!({"type": "object", "properties": {
+        "step": {"type": "integer"}, "capacity": {"type": "integer"}, "full": {"type": "boolean"},
+        "used_in_decision": {"type": "boolean"},
+        "entries": {"type": "array", "items": GlobalSummary::json_schema()}}})
+}
+
+fn decision_schema() -> serde_json::Value {
+    json!({"type": "object", "properties": {
+        "step": {"type": "integer"},
+        "direction": {"type": "integer", "minimum": 1, "maximum": 6},
+        "found": {"type": "boolean"}, "reason": {"type": "string"},
+        "fallback": {"type": ["string", "null"]},
+        "position": {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3,
+            "description": "agent position (x, y, z) in the world frame, metres"},
+        "yaw_rad": {"type": "number"},
+        "geodesic_to_goal_m": {"type": ["number", "null"]}}})
+}
+
 #[allow(clippy::too_many_arguments)]
 fn log_step(
     l: &mut EpisodeLog,
@@ -482,7 +648,7 @@ fn log_step(
             "/panonav/parse",
             t,
             "panonav.ParsedPanorama",
-            &json!({"type": "object"}),
+            &parse_schema(),
             &json!({
             "step": sim.steps(), "source": p.source, "locals": p.locals, "global": p.global}),
         )?;
@@ -496,7 +662,7 @@ fn log_step(
             "/panonav/model_call",
             t,
             "panonav.CallRecord",
-            &json!({"type": "object"}),
+            &call_schema(),
             c,
         )?;
     }
@@ -505,15 +671,22 @@ fn log_step(
         "/panonav/memory",
         t,
         "panonav.MemoryQueue",
-        &json!({"type": "object"}),
+        &memory_schema(),
         &json!({
         "step": sim.steps(), "capacity": memory.capacity(), "full": memory.is_full(),
         "used_in_decision": outcome.used_memory, "entries": entries}),
     )?;
-    l.log_json("/panonav/decision", t, "panonav.Decision", &json!({"type": "object", "properties": {
-        "direction": {"type": "integer"}, "found": {"type": "boolean"}, "reason": {"type": "string"}}}), &json!({
+    let s = sim.state();
+    l.log_json(
+        "/panonav/decision",
+        t,
+        "panonav.Decision",
+        &decision_schema(),
+        &json!({
         "step": sim.steps(), "direction": outcome.decision.direction, "found": outcome.decision.found,
         "reason": outcome.decision.reason, "fallback": outcome.fallback,
-        "geodesic_to_goal_m": finite(sim.geodesic_to_goal(&sim.state().position))}))?;
+        "position": pos3(s), "yaw_rad": s.yaw,
+        "geodesic_to_goal_m": finite(sim.geodesic_to_goal(&s.position))}),
+    )?;
     Ok(())
 }
