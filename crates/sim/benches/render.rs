@@ -1,0 +1,424 @@
+//! Render speed: milliseconds per six-view 640x480 panorama, per backend, against pyrender.
+//!
+//! Run: `cargo bench -p panonav-sim --bench render` (release). The bench writes the bundled
+//! house and a ~200k-triangle version of it as GLB files, then runs itself once per wgpu
+//! backend as a child process (`WGPU_BACKEND=vulkan`, then `WGPU_BACKEND=gl`) so that each
+//! backend gets a fresh process; with `WGPU_BACKEND` already set it measures only that one.
+//! Each child renders the same six camera poses (median of 20 panoramas after 3 warm-up
+//! panoramas), RGB only and with the ground-truth passes (instance ids + depth) on.
+//! Then it runs `benches/pyrender_panorama.py` on the same GLBs and poses (pyrender's
+//! OffscreenRenderer, `PYOPENGL_PLATFORM=egl` unless set, falling back to osmesa) and prints
+//! pyrender_ms / panonav_ms. Needs `pip install pyrender trimesh PyOpenGL`; without it the
+//! bench still prints panonav's figures and says why pyrender did not run.
+//! `PANONAV_PYTHON` picks the interpreter (default `python3`).
+//!
+//! Goals: ≤ 100 ms per panorama for the bundled house on 2 CPU cores; ≥ 8x faster than
+//! pyrender on the same machine.
+
+mod common;
+
+use common::{bundled_house, cores, densified, median, percentile, verdict};
+use nalgebra::Point3;
+use panonav_sim::house::write_house;
+use panonav_sim::render::{capture_panorama, CameraIntrinsics, Renderer, ViewLayout};
+use panonav_sim::scene::write_glb;
+use panonav_sim::{load_scene, AgentState, Embodiment, LoadOptions, Simulator};
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::Arc;
+use std::time::Instant;
+
+const RUNS: usize = 20;
+const WARMUP: usize = 3;
+
+fn intrinsics(e: &Embodiment) -> CameraIntrinsics {
+    CameraIntrinsics {
+        width: e.image_width,
+        height: e.image_height,
+        hfov_deg: e.hfov_deg,
+    }
+}
+
+/// Child mode: measure every scene with this process's backend, print `RESULT {json}` lines.
+fn child(scenes: &str, pose: &str) {
+    let e = Embodiment::default();
+    let v: Vec<f32> = pose.split(',').map(|x| x.parse().unwrap()).collect();
+    let state = AgentState::new(Point3::new(v[0], v[1], v[2]), v[3]);
+    for item in scenes.split('|') {
+        let (label, path) = item.split_once('=').unwrap();
+        let t = Instant::now();
+        let scene = load_scene(Path::new(path), &LoadOptions::default()).unwrap();
+        let load_ms = t.elapsed().as_secs_f64() * 1e3;
+        let t = Instant::now();
+        let mut r = match Renderer::new(&scene, intrinsics(&e)) {
+            Ok(r) => r,
+            Err(err) => {
+                println!(
+                    "RESULT {}",
+                    json!({"scene": label, "error": err.to_string()})
+                );
+                continue;
+            }
+        };
+        let init_ms = t.elapsed().as_secs_f64() * 1e3;
+        let mut measure = |gt: bool| {
+            for _ in 0..WARMUP {
+                capture_panorama(&mut r, &state, &e, ViewLayout::Full(6), gt).unwrap();
+            }
+            let mut ms = Vec::new();
+            let mut last = None;
+            for _ in 0..RUNS {
+                let t = Instant::now();
+                let p = capture_panorama(&mut r, &state, &e, ViewLayout::Full(6), gt).unwrap();
+                ms.push(t.elapsed().as_secs_f64() * 1e3);
+                last = Some(p);
+            }
+            (ms, last.unwrap())
+        };
+        let (rgb_ms, rgb) = measure(false);
+        let (gt_ms, gt) = measure(true);
+        let (w, h) = (e.image_width as usize, e.image_height as usize);
+        let centre_depth: Vec<f32> = gt
+            .views
+            .iter()
+            .map(|v| v.view.depth.as_ref().unwrap()[(h / 2) * w + w / 2])
+            .collect();
+        let covered: Vec<f64> = gt
+            .views
+            .iter()
+            .map(|v| {
+                let d = v.view.depth.as_ref().unwrap();
+                d.iter().filter(|&&x| x > 0.0).count() as f64 / d.len() as f64
+            })
+            .collect();
+        let mean_rgb: Vec<f64> = rgb
+            .views
+            .iter()
+            .map(|v| {
+                v.view.rgb.as_raw().iter().map(|&b| b as f64).sum::<f64>() / (w * h * 3) as f64
+            })
+            .collect();
+        println!(
+            "RESULT {}",
+            json!({
+                "scene": label,
+                "backend": r.backend(),
+                "adapter": r.adapter_description(),
+                "triangles": scene.triangle_count(),
+                "load_ms": load_ms,
+                "init_ms": init_ms,
+                "rgb_ms_median": median(&rgb_ms),
+                "rgb_ms_p90": percentile(&rgb_ms, 0.9),
+                "gt_ms_median": median(&gt_ms),
+                "gt_ms_p90": percentile(&gt_ms, 0.9),
+                "runs": RUNS,
+                "centre_depth_m": centre_depth,
+                "covered_fraction": covered,
+                "mean_rgb": mean_rgb,
+            })
+        );
+    }
+}
+
+fn xdg_dir() -> PathBuf {
+    if let Some(d) = std::env::var_os("XDG_RUNTIME_DIR") {
+        return d.into();
+    }
+    let d = std::env::temp_dir().join(format!("panonav-xdg-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(&d, std::fs::Permissions::from_mode(0o700)).unwrap();
+    }
+    d
+}
+
+/// Runs this binary as a child with `WGPU_BACKEND=backend`; its RESULT lines, or why it failed.
+fn run_backend(backend: &str, scenes: &str, pose: &str) -> Result<Vec<Value>, String> {
+    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let out = Command::new(exe)
+        .env("WGPU_BACKEND", backend)
+        .env("XDG_RUNTIME_DIR", xdg_dir())
+        .env("PANONAV_RENDER_CHILD_SCENES", scenes)
+        .env("PANONAV_RENDER_CHILD_POSE", pose)
+        .output()
+        .map_err(|e| format!("cannot start the child: {e}"))?;
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let results: Vec<Value> = stdout
+        .lines()
+        .filter_map(|l| l.strip_prefix("RESULT "))
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .collect();
+    if !out.status.success() || results.is_empty() {
+        let err = String::from_utf8_lossy(&out.stderr);
+        let tail: String = err
+            .lines()
+            .rev()
+            .take(6)
+            .collect::<Vec<_>>()
+            .into_iter()
+            .rev()
+            .collect::<Vec<_>>()
+            .join("\n    ");
+        return Err(format!("child exited with {}: {tail}", out.status));
+    }
+    Ok(results)
+}
+
+/// Runs the pyrender script on one GLB; its JSON, or why it could not run.
+fn run_pyrender(glb: &Path, poses: &Path, yfov: f32, platform: &str) -> Result<Value, String> {
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/benches/pyrender_panorama.py");
+    let python = std::env::var("PANONAV_PYTHON").unwrap_or_else(|_| "python3".into());
+    let out = Command::new(&python)
+        .arg(script)
+        .arg("--glb")
+        .arg(glb)
+        .arg("--poses")
+        .arg(poses)
+        .arg("--yfov")
+        .arg(yfov.to_string())
+        .arg("--runs")
+        .arg("10")
+        .arg("--warmup")
+        .arg("3")
+        .env("PYOPENGL_PLATFORM", platform)
+        .output()
+        .map_err(|e| format!("cannot run {python}: {e}"))?;
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let v: Value = stdout
+        .lines()
+        .rev()
+        .find_map(|l| serde_json::from_str(l).ok())
+        .ok_or_else(|| {
+            format!(
+                "{python} {script} printed no JSON (exit {}): {}",
+                out.status,
+                String::from_utf8_lossy(&out.stderr)
+                    .lines()
+                    .rev()
+                    .take(4)
+                    .collect::<Vec<_>>()
+                    .join(" | ")
+            )
+        })?;
+    if v["ok"].as_bool() != Some(true) {
+        return Err(format!(
+            "pyrender failed with PYOPENGL_PLATFORM={platform}: {}",
+            v["error"].as_str().unwrap_or("unknown error")
+        ));
+    }
+    Ok(v)
+}
+
+fn f(v: &Value, k: &str) -> f64 {
+    v[k].as_f64().unwrap_or(f64::NAN)
+}
+
+fn main() {
+    if let (Ok(scenes), Ok(pose)) = (
+        std::env::var("PANONAV_RENDER_CHILD_SCENES"),
+        std::env::var("PANONAV_RENDER_CHILD_POSE"),
+    ) {
+        child(&scenes, &pose);
+        return;
+    }
+    if cfg!(debug_assertions) {
+        eprintln!(
+            "warning: built without optimisations; run `cargo bench -p panonav-sim --bench render`"
+        );
+    }
+    println!(
+        "panonav-sim bench (render): {} cores available, release={}, 6 views of 640x480 per panorama, median of {RUNS} after {WARMUP} warm-up",
+        cores(),
+        !cfg!(debug_assertions)
+    );
+    let e = Embodiment::default();
+    let house = bundled_house();
+    let dense = densified(&house, 200_000);
+    let dir = tempfile::tempdir().unwrap();
+    let house_glb = dir.path().join("house.glb");
+    write_house(&house, &house_glb).unwrap();
+    let dense_glb = dir.path().join("house200k.glb");
+    write_glb(&dense, &dense_glb).unwrap();
+    // a pose in the middle of the living room, on a navigable cell
+    let sim = Simulator::new(Arc::new(house.clone()), e.clone(), 0.05, Some(0.0));
+    let living = house
+        .rooms
+        .iter()
+        .find(|r| r.name == "living room")
+        .unwrap();
+    let c = living.bounds.center();
+    let cell = sim
+        .grid
+        .nearest_free(&Point3::new(c.x, 0.0, c.z), 2.0)
+        .expect("a free cell in the living room");
+    let p = sim.grid.cell_center(cell);
+    let state = AgentState::new(p, 0.3);
+    let pose = format!("{},{},{},{}", p.x, p.y, p.z, state.yaw);
+    println!(
+        "scenes: bundled house {} triangles, 200k house {} triangles; pose ({:.2}, {:.2}, {:.2}) yaw {:.2} in the living room",
+        house.triangle_count(),
+        dense.triangle_count(),
+        p.x,
+        p.y,
+        p.z,
+        state.yaw
+    );
+    // the six camera poses, for pyrender
+    let cams: Vec<Vec<f32>> = ViewLayout::Full(6)
+        .directions()
+        .iter()
+        .map(|&(_, a)| {
+            let m = state
+                .world_from_camera(e.camera_height, -a.to_radians())
+                .to_homogeneous();
+            (0..4)
+                .flat_map(|r| (0..4).map(move |c| m[(r, c)]))
+                .collect()
+        })
+        .collect();
+    let poses_json = dir.path().join("poses.json");
+    std::fs::write(&poses_json, serde_json::to_vec(&cams).unwrap()).unwrap();
+    let yfov = intrinsics(&e).vfov_rad();
+
+    let scenes = format!(
+        "bundled house={}|200k house={}",
+        house_glb.display(),
+        dense_glb.display()
+    );
+    let backends: Vec<String> = match std::env::var("WGPU_BACKEND") {
+        Ok(b) => vec![b],
+        Err(_) => vec!["vulkan".into(), "gl".into()],
+    };
+    let mut results: Vec<(String, Result<Vec<Value>, String>)> = Vec::new();
+    for b in &backends {
+        println!("measuring WGPU_BACKEND={b} ...");
+        results.push((b.clone(), run_backend(b, &scenes, &pose)));
+    }
+    // pyrender on the same files
+    let mut py: Vec<(String, Result<Value, String>)> = Vec::new();
+    let requested = std::env::var("PYOPENGL_PLATFORM").ok();
+    for (label, glb) in [("bundled house", &house_glb), ("200k house", &dense_glb)] {
+        println!("measuring pyrender on the {label} ...");
+        let platforms: Vec<String> = match &requested {
+            Some(p) => vec![p.clone()],
+            None => vec!["egl".into(), "osmesa".into()],
+        };
+        let mut errors = Vec::new();
+        let mut got = None;
+        for pf in &platforms {
+            match run_pyrender(glb, &poses_json, yfov, pf) {
+                Ok(v) => {
+                    got = Some(v);
+                    break;
+                }
+                Err(err) => errors.push(err),
+            }
+        }
+        py.push((label.into(), got.ok_or_else(|| errors.join("; then "))));
+    }
+
+    println!();
+    println!(
+        "{:<44} {:>12} {:>12} {:>12}  {:<24} {}",
+        "panorama (6 x 640x480)", "median ms", "p90 ms", "tris", "goal", "verdict"
+    );
+    println!("{}", "-".repeat(118));
+    let mut panonav: Vec<(String, String, f64, f64)> = Vec::new(); // backend, scene, rgb, gt
+    for (b, r) in &results {
+        match r {
+            Err(err) => println!("WGPU_BACKEND={b}: not measured: {err}"),
+            Ok(rows) => {
+                for v in rows {
+                    let scene = v["scene"].as_str().unwrap_or("?").to_string();
+                    if let Some(err) = v["error"].as_str() {
+                        println!("WGPU_BACKEND={b} {scene}: no renderer: {err}");
+                        continue;
+                    }
+                    let is_house = scene == "bundled house";
+                    for (kind, m, p90) in [
+                        ("RGB", f(v, "rgb_ms_median"), f(v, "rgb_ms_p90")),
+                        (
+                            "RGB + instance + depth",
+                            f(v, "gt_ms_median"),
+                            f(v, "gt_ms_p90"),
+                        ),
+                    ] {
+                        let (goal, verdict_s) = if is_house {
+                            ("≤ 100 ms [brief]", verdict(m <= 100.0))
+                        } else {
+                            ("- (informative)", "-")
+                        };
+                        println!(
+                            "{:<44} {:>12.1} {:>12.1} {:>12}  {:<24} {}",
+                            format!("{b} {scene}, {kind}"),
+                            m,
+                            p90,
+                            v["triangles"].as_u64().unwrap_or(0),
+                            goal,
+                            verdict_s
+                        );
+                    }
+                    panonav.push((
+                        b.clone(),
+                        scene,
+                        f(v, "rgb_ms_median"),
+                        f(v, "gt_ms_median"),
+                    ));
+                }
+                if let Some(v) = rows.first() {
+                    println!("    adapter: {}", v["adapter"].as_str().unwrap_or("?"));
+                }
+            }
+        }
+    }
+    println!();
+    for (scene, r) in &py {
+        match r {
+            Err(err) => println!("pyrender {scene}: not measured: {err}"),
+            Ok(v) => {
+                let pm = f(v, "panorama_ms_median");
+                println!(
+                    "pyrender {scene}: {pm:.1} ms per panorama (median of {}, colour + depth read back), PYOPENGL_PLATFORM={}, {}, {} triangles",
+                    v["runs"],
+                    v["platform"].as_str().unwrap_or("?"),
+                    v["gl_renderer"].as_str().unwrap_or("?"),
+                    v["triangles"]
+                );
+                println!(
+                    "    pyrender centre depth per view (m): {:?}",
+                    v["centre_depth_m"].as_array().map(|a| a
+                        .iter()
+                        .map(|x| format!("{:.2}", x.as_f64().unwrap_or(0.0)))
+                        .collect::<Vec<_>>())
+                );
+                for (b, s, rgb, gt) in panonav.iter().filter(|p| &p.1 == scene) {
+                    let ratio = pm / rgb;
+                    println!(
+                        "    {:<40} pyrender_ms / panonav_ms = {:>6.1}x (RGB), {:>6.1}x (with ground truth)   goal ≥ 8x: {}",
+                        format!("vs panonav {b} {s}"),
+                        ratio,
+                        pm / gt,
+                        verdict(ratio >= 8.0)
+                    );
+                }
+            }
+        }
+    }
+    // the same poses: centre depths agree between the two renderers
+    for (b, r) in &results {
+        if let Ok(rows) = r {
+            if let Some(v) = rows.iter().find(|v| v["scene"] == "bundled house") {
+                println!(
+                    "panonav {b} centre depth per view (m): {:?}",
+                    v["centre_depth_m"].as_array().map(|a| a
+                        .iter()
+                        .map(|x| format!("{:.2}", x.as_f64().unwrap_or(0.0)))
+                        .collect::<Vec<_>>())
+                );
+            }
+        }
+    }
+}
