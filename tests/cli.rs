@@ -175,17 +175,20 @@ fn scene_gen_info_and_sim_work_on_generated_and_third_party_files() {
             .unwrap(),
     );
     assert_eq!(sofa["objects"][0]["category"], "sofa");
+    // a lone object has no floor to stand on: a clear error, not a panic
+    let out = panonav()
+        .arg("sim")
+        .arg(shared("kenney/loungeSofa.glb"))
+        .args(["--start", "3,3", "--actions", "F"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not on a navigable floor"));
     let turns = json(
         &panonav()
             .arg("sim")
-            .arg(shared("kenney/loungeSofa.glb"))
-            .args([
-                "--start",
-                "3,3",
-                "--actions",
-                "L L L L L L L L L L L L",
-                "--json",
-            ])
+            .arg(&house)
+            .args(["--yaw", "0", "--actions", "L L L L L L L L L L L L", "--json"])
             .output()
             .unwrap(),
     );
