@@ -29,6 +29,17 @@ pub enum Command {
     Render(RenderArgs),
     /// Draw the SCAFFOLD dot matrix over an image.
     Dots(DotsArgs),
+    /// Top-down map of an episode log: navigable area, path, start, target, decision points.
+    Plot(PlotArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct PlotArgs {
+    /// An episode log written by `panonav run --log`.
+    pub log: PathBuf,
+    /// The PNG to write.
+    #[arg(short, long)]
+    pub output: PathBuf,
 }
 
 #[derive(Args, Debug, Clone)]

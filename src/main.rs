@@ -81,6 +81,11 @@ fn dispatch(cli: Cli) -> Result<i32> {
         Command::Scene(SceneCommand::Info { source, json }) => scene_info(&source, json),
         Command::Sim(args) => sim_cmd(args),
         Command::Render(args) => render_cmd(args),
+        Command::Plot(args) => {
+            panonav_agent::plot::plot_episode(&args.log, &args.output)?;
+            eprintln!("wrote {}", args.output.display());
+            Ok(0)
+        }
         Command::Dots(args) => {
             let grid: DotGrid = args.grid.parse().map_err(|e| anyhow!("--grid: {e}"))?;
             let img = image::open(&args.input)
