@@ -393,7 +393,8 @@ impl Renderer {
                 vec![
                     Some(wgpu::TextureFormat::Rgba8UnormSrgb.into()),
                     Some(wgpu::TextureFormat::R32Uint.into()),
-                    Some(wgpu::TextureFormat::R32Float.into()),
+                    // depth as the bits of an f32: R32Float is not renderable on GLES (llvmpipe)
+                    Some(wgpu::TextureFormat::R32Uint.into()),
                 ]
             } else {
                 vec![Some(wgpu::TextureFormat::Rgba8UnormSrgb.into())]
@@ -521,7 +522,7 @@ impl Renderer {
             ),
             depth_out: tex(
                 "depth out",
-                wgpu::TextureFormat::R32Float,
+                wgpu::TextureFormat::R32Uint,
                 wgpu::TextureUsages::COPY_SRC,
             ),
             depth: tex(

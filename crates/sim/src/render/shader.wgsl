@@ -77,7 +77,9 @@ fn fs_color(i: VOut) -> @location(0) vec4<f32> {
 struct GtOut {
     @location(0) color: vec4<f32>,
     @location(1) id: u32,
-    @location(2) depth: f32,
+    // the bits of the f32 depth: an R32Uint target renders on every backend (R32Float does
+    // not on GLES)
+    @location(2) depth: u32,
 };
 
 @fragment
@@ -85,6 +87,6 @@ fn fs_ground_truth(i: VOut) -> GtOut {
     var o: GtOut;
     o.color = shade(i);
     o.id = i.id;
-    o.depth = dot(i.world - cam.eye.xyz, cam.forward.xyz);
+    o.depth = bitcast<u32>(dot(i.world - cam.eye.xyz, cam.forward.xyz));
     return o;
 }
