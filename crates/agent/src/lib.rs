@@ -1,9 +1,11 @@
-//! panonav-agent: the PanoNav agent's model clients, episode logs and test support.
+//! panonav-agent: the PanoNav agent's model clients, episode loop, episode logs and plots, the
+//! robot-facing API, and test support.
 
 pub mod client;
 pub mod episode;
 mod error;
 pub mod mcap_log;
+pub mod plot;
 pub mod testing;
 
 pub use error::AgentError;
