@@ -153,15 +153,24 @@ fn run_backend(backend: &str, scenes: &str, pose: &str) -> Result<Vec<Value>, St
         .collect();
     if !out.status.success() || results.is_empty() {
         let err = String::from_utf8_lossy(&out.stderr);
-        let tail: String = err
-            .lines()
-            .rev()
-            .take(6)
-            .collect::<Vec<_>>()
-            .into_iter()
-            .rev()
-            .collect::<Vec<_>>()
-            .join("\n    ");
+        // the panic message (the lines after "panicked at"), not the backtrace
+        let lines: Vec<&str> = err.lines().collect();
+        let at = lines.iter().position(|l| l.contains("panicked at"));
+        let tail = match at {
+            Some(i) => lines[i..]
+                .iter()
+                .take_while(|l| !l.starts_with("stack backtrace"))
+                .copied()
+                .collect::<Vec<_>>()
+                .join(" / "),
+            None => lines
+                .iter()
+                .rev()
+                .take(4)
+                .copied()
+                .collect::<Vec<_>>()
+                .join(" / "),
+        };
         return Err(format!("child exited with {}: {tail}", out.status));
     }
     Ok(results)
