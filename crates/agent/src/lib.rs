@@ -6,6 +6,7 @@ pub mod episode;
 mod error;
 pub mod mcap_log;
 pub mod plot;
+pub mod robot;
 pub mod testing;
 
 pub use error::AgentError;

@@ -558,12 +558,11 @@ fn mllm_leg_over_http_replays_the_ground_truth_episode() {
         let body = r.json().expect("a JSON body");
         let images = image_urls(&body);
         let mut seen = seen2.lock().unwrap();
-        let mut problem = |p: String| seen.problems.push(p);
         if r.path != "/v1/chat/completions" || r.method != "POST" {
-            problem(format!("{} {}", r.method, r.path));
+            seen.problems.push(format!("{} {}", r.method, r.path));
         }
         if body["response_format"]["type"] != "json_schema" {
-            problem(format!(
+            seen.problems.push(format!(
                 "no json_schema response_format: {}",
                 body["response_format"]
             ));
@@ -572,9 +571,9 @@ fn mllm_leg_over_http_replays_the_ground_truth_episode() {
             .iter()
             .any(|u| !u.starts_with("data:image/png;base64,"))
         {
-            problem("an image that is not a PNG data URL".into());
+            seen.problems
+                .push("an image that is not a PNG data URL".into());
         }
-        drop(problem);
         match kind(&body).as_str() {
             "local_description" => {
                 seen.local += 1;

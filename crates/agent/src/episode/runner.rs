@@ -359,7 +359,10 @@ pub fn run_episode(
                     continue;
                 };
                 lost = 0;
-                let col = obj.dot.map(|d| d.col).unwrap_or((config.grid.cols + 1) / 2);
+                let col = obj
+                    .dot
+                    .map(|d| d.col)
+                    .unwrap_or(config.grid.cols.div_ceil(2));
                 let near = matches!(obj.distance, Some(Distance::Near));
                 if near_steps == 0 && col == 1 {
                     act(sim, Action::TurnLeft, &mut log, &mut trajectory)?;
