@@ -1491,7 +1491,13 @@ fn object_triangles(s: &Scene, id: u32) -> usize {
         .sum()
 }
 
-fn check_house_with_assets(dir: &Path, seed: u64, rooms: usize, assets: &[(&str, &str)]) {
+fn check_house_with_assets(
+    dir: &Path,
+    seed: u64,
+    rooms: usize,
+    required: &[&str],
+    assets: &[(&str, &str)],
+) {
     let scene = generate_house(&HouseSpec {
         seed,
         rooms,
@@ -1499,7 +1505,7 @@ fn check_house_with_assets(dir: &Path, seed: u64, rooms: usize, assets: &[(&str,
     })
     .unwrap_or_else(|e| panic!("house from {}: {e}", dir.display()));
     let cats = scene.categories();
-    for c in ["sofa", "chair", "bed", "toilet", "tv", "plant"] {
+    for c in required {
         assert!(cats.contains(&c.to_string()), "house lacks {c}: {cats:?}");
     }
     // the furniture is the asset's mesh, not the procedural boxes
@@ -1577,10 +1583,12 @@ fn check_house_with_assets(dir: &Path, seed: u64, rooms: usize, assets: &[(&str,
 #[test]
 fn a_house_furnished_from_the_catalog_is_complete_connected_and_walkable() {
     let dir = furniture_root().join("catalog");
+    // the catalog has no tv file (tv-stand is a cabinet): the five others are its assets
     check_house_with_assets(
         &dir,
         11,
         5,
+        &["sofa", "chair", "bed", "toilet", "plant"],
         &[
             ("sofa", "sofa-3seat.glb"),
             ("bed", "bed-double.glb"),
@@ -1598,6 +1606,7 @@ fn a_house_furnished_from_kenney_has_its_vintage_tv() {
         &dir,
         11,
         5,
+        &["sofa", "chair", "bed", "toilet", "tv", "plant"],
         &[
             ("sofa", "loungeSofa.glb"),
             ("tv", "televisionVintage.glb"),
