@@ -632,9 +632,20 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
                 if let Some((m, top)) = tv_wall {
                     let m = m * Matrix4::new_translation(&Vector3::new(0.0, top, 0.0));
                     push_item(&mut placed, &mut counts, cat, kind, m, w, d, h);
-                } else if let Some(m) = place_against_wall(&mut rng, (*x0, *z0, *x1, *z1), w, d.max(0.3), &mut taken, false) {
+                } else if let Some(m) = place_against_wall(
+                    &mut rng,
+                    (*x0, *z0, *x1, *z1),
+                    w,
+                    d.max(0.3),
+                    &mut taken,
+                    false,
+                ) {
                     // no room for the cabinet: the tv hangs on the wall
-                    let m = m * Matrix4::new_translation(&Vector3::new(0.0, 0.9, -d.max(0.3) / 2.0 + d / 2.0));
+                    let m = m * Matrix4::new_translation(&Vector3::new(
+                        0.0,
+                        0.9,
+                        -d.max(0.3) / 2.0 + d / 2.0,
+                    ));
                     push_item(&mut placed, &mut counts, cat, kind, m, w, d, h);
                 }
                 continue;

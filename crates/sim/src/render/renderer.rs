@@ -146,23 +146,19 @@ fn align(v: u32, a: u32) -> u32 {
 impl Renderer {
     /// Creates the device and uploads the scene (geometry, materials, mipmapped textures).
     pub fn new(scene: &Scene, intrinsics: CameraIntrinsics) -> Result<Renderer, RenderError> {
-        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
-        if std::env::var_os("WGPU_BACKEND").is_none() {
-            desc.backends = wgpu::Backends::VULKAN
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+        // no validation layers unless asked for (WGPU_VALIDATION=1, WGPU_DEBUG=1): they cost
+        // several times the frame time on software rasterisers
+        desc.flags = wgpu::InstanceFlags::empty().with_env();
+        let forced = wgpu::Backends::from_env();
+        desc.backends = forced.unwrap_or(
+            wgpu::Backends::VULKAN
                 | wgpu::Backends::GL
                 | wgpu::Backends::METAL
-                | wgpu::Backends::DX12;
-        }
+                | wgpu::Backends::DX12,
+        );
         let instance = wgpu::Instance::new(desc);
-        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
-            power_preference: wgpu::PowerPreference::HighPerformance,
-            force_fallback_adapter: false,
-            compatible_surface: None,
-            apply_limit_buckets: false,
-        }))
-        .map_err(|e| RenderError::NoAdapter {
-            detail: e.to_string(),
-        })?;
+        let adapter = pick_adapter(&instance, forced.is_some())?;
         let info = adapter.get_info();
         let limits = adapter.limits();
         if intrinsics.width > limits.max_texture_dimension_2d
@@ -755,6 +751,43 @@ impl Renderer {
         let _ = &self.camera_layout;
         Ok(views)
     }
+}
+
+/// The adapter: a real GPU first (Vulkan, Metal, DX12, then GL); among software rasterisers
+/// (lavapipe, llvmpipe) GL, which renders these scenes about twice as fast as lavapipe here.
+/// With `WGPU_BACKEND` set, the first adapter of that backend.
+fn pick_adapter(instance: &wgpu::Instance, forced: bool) -> Result<wgpu::Adapter, RenderError> {
+    let adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
+    if adapters.is_empty() {
+        return Err(RenderError::NoAdapter {
+            detail: "no adapter on any backend".into(),
+        });
+    }
+    let rank = |a: &wgpu::Adapter| {
+        let i = a.get_info();
+        let software = i.device_type == wgpu::DeviceType::Cpu;
+        let backend = match i.backend {
+            wgpu::Backend::Vulkan => 0,
+            wgpu::Backend::Metal | wgpu::Backend::Dx12 => 1,
+            wgpu::Backend::Gl => 2,
+            _ => 3,
+        };
+        if forced {
+            (0, backend)
+        } else if software {
+            (
+                1,
+                if i.backend == wgpu::Backend::Gl {
+                    0
+                } else {
+                    1 + backend
+                },
+            )
+        } else {
+            (0, backend)
+        }
+    };
+    Ok(adapters.into_iter().min_by_key(rank).expect("non-empty"))
 }
 
 /// Uploads an sRGB texture with a CPU-built mip chain (box-filtered), capped at 2048 px.
