@@ -188,7 +188,13 @@ fn scene_gen_info_and_sim_work_on_generated_and_third_party_files() {
         &panonav()
             .arg("sim")
             .arg(&house)
-            .args(["--yaw", "0", "--actions", "L L L L L L L L L L L L", "--json"])
+            .args([
+                "--yaw",
+                "0",
+                "--actions",
+                "L L L L L L L L L L L L",
+                "--json",
+            ])
             .output()
             .unwrap(),
     );

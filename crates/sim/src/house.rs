@@ -81,6 +81,9 @@ fn room_furniture(kind: &str) -> &'static [(&'static str, f32, f32, f32)] {
     }
 }
 
+/// The six categories of the HM3D ObjectNav benchmark.
+const OBJECTNAV: &[&str] = &["sofa", "chair", "bed", "toilet", "tv", "plant"];
+
 const ROOM_ORDER: &[&str] = &[
     "living room",
     "kitchen",
@@ -650,14 +653,24 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
                 }
                 continue;
             }
-            let Some(m) = place_against_wall(
+            let placed_at = place_against_wall(
                 &mut rng,
                 (*x0, *z0, *x1, *z1),
                 w,
                 d,
                 &mut taken,
                 cat == "table",
-            ) else {
+            )
+            // a small ObjectNav item that found no wall spot stands free in the room
+            .or_else(|| {
+                let small = w.max(d) <= 0.6 && OBJECTNAV.contains(&cat);
+                small
+                    .then(|| {
+                        place_against_wall(&mut rng, (*x0, *z0, *x1, *z1), w, d, &mut taken, true)
+                    })
+                    .flatten()
+            });
+            let Some(m) = placed_at else {
                 continue;
             };
             if cat == "cabinet" && kind == "living room" {
