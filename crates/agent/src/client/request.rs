@@ -131,9 +131,14 @@ pub fn encode_image(
     };
     let mime = match format {
         ImageFormat::Png => {
-            image::codecs::png::PngEncoder::new(&mut out)
-                .write_image(img.as_raw(), w, h, image::ExtendedColorType::Rgb8)
-                .map_err(failed)?;
+            // fast deflate: several times quicker than the default level, a little larger
+            image::codecs::png::PngEncoder::new_with_quality(
+                &mut out,
+                image::codecs::png::CompressionType::Fast,
+                image::codecs::png::FilterType::Adaptive,
+            )
+            .write_image(img.as_raw(), w, h, image::ExtendedColorType::Rgb8)
+            .map_err(failed)?;
             "image/png"
         }
         ImageFormat::Jpeg => {

@@ -4,7 +4,9 @@
 use super::controller::{turns_to, Turn};
 use super::decide::{Decider, DecisionMode, DecisionOutcome};
 use super::observation::panorama_input;
-use crate::mcap_log::{EpisodeLog, PinholeCalibration};
+use crate::client::request::encode_image;
+use crate::client::ImageFormat;
+use crate::mcap_log::{EpisodeLog, LogError, PinholeCalibration};
 use panonav_memory::{MemoryPolicy, MemoryQueue};
 use panonav_panorama::answer::{Distance, GlobalSummary, LocalDescription};
 use panonav_panorama::categories::same_category;
@@ -34,7 +36,10 @@ pub struct EpisodeConfig {
     /// The camera rig sees 360° at once: panorama capture costs no turns.
     pub rig_360: bool,
     pub grid: DotGrid,
-    /// JPEG quality of the logged images.
+    /// Format of the logged views and dot images: PNG (lossless; small and fast for rendered
+    /// views) or JPEG with `jpeg_quality`.
+    pub log_image_format: ImageFormat,
+    /// JPEG quality of the logged images when `log_image_format` is JPEG.
     pub jpeg_quality: u8,
 }
 
@@ -51,6 +56,7 @@ impl Default for EpisodeConfig {
             approach_steps: 3,
             rig_360: false,
             grid: DotGrid::default(),
+            log_image_format: ImageFormat::Png,
             jpeg_quality: 80,
         }
     }
@@ -629,22 +635,30 @@ fn log_step(
     config: &EpisodeConfig,
 ) -> Result<(), crate::AgentError> {
     log_pose(l, t, sim.state(), sim.embodiment.camera_height)?;
-    for v in &input.views {
-        let frame = format!("camera_{}", v.direction);
-        l.log_rgb_image(
-            &format!("/camera/{}/image", v.direction),
-            t,
-            &frame,
-            &v.rgb,
-            Some(config.jpeg_quality),
-        )?;
-        l.log_rgb_image(
-            &format!("/camera/{}/dots", v.direction),
-            t,
-            &frame,
-            &v.dots,
-            Some(config.jpeg_quality),
-        )?;
+    // encoding the twelve images is most of the logging work: one thread per view
+    let (format, quality) = (config.log_image_format, config.jpeg_quality);
+    let encoded = std::thread::scope(|s| {
+        let jobs: Vec<_> = input
+            .views
+            .iter()
+            .map(|v| {
+                s.spawn(move || {
+                    let rgb = encode_image(&v.rgb, format, quality)?;
+                    let dots = encode_image(&v.dots, format, quality)?;
+                    Ok::<_, panonav_panorama::ModelError>((v.direction, rgb, dots))
+                })
+            })
+            .collect();
+        jobs.into_iter()
+            .map(|j| j.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+            .collect::<Result<Vec<_>, _>>()
+    })
+    .map_err(|e| LogError::BadInput(format!("a view for the log: {e}")))?;
+    for (d, (mime, rgb), (_, dots)) in encoded {
+        let frame = format!("camera_{d}");
+        let fmt = mime.trim_start_matches("image/");
+        l.log_compressed_image(&format!("/camera/{d}/image"), t, &frame, fmt, &rgb)?;
+        l.log_compressed_image(&format!("/camera/{d}/dots"), t, &frame, fmt, &dots)?;
     }
     if let Some(p) = parsed {
         l.log_json(
