@@ -46,6 +46,17 @@ fn answer(r: &RecordedRequest) -> ScriptedReply {
     )
 }
 
+/// The same views in new images: clients cache encodings by image identity, and every real
+/// step brings new images.
+fn fresh(input: &PanoramaInput) -> PanoramaInput {
+    let mut out = input.clone();
+    for v in &mut out.views {
+        v.rgb = Arc::new((*v.rgb).clone());
+        v.dots = Arc::new((*v.dots).clone());
+    }
+    out
+}
+
 fn median(mut xs: Vec<f64>) -> f64 {
     xs.sort_by(|a, b| a.partial_cmp(b).unwrap());
     xs[xs.len() / 2]
@@ -189,8 +200,8 @@ fn main() {
         "\nmodel calls of one decision step (6 local + 1 global in parallel, then 1 decision):"
     );
     let zero = models(Duration::ZERO);
-    parallel_step(&zero.model, &input); // warm up (connections, encoders)
-    let d0 = time(reps, || parallel_step(&zero.model, &input));
+    parallel_step(&zero.model, &fresh(&input)); // warm up (connections, encoders)
+    let d0 = time(reps, || parallel_step(&zero.model, &fresh(&input)));
     println!(
         "  d =   0 ms: step {:6.1} ms  (requests, image encoding, HTTP, answer parsing)",
         d0 * 1e3
@@ -198,10 +209,10 @@ fn main() {
     for d_ms in [200u64, 500] {
         let m = models(Duration::from_millis(d_ms));
         let d = d_ms as f64 / 1e3;
-        let par = time(reps.min(3), || parallel_step(&m.model, &input));
+        let par = time(reps.min(3), || parallel_step(&m.model, &fresh(&input)));
         let seq = median(
             (0..reps.min(2))
-                .map(|_| sequential_step(&m.model, &input).as_secs_f64())
+                .map(|_| sequential_step(&m.model, &fresh(&input)).as_secs_f64())
                 .collect(),
         );
         println!(
@@ -315,13 +326,19 @@ fn main() {
         no_log * 1e3
     );
     println!(
-        "    per decision with the MCAP log          {:6.1} ms (goal < 150 ms: {})",
-        with_log * 1e3,
-        verdict(with_log < 0.150)
+        "    per decision with the MCAP log          {:6.1} ms",
+        with_log * 1e3
     );
+    let log_share = (with_log - no_log).max(0.0);
     println!(
-        "    logging share                           {:6.1} ms",
+        "    logging share                           {:6.1} ms (difference of the two; noisy)",
         (with_log - no_log) * 1e3
+    );
+    let gt_step = r_gt + dots_gt + parse_decide + log_share;
+    println!(
+        "  offline decision step (render + depth/ids, dots, ground truth, parse, decision, log): {:6.1} ms (goal < 150 ms: {})",
+        gt_step * 1e3,
+        verdict(gt_step < 0.150)
     );
     println!(
         "  MLLM-path step overhead (render RGB + d=0 model work): {:6.1} ms (goal < 150 ms: {})",

@@ -3,7 +3,8 @@
 //! by clones, token usage, and an API key that never appears in Debug output or errors.
 
 use super::config::{ConfigError, ModelConfig};
-use super::request::build_body;
+use super::image_cache::ImageCache;
+use super::request::build_body_cached;
 use super::response::{parse_reply, truncate};
 use super::retry::{is_retryable_status, parse_retry_after, Backoff};
 use super::secret::ApiKey;
@@ -29,6 +30,8 @@ struct Shared {
     agent: ureq::Agent,
     api_key: Option<ApiKey>,
     gate: Semaphore,
+    /// One step's images (six views and their dot matrices), encoded once per client.
+    images: ImageCache,
 }
 
 /// Why one attempt failed, and whether another may succeed.
@@ -77,6 +80,7 @@ impl OpenAiClient {
             shared: Arc::new(Shared {
                 endpoint: config.endpoint(),
                 gate: Semaphore::new(config.max_in_flight),
+                images: ImageCache::new(16),
                 config,
                 agent,
                 api_key,
@@ -267,7 +271,7 @@ impl ChatModel for OpenAiClient {
     /// queueing for a permit, every attempt and the waits between them.
     fn chat(&self, request: &ChatRequest) -> Result<ChatResponse, ModelError> {
         let start = Instant::now();
-        let body = build_body(&self.shared.config, request)?;
+        let body = build_body_cached(&self.shared.config, request, Some(&self.shared.images))?;
         let bytes = serde_json::to_vec(&body)
             .map_err(|e| ModelError::Backend(format!("cannot serialise the request: {e}")))?;
         let backoff = self.backoff();

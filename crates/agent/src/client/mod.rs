@@ -3,6 +3,7 @@
 
 pub mod config;
 pub mod http;
+pub mod image_cache;
 pub mod request;
 pub mod response;
 pub mod retry;

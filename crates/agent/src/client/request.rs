@@ -2,6 +2,7 @@
 //! sampling fields, the structured-output `response_format`, and the config's `extra` fields.
 
 use super::config::{ImageFormat, ModelConfig, StructuredOutput};
+use super::image_cache::ImageCache;
 use base64::Engine as _;
 use image::RgbImage;
 use panonav_panorama::{ChatRequest, Message, ModelError, Part, ResponseSchema, Role};
@@ -9,10 +10,19 @@ use serde_json::{json, Map, Value};
 
 /// Builds the request body for `request` as `config` says.
 pub fn build_body(config: &ModelConfig, request: &ChatRequest) -> Result<Value, ModelError> {
+    build_body_cached(config, request, None)
+}
+
+/// [`build_body`], taking image data URLs from `cache` (shared by concurrent requests).
+pub fn build_body_cached(
+    config: &ModelConfig,
+    request: &ChatRequest,
+    cache: Option<&ImageCache>,
+) -> Result<Value, ModelError> {
     let messages = request
         .messages
         .iter()
-        .map(|m| message_json(config, m))
+        .map(|m| message_json(config, m, cache))
         .collect::<Result<Vec<_>, _>>()?;
     let mut body = Map::new();
     body.insert("model".into(), Value::String(config.model.clone()));
@@ -78,7 +88,11 @@ fn role_name(role: Role) -> &'static str {
     }
 }
 
-fn message_json(config: &ModelConfig, m: &Message) -> Result<Value, ModelError> {
+fn message_json(
+    config: &ModelConfig,
+    m: &Message,
+    cache: Option<&ImageCache>,
+) -> Result<Value, ModelError> {
     let has_image = m.parts.iter().any(|p| matches!(p, Part::Image(_)));
     let content = if !has_image && config.effective_text_as_string() {
         Value::String(m.text())
@@ -88,10 +102,14 @@ fn message_json(config: &ModelConfig, m: &Message) -> Result<Value, ModelError> 
             .iter()
             .map(|p| match p {
                 Part::Text(t) => Ok(json!({ "type": "text", "text": t })),
-                Part::Image(img) => Ok(json!({
-                    "type": "image_url",
-                    "image_url": { "url": image_data_url(img, config.image_format, config.jpeg_quality)? }
-                })),
+                Part::Image(img) => {
+                    let (f, q) = (config.image_format, config.jpeg_quality);
+                    let url = match cache {
+                        Some(c) => c.data_url(img, f, q)?,
+                        None => image_data_url(img, f, q)?,
+                    };
+                    Ok(json!({ "type": "image_url", "image_url": { "url": url } }))
+                }
             })
             .collect::<Result<Vec<_>, ModelError>>()?;
         Value::Array(parts)
