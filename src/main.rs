@@ -514,13 +514,16 @@ fn run(args: RunArgs) -> Result<i32> {
     let mut log = match &args.log {
         Some(p) => {
             let mut l = EpisodeLog::create(p)?;
-            let mut md = std::collections::BTreeMap::new();
-            md.insert("scene".into(), scene.source.display().to_string());
-            md.insert("target".into(), args.target.clone());
-            md.insert("parser".into(), parser.name());
-            md.insert("decider".into(), decider.name());
-            md.insert("config".into(), serde_json::to_string(&config)?);
+            let mut md = panonav_agent::episode::episode_metadata(
+                &sim,
+                &config,
+                parser.as_ref(),
+                decider.as_ref(),
+            );
             md.insert("start".into(), serde_json::to_string(&start)?);
+            if args.source.z_up {
+                md.insert("z_up".into(), "true".into());
+            }
             l.write_metadata("episode", md)?;
             Some(l)
         }
