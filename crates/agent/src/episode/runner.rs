@@ -10,7 +10,7 @@ use crate::mcap_log::{EpisodeLog, LogError, PinholeCalibration};
 use panonav_memory::{MemoryPolicy, MemoryQueue};
 use panonav_panorama::answer::{Distance, GlobalSummary, LocalDescription};
 use panonav_panorama::categories::same_category;
-use panonav_panorama::parser::{ParsedPanorama, SceneParser};
+use panonav_panorama::parser::{CallRecord, ParsedPanorama, SceneParser};
 use panonav_panorama::DotGrid;
 use panonav_sim::render::{capture_panorama, Renderer, ViewLayout};
 use panonav_sim::{Action, AgentState, EpisodeMetrics, Simulator};
@@ -133,8 +133,8 @@ pub fn run_episode(
         .map_err(|e| crate::AgentError::Config(e.to_string()))?;
     let mut trajectory = vec![pos3(sim.state())];
     let mut decision_points = Vec::new();
-    let (mut decisions, mut fallbacks, mut calls_n) = (0, 0, 0);
-    let (mut model_s, mut ptok, mut ctok) = (0.0f64, 0u64, 0u64);
+    let (mut decisions, mut fallbacks) = (0, 0);
+    let mut usage = ModelUsage::default();
     let needs_gt = parser.name().contains("ground-truth");
     let e = sim.embodiment.clone();
     let ns = |t: &Instant| t.elapsed().as_nanos() as u64;
@@ -196,12 +196,7 @@ pub fn run_episode(
                 Err(err) => {
                     progress(&format!("parse failed, deciding without it: {err}"));
                     // the failed parse's calls (prompts, raw answers, errors) count and are logged
-                    for c in err.calls() {
-                        calls_n += 1;
-                        model_s += c.seconds;
-                        ptok += c.prompt_tokens.unwrap_or(0);
-                        ctok += c.completion_tokens.unwrap_or(0);
-                    }
+                    usage.add(err.calls());
                     if let Some(l) = log.as_deref_mut() {
                         let t = ns(&t0);
                         for c in err.calls() {
@@ -243,12 +238,7 @@ pub fn run_episode(
             .iter()
             .flat_map(|p| p.calls.iter())
             .chain(outcome.calls.iter());
-        for c in all_calls {
-            calls_n += 1;
-            model_s += c.seconds;
-            ptok += c.prompt_tokens.unwrap_or(0);
-            ctok += c.completion_tokens.unwrap_or(0);
-        }
+        usage.add(all_calls);
         decision_points.push(pos3(sim.state()));
         if let Some(l) = log.as_deref_mut() {
             log_step(
@@ -320,12 +310,7 @@ pub fn run_episode(
                     Ok(p) => p.calls.as_slice(),
                     Err(e) => e.calls(),
                 };
-                for c in one_calls {
-                    calls_n += 1;
-                    model_s += c.seconds;
-                    ptok += c.prompt_tokens.unwrap_or(0);
-                    ctok += c.completion_tokens.unwrap_or(0);
-                }
+                usage.add(one_calls);
                 if let Some(l) = log.as_deref_mut() {
                     let t = ns(&t0);
                     for c in one_calls {
@@ -444,10 +429,10 @@ pub fn run_episode(
         fallbacks,
         interrupted,
         wall_seconds: t0.elapsed().as_secs_f64(),
-        model_seconds: model_s,
-        model_calls: calls_n,
-        prompt_tokens: ptok,
-        completion_tokens: ctok,
+        model_seconds: usage.seconds,
+        model_calls: usage.calls,
+        prompt_tokens: usage.prompt_tokens,
+        completion_tokens: usage.completion_tokens,
         parser: parser.name(),
         decider: decider.name(),
         renderer: renderer.adapter_description(),
@@ -706,4 +691,24 @@ fn log_step(
         "geodesic_to_goal_m": finite(sim.geodesic_to_goal(&s.position))}),
     )?;
     Ok(())
+}
+
+/// Model calls, time and tokens of an episode so far.
+#[derive(Debug, Default)]
+struct ModelUsage {
+    calls: usize,
+    seconds: f64,
+    prompt_tokens: u64,
+    completion_tokens: u64,
+}
+
+impl ModelUsage {
+    fn add<'a>(&mut self, calls: impl IntoIterator<Item = &'a CallRecord>) {
+        for c in calls {
+            self.calls += 1;
+            self.seconds += c.seconds;
+            self.prompt_tokens += c.prompt_tokens.unwrap_or(0);
+            self.completion_tokens += c.completion_tokens.unwrap_or(0);
+        }
+    }
 }
