@@ -1,8 +1,8 @@
 //! The offscreen wgpu renderer: one device and one upload of the scene, then any number of
 //! views per frame rendered into the layers of one texture array and read back in one copy.
 //!
-//! Backend: Vulkan (lavapipe on CPU-only machines), then GL/EGL (llvmpipe); `WGPU_BACKEND`
-//! (`vulkan`, `gl`, ...) overrides. Colour is written to an sRGB target, so the bytes read back
+//! Backend: a real GPU first; on CPU-only machines GL/EGL (llvmpipe), then Vulkan (lavapipe);
+//! `WGPU_BACKEND` (`vulkan`, `gl`, ...) overrides. Colour is written to an sRGB target, so the bytes read back
 //! are 8-bit sRGB as everywhere else in PanoNav.
 
 use crate::scene::{AlphaMode, Scene, WrapMode};
@@ -754,7 +754,8 @@ impl Renderer {
 }
 
 /// The adapter: a real GPU first (Vulkan, Metal, DX12, then GL); among software rasterisers
-/// (lavapipe, llvmpipe) GL, which renders these scenes about twice as fast as lavapipe here.
+/// (lavapipe, llvmpipe) GL, which rendered the bundled house's panorama 3.8x faster than
+/// lavapipe here (`cargo bench -p panonav-sim --bench render`).
 /// With `WGPU_BACKEND` set, the first adapter of that backend.
 fn pick_adapter(instance: &wgpu::Instance, forced: bool) -> Result<wgpu::Adapter, RenderError> {
     let adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
