@@ -489,6 +489,9 @@ impl SceneParser for RecordingParser {
     fn name(&self) -> String {
         "ground-truth (recorded)".into()
     }
+    fn needs_ground_truth(&self) -> bool {
+        true
+    }
     fn parse(&self, input: &PanoramaInput) -> Result<ParsedPanorama, SceneParseError> {
         let p = GroundTruthParser::default().parse(input)?;
         let keys: Vec<u64> = input.views.iter().map(|v| image_key(&v.rgb)).collect();

@@ -135,7 +135,7 @@ pub fn run_episode(
     let mut decision_points = Vec::new();
     let (mut decisions, mut fallbacks) = (0, 0);
     let mut usage = ModelUsage::default();
-    let needs_gt = parser.name().contains("ground-truth");
+    let needs_gt = parser.needs_ground_truth();
     let e = sim.embodiment.clone();
     let ns = |t: &Instant| t.elapsed().as_nanos() as u64;
     let start = *sim.start_state();

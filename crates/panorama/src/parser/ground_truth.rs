@@ -216,6 +216,9 @@ impl SceneParser for GroundTruthParser {
     fn name(&self) -> String {
         "ground-truth".into()
     }
+    fn needs_ground_truth(&self) -> bool {
+        true
+    }
 
     fn parse(&self, input: &PanoramaInput) -> Result<ParsedPanorama, SceneParseError> {
         if input.views.is_empty() {

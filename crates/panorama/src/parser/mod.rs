@@ -20,6 +20,11 @@ pub use output::{CallRecord, ParsedPanorama, ParserSource};
 pub trait SceneParser: Send + Sync {
     /// A name for logs ("mllm:<model>", "ground-truth").
     fn name(&self) -> String;
+    /// Whether the parser reads the simulator's ground truth (instance ids and depth), so that
+    /// the caller renders those passes; RGB-only parsers leave it false.
+    fn needs_ground_truth(&self) -> bool {
+        false
+    }
     /// Parses one panorama. `locals` come back in the order of `input.views`.
     fn parse(&self, input: &PanoramaInput) -> Result<ParsedPanorama, SceneParseError>;
 }

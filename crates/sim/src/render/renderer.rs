@@ -125,7 +125,6 @@ pub struct Renderer {
     /// (material bind group index, first index, index count)
     draws: Vec<(usize, u32, u32)>,
     material_groups: Vec<wgpu::BindGroup>,
-    camera_layout: wgpu::BindGroupLayout,
     camera_buf: wgpu::Buffer,
     camera_group: wgpu::BindGroup,
     camera_stride: u64,
@@ -445,7 +444,6 @@ impl Renderer {
             index_buf,
             draws,
             material_groups,
-            camera_layout,
             camera_buf,
             camera_group,
             camera_stride,
@@ -748,7 +746,6 @@ impl Renderer {
             t.id_buf.unmap();
             t.depth_buf.unmap();
         }
-        let _ = &self.camera_layout;
         Ok(views)
     }
 }
