@@ -79,6 +79,16 @@ pub struct RunArgs {
     /// Print the summary as JSON on stdout.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub agent: AgentArgs,
+    /// No progress lines on stderr.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// The agent and episode options shared by `run` and `eval`.
+#[derive(Args, Debug, Clone)]
+pub struct AgentArgs {
     /// Views per panorama: 6 (the paper) or 3 (left, ahead, right: the ablation).
     #[arg(long, default_value_t = 6)]
     pub views: u8,
@@ -97,9 +107,10 @@ pub struct RunArgs {
     /// The camera rig sees 360° at once (panorama capture costs no turns).
     #[arg(long)]
     pub rig_360: bool,
-    /// Success distance (m) to the target's bounding box.
-    #[arg(long, default_value_t = 1.0)]
-    pub success_distance: f32,
+    /// Success distance (m) to the target's bounding box [default: 1.0; episode sets with
+    /// Habitat view points use those unless this is given].
+    #[arg(long)]
+    pub success_distance: Option<f32>,
     /// TOML file with [mllm] and [llm] model settings (see README).
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
@@ -119,9 +130,6 @@ pub struct RunArgs {
     /// Folder of prompt overrides (files named as in crates/panorama/prompts).
     #[arg(long)]
     pub prompts: Option<PathBuf>,
-    /// No progress lines on stderr.
-    #[arg(long, short)]
-    pub quiet: bool,
 }
 
 #[derive(Subcommand, Debug)]

@@ -4,17 +4,13 @@ mod cli;
 
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Parser;
-use cli::{Cli, Command, RunArgs, SceneCommand, SceneSource};
+use cli::{AgentArgs, Cli, Command, RunArgs, SceneCommand, SceneSource};
 use nalgebra::Point3;
-use panonav_agent::client::{AgentModelsConfig, ModelConfig, OpenAiClient};
-use panonav_agent::episode::{
-    run_episode, Decider, DecisionMode, EpisodeConfig, HeuristicPlanner, LlmDecider,
-};
+use panonav_agent::client::{AgentModelsConfig, ModelConfig};
+use panonav_agent::episode::run_episode;
 use panonav_agent::mcap_log::EpisodeLog;
-use panonav_memory::MemoryPolicy;
-use panonav_panorama::parser::{GroundTruthParser, MllmParser, SceneParser};
-use panonav_panorama::prompts::PromptSet;
-use panonav_panorama::{draw_dot_matrix, ChatModel, DotGrid};
+use panonav_agent::setup::{build_agent, make_renderer, AgentParts, Backends, RunOptions};
+use panonav_panorama::{draw_dot_matrix, DotGrid};
 use panonav_sim::house::{generate_house, write_house, HouseSpec};
 use panonav_sim::render::{capture_panorama, image_io, CameraIntrinsics, Renderer, ViewLayout};
 use panonav_sim::scene::UpAxis;
@@ -355,8 +351,8 @@ fn render_cmd(args: cli::RenderArgs) -> Result<i32> {
     Ok(0)
 }
 
-/// The chat models from the config file and flags (flags win).
-fn models(args: &RunArgs) -> Result<(Option<Arc<dyn ChatModel>>, Option<Arc<dyn ChatModel>>)> {
+/// The model settings from the config file and flags (flags win).
+fn models_config(args: &AgentArgs) -> Result<AgentModelsConfig> {
     let mut cfg = match &args.config {
         Some(p) => AgentModelsConfig::load(p)?,
         None => AgentModelsConfig::default(),
@@ -384,13 +380,24 @@ fn models(args: &RunArgs) -> Result<(Option<Arc<dyn ChatModel>>, Option<Arc<dyn 
             c.api_key_env = Some(k.clone());
         }
     }
-    let make = |c: Option<ModelConfig>| -> Result<Option<Arc<dyn ChatModel>>> {
-        Ok(match c {
-            Some(c) => Some(Arc::new(OpenAiClient::new(c)?) as Arc<dyn ChatModel>),
-            None => None,
-        })
-    };
-    Ok((make(cfg.mllm)?, make(cfg.llm)?))
+    Ok(cfg)
+}
+
+/// The agent options of the flags.
+fn run_options(a: &AgentArgs) -> Result<RunOptions> {
+    Ok(RunOptions {
+        views: a.views,
+        memory: a.memory,
+        memory_policy: a
+            .memory_policy
+            .parse()
+            .map_err(|e| anyhow!("--memory-policy: {e}"))?,
+        one_step: a.one_step,
+        max_steps: a.max_steps,
+        rig_360: a.rig_360,
+        success_distance: a.success_distance,
+        prompts: a.prompts.clone(),
+    })
 }
 
 fn run(args: RunArgs) -> Result<i32> {
@@ -415,76 +422,21 @@ fn run(args: RunArgs) -> Result<i32> {
         args.source.cell,
         floor_hint(&args.source),
     );
-    let criterion = SuccessCriterion::Distance {
-        distance: args.success_distance,
-    };
+    let options = run_options(&args.agent)?;
+    let criterion = options.criterion(SuccessCriterion::default());
     let goal = sim.make_goal(&args.target, criterion)?;
     let start = match &args.start {
         Some(s) => AgentState::new(parse_point(s, &sim)?, args.yaw.to_radians()),
         None => sim.sample_start(args.seed, Some(&goal), args.min_distance)?,
     };
     sim.reset(start, Some(goal))?;
-    let policy: MemoryPolicy = args
-        .memory_policy
-        .parse()
-        .map_err(|e| anyhow!("--memory-policy: {e}"))?;
-    let layout = match args.views {
-        6 => ViewLayout::Full(6),
-        3 => ViewLayout::ForwardThree,
-        n => bail!("--views {n}: use 6 (panorama) or 3 (left, ahead, right)"),
-    };
-    let prompts = match &args.prompts {
-        Some(d) => PromptSet::load_dir(d)?,
-        None => PromptSet::builtin(),
-    };
-    let (mllm, llm) = models(&args)?;
-    let grid = DotGrid::default();
-    let parser: Box<dyn SceneParser> = match &mllm {
-        Some(m) => Box::new(MllmParser::new(m.clone()).with_prompts(prompts.clone())),
-        None => Box::new(GroundTruthParser::default()),
-    };
-    let mode = if args.one_step {
-        DecisionMode::OneStep
-    } else {
-        DecisionMode::Decoupled
-    };
-    if mode == DecisionMode::OneStep && mllm.is_none() {
-        bail!("--one-step needs a multimodal model: give --mllm-url (or [mllm] in --config)");
-    }
-    let decider: Box<dyn Decider> = match (mode, &llm, &mllm) {
-        (DecisionMode::OneStep, _, Some(m)) => Box::new(LlmDecider {
-            model: m.clone(),
-            prompts: prompts.clone(),
-            mode,
-            grid,
-        }),
-        (_, Some(l), _) => Box::new(LlmDecider {
-            model: l.clone(),
-            prompts: prompts.clone(),
-            mode,
-            grid,
-        }),
-        _ => Box::new(HeuristicPlanner::default()),
-    };
-    let mut renderer = Renderer::new(
-        &scene,
-        CameraIntrinsics {
-            width: e.image_width,
-            height: e.image_height,
-            hfov_deg: e.hfov_deg,
-        },
-    )?;
-    let config = EpisodeConfig {
-        target: args.target.clone(),
-        layout,
-        memory_capacity: args.memory,
-        memory_policy: policy,
-        mode,
-        max_steps: args.max_steps,
-        rig_360: args.rig_360,
-        grid,
-        ..Default::default()
-    };
+    let backends = Backends::from_config(&models_config(&args.agent)?)?;
+    let AgentParts {
+        parser,
+        decider,
+        config,
+    } = build_agent(&options, &backends, &args.target)?;
+    let mut renderer = make_renderer(&scene, &e)?;
     if !args.quiet {
         eprintln!(
             "scene    {} ({} triangles)",
@@ -502,7 +454,7 @@ fn run(args: RunArgs) -> Result<i32> {
         eprintln!(
             "parser   {}{}",
             parser.name(),
-            if mllm.is_none() {
+            if backends.mllm.is_none() {
                 "  [offline default: GROUND TRUTH from the simulator, not a model]"
             } else {
                 ""

@@ -7,6 +7,7 @@ mod error;
 pub mod mcap_log;
 pub mod plot;
 pub mod robot;
+pub mod setup;
 pub mod testing;
 
 pub use error::AgentError;

@@ -1,0 +1,207 @@
+//! From run options to the pieces of an episode: the scene parser, the decider and the episode
+//! config. The CLI (`panonav run`, `panonav eval`) and the Python wheel build their agents here,
+//! so the same options mean the same agent everywhere.
+
+use crate::client::{AgentModelsConfig, ModelConfig, OpenAiClient};
+use crate::episode::{Decider, DecisionMode, EpisodeConfig, HeuristicPlanner, LlmDecider};
+use crate::AgentError;
+use panonav_memory::MemoryPolicy;
+use panonav_panorama::parser::{GroundTruthParser, MllmParser, SceneParser};
+use panonav_panorama::prompts::PromptSet;
+use panonav_panorama::{ChatModel, DotGrid};
+use panonav_sim::render::ViewLayout;
+use panonav_sim::{CameraIntrinsics, Embodiment, Renderer, Scene, SuccessCriterion};
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// The options of `panonav run` that shape the agent and the episode (not the scene or the
+/// start). Deserialises from JSON/TOML with every field optional.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RunOptions {
+    /// Views per panorama: 6 (the paper) or 3 (left, ahead, right: the ablation).
+    pub views: u8,
+    /// Memory queue capacity n.
+    pub memory: usize,
+    pub memory_policy: MemoryPolicy,
+    /// Decide straight from the images (needs an MLLM).
+    pub one_step: bool,
+    /// Step budget; panorama turns count unless `rig_360`.
+    pub max_steps: usize,
+    pub rig_360: bool,
+    /// Success distance (m) to the target's bounding box; `None` keeps the episode's own
+    /// criterion (Habitat's view points when an episode set gives them).
+    pub success_distance: Option<f32>,
+    /// Folder of prompt overrides.
+    pub prompts: Option<PathBuf>,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        let c = EpisodeConfig::default();
+        Self {
+            views: 6,
+            memory: c.memory_capacity,
+            memory_policy: c.memory_policy,
+            one_step: false,
+            max_steps: c.max_steps,
+            rig_360: c.rig_360,
+            success_distance: None,
+            prompts: None,
+        }
+    }
+}
+
+impl RunOptions {
+    /// The panorama layout of `views`.
+    pub fn layout(&self) -> Result<ViewLayout, AgentError> {
+        match self.views {
+            6 => Ok(ViewLayout::Full(6)),
+            3 => Ok(ViewLayout::ForwardThree),
+            n => Err(AgentError::Config(format!(
+                "views = {n}: use 6 (panorama) or 3 (left, ahead, right)"
+            ))),
+        }
+    }
+
+    pub fn mode(&self) -> DecisionMode {
+        if self.one_step {
+            DecisionMode::OneStep
+        } else {
+            DecisionMode::Decoupled
+        }
+    }
+
+    /// The success criterion: `success_distance` when set, else `fallback`.
+    pub fn criterion(&self, fallback: SuccessCriterion) -> SuccessCriterion {
+        match self.success_distance {
+            Some(distance) => SuccessCriterion::Distance { distance },
+            None => fallback,
+        }
+    }
+
+    /// The episode config for `target`.
+    pub fn episode_config(&self, target: &str) -> Result<EpisodeConfig, AgentError> {
+        Ok(EpisodeConfig {
+            target: target.to_string(),
+            layout: self.layout()?,
+            memory_capacity: self.memory,
+            memory_policy: self.memory_policy,
+            mode: self.mode(),
+            max_steps: self.max_steps,
+            rig_360: self.rig_360,
+            grid: DotGrid::default(),
+            ..Default::default()
+        })
+    }
+
+    fn prompt_set(&self) -> Result<PromptSet, AgentError> {
+        match &self.prompts {
+            Some(d) => PromptSet::load_dir(d).map_err(|e| AgentError::Config(e.to_string())),
+            None => Ok(PromptSet::builtin()),
+        }
+    }
+}
+
+/// The chat models an agent may use: a multimodal one for parsing (and one-step decisions) and
+/// a text one for decisions. Either may be missing; with neither the offline default runs.
+#[derive(Clone, Default)]
+pub struct Backends {
+    pub mllm: Option<Arc<dyn ChatModel>>,
+    pub llm: Option<Arc<dyn ChatModel>>,
+}
+
+impl std::fmt::Debug for Backends {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Backends")
+            .field("mllm", &self.mllm.as_ref().map(|m| m.name()))
+            .field("llm", &self.llm.as_ref().map(|m| m.name()))
+            .finish()
+    }
+}
+
+impl Backends {
+    /// OpenAI-compatible clients for the configured endpoints.
+    pub fn from_config(cfg: &AgentModelsConfig) -> Result<Self, AgentError> {
+        let make = |c: &Option<ModelConfig>| -> Result<Option<Arc<dyn ChatModel>>, AgentError> {
+            match c {
+                Some(c) => Ok(Some(Arc::new(
+                    OpenAiClient::new(c.clone()).map_err(|e| AgentError::Config(e.to_string()))?,
+                ) as Arc<dyn ChatModel>)),
+                None => Ok(None),
+            }
+        };
+        Ok(Self {
+            mllm: make(&cfg.mllm)?,
+            llm: make(&cfg.llm)?,
+        })
+    }
+
+    /// No model at all: the offline default (ground-truth parser, heuristic planner).
+    pub fn is_offline(&self) -> bool {
+        self.mllm.is_none() && self.llm.is_none()
+    }
+}
+
+/// What an episode runs with.
+pub struct AgentParts {
+    pub parser: Box<dyn SceneParser>,
+    pub decider: Box<dyn Decider>,
+    pub config: EpisodeConfig,
+}
+
+/// Builds the parser and the decider for `options` from `backends`: the MLLM parser when there
+/// is a multimodal model (else the ground-truth parser), the LLM decider when there is a
+/// decision model (the MLLM for one-step decisions), else the heuristic planner.
+pub fn build_agent(
+    options: &RunOptions,
+    backends: &Backends,
+    target: &str,
+) -> Result<AgentParts, AgentError> {
+    let config = options.episode_config(target)?;
+    let prompts = options.prompt_set()?;
+    let parser: Box<dyn SceneParser> = match &backends.mllm {
+        Some(m) => Box::new(MllmParser::new(m.clone()).with_prompts(prompts.clone())),
+        None => Box::new(GroundTruthParser::default()),
+    };
+    let mode = options.mode();
+    let llm_decider = |model: &Arc<dyn ChatModel>| -> Box<dyn Decider> {
+        Box::new(LlmDecider {
+            model: model.clone(),
+            prompts: prompts.clone(),
+            mode,
+            grid: config.grid,
+        })
+    };
+    let decider = match (mode, &backends.llm, &backends.mllm) {
+        (DecisionMode::OneStep, _, Some(m)) => llm_decider(m),
+        (DecisionMode::OneStep, _, None) => {
+            return Err(AgentError::Config(
+                "one-step decisions need a multimodal model: configure an MLLM \
+                 (--mllm-url or [mllm] in --config)"
+                    .into(),
+            ))
+        }
+        (_, Some(l), _) => llm_decider(l),
+        _ => Box::new(HeuristicPlanner::default()),
+    };
+    Ok(AgentParts {
+        parser,
+        decider,
+        config,
+    })
+}
+
+/// One renderer for `scene` with the camera of `embodiment` (one device and one upload per
+/// scene).
+pub fn make_renderer(scene: &Scene, embodiment: &Embodiment) -> Result<Renderer, AgentError> {
+    Renderer::new(
+        scene,
+        CameraIntrinsics {
+            width: embodiment.image_width,
+            height: embodiment.image_height,
+            hfov_deg: embodiment.hfov_deg,
+        },
+    )
+    .map_err(|e| AgentError::Render(e.to_string()))
+}
