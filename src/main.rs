@@ -63,6 +63,7 @@ fn dispatch(cli: Cli) -> Result<i32> {
                 seed,
                 rooms,
                 furniture_dir: furniture,
+                relocate: None,
             })?;
             write_house(&scene, &output)?;
             eprintln!(

@@ -168,6 +168,7 @@ fn main() {
             seed: 1,
             rooms: 3,
             furniture_dir: None,
+            relocate: None,
         })
         .unwrap(),
     );

@@ -139,14 +139,23 @@ pub fn scene_of(source: &str, z_up: bool) -> Result<Scene, PlotError> {
         detail,
     };
     if let Some(rest) = source.strip_prefix("generated:house-seed") {
-        let (seed, rooms) = rest
+        let (seed, rooms, relocate) = rest
             .split_once("-rooms")
-            .and_then(|(s, r)| Some((s.parse::<u64>().ok()?, r.parse::<usize>().ok()?)))
-            .ok_or_else(|| err("expected generated:house-seed{S}-rooms{K}".into()))?;
+            .and_then(|(s, r)| {
+                let (r, relocate) = match r.split_once("-relocated-") {
+                    Some((r, c)) => (r, Some(c.to_string())),
+                    None => (r, None),
+                };
+                Some((s.parse::<u64>().ok()?, r.parse::<usize>().ok()?, relocate))
+            })
+            .ok_or_else(|| {
+                err("expected generated:house-seed{S}-rooms{K}[-relocated-{category}]".into())
+            })?;
         return generate_house(&HouseSpec {
             seed,
             rooms,
             furniture_dir: None,
+            relocate,
         })
         .map_err(|e| err(e.to_string()));
     }

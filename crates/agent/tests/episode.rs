@@ -70,6 +70,7 @@ fn world(house: (u64, usize), start_seed: u64) -> World {
             seed: house.0,
             rooms: house.1,
             furniture_dir: None,
+            relocate: None,
         })
         .unwrap(),
     );

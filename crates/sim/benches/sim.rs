@@ -174,6 +174,7 @@ fn house_10x8() -> (HouseSpec, Scene) {
                 seed,
                 rooms,
                 furniture_dir: None,
+                relocate: None,
             };
             let s = generate_house(&spec).unwrap();
             let e = s.bounds().extents();

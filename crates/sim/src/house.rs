@@ -21,6 +21,10 @@ pub struct HouseSpec {
     /// A folder of GLB furniture to use instead of the procedural meshes where a file's name
     /// gives the category (e.g. `../shared/assets/furniture/catalog`).
     pub furniture_dir: Option<PathBuf>,
+    /// A deceptive house for the Deadlock Avoidance Test: this category is taken out of the
+    /// rooms where it usually stands (a sofa out of the living room) and placed in the last
+    /// room of the house that would not usually hold it. `None` for ordinary houses.
+    pub relocate: Option<String>,
 }
 
 impl Default for HouseSpec {
@@ -29,6 +33,7 @@ impl Default for HouseSpec {
             seed: 0,
             rooms: 4,
             furniture_dir: None,
+            relocate: None,
         }
     }
 }
@@ -612,7 +617,8 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
     };
     let mut placed: Vec<Placed> = Vec::new();
     let mut counts: HashMap<String, usize> = HashMap::new();
-    for (kind, x0, z0, x1, z1) in &rooms {
+    let relocated = relocation(spec.relocate.as_deref(), &rooms)?;
+    for (room_index, (kind, x0, z0, x1, z1)) in rooms.iter().enumerate() {
         let mut taken: Vec<Aabb> = Vec::new();
         // keep door approaches free
         for &(along_x, pos, fixed) in &doors {
@@ -628,7 +634,13 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
         }
         let mut tv_wall: Option<(Matrix4<f32>, f32)> = None;
         // in list order: the ObjectNav categories come first in each room's list
-        let items: Vec<(&str, f32, f32, f32)> = room_furniture(kind).to_vec();
+        let mut items: Vec<(&str, f32, f32, f32)> = room_furniture(kind).to_vec();
+        if let Some((host, item)) = relocated {
+            items.retain(|it| it.0 != item.0);
+            if host == room_index {
+                items.insert(0, item);
+            }
+        }
         for &(cat, w, d, h) in &items {
             if cat == "tv" {
                 // the tv stands on the cabinet placed just before it
@@ -723,8 +735,42 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
             bounds: Aabb::new(Point3::new(*x0, 0.0, *z0), Point3::new(*x1, WALL_H, *z1)),
         })
         .collect();
-    scene.source = PathBuf::from(format!("generated:house-seed{}-rooms{}", spec.seed, k));
+    scene.source = PathBuf::from(match &spec.relocate {
+        None => format!("generated:house-seed{}-rooms{}", spec.seed, k),
+        Some(c) => format!("generated:house-seed{}-rooms{}-relocated-{c}", spec.seed, k),
+    });
     Ok(scene)
+}
+
+/// For a deceptive house: the room that receives `category` (the last one whose kind does not
+/// usually hold it) and the item's size from the room kind that usually holds it.
+fn relocation(
+    category: Option<&str>,
+    rooms: &[(String, f32, f32, f32, f32)],
+) -> Result<Option<(usize, (&'static str, f32, f32, f32))>, SceneError> {
+    let Some(category) = category else {
+        return Ok(None);
+    };
+    let cat = canonical_category(category);
+    let item = ROOM_ORDER
+        .iter()
+        .flat_map(|k| room_furniture(k).iter())
+        .find(|it| it.0 == cat)
+        .copied()
+        .ok_or_else(|| SceneError::Invalid {
+            path: PathBuf::from("generated house"),
+            detail: format!("cannot relocate '{category}': the generator places no such furniture"),
+        })?;
+    let host = rooms
+        .iter()
+        .rposition(|(kind, ..)| !room_furniture(kind).iter().any(|it| it.0 == cat))
+        .ok_or_else(|| SceneError::Invalid {
+            path: PathBuf::from("generated house"),
+            detail: format!(
+                "every room of this house usually holds a {cat}; use more rooms to relocate it"
+            ),
+        })?;
+    Ok(Some((host, item)))
 }
 
 #[allow(clippy::too_many_arguments)]

@@ -6,6 +6,7 @@
 
 pub mod collision;
 pub mod embodiment;
+pub mod episodes;
 mod error;
 pub mod house;
 pub mod metrics;

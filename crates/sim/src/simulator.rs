@@ -5,7 +5,7 @@ use crate::collision::CollisionWorld;
 use crate::metrics::{spl, EpisodeMetrics, SuccessCriterion};
 use crate::motion::{apply_action, Action, AgentState, StepOutcome};
 use crate::navgrid::{DistanceField, NavGrid, NavGridOptions};
-use crate::scene::{canonical_category, Scene};
+use crate::scene::{canonical_category, Aabb, Scene};
 use crate::{Embodiment, NavError, SceneError};
 use nalgebra::Point3;
 use rand::{Rng, SeedableRng};
@@ -15,8 +15,11 @@ use std::sync::Arc;
 #[derive(Debug, Clone)]
 pub struct Goal {
     pub category: String,
-    /// Ids of the target instances.
+    /// Ids of the target instances in the scene (empty when an episode set gives the goal's
+    /// boxes or view points without scene objects).
     pub instance_ids: Vec<u32>,
+    /// The target boxes that `SuccessCriterion::Distance` measures to.
+    pub boxes: Vec<Aabb>,
     pub criterion: SuccessCriterion,
     pub field: Arc<DistanceField>,
 }
@@ -119,29 +122,57 @@ impl Simulator {
     /// The goal for a target word (synonyms and open vocabulary as [`Scene::find_target`]).
     pub fn make_goal(&self, target: &str, criterion: SuccessCriterion) -> Result<Goal, SceneError> {
         let objects = self.scene.find_target(target)?;
-        let r = criterion.goal_radius();
+        let category = objects
+            .first()
+            .map(|o| o.category.clone())
+            .unwrap_or_else(|| canonical_category(target));
+        let boxes: Vec<Aabb> = objects.iter().map(|o| o.bounds).collect();
+        let mut goal = self.goal_from(&category, &boxes, &[], criterion);
+        goal.instance_ids = objects.iter().map(|o| o.id).collect();
+        Ok(goal)
+    }
+
+    /// A goal from explicit target boxes and view points (an episode set's goals). With the
+    /// view-point criterion and view points given, the goal set is the view points' navigable
+    /// cells (Habitat's semantics: geodesic distances and success measure to them); otherwise
+    /// it is the navigable cells within the criterion's radius of the boxes.
+    pub fn goal_from(
+        &self,
+        category: &str,
+        boxes: &[Aabb],
+        view_points: &[Point3<f32>],
+        criterion: SuccessCriterion,
+    ) -> Goal {
         let mut cells = Vec::new();
-        for c in 0..self.grid.free.len() {
-            if !self.grid.free[c] {
-                continue;
+        let use_view_points =
+            matches!(criterion, SuccessCriterion::ViewPoints { .. }) && !view_points.is_empty();
+        if !use_view_points {
+            let r = criterion.goal_radius();
+            for c in 0..self.grid.free.len() {
+                if !self.grid.free[c] {
+                    continue;
+                }
+                let p = self.grid.cell_center(c);
+                if boxes.iter().any(|b| b.horizontal_distance(&p) <= r) {
+                    cells.push(c);
+                }
             }
-            let p = self.grid.cell_center(c);
-            if objects
-                .iter()
-                .any(|o| o.bounds.horizontal_distance(&p) <= r)
-            {
-                cells.push(c);
+        } else {
+            for v in view_points {
+                if let Some(c) = self.grid.nearest_free(v, 2.0 * self.grid.cell_size) {
+                    cells.push(c);
+                }
             }
+            cells.sort_unstable();
+            cells.dedup();
         }
-        Ok(Goal {
-            category: objects
-                .first()
-                .map(|o| o.category.clone())
-                .unwrap_or_else(|| canonical_category(target)),
-            instance_ids: objects.iter().map(|o| o.id).collect(),
+        Goal {
+            category: canonical_category(category),
+            instance_ids: Vec::new(),
+            boxes: boxes.to_vec(),
             criterion,
             field: Arc::new(DistanceField::new(&self.grid, &cells)),
-        })
+        }
     }
 
     /// Starts an episode at `start` (snapped to the floor under it) with an optional goal.
@@ -238,13 +269,9 @@ impl Simulator {
         let Some(g) = &self.goal else {
             return f32::INFINITY;
         };
-        g.instance_ids
+        g.boxes
             .iter()
-            .map(|&id| {
-                self.scene.objects[id as usize - 1]
-                    .bounds
-                    .horizontal_distance(p)
-            })
+            .map(|b| b.horizontal_distance(p))
             .fold(f32::INFINITY, f32::min)
     }
 

@@ -1502,6 +1502,7 @@ fn check_house_with_assets(
         seed,
         rooms,
         furniture_dir: Some(dir.to_path_buf()),
+        relocate: None,
     })
     .unwrap_or_else(|e| panic!("house from {}: {e}", dir.display()));
     let cats = scene.categories();

@@ -12,6 +12,7 @@ fn house_sim(seed: u64, rooms: usize) -> Simulator {
         seed,
         rooms,
         furniture_dir: None,
+        relocate: None,
     })
     .unwrap();
     Simulator::new(Arc::new(scene), Embodiment::default(), 0.05, Some(0.0))
@@ -298,18 +299,21 @@ fn the_same_seed_gives_the_same_house() {
         seed: 9,
         rooms: 4,
         furniture_dir: None,
+        relocate: None,
     })
     .unwrap();
     let b = generate_house(&HouseSpec {
         seed: 9,
         rooms: 4,
         furniture_dir: None,
+        relocate: None,
     })
     .unwrap();
     let c = generate_house(&HouseSpec {
         seed: 10,
         rooms: 4,
         furniture_dir: None,
+        relocate: None,
     })
     .unwrap();
     assert_eq!(a.objects, b.objects);

@@ -14,6 +14,7 @@ fn setup() -> (Arc<Scene>, Renderer) {
             seed: 4,
             rooms: 3,
             furniture_dir: None,
+            relocate: None,
         })
         .unwrap(),
     );

@@ -1,0 +1,261 @@
+//! Episode sets: which scene, where the agent starts, what it looks for and where the goals
+//! are. Two formats are read:
+//!
+//! - the project's own JSON ([`native`]): `{"format": "panonav-episodes", "version": 1,
+//!   "episodes": [...]}`, scene paths relative to the file;
+//! - Habitat's ObjectNav datasets ([`habitat`], `objectnav_hm3d_v1/v2`): a split file or
+//!   folder with `content/*.json.gz`, `goals_by_category`, view points, `start_rotation`
+//!   quaternions, scene ids resolved against a scenes folder, and Habitat's seeded episode
+//!   sampling ([`sample`]).
+//!
+//! [`generate`] makes seeded sets on generated houses.
+
+pub mod generate;
+pub mod habitat;
+pub mod native;
+pub mod sample;
+
+use crate::metrics::SuccessCriterion;
+use crate::scene::{canonical_category, Aabb};
+use crate::simulator::{Goal, Simulator};
+use crate::AgentState;
+use nalgebra::{Point3, UnitQuaternion, Vector3};
+use std::path::{Path, PathBuf};
+
+/// Why an episode set could not be read or used.
+#[derive(Debug, thiserror::Error)]
+pub enum EpisodeSetError {
+    #[error("cannot read episode set {path}: {detail}")]
+    Read { path: PathBuf, detail: String },
+    #[error("episode set {path} is not valid: {detail}")]
+    Invalid { path: PathBuf, detail: String },
+    #[error("cannot write episode set {path}: {detail}")]
+    Write { path: PathBuf, detail: String },
+    #[error("episode {episode}: {detail}")]
+    Episode { episode: String, detail: String },
+}
+
+/// A box given by its corners.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct BoxSpec {
+    pub min: [f32; 3],
+    pub max: [f32; 3],
+}
+
+/// One goal object of an episode.
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct GoalSpec {
+    /// The object's id: a scene instance id for generated houses and sidecars; Habitat's
+    /// semantic object id for Habitat files.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub object_id: Option<String>,
+    /// The object's centre.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub position: Option<[f32; 3]>,
+    /// The object's box, which the 1.0 m success distance measures to.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bbox: Option<BoxSpec>,
+    /// Navigable positions from which the object is in view (Habitat's strict success).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub view_points: Vec<[f32; 3]>,
+}
+
+/// One episode.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EpisodeSpec {
+    /// Unique within the set; results and resumes key on it.
+    pub episode_id: String,
+    /// The scene file, as resolved when the set was loaded.
+    pub scene: PathBuf,
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub z_up: bool,
+    /// Start position on the floor (x, y, z), metres.
+    pub start_position: [f32; 3],
+    /// Start rotation as a quaternion (x, y, z, w), Habitat's order; only its yaw about +Y is
+    /// used (yaw 0 looks along −Z).
+    pub start_rotation: [f32; 4],
+    /// The target category.
+    pub object_category: String,
+    /// The goal objects; empty means every object of the category in the scene.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub goals: Vec<GoalSpec>,
+    /// The geodesic start-to-goal distance the set was made with (informational; SPL uses the
+    /// simulator's own).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub geodesic_distance: Option<f32>,
+    /// Free labels: "deceptive-room", "boundary", a house name, ...
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub tags: Vec<String>,
+}
+
+/// A list of episodes.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct EpisodeSet {
+    pub name: String,
+    pub episodes: Vec<EpisodeSpec>,
+}
+
+/// The quaternion (x, y, z, w) of a yaw about +Y.
+pub fn yaw_to_quaternion(yaw: f32) -> [f32; 4] {
+    let h = yaw / 2.0;
+    [0.0, h.sin(), 0.0, h.cos()]
+}
+
+/// The yaw about +Y of a rotation quaternion (x, y, z, w): the heading of its −Z axis.
+pub fn quaternion_to_yaw(q: [f32; 4]) -> f32 {
+    let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[3], q[0], q[1], q[2]));
+    let f = q * Vector3::new(0.0, 0.0, -1.0);
+    (-f.x).atan2(-f.z)
+}
+
+impl EpisodeSpec {
+    /// The start pose.
+    pub fn start_state(&self) -> AgentState {
+        let p = self.start_position;
+        AgentState::new(
+            Point3::new(p[0], p[1], p[2]),
+            quaternion_to_yaw(self.start_rotation),
+        )
+    }
+
+    /// The success criterion when the caller gives none: the 1.0 m distance to the target's
+    /// box where boxes are known (the paper's setting), Habitat's 0.1 m to a view point where
+    /// only view points are.
+    pub fn default_criterion(&self, sim: &Simulator) -> SuccessCriterion {
+        if self.goal_boxes(sim).is_empty() && self.goals.iter().any(|g| !g.view_points.is_empty()) {
+            SuccessCriterion::ViewPoints {
+                radius: 1.0,
+                tolerance: 0.1,
+            }
+        } else {
+            SuccessCriterion::default()
+        }
+    }
+
+    /// The target boxes: the goals' boxes, else the scene instances the goals' object ids
+    /// name (when their category matches), else, with no goals listed, every instance of the
+    /// category.
+    pub fn goal_boxes(&self, sim: &Simulator) -> Vec<Aabb> {
+        let cat = canonical_category(&self.object_category);
+        // an object id names a scene instance only when the category matches and the goal's
+        // centre (if given) lies in the instance's box: ids of other datasets do not collide
+        let instance = |g: &GoalSpec| -> Option<Aabb> {
+            let id: u32 = g.object_id.as_deref()?.parse().ok()?;
+            let o = sim
+                .scene
+                .objects
+                .iter()
+                .find(|o| o.id == id && o.category == cat)?;
+            let inside = g.position.is_none_or(|p| {
+                let b = &o.bounds;
+                (0..3).all(|k| p[k] >= b.min[k] - 0.05 && p[k] <= b.max[k] + 0.05)
+            });
+            inside.then_some(o.bounds)
+        };
+        if self.goals.is_empty() {
+            return sim
+                .scene
+                .find_target(&self.object_category)
+                .map(|os| os.iter().map(|o| o.bounds).collect())
+                .unwrap_or_default();
+        }
+        self.goals
+            .iter()
+            .filter_map(|g| {
+                g.bbox
+                    .map(|b| Aabb::new(Point3::from(b.min), Point3::from(b.max)))
+                    .or_else(|| instance(g))
+            })
+            .collect()
+    }
+
+    /// The simulator goal of this episode under `criterion` (None: [`Self::default_criterion`]).
+    pub fn goal(
+        &self,
+        sim: &Simulator,
+        criterion: Option<SuccessCriterion>,
+    ) -> Result<Goal, EpisodeSetError> {
+        let criterion = criterion.unwrap_or_else(|| self.default_criterion(sim));
+        let boxes = self.goal_boxes(sim);
+        let view_points: Vec<Point3<f32>> = self
+            .goals
+            .iter()
+            .flat_map(|g| g.view_points.iter().map(|v| Point3::from(*v)))
+            .collect();
+        let err = |detail: String| EpisodeSetError::Episode {
+            episode: self.episode_id.clone(),
+            detail,
+        };
+        match criterion {
+            SuccessCriterion::Distance { .. } if boxes.is_empty() => {
+                return Err(err(format!(
+                    "the success distance needs the target's boxes, and no '{}' box is known \
+                     (give goals with a bbox, or run with the view-point criterion)",
+                    self.object_category
+                )))
+            }
+            SuccessCriterion::ViewPoints { .. } if boxes.is_empty() && view_points.is_empty() => {
+                return Err(err(format!(
+                    "no '{}' goal: neither boxes nor view points",
+                    self.object_category
+                )))
+            }
+            _ => {}
+        }
+        let mut goal = sim.goal_from(&self.object_category, &boxes, &view_points, criterion);
+        let cat = canonical_category(&self.object_category);
+        goal.instance_ids = sim
+            .scene
+            .objects
+            .iter()
+            .filter(|o| o.category == cat && boxes.iter().any(|b| *b == o.bounds))
+            .map(|o| o.id)
+            .collect();
+        Ok(goal)
+    }
+}
+
+/// Reads an episode set: the native format, or Habitat's (a `.json`/`.json.gz` split file, or a
+/// folder with `content/`), told apart by content. Habitat scene ids are resolved against
+/// `scenes_dir` (default: the set's folder).
+pub fn load_episode_set(
+    path: &Path,
+    scenes_dir: Option<&Path>,
+    sampling: &sample::HabitatSampling,
+) -> Result<EpisodeSet, EpisodeSetError> {
+    if path.is_dir() {
+        return habitat::load(path, scenes_dir, sampling);
+    }
+    let value = habitat::read_json(path)?;
+    if value.get("format").and_then(|f| f.as_str()) == Some(native::FORMAT) {
+        native::from_value(path, value)
+    } else if value.get("episodes").is_some() {
+        habitat::load(path, scenes_dir, sampling)
+    } else {
+        Err(EpisodeSetError::Invalid {
+            path: path.to_path_buf(),
+            detail: format!(
+                "neither a PanoNav episode set (\"format\": \"{}\") nor a Habitat dataset \
+                 (\"episodes\")",
+                native::FORMAT
+            ),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn yaw_survives_the_quaternion_round_trip() {
+        for deg in [-170.0f32, -90.0, -30.0, 0.0, 45.0, 90.0, 179.0] {
+            let y = deg.to_radians();
+            let back = quaternion_to_yaw(yaw_to_quaternion(y));
+            assert!((back - y).abs() < 1e-5, "{deg}: {back}");
+        }
+        // Habitat's identity rotation looks along -Z: yaw 0
+        assert!(quaternion_to_yaw([0.0, 0.0, 0.0, 1.0]).abs() < 1e-6);
+    }
+}
