@@ -4,6 +4,7 @@
 pub mod client;
 pub mod episode;
 mod error;
+pub mod eval;
 pub mod mcap_log;
 pub mod plot;
 pub mod robot;

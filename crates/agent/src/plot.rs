@@ -12,7 +12,9 @@ use crate::mcap_log::{read_log, LogError, ReadLog};
 use image::{Rgb, RgbImage};
 use panonav_sim::house::{generate_house, HouseSpec};
 use panonav_sim::scene::UpAxis;
-use panonav_sim::{load_scene, AgentState, Embodiment, LoadOptions, Scene, Simulator};
+use panonav_sim::{
+    load_scene, Aabb, AgentState, Embodiment, LoadOptions, NavGrid, Scene, Simulator,
+};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -199,7 +201,6 @@ pub fn render_plot(log: &ReadLog, style: &PlotStyle) -> Result<(RgbImage, PlotIn
     let z_up = md.get("z_up").is_some_and(|v| v == "true");
     let scene = Arc::new(scene_of(&source, z_up)?);
     let sim = Simulator::new(scene.clone(), embodiment, cell, floor);
-    let grid = &sim.grid;
 
     // the path: the final trajectory message, else the poses one by one
     let mut path: Vec<(f32, f32)> = match log.on_topic("/agent/trajectory").last() {
@@ -240,7 +241,43 @@ pub fn render_plot(log: &ReadLog, style: &PlotStyle) -> Result<(RgbImage, PlotIn
         .find_target(&target)
         .map(|v| v.into_iter().map(|o| o.bounds).collect())
         .unwrap_or_default();
+    Ok(draw_plot(
+        &PlotInput {
+            grid: &sim.grid,
+            targets: &targets,
+            path: &path,
+            start,
+            decisions: &decisions,
+            scene: source,
+            target,
+        },
+        style,
+    ))
+}
 
+/// What a plot shows, in world (x, z) metres.
+#[derive(Debug, Clone)]
+pub struct PlotInput<'a> {
+    pub grid: &'a NavGrid,
+    pub targets: &'a [Aabb],
+    pub path: &'a [(f32, f32)],
+    pub start: (f32, f32),
+    pub decisions: &'a [(f32, f32)],
+    pub scene: String,
+    pub target: String,
+}
+
+/// Draws a top-down plot: the navigable floor, the target boxes, the path, the decision
+/// points, the start and a scale bar.
+pub fn draw_plot(input: &PlotInput, style: &PlotStyle) -> (RgbImage, PlotInfo) {
+    let PlotInput {
+        grid,
+        targets,
+        path,
+        start,
+        decisions,
+        ..
+    } = input.clone();
     // extent: the grid, the path and the targets, with a margin
     let mut lo = (grid.origin_x, grid.origin_z);
     let mut hi = (
@@ -249,7 +286,7 @@ pub fn render_plot(log: &ReadLog, style: &PlotStyle) -> Result<(RgbImage, PlotIn
     );
     let pts = path
         .iter()
-        .chain(&decisions)
+        .chain(decisions)
         .copied()
         .chain(std::iter::once(start))
         .chain(
@@ -281,8 +318,8 @@ pub fn render_plot(log: &ReadLog, style: &PlotStyle) -> Result<(RgbImage, PlotIn
         target_boxes_px: Vec::new(),
         path_points: path.len(),
         decision_points: decisions.len(),
-        scene: source,
-        target,
+        scene: input.scene.clone(),
+        target: input.target.clone(),
     };
     let mut img = RgbImage::from_pixel(width, height, style.background);
 
@@ -309,7 +346,7 @@ pub fn render_plot(log: &ReadLog, style: &PlotStyle) -> Result<(RgbImage, PlotIn
         }
     }
     // target boxes, red outlines
-    for b in &targets {
+    for b in targets {
         let (x0, y0) = info.pixel_of(b.min.x, b.min.z);
         let (x1, y1) = info.pixel_of(b.max.x, b.max.z);
         for t in 0..2 {
@@ -338,12 +375,12 @@ pub fn render_plot(log: &ReadLog, style: &PlotStyle) -> Result<(RgbImage, PlotIn
             style.path,
         );
     }
-    for &(x, z) in &decisions {
+    for &(x, z) in decisions {
         disk(&mut img, info.pixel_f(x, z), 3.5, style.decision);
     }
     disk(&mut img, info.pixel_f(start.0, start.1), 5.5, style.start);
     scale_bar(&mut img, ppm, style.ink);
-    Ok((img, info))
+    (img, info)
 }
 
 fn put(img: &mut RgbImage, x: i64, y: i64, c: Rgb<u8>) {

@@ -1,0 +1,26 @@
+//! Evaluation at benchmark scale: run an episode set (native or Habitat format) with any
+//! backend, one JSONL record per episode, resume, worker threads, shards and merging, summary
+//! tables (overall and per category: SR, SPL, DTS, escape rate, steps, model calls, tokens,
+//! time), ablation presets and the Deadlock Avoidance Test, and a Markdown report.
+
+pub mod ablation;
+pub mod record;
+pub mod report;
+pub mod run;
+pub mod summary;
+
+pub use ablation::{variants, Variant, ABLATIONS};
+pub use record::{dedup, read_results, EpisodeRecord, ResultsError, ResultsWriter};
+pub use report::{write_report, ReportError, ReportSummary};
+pub use run::{run_eval, EvalError, EvalOptions, EvalProgress, Shard};
+pub use summary::{summarize, summarize_by, Summary, SummaryRow};
+
+/// Merges the records of several results files or folders (shards) into one list, the last
+/// record of each (configuration, episode, repeat) winning.
+pub fn merge_results(paths: &[std::path::PathBuf]) -> Result<Vec<EpisodeRecord>, ResultsError> {
+    let mut all = Vec::new();
+    for p in paths {
+        all.extend(read_results(p)?);
+    }
+    Ok(dedup(&all))
+}

@@ -1,0 +1,211 @@
+//! `panonav eval report`: a Markdown report of a results folder: the overall and per-category
+//! table of each configuration, the ablation table (configurations side by side), the
+//! Deadlock Avoidance Test table when deceptive episodes are present, and a top-down
+//! trajectory figure per episode (the plot of `panonav plot`, drawn from the records).
+
+use super::record::{dedup, read_results, EpisodeRecord, ResultsError};
+use super::summary::{summarize, summarize_by};
+use crate::plot::{draw_plot, PlotInput, PlotStyle};
+use panonav_sim::{load_scene, Embodiment, LoadOptions, Simulator};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// Why a report could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    #[error(transparent)]
+    Results(#[from] ResultsError),
+    #[error("no results under {0}: run `panonav eval` first")]
+    Empty(PathBuf),
+    #[error("cannot write {path}: {detail}")]
+    Write { path: PathBuf, detail: String },
+}
+
+/// Tags of the Deadlock Avoidance Test's episodes.
+pub const DEADLOCK_TAGS: &[&str] = &["deceptive-room", "boundary"];
+
+/// What the report wrote.
+#[derive(Debug, Clone)]
+pub struct ReportSummary {
+    pub records: usize,
+    pub figures: usize,
+    pub markdown: String,
+}
+
+fn file_stem(id: &str) -> String {
+    id.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+/// Writes the report of the results below `results` to `out_md`, figures into
+/// `out_md`'s folder under `trajectories/`.
+pub fn write_report(results: &Path, out_md: &Path) -> Result<ReportSummary, ReportError> {
+    let records = dedup(&read_results(results)?);
+    if records.is_empty() {
+        return Err(ReportError::Empty(results.to_path_buf()));
+    }
+    let werr = |path: &Path, e: &dyn std::fmt::Display| ReportError::Write {
+        path: path.to_path_buf(),
+        detail: e.to_string(),
+    };
+    let base = out_md.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let mut variants: Vec<String> = Vec::new();
+    for r in &records {
+        if !variants.contains(&r.variant) {
+            variants.push(r.variant.clone());
+        }
+    }
+    let mut md = String::from("# PanoNav evaluation report\n\n");
+    md += &format!(
+        "{} episode runs from `{}`; configurations: {}. Backends: {}.\n\n",
+        records.len(),
+        results.display(),
+        variants.join(", "),
+        backends_line(&records)
+    );
+    md += "SR and SPL in %; DTS is the geodesic distance from the stop position to success (m), \
+           DTS (f) its mean over failures; ER is the escape rate: an escape is unsuccessful if \
+           the agent ends within the escape radius of its start";
+    if let Some(r) = records.first() {
+        md += &format!(" ({:.1} m here)", r.escape_radius);
+    }
+    md += ".\n\n";
+    if records.iter().any(|r| r.parser.contains("ground-truth")) {
+        md += "**The parser is the simulator's ground truth** (the offline default): these \
+               figures measure the navigation loop, not a model.\n\n";
+    }
+    if variants.len() > 1 {
+        md += "## Configurations (ablation)\n\n";
+        md += &summarize_by(&records, "configuration", |r| r.variant.clone()).to_markdown();
+        md += "\n";
+    }
+    let deadlock: Vec<EpisodeRecord> = records
+        .iter()
+        .filter(|r| r.tags.iter().any(|t| DEADLOCK_TAGS.contains(&t.as_str())))
+        .cloned()
+        .collect();
+    if !deadlock.is_empty() {
+        md += "## Deadlock Avoidance Test\n\n";
+        md += &format!(
+            "{} deceptive episode runs (tags: {}).\n\n",
+            deadlock.len(),
+            DEADLOCK_TAGS.join(", ")
+        );
+        md += &summarize_by(&deadlock, "configuration", |r| r.variant.clone()).to_markdown();
+        md += "\n";
+    }
+    for v in &variants {
+        let recs: Vec<EpisodeRecord> = records
+            .iter()
+            .filter(|r| &r.variant == v)
+            .cloned()
+            .collect();
+        md += &format!("## {v}: by category\n\n");
+        md += &summarize(&recs).to_markdown();
+        md += "\n";
+    }
+    // figures: one per episode and configuration (the first repeat)
+    md += "## Trajectories\n\nOrange: path; green: start; blue: decision points; red: target boxes.\n\n";
+    let mut sims: BTreeMap<String, Option<Simulator>> = BTreeMap::new();
+    let mut figures = 0;
+    let dir = base.join("trajectories");
+    for r in records.iter().filter(|r| r.repeat == 0) {
+        let sim = sims.entry(r.scene.clone()).or_insert_with(|| {
+            let scene = load_scene(Path::new(&r.scene), &LoadOptions::default()).ok()?;
+            Some(Simulator::new(
+                Arc::new(scene),
+                Embodiment::default(),
+                0.05,
+                None,
+            ))
+        });
+        let Some(sim) = sim.as_ref() else {
+            md += &format!(
+                "- {} ({}): scene {} not readable, no figure\n",
+                r.episode_id, r.variant, r.scene
+            );
+            continue;
+        };
+        let targets: Vec<_> = sim
+            .scene
+            .find_target(&r.category)
+            .map(|v| v.into_iter().map(|o| o.bounds).collect())
+            .unwrap_or_default();
+        let path: Vec<(f32, f32)> = r.trajectory.iter().map(|p| (p[0], p[1])).collect();
+        let path = if path.is_empty() {
+            vec![(r.start[0], r.start[2])]
+        } else {
+            path
+        };
+        let decisions: Vec<(f32, f32)> = r.decision_points.iter().map(|p| (p[0], p[1])).collect();
+        let (img, _) = draw_plot(
+            &PlotInput {
+                grid: &sim.grid,
+                targets: &targets,
+                path: &path,
+                start: (r.start[0], r.start[2]),
+                decisions: &decisions,
+                scene: r.scene.clone(),
+                target: r.category.clone(),
+            },
+            &PlotStyle {
+                pixels_per_metre: 30.0,
+                ..Default::default()
+            },
+        );
+        let vdir = dir.join(file_stem(&r.variant));
+        std::fs::create_dir_all(&vdir).map_err(|e| werr(&vdir, &e))?;
+        let png = vdir.join(format!("{}.png", file_stem(&r.episode_id)));
+        img.save_with_format(&png, image::ImageFormat::Png)
+            .map_err(|e| werr(&png, &e))?;
+        figures += 1;
+        let rel = png
+            .strip_prefix(&base)
+            .unwrap_or(&png)
+            .display()
+            .to_string();
+        md += &format!(
+            "### {} — {} ({})\n\n{} · SPL {:.2} · {} steps · DTS {}\n\n![{}]({})\n\n",
+            r.episode_id,
+            r.category,
+            r.variant,
+            if r.success { "success" } else { "failure" },
+            r.spl,
+            r.steps,
+            r.distance_to_success
+                .map(|d| format!("{d:.2} m"))
+                .unwrap_or_else(|| "–".into()),
+            r.episode_id,
+            rel
+        );
+    }
+    std::fs::write(out_md, &md).map_err(|e| werr(out_md, &e))?;
+    Ok(ReportSummary {
+        records: records.len(),
+        figures,
+        markdown: md,
+    })
+}
+
+fn backends_line(records: &[EpisodeRecord]) -> String {
+    let mut seen: Vec<String> = Vec::new();
+    for r in records {
+        let s = format!("parser {}, decider {}", r.parser, r.decider);
+        if !r.parser.is_empty() && !seen.contains(&s) {
+            seen.push(s);
+        }
+    }
+    if seen.is_empty() {
+        "none recorded".into()
+    } else {
+        seen.join("; ")
+    }
+}

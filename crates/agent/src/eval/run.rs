@@ -1,0 +1,434 @@
+//! Running an episode set: jobs (episode × repeat) split into shards, run by worker threads
+//! in one process (each with its own simulator and renderer per scene), every result appended
+//! to `results.jsonl` as it ends, episodes already there skipped on resume.
+
+use super::record::{read_results, EpisodeRecord, ResultsError, ResultsWriter};
+use crate::episode::{episode_metadata, run_episode};
+use crate::mcap_log::EpisodeLog;
+use crate::setup::{build_agent, make_renderer, Backends, RunOptions};
+use crate::AgentError;
+use panonav_sim::episodes::{EpisodeSet, EpisodeSpec};
+use panonav_sim::render::Renderer;
+use panonav_sim::scene::UpAxis;
+use panonav_sim::{load_scene, Embodiment, LoadOptions, Simulator, SuccessCriterion};
+use std::collections::HashSet;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+/// Why an evaluation could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {
+    #[error(transparent)]
+    Results(#[from] ResultsError),
+    #[error(transparent)]
+    Agent(#[from] AgentError),
+    #[error("bad evaluation options: {0}")]
+    Options(String),
+}
+
+/// Which part of the jobs this process runs: jobs `j` with `j % count == index`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Shard {
+    pub index: usize,
+    pub count: usize,
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+    /// `i/N` with `0 <= i < N`.
+    fn from_str(s: &str) -> Result<Self, String> {
+        let (i, n) = s
+            .split_once('/')
+            .ok_or_else(|| format!("'{s}': use i/N, e.g. 0/4 for the first of four shards"))?;
+        let index: usize = i
+            .trim()
+            .parse()
+            .map_err(|_| format!("'{s}': i is not a number"))?;
+        let count: usize = n
+            .trim()
+            .parse()
+            .map_err(|_| format!("'{s}': N is not a number"))?;
+        if count == 0 || index >= count {
+            return Err(format!("'{s}': need 0 <= i < N"));
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+/// How an episode set is evaluated.
+#[derive(Debug, Clone)]
+pub struct EvalOptions {
+    /// The agent and episode options (`panonav run`'s).
+    pub run: RunOptions,
+    /// The configuration's label in the records.
+    pub variant: String,
+    /// Runs of each episode. Repeat `r` of `R` starts with the heading turned by r·360°/R, so
+    /// that a deterministic agent does not repeat itself; model sampling adds its own variety.
+    pub repeats: usize,
+    /// Worker threads in this process.
+    pub workers: usize,
+    pub shard: Option<Shard>,
+    /// Where `results.jsonl` (and `logs/`) go.
+    pub out_dir: PathBuf,
+    /// Write one MCAP per episode under `out_dir/logs/`.
+    pub write_logs: bool,
+    /// Skip episodes whose record is already in `results.jsonl` (errored ones are rerun).
+    pub resume: bool,
+    /// Use Habitat's strict success (0.1 m of a view point) instead of the episodes' default.
+    pub habitat_success: bool,
+    /// An escape is unsuccessful if the agent ends within this distance (m) of its start.
+    pub escape_radius: f32,
+    /// Navigable-grid cell size (m).
+    pub cell: f32,
+}
+
+impl Default for EvalOptions {
+    fn default() -> Self {
+        Self {
+            run: RunOptions::default(),
+            variant: "default".into(),
+            repeats: 1,
+            workers: 1,
+            shard: None,
+            out_dir: PathBuf::from("eval-results"),
+            write_logs: false,
+            resume: true,
+            habitat_success: false,
+            escape_radius: 2.0,
+            cell: 0.05,
+        }
+    }
+}
+
+impl EvalOptions {
+    /// The results file.
+    pub fn results_path(&self) -> PathBuf {
+        self.out_dir.join("results.jsonl")
+    }
+}
+
+/// Where an evaluation stands, after each episode.
+#[derive(Debug, Clone)]
+pub struct EvalProgress<'a> {
+    /// Episodes finished in this run (records written) and to run in total (without skips).
+    pub done: usize,
+    pub total: usize,
+    /// Jobs skipped because their record was already there.
+    pub skipped: usize,
+    /// Success rate and SPL over the episodes finished in this run.
+    pub success_rate: f64,
+    pub spl: f64,
+    pub elapsed_seconds: f64,
+    pub eta_seconds: f64,
+    pub last: &'a EpisodeRecord,
+}
+
+/// One job: an episode and a repeat.
+#[derive(Debug, Clone, Copy)]
+struct Job {
+    episode: usize,
+    repeat: usize,
+}
+
+/// A worker's scene: the simulator and renderer of the last scene it ran.
+struct Loaded {
+    scene: PathBuf,
+    sim: Simulator,
+    renderer: Renderer,
+}
+
+fn load_for(ep: &EpisodeSpec, cell: f32) -> Result<Loaded, String> {
+    let scene = load_scene(
+        &ep.scene,
+        &LoadOptions {
+            up_axis: if ep.z_up { UpAxis::Z } else { UpAxis::Y },
+            ..Default::default()
+        },
+    )
+    .map_err(|e| e.to_string())?;
+    let scene = Arc::new(scene);
+    let e = Embodiment::default();
+    let renderer = make_renderer(&scene, &e).map_err(|e| e.to_string())?;
+    let sim = Simulator::new(scene, e, cell, None);
+    Ok(Loaded {
+        scene: ep.scene.clone(),
+        sim,
+        renderer,
+    })
+}
+
+fn file_stem(id: &str) -> String {
+    id.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+/// Runs one job; scene, start and goal problems become a record with `error`.
+fn run_job(
+    ep: &EpisodeSpec,
+    repeat: usize,
+    opts: &EvalOptions,
+    backends: &Backends,
+    loaded: &mut Option<Loaded>,
+    stop: &AtomicBool,
+) -> Result<Option<EpisodeRecord>, EvalError> {
+    let t0 = Instant::now();
+    let mut start = ep.start_state();
+    if opts.repeats > 1 {
+        start.yaw += repeat as f32 * std::f32::consts::TAU / opts.repeats as f32;
+    }
+    let mut record = EpisodeRecord {
+        episode_id: ep.episode_id.clone(),
+        repeat,
+        variant: opts.variant.clone(),
+        scene: ep.scene.display().to_string(),
+        category: ep.object_category.clone(),
+        tags: ep.tags.clone(),
+        success: false,
+        spl: 0.0,
+        distance_to_success: None,
+        shortest_path: ep.geodesic_distance.unwrap_or(f32::NAN),
+        path_length: 0.0,
+        steps: 0,
+        decisions: 0,
+        collisions: 0,
+        fallbacks: 0,
+        called_stop: false,
+        distance_from_start: 0.0,
+        escaped: false,
+        escape_radius: opts.escape_radius,
+        model_calls: 0,
+        prompt_tokens: 0,
+        completion_tokens: 0,
+        model_seconds: 0.0,
+        wall_seconds: 0.0,
+        parser: String::new(),
+        decider: String::new(),
+        start: start.position.into(),
+        start_yaw_deg: start.yaw.to_degrees(),
+        trajectory: Vec::new(),
+        decision_points: Vec::new(),
+        log: None,
+        error: None,
+    };
+    let fail = |mut r: EpisodeRecord, e: String| {
+        r.error = Some(e);
+        r.wall_seconds = t0.elapsed().as_secs_f64();
+        Ok(Some(r))
+    };
+    if loaded.as_ref().is_none_or(|l| l.scene != ep.scene) {
+        *loaded = None;
+        match load_for(ep, opts.cell) {
+            Ok(l) => *loaded = Some(l),
+            Err(e) => return fail(record, e),
+        }
+    }
+    let Some(Loaded { sim, renderer, .. }) = loaded.as_mut() else {
+        return fail(record, "the scene did not load".into());
+    };
+    let criterion = match (opts.run.success_distance, opts.habitat_success) {
+        (Some(distance), _) => Some(SuccessCriterion::Distance { distance }),
+        (None, true) => Some(SuccessCriterion::ViewPoints {
+            radius: 1.0,
+            tolerance: 0.1,
+        }),
+        (None, false) => None,
+    };
+    let goal = match ep.goal(sim, criterion) {
+        Ok(g) => g,
+        Err(e) => return fail(record, e.to_string()),
+    };
+    if let Err(e) = sim.reset(start, Some(goal)) {
+        return fail(record, e.to_string());
+    }
+    let parts = build_agent(&opts.run, backends, &ep.object_category)?;
+    let mut log = None;
+    if opts.write_logs {
+        let dir = opts.out_dir.join("logs").join(file_stem(&opts.variant));
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| EvalError::Options(format!("cannot create {}: {e}", dir.display())))?;
+        let path = dir.join(format!("{}_r{repeat}.mcap", file_stem(&ep.episode_id)));
+        let mut l = EpisodeLog::create(&path).map_err(AgentError::from)?;
+        let mut md = episode_metadata(
+            sim,
+            &parts.config,
+            parts.parser.as_ref(),
+            parts.decider.as_ref(),
+        );
+        md.insert("episode_id".into(), ep.episode_id.clone());
+        md.insert("variant".into(), opts.variant.clone());
+        if ep.z_up {
+            md.insert("z_up".into(), "true".into());
+        }
+        l.write_metadata("episode", md).map_err(AgentError::from)?;
+        record.log = Some(path.display().to_string());
+        log = Some(l);
+    }
+    let mut quiet = |_: &str| {};
+    let result = run_episode(
+        sim,
+        renderer,
+        parts.parser.as_ref(),
+        parts.decider.as_ref(),
+        &parts.config,
+        log.as_mut(),
+        stop,
+        &mut quiet,
+    );
+    if let Some(l) = log {
+        l.finish().map_err(AgentError::from)?;
+    }
+    let report = result?;
+    if report.interrupted {
+        return Ok(None); // not a result: the rerun (resume) runs it again
+    }
+    let m = &report.metrics;
+    let end = report.trajectory.last().copied().unwrap_or(record.start);
+    let from_start =
+        ((end[0] - record.start[0]).powi(2) + (end[2] - record.start[2]).powi(2)).sqrt();
+    record.success = m.success;
+    record.spl = m.spl;
+    record.distance_to_success = m
+        .distance_to_success
+        .is_finite()
+        .then_some(m.distance_to_success);
+    record.shortest_path = m.shortest_path;
+    record.path_length = m.path_length;
+    record.steps = m.steps;
+    record.decisions = report.decisions;
+    record.collisions = m.collisions;
+    record.fallbacks = report.fallbacks;
+    record.called_stop = m.called_stop;
+    record.distance_from_start = from_start;
+    record.escaped = m.success || from_start > opts.escape_radius;
+    record.model_calls = report.model_calls;
+    record.prompt_tokens = report.prompt_tokens;
+    record.completion_tokens = report.completion_tokens;
+    record.model_seconds = report.model_seconds;
+    record.parser = report.parser.clone();
+    record.decider = report.decider.clone();
+    record.trajectory = report.trajectory.iter().map(|p| [p[0], p[2]]).collect();
+    record.decision_points = report
+        .decision_points
+        .iter()
+        .map(|p| [p[0], p[2]])
+        .collect();
+    record.wall_seconds = t0.elapsed().as_secs_f64();
+    Ok(Some(record))
+}
+
+/// Runs the set's jobs of this shard that have no record yet, `workers` at a time, appending
+/// each record to `results.jsonl`. Returns the records written in this run, in job order.
+/// Stops early (records so far kept) when `stop` is set.
+pub fn run_eval(
+    set: &EpisodeSet,
+    opts: &EvalOptions,
+    backends: &Backends,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(&EvalProgress) + Sync),
+) -> Result<Vec<EpisodeRecord>, EvalError> {
+    if opts.repeats == 0 || opts.workers == 0 {
+        return Err(EvalError::Options(
+            "repeats and workers must be at least 1".into(),
+        ));
+    }
+    opts.run.layout()?;
+    let done: HashSet<(String, String, usize)> = if opts.resume {
+        read_results(&opts.results_path())?
+            .into_iter()
+            .filter(|r| r.error.is_none())
+            .map(|r| r.key())
+            .collect()
+    } else {
+        HashSet::new()
+    };
+    let mut jobs = Vec::new();
+    let mut skipped = 0;
+    let mut j = 0usize;
+    for (i, ep) in set.episodes.iter().enumerate() {
+        for repeat in 0..opts.repeats {
+            let mine = opts.shard.is_none_or(|s| j % s.count == s.index);
+            j += 1;
+            if !mine {
+                continue;
+            }
+            if done.contains(&(opts.variant.clone(), ep.episode_id.clone(), repeat)) {
+                skipped += 1;
+                continue;
+            }
+            jobs.push(Job { episode: i, repeat });
+        }
+    }
+    // neighbours share a scene: a worker keeps its scene loaded between jobs
+    jobs.sort_by_key(|j| (set.episodes[j.episode].scene.clone(), j.episode, j.repeat));
+    let writer = Mutex::new(ResultsWriter::append(&opts.results_path())?);
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<(usize, EpisodeRecord)>> = Mutex::new(Vec::new());
+    let first_error: Mutex<Option<EvalError>> = Mutex::new(None);
+    let failed = AtomicBool::new(false);
+    let t0 = Instant::now();
+    let total = jobs.len();
+    std::thread::scope(|scope| {
+        for _ in 0..opts.workers.min(total.max(1)) {
+            scope.spawn(|| {
+                let mut loaded: Option<Loaded> = None;
+                loop {
+                    if stop.load(Ordering::SeqCst) || failed.load(Ordering::SeqCst) {
+                        break;
+                    }
+                    let k = next.fetch_add(1, Ordering::SeqCst);
+                    let Some(job) = jobs.get(k) else { break };
+                    let ep = &set.episodes[job.episode];
+                    match run_job(ep, job.repeat, opts, backends, &mut loaded, stop) {
+                        Ok(Some(rec)) => {
+                            let write = writer.lock().map(|mut w| w.write(&rec));
+                            if let Ok(Err(e)) = write {
+                                failed.store(true, Ordering::SeqCst);
+                                first_error.lock().unwrap().get_or_insert(e.into());
+                                break;
+                            }
+                            let mut res = results.lock().unwrap();
+                            res.push((k, rec));
+                            let n = res.len();
+                            let sr =
+                                res.iter().filter(|(_, r)| r.success).count() as f64 / n as f64;
+                            let spl = res.iter().map(|(_, r)| r.spl as f64).sum::<f64>() / n as f64;
+                            let elapsed = t0.elapsed().as_secs_f64();
+                            let p = EvalProgress {
+                                done: n,
+                                total,
+                                skipped,
+                                success_rate: sr,
+                                spl,
+                                elapsed_seconds: elapsed,
+                                eta_seconds: elapsed / n as f64 * (total - n) as f64,
+                                last: &res[n - 1].1,
+                            };
+                            progress(&p);
+                        }
+                        Ok(None) => break, // interrupted
+                        Err(e) => {
+                            failed.store(true, Ordering::SeqCst);
+                            first_error.lock().unwrap().get_or_insert(e);
+                            break;
+                        }
+                    }
+                }
+            });
+        }
+    });
+    if let Some(e) = first_error.into_inner().unwrap() {
+        return Err(e);
+    }
+    let mut res = results.into_inner().unwrap();
+    res.sort_by_key(|(k, _)| *k);
+    Ok(res.into_iter().map(|(_, r)| r).collect())
+}

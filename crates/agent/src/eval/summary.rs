@@ -1,0 +1,193 @@
+//! Tables of results: overall and per category (or per variant), with SR, SPL, DTS (all and
+//! failures only), escape rate, steps, model calls and tokens, and wall time; printed as
+//! Markdown, written as JSON and CSV.
+
+use super::record::{dedup, EpisodeRecord};
+use std::collections::BTreeMap;
+
+/// One row of a results table.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SummaryRow {
+    pub label: String,
+    pub episodes: usize,
+    /// Episodes that could not run (counted as failures).
+    pub errors: usize,
+    pub success_rate: f64,
+    pub spl: f64,
+    /// Mean distance to success (m) over all episodes with a finite one.
+    pub dts: f64,
+    /// Mean distance to success (m) over the failures: the paper's DTS (f).
+    pub dts_failures: f64,
+    /// Share of episodes in which the agent ended beyond the escape radius (or succeeded).
+    pub escape_rate: f64,
+    pub mean_steps: f64,
+    pub model_calls: usize,
+    pub prompt_tokens: u64,
+    pub completion_tokens: u64,
+    /// Sum of the episodes' wall times (s).
+    pub wall_seconds: f64,
+}
+
+fn mean(v: impl Iterator<Item = f64>) -> f64 {
+    let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
+    if n == 0 {
+        f64::NAN
+    } else {
+        s / n as f64
+    }
+}
+
+/// The row of `records` (already deduplicated).
+pub fn row(label: &str, records: &[&EpisodeRecord]) -> SummaryRow {
+    let n = records.len();
+    let rate = |f: &dyn Fn(&EpisodeRecord) -> bool| {
+        if n == 0 {
+            f64::NAN
+        } else {
+            records.iter().filter(|r| f(r)).count() as f64 / n as f64
+        }
+    };
+    SummaryRow {
+        label: label.to_string(),
+        episodes: n,
+        errors: records.iter().filter(|r| r.error.is_some()).count(),
+        success_rate: rate(&|r| r.success),
+        spl: mean(records.iter().map(|r| r.spl as f64)),
+        dts: mean(
+            records
+                .iter()
+                .filter_map(|r| r.distance_to_success.map(f64::from)),
+        ),
+        dts_failures: mean(
+            records
+                .iter()
+                .filter(|r| !r.success)
+                .filter_map(|r| r.distance_to_success.map(f64::from)),
+        ),
+        escape_rate: rate(&|r| r.escaped),
+        mean_steps: mean(records.iter().map(|r| r.steps as f64)),
+        model_calls: records.iter().map(|r| r.model_calls).sum(),
+        prompt_tokens: records.iter().map(|r| r.prompt_tokens).sum(),
+        completion_tokens: records.iter().map(|r| r.completion_tokens).sum(),
+        wall_seconds: records.iter().map(|r| r.wall_seconds).sum(),
+    }
+}
+
+/// A results table: the overall row, then one row per group.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Summary {
+    /// What the rows after the first are grouped by ("category", "variant").
+    pub grouped_by: String,
+    pub overall: SummaryRow,
+    pub rows: Vec<SummaryRow>,
+}
+
+/// Summarises records grouped by `key` (the last record of each episode run counts).
+pub fn summarize_by(
+    records: &[EpisodeRecord],
+    grouped_by: &str,
+    key: impl Fn(&EpisodeRecord) -> String,
+) -> Summary {
+    let recs = dedup(records);
+    let all: Vec<&EpisodeRecord> = recs.iter().collect();
+    let mut groups: BTreeMap<String, Vec<&EpisodeRecord>> = BTreeMap::new();
+    for r in &recs {
+        groups.entry(key(r)).or_default().push(r);
+    }
+    Summary {
+        grouped_by: grouped_by.to_string(),
+        overall: row("all", &all),
+        rows: groups.iter().map(|(k, v)| row(k, v)).collect(),
+    }
+}
+
+/// Overall and per category.
+pub fn summarize(records: &[EpisodeRecord]) -> Summary {
+    summarize_by(records, "category", |r| r.category.clone())
+}
+
+fn pct(x: f64) -> String {
+    if x.is_nan() {
+        "–".into()
+    } else {
+        format!("{:.1}", 100.0 * x)
+    }
+}
+
+fn metres(x: f64) -> String {
+    if x.is_nan() {
+        "–".into()
+    } else {
+        format!("{x:.2}")
+    }
+}
+
+impl Summary {
+    /// All rows, the overall one first.
+    pub fn all_rows(&self) -> Vec<&SummaryRow> {
+        std::iter::once(&self.overall).chain(&self.rows).collect()
+    }
+
+    /// A Markdown table.
+    pub fn to_markdown(&self) -> String {
+        let mut s = format!(
+            "| {} | episodes | SR (%) | SPL (%) | DTS (m) | DTS (f) (m) | ER (%) | mean steps | model calls | tokens (prompt/completion) | wall (s) |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+            self.grouped_by
+        );
+        for r in self.all_rows() {
+            s += &format!(
+                "| {}{} | {} | {} | {} | {} | {} | {} | {:.1} | {} | {}/{} | {:.1} |\n",
+                r.label,
+                if r.errors > 0 {
+                    format!(" ({} errors)", r.errors)
+                } else {
+                    String::new()
+                },
+                r.episodes,
+                pct(r.success_rate),
+                pct(r.spl),
+                metres(r.dts),
+                metres(r.dts_failures),
+                pct(r.escape_rate),
+                r.mean_steps,
+                r.model_calls,
+                r.prompt_tokens,
+                r.completion_tokens,
+                r.wall_seconds
+            );
+        }
+        s
+    }
+
+    /// CSV with a header line.
+    pub fn to_csv(&self) -> String {
+        let mut s = format!("{},episodes,errors,success_rate,spl,dts,dts_failures,escape_rate,mean_steps,model_calls,prompt_tokens,completion_tokens,wall_seconds\n", self.grouped_by);
+        for r in self.all_rows() {
+            s += &format!(
+                "\"{}\",{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.2},{},{},{},{:.2}\n",
+                r.label.replace('"', "'"),
+                r.episodes,
+                r.errors,
+                r.success_rate,
+                r.spl,
+                r.dts,
+                r.dts_failures,
+                r.escape_rate,
+                r.mean_steps,
+                r.model_calls,
+                r.prompt_tokens,
+                r.completion_tokens,
+                r.wall_seconds
+            );
+        }
+        s
+    }
+
+    /// Writes `NAME.json` and `NAME.csv` into `dir`.
+    pub fn write(&self, dir: &std::path::Path, name: &str) -> std::io::Result<()> {
+        std::fs::create_dir_all(dir)?;
+        let json = serde_json::to_string_pretty(self).map_err(std::io::Error::other)?;
+        std::fs::write(dir.join(format!("{name}.json")), json)?;
+        std::fs::write(dir.join(format!("{name}.csv")), self.to_csv())
+    }
+}
