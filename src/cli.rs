@@ -31,6 +31,136 @@ pub enum Command {
     Dots(DotsArgs),
     /// Top-down map of an episode log: navigable area, path, start, target, decision points.
     Plot(PlotArgs),
+    /// Make episode sets on generated houses, or convert a set to Habitat's format.
+    #[command(subcommand)]
+    Episodes(EpisodesCommand),
+    /// Evaluate an episode set: `panonav eval EPISODES [options]`, or `eval merge`, `eval report`.
+    Eval(EvalCommand),
+}
+
+#[derive(Subcommand, Debug)]
+pub enum EpisodesCommand {
+    /// Generate seeded houses and episodes into a folder (OUT/episodes.json, OUT/scenes/).
+    Gen {
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Procedural houses (4, 5, 6, 4, ... rooms).
+        #[arg(long, default_value_t = 5)]
+        houses: usize,
+        #[arg(long, default_value_t = 10)]
+        episodes_per_house: usize,
+        /// Add one house furnished with the GLB furniture in this folder.
+        #[arg(long, value_name = "DIR")]
+        furnished: Option<PathBuf>,
+        /// Minimum geodesic start-to-goal distance (m).
+        #[arg(long, default_value_t = 3.0)]
+        min_distance: f32,
+        /// Make the Deadlock Avoidance Test's deceptive episodes instead (5 episodes: start in
+        /// the room where the target usually is but is not, or at the house's boundary).
+        #[arg(long)]
+        deadlock: bool,
+        /// Also write the set in Habitat's ObjectNav format into this folder.
+        #[arg(long, value_name = "DIR")]
+        habitat: Option<PathBuf>,
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// Write an episode set in Habitat's ObjectNav format (SPLIT.json.gz + content/).
+    ToHabitat {
+        episodes: PathBuf,
+        /// Scene ids are written relative to this folder [default: the set's folder].
+        #[arg(long)]
+        scenes_dir: Option<PathBuf>,
+        #[arg(long, default_value = "val")]
+        split: String,
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+}
+
+#[derive(Args, Debug)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+pub struct EvalCommand {
+    #[command(subcommand)]
+    pub sub: Option<EvalSub>,
+    #[command(flatten)]
+    pub run: EvalRunArgs,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum EvalSub {
+    /// Combine the results of shards (files or folders) into one folder with its summary.
+    Merge {
+        #[arg(required = true)]
+        inputs: Vec<PathBuf>,
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// A Markdown report of a results folder: tables and a trajectory figure per episode.
+    Report {
+        results: PathBuf,
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+}
+
+#[derive(Args, Debug)]
+pub struct EvalRunArgs {
+    /// The episode set: a PanoNav episodes.json, or a Habitat ObjectNav split (.json.gz, or its
+    /// folder with content/).
+    #[arg(required = true)]
+    pub episodes: Option<PathBuf>,
+    /// Where results.jsonl, summary.{json,csv} and logs/ go.
+    #[arg(long, default_value = "eval-results")]
+    pub out: PathBuf,
+    /// Worker threads (each renders and steps its own episodes).
+    #[arg(long, default_value_t = 1)]
+    pub workers: usize,
+    /// Run only shard i of N (0-based), e.g. --shard 0/4; merge with `panonav eval merge`.
+    #[arg(long, value_name = "i/N")]
+    pub shard: Option<String>,
+    /// Runs per episode (repeat r starts turned by r·360°/R).
+    #[arg(long, default_value_t = 1)]
+    pub repeats: usize,
+    /// Write one MCAP log per episode under OUT/logs/.
+    #[arg(long)]
+    pub logs: bool,
+    /// Rerun episodes that already have a record (default: skip them, i.e. resume).
+    #[arg(long)]
+    pub no_resume: bool,
+    /// Ablation presets, comma-separated: views, decoupling, memory (each adds a variant with
+    /// that component taken out, beside the full method).
+    #[arg(long, value_delimiter = ',')]
+    pub ablation: Vec<String>,
+    /// The Deadlock Avoidance Test: memory on vs off, 10 repeats unless --repeats is given.
+    #[arg(long)]
+    pub deadlock_test: bool,
+    /// An escape is unsuccessful if the agent ends within this distance (m) of its start.
+    #[arg(long, default_value_t = 2.0)]
+    pub escape_radius: f32,
+    /// Habitat's strict success: stop within 0.1 m of a goal view point.
+    #[arg(long)]
+    pub habitat_success: bool,
+    /// Folder that Habitat scene ids are relative to [default: the split's folder].
+    #[arg(long)]
+    pub scenes_dir: Option<PathBuf>,
+    /// Habitat's num_episode_sample: evaluate this many episodes, chosen as Habitat does.
+    #[arg(long)]
+    pub num_episode_sample: Option<usize>,
+    /// Habitat's seed (habitat.seed) for the episode sampling and order.
+    #[arg(long, default_value_t = 100)]
+    pub habitat_seed: u64,
+    /// Keep Habitat's file order (no shuffle, no grouping by scene).
+    #[arg(long)]
+    pub habitat_file_order: bool,
+    /// Navigable-grid cell size (m).
+    #[arg(long, default_value_t = 0.05)]
+    pub cell: f32,
+    #[command(flatten)]
+    pub agent: AgentArgs,
+    /// No progress line.
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 #[derive(Args, Debug)]

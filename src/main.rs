@@ -4,7 +4,7 @@ mod cli;
 
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Parser;
-use cli::{AgentArgs, Cli, Command, RunArgs, SceneCommand, SceneSource};
+use cli::{AgentArgs, Cli, Command, EvalSub, RunArgs, SceneCommand, SceneSource};
 use nalgebra::Point3;
 use panonav_agent::client::{AgentModelsConfig, ModelConfig};
 use panonav_agent::episode::run_episode;
@@ -83,6 +83,8 @@ fn dispatch(cli: Cli) -> Result<i32> {
             eprintln!("wrote {}", args.output.display());
             Ok(0)
         }
+        Command::Episodes(cmd) => episodes_cmd(cmd),
+        Command::Eval(cmd) => eval_cmd(cmd),
         Command::Dots(args) => {
             let grid: DotGrid = args.grid.parse().map_err(|e| anyhow!("--grid: {e}"))?;
             let img = image::open(&args.input)
@@ -545,5 +547,283 @@ fn run(args: RunArgs) -> Result<i32> {
         0
     } else {
         EXIT_FAILURE
+    })
+}
+
+fn episodes_cmd(cmd: cli::EpisodesCommand) -> Result<i32> {
+    use panonav_sim::episodes::{generate, habitat, native};
+    match cmd {
+        cli::EpisodesCommand::Gen {
+            seed,
+            houses,
+            episodes_per_house,
+            furnished,
+            min_distance,
+            deadlock,
+            habitat: habitat_dir,
+            output,
+        } => {
+            std::fs::create_dir_all(&output)
+                .with_context(|| format!("cannot create {}", output.display()))?;
+            let set = if deadlock {
+                generate::generate_deadlock_set(seed, &output, 0.05)?
+            } else {
+                generate::generate_set(
+                    &generate::SetSpec {
+                        seed,
+                        houses,
+                        episodes_per_house,
+                        furnished,
+                        min_distance,
+                        cell: 0.05,
+                    },
+                    &output,
+                )?
+            };
+            let path = output.join("episodes.json");
+            native::save(&set, &path)?;
+            eprintln!(
+                "wrote {} ({} episodes, scenes in {})",
+                path.display(),
+                set.episodes.len(),
+                output.join("scenes").display()
+            );
+            if let Some(dir) = habitat_dir {
+                habitat::save(&set, &dir, "val", &output)?;
+                eprintln!(
+                    "wrote the Habitat ObjectNav split {} (scene ids relative to {})",
+                    dir.display(),
+                    output.display()
+                );
+            }
+            Ok(0)
+        }
+        cli::EpisodesCommand::ToHabitat {
+            episodes,
+            scenes_dir,
+            split,
+            output,
+        } => {
+            let set = native::load(&episodes)?;
+            let base = scenes_dir.unwrap_or_else(|| {
+                episodes
+                    .parent()
+                    .unwrap_or(std::path::Path::new("."))
+                    .to_path_buf()
+            });
+            habitat::save(&set, &output, &split, &base)?;
+            eprintln!(
+                "wrote {} episodes as Habitat split '{split}' into {}; evaluate with --scenes-dir {}",
+                set.episodes.len(),
+                output.display(),
+                base.display()
+            );
+            Ok(0)
+        }
+    }
+}
+
+fn fmt_secs(s: f64) -> String {
+    if !s.is_finite() {
+        return "?".into();
+    }
+    let s = s.round() as u64;
+    if s >= 3600 {
+        format!("{}h{:02}m", s / 3600, (s % 3600) / 60)
+    } else {
+        format!("{}m{:02}s", s / 60, s % 60)
+    }
+}
+
+fn eval_cmd(cmd: cli::EvalCommand) -> Result<i32> {
+    use panonav_agent::eval::{self, EvalOptions, EvalProgress};
+    use panonav_sim::episodes::{load_episode_set, sample::HabitatSampling};
+    use std::io::IsTerminal;
+    match cmd.sub {
+        Some(EvalSub::Merge { inputs, output }) => {
+            let records = eval::merge_results(&inputs)?;
+            std::fs::create_dir_all(&output)
+                .with_context(|| format!("cannot create {}", output.display()))?;
+            let path = output.join("results.jsonl");
+            if path.exists() {
+                bail!("{} exists; merge into an empty folder", path.display());
+            }
+            let mut w = eval::ResultsWriter::append(&path)?;
+            for r in &records {
+                w.write(r)?;
+            }
+            let summary = eval::summarize(&records);
+            summary.write(&output, "summary")?;
+            println!("{}", summary.to_markdown());
+            eprintln!(
+                "merged {} records from {} inputs into {}",
+                records.len(),
+                inputs.len(),
+                path.display()
+            );
+            return Ok(0);
+        }
+        Some(EvalSub::Report { results, output }) => {
+            let r = eval::write_report(&results, &output)?;
+            eprintln!(
+                "wrote {} ({} records, {} trajectory figures)",
+                output.display(),
+                r.records,
+                r.figures
+            );
+            return Ok(0);
+        }
+        None => {}
+    }
+    let a = cmd.run;
+    let episodes = a
+        .episodes
+        .clone()
+        .ok_or_else(|| anyhow!("give the episode set: panonav eval EPISODES"))?;
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        let _ = ctrlc::set_handler(move || {
+            if stop.swap(true, Ordering::SeqCst) {
+                std::process::exit(EXIT_INTERRUPTED);
+            }
+            eprintln!("\nCtrl-C: finishing the running episodes' current step; results so far are kept (run again to resume)");
+        });
+    }
+    let sampling = HabitatSampling {
+        num_episode_sample: a.num_episode_sample,
+        seed: a.habitat_seed,
+        shuffle: !a.habitat_file_order,
+        group_by_scene: !a.habitat_file_order,
+    };
+    let set = load_episode_set(&episodes, a.scenes_dir.as_deref(), &sampling)?;
+    if set.episodes.is_empty() {
+        bail!("{} has no episodes", episodes.display());
+    }
+    let base = run_options(&a.agent)?;
+    let backends = Backends::from_config(&models_config(&a.agent)?)?;
+    let mut ablations = a.ablation.clone();
+    if a.deadlock_test && !ablations.iter().any(|x| x == "memory") {
+        ablations.push("memory".into());
+    }
+    let variants = if ablations.is_empty() {
+        vec![eval::Variant {
+            label: "default".into(),
+            options: base.clone(),
+            unavailable: None,
+        }]
+    } else {
+        eval::variants(&ablations, &base, &backends).map_err(|e| anyhow!("--ablation: {e}"))?
+    };
+    let repeats = if a.deadlock_test && a.repeats == 1 {
+        10
+    } else {
+        a.repeats
+    };
+    let shard = a
+        .shard
+        .as_deref()
+        .map(|s| s.parse::<eval::Shard>())
+        .transpose()
+        .map_err(|e| anyhow!("--shard {e}"))?;
+    if !a.quiet {
+        eprintln!(
+            "episodes {} ({} episodes × {repeats} runs{}), {} configuration(s), {} worker(s)",
+            episodes.display(),
+            set.episodes.len(),
+            shard
+                .map(|s| format!(", shard {}/{}", s.index, s.count))
+                .unwrap_or_default(),
+            variants.len(),
+            a.workers
+        );
+        if backends.is_offline() {
+            eprintln!(
+                "backends offline default: GROUND-TRUTH parser + heuristic planner (not a model)"
+            );
+        }
+    }
+    let tty = std::io::stderr().is_terminal();
+    let quiet = a.quiet;
+    let mut all = Vec::new();
+    let t0 = std::time::Instant::now();
+    for v in &variants {
+        if let Some(why) = &v.unavailable {
+            eprintln!("skipping '{}': {why}", v.label);
+            continue;
+        }
+        let opts = EvalOptions {
+            run: v.options.clone(),
+            variant: v.label.clone(),
+            repeats,
+            workers: a.workers,
+            shard,
+            out_dir: a.out.clone(),
+            write_logs: a.logs,
+            resume: !a.no_resume,
+            habitat_success: a.habitat_success,
+            escape_radius: a.escape_radius,
+            cell: a.cell,
+        };
+        let label = v.label.clone();
+        let progress = move |p: &EvalProgress| {
+            if quiet {
+                return;
+            }
+            let line = format!(
+                "[{label}] {}/{} ({:.0}%)  SR {:.1}%  SPL {:.1}%  elapsed {}  ETA {}  last {} {}",
+                p.done,
+                p.total,
+                100.0 * p.done as f64 / p.total.max(1) as f64,
+                100.0 * p.success_rate,
+                100.0 * p.spl,
+                fmt_secs(p.elapsed_seconds),
+                fmt_secs(p.eta_seconds),
+                p.last.episode_id,
+                match (&p.last.error, p.last.success) {
+                    (Some(e), _) => format!("ERROR {e}"),
+                    (None, true) => "success".into(),
+                    (None, false) => "failure".into(),
+                }
+            );
+            if tty {
+                eprint!("\r\x1b[2K{line}");
+            } else {
+                eprintln!("{line}");
+            }
+        };
+        let recs = eval::run_eval(&set, &opts, &backends, &stop, &progress)?;
+        if tty && !quiet {
+            eprintln!();
+        }
+        all.extend(recs);
+        if stop.load(Ordering::SeqCst) {
+            break;
+        }
+    }
+    // the summary covers every record in the results file (this run's and resumed ones)
+    let records = eval::read_results(&a.out.join("results.jsonl"))?;
+    let records = eval::dedup(&records);
+    let summary = eval::summarize(&records);
+    summary.write(&a.out, "summary")?;
+    if variants.len() > 1 {
+        let by_variant = eval::summarize_by(&records, "configuration", |r| r.variant.clone());
+        by_variant.write(&a.out, "summary_by_configuration")?;
+        println!("{}", by_variant.to_markdown());
+    }
+    println!("{}", summary.to_markdown());
+    let hours = t0.elapsed().as_secs_f64() / 3600.0;
+    eprintln!(
+        "{} episode runs in this invocation in {} ({:.0} episodes/hour); {} records in {}; summary.json/.csv written",
+        all.len(),
+        fmt_secs(t0.elapsed().as_secs_f64()),
+        if hours > 0.0 { all.len() as f64 / hours } else { 0.0 },
+        records.len(),
+        a.out.join("results.jsonl").display()
+    );
+    Ok(if stop.load(Ordering::SeqCst) {
+        EXIT_INTERRUPTED
+    } else {
+        0
     })
 }
