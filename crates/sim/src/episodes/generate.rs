@@ -82,11 +82,11 @@ fn write_and_load(
 /// lattice (Habitat's view points are likewise a sparse set of positions).
 fn view_points(sim: &Simulator, o: &ObjectInstance) -> Vec<[f32; 3]> {
     let g = &sim.grid;
-    let on_lattice = |v: f32| ((v / 0.25).round() * 0.25 - v).abs() < g.cell_size / 2.0;
+    let step = ((0.25 / g.cell_size).round() as usize).max(1);
     (0..g.free.len())
-        .filter(|&c| g.free[c])
+        .filter(|&c| g.free[c] && (c % g.nx) % step == 0 && (c / g.nx) % step == 0)
         .map(|c| g.cell_center(c))
-        .filter(|p| on_lattice(p.x) && on_lattice(p.z) && o.bounds.horizontal_distance(p) <= 1.0)
+        .filter(|p| o.bounds.horizontal_distance(p) <= 1.0)
         .map(|p| [p.x, p.y, p.z])
         .collect()
 }
@@ -248,6 +248,35 @@ pub fn generate_set(spec: &SetSpec, dir: &Path) -> Result<EpisodeSet, EpisodeSet
     })
 }
 
+/// A house (written and loaded) that holds `category`: a large item may find no free wall in
+/// its room, so up to 20 seeds from `seed` are tried.
+#[allow(clippy::too_many_arguments)]
+fn house_with(
+    dir: &Path,
+    name: &str,
+    cell: f32,
+    category: &str,
+    relocate: Option<&str>,
+    rooms: usize,
+    seed: u64,
+) -> Result<(PathBuf, Simulator, crate::Goal), EpisodeSetError> {
+    for attempt in 0..20u64 {
+        let house = HouseSpec {
+            seed: seed + attempt,
+            rooms,
+            furniture_dir: None,
+            relocate: relocate.map(str::to_string),
+        };
+        let (path, sim) = write_and_load(&house, dir, name, cell)?;
+        if let Ok(goal) = sim.make_goal(category, SuccessCriterion::default()) {
+            return Ok((path, sim, goal));
+        }
+    }
+    Err(gen_err(format!(
+        "{name}: no house seed could place a {category}"
+    )))
+}
+
 /// The deceptive episodes of the Deadlock Avoidance Test (the paper's: "starting in a living
 /// room looking for a sofa", "starting in a hallway looking for a toilet"):
 /// - `deceptive-room`: a sofa, a bed and a toilet each taken out of the room kind that usually
@@ -268,16 +297,15 @@ pub fn generate_deadlock_set(
     ];
     for (i, (cat, room_kind)) in deceptive.iter().enumerate() {
         let name = format!("deceptive_{cat}");
-        let house = HouseSpec {
-            seed: seed * 1000 + 500 + i as u64,
-            rooms: 5,
-            furniture_dir: None,
-            relocate: Some(cat.to_string()),
-        };
-        let (path, mut sim) = write_and_load(&house, dir, &name, cell)?;
-        let goal = sim
-            .make_goal(cat, SuccessCriterion::default())
-            .map_err(|e| gen_err(e.to_string()))?;
+        let (path, mut sim, goal) = house_with(
+            dir,
+            &name,
+            cell,
+            cat,
+            Some(cat),
+            5,
+            seed * 1000 + 500 + 20 * i as u64,
+        )?;
         let rooms: Vec<crate::scene::Aabb> = sim
             .scene
             .rooms
@@ -321,16 +349,15 @@ pub fn generate_deadlock_set(
     }
     for (i, cat) in ["toilet", "bed"].iter().enumerate() {
         let name = format!("boundary_{cat}");
-        let house = HouseSpec {
-            seed: seed * 1000 + 600 + i as u64,
-            rooms: 6,
-            furniture_dir: None,
-            relocate: None,
-        };
-        let (path, mut sim) = write_and_load(&house, dir, &name, cell)?;
-        let goal = sim
-            .make_goal(cat, SuccessCriterion::default())
-            .map_err(|e| gen_err(e.to_string()))?;
+        let (path, mut sim, goal) = house_with(
+            dir,
+            &name,
+            cell,
+            cat,
+            None,
+            6,
+            seed * 1000 + 600 + 20 * i as u64,
+        )?;
         let b = sim.scene.bounds();
         let g = sim.grid.clone();
         let mut edge: Vec<(usize, f32)> = (0..g.free.len())

@@ -1,0 +1,339 @@
+//! Evaluation at scale: generated sets, the Habitat format giving the same numbers as the
+//! native one, resume, shards + merge equal to one run, workers equal to one worker, Habitat's
+//! sampling, deceptive episodes, summaries and the report.
+
+use panonav_agent::eval::{
+    merge_results, read_results, run_eval, summarize, summarize_by, write_report, EpisodeRecord,
+    EvalOptions, Shard,
+};
+use panonav_agent::setup::{Backends, RunOptions};
+use panonav_sim::episodes::generate::{generate_deadlock_set, generate_set, SetSpec};
+use panonav_sim::episodes::sample::HabitatSampling;
+use panonav_sim::episodes::{habitat, load_episode_set, native, EpisodeSet};
+use panonav_sim::{load_scene, LoadOptions};
+use std::path::Path;
+use std::sync::atomic::AtomicBool;
+
+fn xdg() {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
+        let d = std::env::temp_dir().join("panonav-test-xdg");
+        let _ = std::fs::create_dir_all(&d);
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let _ = std::fs::set_permissions(&d, std::fs::Permissions::from_mode(0o700));
+        }
+        std::env::set_var("XDG_RUNTIME_DIR", &d);
+    }
+}
+
+/// A small set: 2 houses × 2 episodes, written into `dir`.
+fn small_set(dir: &Path) -> EpisodeSet {
+    let set = generate_set(
+        &SetSpec {
+            seed: 7,
+            houses: 2,
+            episodes_per_house: 2,
+            ..Default::default()
+        },
+        dir,
+    )
+    .unwrap();
+    native::save(&set, &dir.join("episodes.json")).unwrap();
+    set
+}
+
+fn options(out: &Path) -> EvalOptions {
+    EvalOptions {
+        run: RunOptions {
+            max_steps: 150,
+            ..Default::default()
+        },
+        out_dir: out.to_path_buf(),
+        ..Default::default()
+    }
+}
+
+fn run(set: &EpisodeSet, opts: &EvalOptions) -> Vec<EpisodeRecord> {
+    run_eval(
+        set,
+        opts,
+        &Backends::default(),
+        &AtomicBool::new(false),
+        &|_| {},
+    )
+    .unwrap()
+}
+
+/// The figures that must agree between two runs of the same episodes.
+fn outcome(r: &EpisodeRecord) -> (String, bool, u32, usize, u32, Vec<[u32; 2]>) {
+    (
+        r.episode_id.clone(),
+        r.success,
+        (r.spl * 1e4).round() as u32,
+        r.steps,
+        (r.path_length * 1e3).round() as u32,
+        r.trajectory
+            .iter()
+            .map(|p| [(p[0] * 1e3).round() as u32, (p[1] * 1e3).round() as u32])
+            .collect(),
+    )
+}
+
+#[test]
+fn generated_sets_are_seeded_and_every_goal_is_reachable() {
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    let sa = small_set(a.path());
+    let sb = small_set(b.path());
+    assert_eq!(sa.episodes.len(), 4);
+    for (x, y) in sa.episodes.iter().zip(&sb.episodes) {
+        assert_eq!(x.start_position, y.start_position);
+        assert_eq!(x.object_category, y.object_category);
+        let d = x.geodesic_distance.unwrap();
+        assert!(d.is_finite() && d >= 3.0, "{}: geodesic {d}", x.episode_id);
+        assert!(!x.goals.is_empty() && x.goals.iter().all(|g| g.bbox.is_some()));
+        assert!(x.goals.iter().any(|g| !g.view_points.is_empty()));
+    }
+    // the native file reads back as written
+    let back = native::load(&a.path().join("episodes.json")).unwrap();
+    assert_eq!(back.episodes, sa.episodes);
+}
+
+#[test]
+fn habitat_format_evaluates_with_the_same_numbers_as_the_native_file() {
+    xdg();
+    let dir = tempfile::tempdir().unwrap();
+    let set = small_set(dir.path());
+    let hab = dir.path().join("habitat_val");
+    habitat::save(&set, &hab, "val", dir.path()).unwrap();
+    // read back as Habitat would order it unsampled and unshuffled: the same episodes
+    let read = load_episode_set(
+        &hab.join("val.json.gz"),
+        Some(dir.path()),
+        &HabitatSampling {
+            shuffle: false,
+            group_by_scene: false,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(read.episodes.len(), set.episodes.len());
+    for (h, n) in read.episodes.iter().zip(&set.episodes) {
+        assert_eq!(h.episode_id, n.episode_id);
+        assert_eq!(
+            h.scene.canonicalize().unwrap(),
+            n.scene.canonicalize().unwrap()
+        );
+        assert_eq!(h.object_category, n.object_category);
+        assert!(
+            h.goals.iter().all(|g| g.bbox.is_none()),
+            "boxes are not Habitat's"
+        );
+    }
+    let native_recs = run(&set, &options(&dir.path().join("res_native")));
+    let habitat_recs = run(&read, &options(&dir.path().join("res_habitat")));
+    let a: Vec<_> = native_recs.iter().map(outcome).collect();
+    let b: Vec<_> = habitat_recs.iter().map(outcome).collect();
+    assert_eq!(a, b);
+    // Habitat's strict criterion uses the view points, and the two formats agree there too
+    let strict = |set: &EpisodeSet, out: &str| {
+        let mut o = options(&dir.path().join(out));
+        o.habitat_success = true;
+        let s = set.clone();
+        run(&s, &o).iter().map(outcome).collect::<Vec<_>>()
+    };
+    assert_eq!(
+        strict(&set, "strict_native"),
+        strict(&read, "strict_habitat")
+    );
+}
+
+#[test]
+fn resume_skips_done_episodes_and_shards_merge_into_the_whole_run() {
+    xdg();
+    let dir = tempfile::tempdir().unwrap();
+    let set = small_set(dir.path());
+    let whole = run(&set, &options(&dir.path().join("whole")));
+    assert_eq!(whole.len(), 4);
+    // resume: a second run of the same folder runs nothing and the file keeps 4 records
+    let again = run(&set, &options(&dir.path().join("whole")));
+    assert!(again.is_empty());
+    assert_eq!(read_results(&dir.path().join("whole")).unwrap().len(), 4);
+    // two shards, merged, are the whole run
+    for i in 0..2 {
+        let mut o = options(&dir.path().join(format!("shard{i}")));
+        o.shard = Some(Shard { index: i, count: 2 });
+        assert_eq!(run(&set, &o).len(), 2);
+    }
+    let mut merged =
+        merge_results(&[dir.path().join("shard0"), dir.path().join("shard1")]).unwrap();
+    merged.sort_by(|a, b| a.episode_id.cmp(&b.episode_id));
+    let mut w = whole.clone();
+    w.sort_by(|a, b| a.episode_id.cmp(&b.episode_id));
+    assert_eq!(
+        merged.iter().map(outcome).collect::<Vec<_>>(),
+        w.iter().map(outcome).collect::<Vec<_>>()
+    );
+    // two workers give the same records as one
+    let mut o = options(&dir.path().join("two_workers"));
+    o.workers = 2;
+    let two = run(&set, &o);
+    assert_eq!(
+        two.iter().map(outcome).collect::<Vec<_>>(),
+        whole.iter().map(outcome).collect::<Vec<_>>()
+    );
+    // the summary counts every episode once and its SR is the records' share of successes
+    let s = summarize(&whole);
+    assert_eq!(s.overall.episodes, 4);
+    let sr = whole.iter().filter(|r| r.success).count() as f64 / 4.0;
+    assert!((s.overall.success_rate - sr).abs() < 1e-9);
+    assert_eq!(s.rows.iter().map(|r| r.episodes).sum::<usize>(), 4);
+    assert!(s.to_csv().lines().count() == 1 + 1 + s.rows.len());
+}
+
+#[test]
+fn a_missing_scene_is_an_error_record_not_a_crash() {
+    xdg();
+    let dir = tempfile::tempdir().unwrap();
+    let mut set = small_set(dir.path());
+    set.episodes.truncate(1);
+    set.episodes[0].scene = dir.path().join("no_such_house.glb");
+    let recs = run(&set, &options(&dir.path().join("res")));
+    assert_eq!(recs.len(), 1);
+    let e = recs[0].error.as_deref().unwrap();
+    assert!(e.contains("no_such_house.glb"), "{e}");
+    assert!(!recs[0].success);
+    assert_eq!(summarize(&recs).overall.errors, 1);
+}
+
+#[test]
+fn habitat_sampling_picks_episodes_as_habitat_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let set = small_set(dir.path());
+    let hab = dir.path().join("hab");
+    habitat::save(&set, &hab, "val", dir.path()).unwrap();
+    let sampled = load_episode_set(
+        &hab,
+        Some(dir.path()),
+        &HabitatSampling {
+            num_episode_sample: Some(3),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(sampled.episodes.len(), 3);
+    // the same as the sampling function applied to the file order (content files sorted)
+    let ids: Vec<&str> = set
+        .episodes
+        .iter()
+        .map(|e| e.scene.to_str().unwrap())
+        .collect();
+    let order = panonav_sim::episodes::sample::habitat_order(
+        &ids,
+        &HabitatSampling {
+            num_episode_sample: Some(3),
+            ..Default::default()
+        },
+    );
+    let expect: Vec<&str> = order
+        .iter()
+        .map(|&i| set.episodes[i].episode_id.as_str())
+        .collect();
+    let got: Vec<&str> = sampled
+        .episodes
+        .iter()
+        .map(|e| e.episode_id.as_str())
+        .collect();
+    assert_eq!(got, expect);
+    // an unknown scene folder is an error that says what to pass
+    let err = load_episode_set(
+        &hab,
+        Some(Path::new("/nonexistent")),
+        &HabitatSampling::default(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("--scenes-dir"), "{err}");
+}
+
+#[test]
+fn deceptive_episodes_start_where_the_target_usually_is_but_is_not() {
+    let dir = tempfile::tempdir().unwrap();
+    let set = generate_deadlock_set(3, dir.path(), 0.05).unwrap();
+    assert_eq!(set.episodes.len(), 5);
+    for e in &set.episodes {
+        let scene = load_scene(&e.scene, &LoadOptions::default()).unwrap();
+        let start = e.start_state().position;
+        if e.tags.iter().any(|t| t == "deceptive-room") {
+            let room = scene.room_at(&start).expect("starts in a room");
+            let usual = match e.object_category.as_str() {
+                "sofa" => "living room",
+                "bed" => "bedroom",
+                _ => "bathroom",
+            };
+            assert_eq!(room.name, usual, "{}", e.episode_id);
+            // the target exists in the house, but not in the start's room
+            let targets: Vec<_> = scene
+                .objects
+                .iter()
+                .filter(|o| o.category == e.object_category)
+                .collect();
+            assert!(!targets.is_empty());
+            assert!(targets.iter().all(|o| o.room.as_deref() != Some(usual)));
+        } else {
+            assert!(e.tags.iter().any(|t| t == "boundary"));
+            let b = scene.bounds();
+            let m = (start.x - b.min.x)
+                .min(b.max.x - start.x)
+                .min(start.z - b.min.z)
+                .min(b.max.z - start.z);
+            assert!(m < 0.6, "{}: {m} m from the outer wall", e.episode_id);
+        }
+        assert!(e.geodesic_distance.unwrap() > 2.0);
+    }
+}
+
+#[test]
+fn report_has_the_tables_and_one_figure_per_episode() {
+    xdg();
+    let dir = tempfile::tempdir().unwrap();
+    let set = small_set(dir.path());
+    let out = dir.path().join("res");
+    let mut o = options(&out);
+    run(&set, &o);
+    o.variant = "w/o memory".into();
+    o.run.memory_policy = panonav_memory::MemoryPolicy::Never;
+    run(&set, &o);
+    let recs = read_results(&out).unwrap();
+    assert_eq!(recs.len(), 8);
+    let by = summarize_by(&recs, "configuration", |r| r.variant.clone());
+    assert_eq!(by.rows.len(), 2);
+    let md_path = dir.path().join("report").join("report.md");
+    std::fs::create_dir_all(md_path.parent().unwrap()).unwrap();
+    let r = write_report(&out, &md_path).unwrap();
+    assert_eq!(r.figures, 8);
+    let md = std::fs::read_to_string(&md_path).unwrap();
+    assert!(md.contains("## Configurations (ablation)"));
+    assert!(md.contains("GROUND TRUTH") || md.contains("ground truth"));
+    for rec in recs.iter().take(2) {
+        assert!(md.contains(&rec.episode_id));
+    }
+    let pngs = walk_pngs(&dir.path().join("report").join("trajectories"));
+    assert_eq!(pngs, 8);
+}
+
+fn walk_pngs(dir: &Path) -> usize {
+    let mut n = 0;
+    for e in std::fs::read_dir(dir).unwrap().flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            n += walk_pngs(&p);
+        } else if p.extension().is_some_and(|x| x == "png") {
+            let img = image::open(&p).unwrap();
+            assert!(img.width() > 50 && img.height() > 50);
+            n += 1;
+        }
+    }
+    n
+}
