@@ -1,0 +1,169 @@
+"""Type stubs of the native module panonav._panonav (the Rust core)."""
+
+from os import PathLike
+from typing import (
+    Any,
+    Callable,
+    Dict,
+    Iterator,
+    List,
+    Literal,
+    Mapping,
+    Optional,
+    Protocol,
+    Sequence,
+    Tuple,
+    Union,
+    overload,
+)
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+ACTIONS: List[str]
+
+StrPath = Union[str, "PathLike[str]"]
+Point = Union[Tuple[float, float], Tuple[float, float, float], Sequence[float]]
+
+class SceneError(RuntimeError):
+    """A scene file could not be used: not glTF, unsupported extension, no triangles, bad sidecar."""
+
+class RenderError(RuntimeError):
+    """The headless renderer failed (no GPU or software rasteriser, or a device error)."""
+
+class ModelRequest:
+    """One request to a Python model backend."""
+
+    @property
+    def purpose(self) -> str:
+        """"local:<direction>", "global", "decision", "repair", ..."""
+    @property
+    def prompt(self) -> str:
+        """Every text part of every message, joined (messages by a blank line)."""
+    @property
+    def messages(self) -> List[Dict[str, Any]]:
+        """[{"role", "content": [{"type": "text", "text"} | {"type": "image", "index"}]}]."""
+    @property
+    def images(self) -> List[bytes]:
+        """The images as PNG bytes, in message order."""
+    @property
+    def num_images(self) -> int: ...
+    def arrays(self) -> List[npt.NDArray[np.uint8]]:
+        """The images as uint8 arrays (height, width, 3), RGB order."""
+    @property
+    def schema(self) -> Optional[Dict[str, Any]]:
+        """The JSON Schema the answer must follow, or None."""
+    @property
+    def schema_name(self) -> Optional[str]: ...
+
+class ChatCallable(Protocol):
+    def __call__(self, request: ModelRequest) -> Union[str, Dict[str, Any]]: ...
+
+class ChatObject(Protocol):
+    def chat(self, request: ModelRequest) -> Union[str, Dict[str, Any]]: ...
+
+Backend = Union[None, str, Mapping[str, Any], ChatCallable, ChatObject]
+
+def run_episode(
+    scene: Optional[StrPath] = None,
+    target: str = "sofa",
+    seed: int = 0,
+    start: Optional[Point] = None,
+    yaw: float = 0.0,
+    log: Optional[StrPath] = None,
+    mllm: Backend = None,
+    llm: Backend = None,
+    *,
+    min_distance: float = 3.0,
+    z_up: bool = False,
+    cell: float = 0.05,
+    progress: Optional[Callable[[str], Any]] = None,
+    views: int = 6,
+    memory: int = 5,
+    memory_policy: Literal["when-full", "always", "never"] = "when-full",
+    one_step: bool = False,
+    max_steps: int = 500,
+    rig_360: bool = False,
+    success_distance: Optional[float] = None,
+    prompts: Optional[StrPath] = None,
+) -> Dict[str, Any]:
+    """Runs one navigation episode and returns its report as a dict."""
+
+def dot_matrix(
+    image: npt.NDArray[np.uint8], rows: int = 6, cols: int = 6
+) -> npt.NDArray[np.uint8]:
+    """Draws the SCAFFOLD dot matrix over an RGB image (a new array)."""
+
+class Simulator:
+    """A scene with its collision world and navigable grid, an agent and an optional target."""
+
+    def __init__(
+        self,
+        scene: Optional[StrPath] = None,
+        target: Optional[str] = None,
+        seed: int = 0,
+        start: Optional[Point] = None,
+        yaw: Optional[float] = None,
+        *,
+        min_distance: float = 0.0,
+        success_distance: float = 1.0,
+        z_up: bool = False,
+        cell: float = 0.05,
+        embodiment: Optional[Mapping[str, Any]] = None,
+    ) -> None: ...
+    def reset(
+        self,
+        seed: Optional[int] = None,
+        start: Optional[Point] = None,
+        yaw: Optional[float] = None,
+    ) -> Dict[str, Any]: ...
+    def step(self, action: str) -> Dict[str, Any]: ...
+    def run_actions(self, actions: Union[str, Sequence[str]]) -> List[Dict[str, Any]]: ...
+    @overload
+    def panorama(
+        self, views: int = 6, ground_truth: Literal[False] = False
+    ) -> List[npt.NDArray[np.uint8]]: ...
+    @overload
+    def panorama(self, views: int, ground_truth: Literal[True]) -> List[Dict[str, Any]]: ...
+    @overload
+    def panorama(self, *, ground_truth: Literal[True]) -> List[Dict[str, Any]]: ...
+    @property
+    def pose(self) -> Dict[str, Any]: ...
+    @property
+    def steps(self) -> int: ...
+    @property
+    def target(self) -> Optional[str]: ...
+    def geodesic_distance(self, point: Optional[Point] = None) -> float: ...
+    def distance_to_target(self, point: Optional[Point] = None) -> float: ...
+    def metrics(self) -> Dict[str, Any]: ...
+    @property
+    def categories(self) -> List[str]: ...
+    @property
+    def objects(self) -> List[Dict[str, Any]]: ...
+    @property
+    def rooms(self) -> List[Dict[str, Any]]: ...
+    @property
+    def bounds(self) -> Dict[str, List[float]]: ...
+    @property
+    def embodiment(self) -> Dict[str, Any]: ...
+    @property
+    def renderer(self) -> str: ...
+
+class MemoryQueue:
+    """A bounded FIFO of Python objects (the paper's memory Q_t)."""
+
+    def __init__(self, capacity: int) -> None: ...
+    def push(self, entry: Any) -> Any: ...
+    def items(self) -> List[Any]: ...
+    @property
+    def is_full(self) -> bool: ...
+    @property
+    def capacity(self) -> int: ...
+    @property
+    def newest(self) -> Any: ...
+    @property
+    def oldest(self) -> Any: ...
+    def clear(self) -> None: ...
+    def __len__(self) -> int: ...
+    def __iter__(self) -> Iterator[Any]: ...

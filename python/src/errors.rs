@@ -1,0 +1,63 @@
+//! Rust errors as Python exceptions: bad input (unknown target, bad start, bad option) is a
+//! `ValueError`, an unreadable file an `OSError`, a broken scene a `panonav.SceneError` (a
+//! `RuntimeError`), rendering and log failures `RuntimeError`/`OSError`. Messages are the
+//! Rust ones, which say what went wrong and what to do.
+
+use panonav_agent::mcap_log::LogError;
+use panonav_agent::AgentError;
+use panonav_sim::{NavError, RenderError as SimRenderError, SceneError as SimSceneError};
+use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+
+pyo3::create_exception!(
+    panonav,
+    SceneError,
+    PyRuntimeError,
+    "A scene file could not be used: not glTF, unsupported extension, no triangles, bad sidecar."
+);
+pyo3::create_exception!(
+    panonav,
+    RenderError,
+    PyRuntimeError,
+    "The headless renderer failed (no GPU or software rasteriser, or a device error)."
+);
+
+/// A scene error as the matching Python exception.
+pub fn scene_err(e: SimSceneError) -> PyErr {
+    match &e {
+        SimSceneError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
+            PyFileNotFoundError::new_err(e.to_string())
+        }
+        SimSceneError::Io { .. } | SimSceneError::Write { .. } => PyOSError::new_err(e.to_string()),
+        SimSceneError::UnknownTarget { .. } => PyValueError::new_err(e.to_string()),
+        _ => SceneError::new_err(e.to_string()),
+    }
+}
+
+/// Start, sampling and reachability errors are the caller's input: `ValueError`.
+pub fn nav_err(e: NavError) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+pub fn render_err(e: SimRenderError) -> PyErr {
+    RenderError::new_err(e.to_string())
+}
+
+pub fn log_err(e: LogError) -> PyErr {
+    match e {
+        LogError::Create { .. } | LogError::Read { .. } => PyOSError::new_err(e.to_string()),
+        _ => PyRuntimeError::new_err(e.to_string()),
+    }
+}
+
+pub fn agent_err(e: AgentError) -> PyErr {
+    match e {
+        AgentError::Config(m) => PyValueError::new_err(format!("bad configuration: {m}")),
+        AgentError::Render(m) => RenderError::new_err(format!("rendering failed: {m}")),
+        AgentError::Log(l) => log_err(l),
+    }
+}
+
+pub fn value_err(m: impl Into<String>) -> PyErr {
+    PyValueError::new_err(m.into())
+}

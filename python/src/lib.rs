@@ -1,0 +1,39 @@
+//! The native module `panonav._panonav` of the panonav wheel: episodes with the CLI's options
+//! (`run_episode`), Python callables as the multimodal and decision models (`ModelRequest`),
+//! the simulator step by step (`Simulator`), the dot matrix and the memory queue. The pure-Python
+//! package `panonav` re-exports it; see python/README.md.
+
+mod convert;
+mod episode;
+mod errors;
+mod images;
+mod memory;
+mod model;
+mod simulator;
+
+use pyo3::prelude::*;
+
+#[pymodule]
+fn _panonav(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_function(wrap_pyfunction!(episode::run_episode, m)?)?;
+    m.add_function(wrap_pyfunction!(images::dot_matrix, m)?)?;
+    m.add_class::<model::ModelRequest>()?;
+    m.add_class::<simulator::PySimulator>()?;
+    m.add_class::<memory::PyMemoryQueue>()?;
+    m.add("SceneError", py.get_type::<errors::SceneError>())?;
+    m.add("RenderError", py.get_type::<errors::RenderError>())?;
+    m.add(
+        "ACTIONS",
+        vec![
+            "move_ahead",
+            "turn_left",
+            "turn_right",
+            "look_up",
+            "look_down",
+            "stop",
+        ],
+    )?;
+    Ok(())
+}
