@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # The test command of the README: installs what the tests need, starts the local llama.cpp
-# server for the real-server test, runs the whole workspace's tests, stops the server.
+# server for the real-server test, runs the Rust tests, stops the server; then builds the
+# Python wheel as `pip install ./python` does, installs it into a fresh virtualenv and runs
+# its pytest suite (python/tests).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh --test
@@ -19,4 +21,19 @@ url=$(grep '^READY ' "$log" | head -n1 | cut -d' ' -f2)
 if [ -z "$url" ]; then cat "$log" >&2; echo "the llama.cpp test server did not become ready" >&2; exit 1; fi
 export PANONAV_TEST_LLM_URL="$url"
 echo "llama.cpp test server at $url" >&2
-cargo test --workspace "$@"
+cargo test "$@"
+kill $server 2>/dev/null || true
+
+# the wheel (pyo3, abi3): built by maturin from PyPI in pip's isolated build environment, as a
+# user's `pip install ./python` builds it; then a fresh venv with the test packages
+PY=${PYTHON:-python3}
+venv=$(mktemp -d)/venv
+wheels=$(mktemp -d)
+$PY -m venv "$venv"
+"$venv/bin/python" -m pip install -q --upgrade pip
+"$venv/bin/python" -m pip wheel -q --no-deps -w "$wheels" ./python
+"$venv/bin/python" -m pip install -q "$wheels"/panonav-*.whl numpy pytest mcap mcap-protobuf-support
+if [ -z "${PANONAV_BIN:-}" ] && [ -x target/debug/panonav ]; then export PANONAV_BIN="$PWD/target/debug/panonav"; fi
+# from the repository root, so that python/panonav (the sources, without the native module)
+# does not shadow the installed package
+"$venv/bin/python" -m pytest python/tests -q -p no:cacheprovider

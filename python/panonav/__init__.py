@@ -12,6 +12,10 @@ The navigation core is Rust (the ``panonav`` command line); this package drives 
   ``panorama()`` as numpy arrays, ``geodesic_distance()``, ``metrics()``.
 - :func:`dot_matrix` draws the SCAFFOLD dot lattice over an image; :class:`MemoryQueue` is the
   paper's bounded FIFO memory, for agents of your own.
+- :func:`evaluate` runs an episode set (native or Habitat ObjectNav) with workers, shards and
+  resume into ``results.jsonl`` and returns the records; :func:`merge_results`,
+  :func:`read_results` and :func:`summarize` combine and tabulate them, and
+  :func:`generate_episodes` writes a set of generated houses.
 - :func:`openai_messages` turns a :class:`ModelRequest` into OpenAI chat messages (images as
   data URLs) for callables that forward requests to an HTTP API of their own.
 
@@ -47,7 +51,12 @@ from ._panonav import (  # noqa: E402
     Simulator,
     __version__,
     dot_matrix,
+    evaluate,
+    generate_episodes,
+    merge_results,
+    read_results,
     run_episode,
+    summarize,
 )
 
 __all__ = [
@@ -59,8 +68,13 @@ __all__ = [
     "Simulator",
     "__version__",
     "dot_matrix",
+    "evaluate",
+    "generate_episodes",
+    "merge_results",
     "openai_messages",
+    "read_results",
     "run_episode",
+    "summarize",
 ]
 
 

@@ -95,6 +95,53 @@ def dot_matrix(
 ) -> npt.NDArray[np.uint8]:
     """Draws the SCAFFOLD dot matrix over an RGB image (a new array)."""
 
+def evaluate(
+    episodes: StrPath,
+    out_dir: StrPath,
+    *,
+    mllm: Backend = None,
+    llm: Backend = None,
+    variant: str = "default",
+    repeats: int = 1,
+    workers: int = 1,
+    shard: Union[None, str, Tuple[int, int]] = None,
+    write_logs: bool = False,
+    resume: bool = True,
+    habitat_success: bool = False,
+    escape_radius: float = 2.0,
+    cell: float = 0.05,
+    scenes_dir: Optional[StrPath] = None,
+    num_episode_sample: Optional[int] = None,
+    habitat_seed: int = 100,
+    habitat_file_order: bool = False,
+    progress: Optional[Callable[[Dict[str, Any]], Any]] = None,
+    **options: Any,
+) -> List[Dict[str, Any]]:
+    """Runs an episode set; returns the records written in this run."""
+
+def merge_results(paths: Sequence[StrPath]) -> List[Dict[str, Any]]:
+    """Merges results files or folders (shards); the last record of each run wins."""
+
+def read_results(path: StrPath) -> List[Dict[str, Any]]:
+    """The records of a results.jsonl (or of a folder holding one)."""
+
+def summarize(
+    records: Sequence[Mapping[str, Any]], by: Literal["category", "variant"] = "category"
+) -> Dict[str, Any]:
+    """Overall and per-group rows: SR, SPL, DTS, escape rate, steps, calls, tokens, time."""
+
+def generate_episodes(
+    out_dir: StrPath,
+    *,
+    seed: int = 0,
+    houses: int = 1,
+    episodes_per_house: int = 5,
+    min_distance: float = 3.0,
+    furnished: Optional[StrPath] = None,
+    deadlock: bool = False,
+) -> str:
+    """Writes generated houses and their episodes.json into out_dir; returns its path."""
+
 class Simulator:
     """A scene with its collision world and navigable grid, an agent and an optional target."""
 

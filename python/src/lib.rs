@@ -1,11 +1,13 @@
 //! The native module `panonav._panonav` of the panonav wheel: episodes with the CLI's options
 //! (`run_episode`), Python callables as the multimodal and decision models (`ModelRequest`),
-//! the simulator step by step (`Simulator`), the dot matrix and the memory queue. The pure-Python
+//! the simulator step by step (`Simulator`), the dot matrix and the memory queue, and episode-set
+//! evaluation (`evaluate`, `merge_results`). The pure-Python
 //! package `panonav` re-exports it; see python/README.md.
 
 mod convert;
 mod episode;
 mod errors;
+mod eval;
 mod images;
 mod memory;
 mod model;
@@ -19,6 +21,11 @@ fn _panonav(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_function(wrap_pyfunction!(episode::run_episode, m)?)?;
     m.add_function(wrap_pyfunction!(images::dot_matrix, m)?)?;
+    m.add_function(wrap_pyfunction!(eval::evaluate, m)?)?;
+    m.add_function(wrap_pyfunction!(eval::merge_results, m)?)?;
+    m.add_function(wrap_pyfunction!(eval::read_results, m)?)?;
+    m.add_function(wrap_pyfunction!(eval::summarize, m)?)?;
+    m.add_function(wrap_pyfunction!(eval::generate_episodes, m)?)?;
     m.add_class::<model::ModelRequest>()?;
     m.add_class::<simulator::PySimulator>()?;
     m.add_class::<memory::PyMemoryQueue>()?;

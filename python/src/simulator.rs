@@ -392,9 +392,11 @@ impl PySimulator {
     fn __repr__(&self) -> String {
         let s = self.sim.state();
         format!(
-            "Simulator(scene={:?}, target={:?}, position=({:.2}, {:.2}, {:.2}), yaw_deg={:.1}, steps={})",
+            "Simulator(scene={:?}, target={}, position=({:.2}, {:.2}, {:.2}), yaw_deg={:.1}, steps={})",
             self.sim.scene.source.display().to_string(),
-            self.target(),
+            self.target()
+                .map(|t| format!("{t:?}"))
+                .unwrap_or_else(|| "None".into()),
             s.position.x,
             s.position.y,
             s.position.z,

@@ -10,7 +10,6 @@ import hashlib
 import http.server
 import json
 import threading
-from pathlib import Path
 from typing import Any, Dict, List
 
 import numpy as np
