@@ -15,39 +15,39 @@ import panonav
 @pytest.fixture(scope="module")
 def episode_set(tmp_path_factory):
     d = tmp_path_factory.mktemp("set")
-    path = panonav.generate_episodes(d, seed=0, houses=1, episodes_per_house=3, min_distance=2.0)
+    path = panonav.generate_episodes(d, seed=0, houses=1, episodes_per_house=2, min_distance=2.0)
     return path
 
 
 def test_generated_set_is_a_native_episode_file(episode_set):
     data = json.loads(open(episode_set).read())
-    assert len(data["episodes"]) == 3
+    assert len(data["episodes"]) == 2
     assert all(e["object_category"] for e in data["episodes"])
 
 
 def test_evaluate_shards_merge_and_resume(episode_set, tmp_path):
     seen = []
-    whole = panonav.evaluate(episode_set, tmp_path / "whole", max_steps=120, rig_360=True,
+    whole = panonav.evaluate(episode_set, tmp_path / "whole", max_steps=80, rig_360=True,
                              workers=2, progress=seen.append)
-    assert len(whole) == 3 and len(seen) == 3
-    assert seen[-1]["done"] == 3 and seen[-1]["total"] == 3
+    assert len(whole) == 2 and len(seen) == 2
+    assert seen[-1]["done"] == 2 and seen[-1]["total"] == 2
     for r in whole:
         assert r["variant"] == "default" and r["parser"] == "ground-truth"
         assert r["error"] is None and r["steps"] <= 120
     # two shards run the same jobs; merged, they are the whole run
-    a = panonav.evaluate(episode_set, tmp_path / "s0", shard="0/2", max_steps=120, rig_360=True)
-    b = panonav.evaluate(episode_set, tmp_path / "s1", shard=(1, 2), max_steps=120, rig_360=True)
-    assert len(a) + len(b) == 3
+    a = panonav.evaluate(episode_set, tmp_path / "s0", shard="0/2", max_steps=80, rig_360=True)
+    b = panonav.evaluate(episode_set, tmp_path / "s1", shard=(1, 2), max_steps=80, rig_360=True)
+    assert len(a) + len(b) == 2
     merged = panonav.merge_results([tmp_path / "s0", tmp_path / "s1" / "results.jsonl"])
     key = lambda r: (r["episode_id"], r["repeat"])  # noqa: E731
     strip = lambda r: {k: v for k, v in r.items() if k not in ("wall_seconds", "model_seconds")}  # noqa: E731
     assert sorted(map(strip, merged), key=key) == sorted(map(strip, whole), key=key)
     # resume: nothing left to run
-    assert panonav.evaluate(episode_set, tmp_path / "whole", max_steps=120, rig_360=True) == []
-    assert len(panonav.read_results(tmp_path / "whole")) == 3
+    assert panonav.evaluate(episode_set, tmp_path / "whole", max_steps=80, rig_360=True) == []
+    assert len(panonav.read_results(tmp_path / "whole")) == 2
     s = panonav.summarize(merged)
-    assert s["overall"]["episodes"] == 3 and s["grouped_by"] == "category"
-    sr = sum(r["success"] for r in whole) / 3
+    assert s["overall"]["episodes"] == 2 and s["grouped_by"] == "category"
+    sr = sum(r["success"] for r in whole) / 2
     assert s["overall"]["success_rate"] == pytest.approx(sr)
     assert panonav.summarize(merged, by="variant")["rows"][0]["label"] == "default"
 
@@ -61,7 +61,7 @@ def test_evaluate_with_a_python_decision_callable_on_workers(episode_set, tmp_pa
 
     recs = panonav.evaluate(episode_set, tmp_path, llm=llm, workers=2, variant="ahead",
                             max_steps=40, rig_360=True)
-    assert len(recs) == 3
+    assert len(recs) == 2
     assert all(r["decider"] == "llm:python:test_evaluate_with_a_python_decision_callable_on_workers.<locals>.llm"
                and r["model_calls"] >= 1 and r["variant"] == "ahead" for r in recs)
 

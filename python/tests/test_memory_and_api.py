@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import gc
+import inspect
 import subprocess
 import sys
 import weakref
@@ -61,7 +62,10 @@ def test_public_api_is_documented():
                 continue
             doc = getattr(cls, attr).__doc__
             assert doc and doc.strip(), "%s.%s has no docstring" % (cls.__name__, attr)
-    assert panonav.run_episode.__text_signature__.startswith("(scene=None, target='sofa'")
+    sig = inspect.signature(panonav.run_episode)
+    assert list(sig.parameters)[:3] == ["scene", "target", "seed"]
+    assert sig.parameters["target"].default == "sofa"
+    assert sig.parameters["options"].kind is inspect.Parameter.VAR_KEYWORD
     assert panonav.__version__
 
 
