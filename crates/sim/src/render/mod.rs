@@ -1,5 +1,6 @@
 //! Headless rendering: the wgpu renderer, panoramic capture and image output.
 
+mod frustum;
 pub mod image_io;
 mod panorama;
 mod renderer;

@@ -5,6 +5,7 @@
 //! `WGPU_BACKEND` (`vulkan`, `gl`, ...) overrides. Colour is written to an sRGB target, so the bytes read back
 //! are 8-bit sRGB as everywhere else in PanoNav.
 
+use super::frustum::Frustum;
 use crate::scene::{AlphaMode, Scene, WrapMode};
 use bytemuck::{Pod, Zeroable};
 use image::RgbImage;
@@ -122,8 +123,8 @@ pub struct Renderer {
     intrinsics: CameraIntrinsics,
     vertex_buf: wgpu::Buffer,
     index_buf: wgpu::Buffer,
-    /// (material bind group index, first index, index count)
-    draws: Vec<(usize, u32, u32)>,
+    /// Index ranges in material order, each with its world box for frustum culling.
+    draws: Vec<Draw>,
     material_groups: Vec<wgpu::BindGroup>,
     camera_buf: wgpu::Buffer,
     camera_group: wgpu::BindGroup,
@@ -134,6 +135,19 @@ pub struct Renderer {
     targets: Option<Targets>,
     clear: wgpu::Color,
 }
+
+/// A range of the index buffer drawn with one material, and the world box of its vertices.
+#[derive(Debug, Clone, Copy)]
+struct Draw {
+    material: usize,
+    first: u32,
+    count: u32,
+    min: [f32; 3],
+    max: [f32; 3],
+}
+
+/// Triangles per culling chunk: big meshes are split so that a view skips what it cannot see.
+const CHUNK_TRIANGLES: usize = 2048;
 
 const MAX_VIEWS: u32 = 16;
 const MAX_TEXTURE: u32 = 2048;
@@ -189,7 +203,6 @@ impl Renderer {
         let mut indices: Vec<u32> = Vec::new();
         let mut draws = Vec::new();
         for (m, prims) in by_mat.iter().enumerate() {
-            let first = indices.len() as u32;
             for &pi in prims {
                 let p = &scene.primitives[pi];
                 let id = scene.primitive_object.get(pi).copied().unwrap_or(0);
@@ -207,11 +220,25 @@ impl Renderer {
                         id,
                     });
                 }
-                indices.extend(p.indices.iter().map(|i| i + base));
-            }
-            let count = indices.len() as u32 - first;
-            if count > 0 {
-                draws.push((m, first, count));
+                for chunk in p.indices.chunks(CHUNK_TRIANGLES * 3) {
+                    let first = indices.len() as u32;
+                    let (mut min, mut max) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+                    for &i in chunk {
+                        let q = p.positions[i as usize];
+                        for a in 0..3 {
+                            min[a] = min[a].min(q[a]);
+                            max[a] = max[a].max(q[a]);
+                        }
+                    }
+                    indices.extend(chunk.iter().map(|i| i + base));
+                    draws.push(Draw {
+                        material: m,
+                        first,
+                        count: chunk.len() as u32,
+                        min,
+                        max,
+                    });
+                }
             }
         }
         if vertices.is_empty() {
@@ -558,9 +585,11 @@ impl Renderer {
         let proj = self.intrinsics.projection(0.05, 100.0);
         let mut uniforms = vec![0u8; (self.camera_stride * n as u64) as usize];
         let light = Vector3::new(-0.35f32, -0.8, -0.45).normalize();
+        let mut clip_from_world = Vec::with_capacity(cams.len());
         for (i, c) in cams.iter().enumerate() {
             let view = c.inverse().to_homogeneous();
             let vp = proj * view;
+            clip_from_world.push(vp);
             let fwd = c.rotation * -Vector3::z();
             let u = CameraUniform {
                 view_proj: vp.into(),
@@ -643,9 +672,35 @@ impl Renderer {
             );
             pass.set_vertex_buffer(0, self.vertex_buf.slice(..));
             pass.set_index_buffer(self.index_buf.slice(..), wgpu::IndexFormat::Uint32);
-            for &(m, first, count) in &self.draws {
-                pass.set_bind_group(1, &self.material_groups[m], &[]);
-                pass.draw_indexed(first..first + count, 0, 0..1);
+            // the visible ranges, neighbours of one material merged into one draw
+            let frustum = Frustum::from_clip_from_world(&clip_from_world[layer as usize]);
+            let mut bound: Option<usize> = None;
+            let mut run: Option<(usize, u32, u32)> = None;
+            let mut flush = |pass: &mut wgpu::RenderPass, run: (usize, u32, u32)| {
+                if bound != Some(run.0) {
+                    pass.set_bind_group(1, &self.material_groups[run.0], &[]);
+                    bound = Some(run.0);
+                }
+                pass.draw_indexed(run.1..run.1 + run.2, 0, 0..1);
+            };
+            for d in self
+                .draws
+                .iter()
+                .filter(|d| frustum.intersects_box(&d.min, &d.max))
+            {
+                run = match run {
+                    Some((m, first, count)) if m == d.material && first + count == d.first => {
+                        Some((m, first, count + d.count))
+                    }
+                    Some(r) => {
+                        flush(&mut pass, r);
+                        Some((d.material, d.first, d.count))
+                    }
+                    None => Some((d.material, d.first, d.count)),
+                };
+            }
+            if let Some(r) = run {
+                flush(&mut pass, r);
             }
         }
         let row = align(w * 4, wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
