@@ -239,9 +239,8 @@ pub fn generate_episodes(
     deadlock: bool,
 ) -> PyResult<String> {
     py.detach(move || {
-        std::fs::create_dir_all(&out_dir).map_err(|e| {
-            PyOSError::new_err(format!("cannot create {}: {e}", out_dir.display()))
-        })?;
+        std::fs::create_dir_all(&out_dir)
+            .map_err(|e| PyOSError::new_err(format!("cannot create {}: {e}", out_dir.display())))?;
         let set = if deadlock {
             generate::generate_deadlock_set(seed, &out_dir, 0.05)
         } else {
