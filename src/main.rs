@@ -563,25 +563,18 @@ fn episodes_cmd(cmd: cli::EpisodesCommand) -> Result<i32> {
             habitat: habitat_dir,
             output,
         } => {
-            std::fs::create_dir_all(&output)
-                .with_context(|| format!("cannot create {}", output.display()))?;
-            let set = if deadlock {
-                generate::generate_deadlock_set(seed, &output, 0.05)?
-            } else {
-                generate::generate_set(
-                    &generate::SetSpec {
-                        seed,
-                        houses,
-                        episodes_per_house,
-                        furnished,
-                        min_distance,
-                        cell: 0.05,
-                    },
-                    &output,
-                )?
-            };
-            let path = output.join("episodes.json");
-            native::save(&set, &path)?;
+            let (set, path) = generate::generate_into(
+                &generate::SetSpec {
+                    seed,
+                    houses,
+                    episodes_per_house,
+                    furnished,
+                    min_distance,
+                    cell: 0.05,
+                },
+                deadlock,
+                &output,
+            )?;
             eprintln!(
                 "wrote {} ({} episodes, scenes in {})",
                 path.display(),

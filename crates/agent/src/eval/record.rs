@@ -20,6 +20,19 @@ pub enum ResultsError {
     Write { path: PathBuf, detail: String },
 }
 
+/// `id` as a file name: anything but ASCII letters, digits, `-` and `_` becomes `_`.
+pub(crate) fn file_stem(id: &str) -> String {
+    id.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
 /// The outcome of one run of one episode.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EpisodeRecord {

@@ -3,7 +3,7 @@
 //! Deadlock Avoidance Test table when deceptive episodes are present, and a top-down
 //! trajectory figure per episode (the plot of `panonav plot`, drawn from the records).
 
-use super::record::{dedup, read_results, EpisodeRecord, ResultsError};
+use super::record::{dedup, file_stem, read_results, EpisodeRecord, ResultsError};
 use super::summary::{summarize, summarize_by};
 use crate::plot::{draw_plot, PlotInput, PlotStyle};
 use panonav_sim::{load_scene, Embodiment, LoadOptions, Simulator};
@@ -31,18 +31,6 @@ pub struct ReportSummary {
     pub records: usize,
     pub figures: usize,
     pub markdown: String,
-}
-
-fn file_stem(id: &str) -> String {
-    id.chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect()
 }
 
 /// Writes the report of the results below `results` to `out_md`, figures into

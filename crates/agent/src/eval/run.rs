@@ -2,7 +2,7 @@
 //! in one process (each with its own simulator and renderer per scene), every result appended
 //! to `results.jsonl` as it ends, episodes already there skipped on resume.
 
-use super::record::{read_results, EpisodeRecord, ResultsError, ResultsWriter};
+use super::record::{file_stem, read_results, EpisodeRecord, ResultsError, ResultsWriter};
 use crate::episode::{episode_metadata, run_episode};
 use crate::mcap_log::EpisodeLog;
 use crate::setup::{build_agent, make_renderer, Backends, RunOptions};
@@ -157,18 +157,6 @@ fn load_for(ep: &EpisodeSpec, cell: f32) -> Result<Loaded, String> {
         sim,
         renderer,
     })
-}
-
-fn file_stem(id: &str) -> String {
-    id.chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect()
 }
 
 /// Runs one job; scene, start and goal problems become a record with `error`.

@@ -14,7 +14,6 @@ use crate::house::{generate_house, write_house, HouseSpec};
 use crate::scene::{load_scene, LoadOptions, ObjectInstance};
 use crate::simulator::Simulator;
 use crate::{Embodiment, SuccessCriterion};
-use nalgebra::Point3;
 use rand::{Rng, SeedableRng};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -248,6 +247,54 @@ pub fn generate_set(spec: &SetSpec, dir: &Path) -> Result<EpisodeSet, EpisodeSet
     })
 }
 
+/// The episode `NAME:0` starting at cell `c` with a seeded heading.
+#[allow(clippy::too_many_arguments)]
+fn start_at(
+    sim: &mut Simulator,
+    rng: &mut rand_chacha::ChaCha8Rng,
+    c: usize,
+    goal: crate::Goal,
+    name: &str,
+    path: &Path,
+    category: &str,
+    tags: Vec<String>,
+) -> Result<EpisodeSpec, EpisodeSetError> {
+    let start = crate::AgentState::new(sim.grid.cell_center(c), rng.random_range(-3.1..3.1));
+    sim.reset(start, Some(goal))
+        .map_err(|e| gen_err(e.to_string()))?;
+    let d = sim.metrics().shortest_path;
+    Ok(episode(
+        format!("{name}:0"),
+        path,
+        sim,
+        category,
+        &start,
+        d,
+        tags,
+    ))
+}
+
+/// Generates a set (or the deadlock test's, with `deadlock`) into `dir`: the houses in
+/// `dir/scenes/`, the episodes in `dir/episodes.json`, whose path is returned with the set.
+pub fn generate_into(
+    spec: &SetSpec,
+    deadlock: bool,
+    dir: &Path,
+) -> Result<(EpisodeSet, PathBuf), EpisodeSetError> {
+    std::fs::create_dir_all(dir).map_err(|e| EpisodeSetError::Write {
+        path: dir.to_path_buf(),
+        detail: e.to_string(),
+    })?;
+    let set = if deadlock {
+        generate_deadlock_set(spec.seed, dir, spec.cell)?
+    } else {
+        generate_set(spec, dir)?
+    };
+    let path = dir.join("episodes.json");
+    super::native::save(&set, &path)?;
+    Ok((set, path))
+}
+
 /// A house (written and loaded) that holds `category`: a large item may find no free wall in
 /// its room, so up to 20 seeds from `seed` are tried.
 #[allow(clippy::too_many_arguments)]
@@ -333,19 +380,10 @@ pub fn generate_deadlock_set(
             )));
         }
         let c = cells[rng.random_range(0..cells.len())];
-        let start = crate::AgentState::new(g.cell_center(c), rng.random_range(-3.1..3.1));
-        sim.reset(start, Some(goal))
-            .map_err(|e| gen_err(e.to_string()))?;
-        let d = sim.metrics().shortest_path;
-        episodes.push(episode(
-            format!("{name}:0"),
-            &path,
-            &sim,
-            cat,
-            &start,
-            d,
-            vec!["deceptive-room".into(), format!("start-in-{room_kind}")],
-        ));
+        let tags = vec!["deceptive-room".into(), format!("start-in-{room_kind}")];
+        episodes.push(start_at(
+            &mut sim, &mut rng, c, goal, &name, &path, cat, tags,
+        )?);
     }
     for (i, cat) in ["toilet", "bed"].iter().enumerate() {
         let name = format!("boundary_{cat}");
@@ -379,20 +417,10 @@ pub fn generate_deadlock_set(
         edge.sort_by(|a, b| b.1.total_cmp(&a.1));
         edge.truncate((edge.len() / 5).max(1));
         let (c, _) = edge[rng.random_range(0..edge.len())];
-        let p: Point3<f32> = g.cell_center(c);
-        let start = crate::AgentState::new(p, rng.random_range(-3.1..3.1));
-        sim.reset(start, Some(goal))
-            .map_err(|e| gen_err(e.to_string()))?;
-        let d = sim.metrics().shortest_path;
-        episodes.push(episode(
-            format!("{name}:0"),
-            &path,
-            &sim,
-            cat,
-            &start,
-            d,
-            vec!["boundary".into()],
-        ));
+        let tags = vec!["boundary".into()];
+        episodes.push(start_at(
+            &mut sim, &mut rng, c, goal, &name, &path, cat, tags,
+        )?);
     }
     Ok(EpisodeSet {
         name: format!("deadlock-seed{seed}"),
