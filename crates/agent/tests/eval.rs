@@ -156,6 +156,12 @@ fn resume_skips_done_episodes_and_shards_merge_into_the_whole_run() {
     let set = small_set(dir.path());
     let whole = run(&set, &options(&dir.path().join("whole")));
     assert_eq!(whole.len(), 4);
+    // the step budget (150) holds, the panorama turns included
+    assert!(
+        whole.iter().all(|r| r.steps <= 150),
+        "{:?}",
+        whole.iter().map(|r| r.steps).collect::<Vec<_>>()
+    );
     // resume: a second run of the same folder runs nothing and the file keeps 4 records
     let again = run(&set, &options(&dir.path().join("whole")));
     assert!(again.is_empty());

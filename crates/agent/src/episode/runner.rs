@@ -179,6 +179,9 @@ pub fn run_episode(
         if !config.rig_360 {
             let turns = (360.0 / e.turn_deg).round() as usize;
             for _ in 0..turns {
+                if sim.steps() >= config.max_steps {
+                    break 'episode; // the budget ran out while turning
+                }
                 sim.step(Action::TurnLeft);
             }
         }
