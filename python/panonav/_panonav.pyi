@@ -35,9 +35,19 @@ class RenderError(RuntimeError):
 class ModelRequest:
     """One request to a Python model backend."""
 
+    def __init__(
+        self,
+        prompt: str,
+        images: Optional[Sequence[npt.NDArray[np.uint8]]] = None,
+        *,
+        purpose: str = "decision",
+        system: Optional[str] = None,
+        schema: Optional[Mapping[str, Any]] = None,
+        schema_name: Optional[str] = None,
+    ) -> None: ...
     @property
     def purpose(self) -> str:
-        """"local:<direction>", "global", "decision", "repair", ..."""
+        """'local:<direction>', 'global', 'decision' or 'onestep' (repairs keep theirs)."""
     @property
     def prompt(self) -> str:
         """Every text part of every message, joined (messages by a blank line)."""

@@ -12,7 +12,9 @@
 use crate::convert::{json_dumps, rgb_to_array, to_py};
 use panonav_agent::client::request::encode_image;
 use panonav_agent::client::{ImageFormat, ModelConfig, OpenAiClient};
-use panonav_panorama::{ChatModel, ChatRequest, ChatResponse, ModelError, Part, Role};
+use panonav_panorama::{
+    ChatModel, ChatRequest, ChatResponse, Message, ModelError, Part, ResponseSchema, Role,
+};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList, PyString};
@@ -44,7 +46,8 @@ impl CallbackState {
 
 /// One request to a Python model backend.
 ///
-/// Attributes: `purpose` ("local:3", "global", "decision", "approach", "repair", ...),
+/// Attributes: `purpose` ("local:3", "global", "decision", "onestep"; a repair request after
+/// an unreadable answer keeps the purpose of the call it repairs and carries no images),
 /// `prompt` (every text part joined), `messages` (a list of {"role", "content"} where content
 /// is a list of {"type": "text", "text": ...} and {"type": "image", "index": i} parts, the
 /// form Hugging Face chat templates take), `images` (PNG bytes, in order), `num_images`,
@@ -95,7 +98,45 @@ fn role_name(r: Role) -> &'static str {
 
 #[pymethods]
 impl ModelRequest {
-    /// What the request is for: "local:<direction>", "global", "decision", "repair", ...
+    /// A request of your own, e.g. to test a backend: an optional system message, then one
+    /// user message with `prompt` followed by `images` (uint8 arrays (height, width, 3), RGB).
+    #[new]
+    #[pyo3(signature = (prompt, images=None, *, purpose="decision", system=None, schema=None,
+        schema_name=None))]
+    fn py_new(
+        prompt: String,
+        images: Option<Vec<Bound<'_, PyAny>>>,
+        purpose: &str,
+        system: Option<String>,
+        schema: Option<&Bound<'_, PyAny>>,
+        schema_name: Option<String>,
+    ) -> PyResult<Self> {
+        let mut messages = Vec::new();
+        if let Some(s) = system {
+            messages.push(Message::system(s));
+        }
+        let mut user = Message::user(prompt);
+        for (i, img) in images.unwrap_or_default().iter().enumerate() {
+            let rgb = crate::convert::array_to_rgb(img, &format!("images[{i}]"))?;
+            user.parts.push(Part::Image(Arc::new(rgb)));
+        }
+        messages.push(user);
+        let response_schema = match schema.filter(|s| !s.is_none()) {
+            Some(s) => Some(ResponseSchema {
+                name: schema_name.unwrap_or_else(|| "answer".into()),
+                schema: crate::convert::from_py(s)?,
+            }),
+            None => None,
+        };
+        Ok(Self::new(ChatRequest {
+            messages,
+            response_schema,
+            purpose: purpose.to_string(),
+        }))
+    }
+
+    /// What the request is for: "local:<direction>", "global", "decision" or "onestep" (a
+    /// repair request keeps the purpose of the call it repairs).
     #[getter]
     fn purpose(&self) -> &str {
         &self.request.purpose

@@ -16,9 +16,6 @@ use std::str::FromStr;
 
 /// A scene with its collision world and navigable grid, an agent and an optional target.
 ///
-/// Simulator(scene=None, target=None, seed=0, start=None, yaw=None, *, min_distance=0.0,
-/// success_distance=1.0, z_up=False, cell=0.05, embodiment=None)
-///
 /// scene: a .glb/.gltf path, or None for the bundled generated house. target: the category
 /// whose distance and success are measured (None: no goal). The agent is placed at `start`
 /// ((x, z) or (x, y, z), metres) or at a random navigable start drawn with `seed` (at least

@@ -108,3 +108,26 @@ def test_openai_messages_turns_images_into_data_urls():
     img = msgs[1]["content"][1]
     assert img["type"] == "image_url"
     assert img["image_url"]["url"] == "data:image/png;base64,iVBORy1mYWtl"
+
+
+def test_a_model_request_of_your_own():
+    import numpy as np
+
+    img = np.zeros((4, 6, 3), dtype=np.uint8)
+    img[..., 2] = 255  # blue
+    r = panonav.ModelRequest("Which way?", [img, img[:, ::-1]], purpose="local:2",
+                             system="You navigate.", schema={"type": "object"},
+                             schema_name="local_description")
+    assert r.purpose == "local:2" and r.num_images == 2
+    assert r.prompt == "You navigate.\n\nWhich way?"
+    assert r.messages[1]["content"] == [{"type": "text", "text": "Which way?"},
+                                        {"type": "image", "index": 0},
+                                        {"type": "image", "index": 1}]
+    assert r.schema == {"type": "object"} and r.schema_name == "local_description"
+    (a, b) = r.arrays()
+    assert a.shape == (4, 6, 3) and (a[..., 2] == 255).all() and (a[..., :2] == 0).all()
+    assert r.images[0].startswith(b"\x89PNG\r\n\x1a\n")
+    plain = panonav.ModelRequest("hi")
+    assert plain.purpose == "decision" and plain.schema is None and plain.images == []
+    with pytest.raises(TypeError, match=r"images\[0\] must be a numpy uint8 array"):
+        panonav.ModelRequest("x", [np.zeros((2, 2, 3))])
