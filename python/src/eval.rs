@@ -12,7 +12,7 @@ use panonav_agent::eval::{
 };
 use panonav_agent::setup::Backends;
 use panonav_sim::episodes::sample::HabitatSampling;
-use panonav_sim::episodes::{generate, load_episode_set, native, EpisodeSetError};
+use panonav_sim::episodes::{generate, load_episode_set, EpisodeSetError};
 use pyo3::exceptions::PyOSError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
@@ -239,26 +239,15 @@ pub fn generate_episodes(
     deadlock: bool,
 ) -> PyResult<String> {
     py.detach(move || {
-        std::fs::create_dir_all(&out_dir)
-            .map_err(|e| PyOSError::new_err(format!("cannot create {}: {e}", out_dir.display())))?;
-        let set = if deadlock {
-            generate::generate_deadlock_set(seed, &out_dir, 0.05)
-        } else {
-            generate::generate_set(
-                &generate::SetSpec {
-                    seed,
-                    houses,
-                    episodes_per_house,
-                    furnished,
-                    min_distance,
-                    cell: 0.05,
-                },
-                &out_dir,
-            )
-        }
-        .map_err(set_err)?;
-        let path = out_dir.join("episodes.json");
-        native::save(&set, &path).map_err(set_err)?;
+        let spec = generate::SetSpec {
+            seed,
+            houses,
+            episodes_per_house,
+            furnished,
+            min_distance,
+            cell: 0.05,
+        };
+        let (_, path) = generate::generate_into(&spec, deadlock, &out_dir).map_err(set_err)?;
         Ok(path.display().to_string())
     })
 }
