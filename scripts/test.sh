@@ -32,7 +32,8 @@ wheels=$(mktemp -d)
 $PY -m venv "$venv"
 "$venv/bin/python" -m pip install -q --upgrade pip
 "$venv/bin/python" -m pip wheel -q --no-deps -w "$wheels" ./python
-"$venv/bin/python" -m pip install -q "$wheels"/panonav-*.whl numpy pytest mcap mcap-protobuf-support
+# ray: the Ray example (python/examples/ray_eval.py) is tested on a local Ray instance
+"$venv/bin/python" -m pip install -q "$wheels"/panonav-*.whl numpy pytest mcap mcap-protobuf-support ray
 if [ -z "${PANONAV_BIN:-}" ] && [ -x target/debug/panonav ]; then export PANONAV_BIN="$PWD/target/debug/panonav"; fi
 # from the repository root, so that python/panonav (the sources, without the native module)
 # does not shadow the installed package
