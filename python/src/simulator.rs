@@ -6,6 +6,7 @@
 use crate::convert::{plane_to_array, point_from_py, rgb_to_array, to_py, xyz};
 use crate::episode::{floor_at, load_source, StartSpec};
 use crate::errors::{agent_err, nav_err, render_err, scene_err, value_err};
+use nalgebra::Point3;
 use panonav_agent::setup::make_renderer;
 use panonav_sim::render::{capture_panorama, ViewLayout};
 use panonav_sim::{Action, AgentState, Embodiment, Goal, Renderer, Simulator, SuccessCriterion};
@@ -41,6 +42,20 @@ fn finite_or_none(x: f32) -> Option<f32> {
 }
 
 impl PySimulator {
+    /// The point a goal query is about: `point` ((x, z) or (x, y, z)) or the agent's position;
+    /// ValueError without a target.
+    fn goal_query_point(&self, point: Option<&Bound<'_, PyAny>>) -> PyResult<Point3<f32>> {
+        if self.sim.goal().is_none() {
+            return Err(value_err(
+                "this simulator has no target: pass target=... to Simulator()",
+            ));
+        }
+        match point.filter(|p| !p.is_none()) {
+            Some(p) => point_from_py(p, "point", |x, z| floor_at(&self.sim, x, z)),
+            None => Ok(self.sim.state().position),
+        }
+    }
+
     fn pose_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let s = self.sim.state();
         let d = PyDict::new(py);
@@ -305,30 +320,14 @@ impl PySimulator {
     /// unreachable. ValueError without a target.
     #[pyo3(signature = (point=None))]
     fn geodesic_distance(&self, point: Option<&Bound<'_, PyAny>>) -> PyResult<f32> {
-        if self.sim.goal().is_none() {
-            return Err(value_err(
-                "this simulator has no target: pass target=... to Simulator()",
-            ));
-        }
-        let p = match point.filter(|p| !p.is_none()) {
-            Some(p) => point_from_py(p, "point", |x, z| floor_at(&self.sim, x, z))?,
-            None => self.sim.state().position,
-        };
+        let p = self.goal_query_point(point)?;
         Ok(self.sim.geodesic_to_goal(&p))
     }
 
     /// Horizontal distance (m) from `point` (default: the agent) to the nearest target box.
     #[pyo3(signature = (point=None))]
     fn distance_to_target(&self, point: Option<&Bound<'_, PyAny>>) -> PyResult<f32> {
-        if self.sim.goal().is_none() {
-            return Err(value_err(
-                "this simulator has no target: pass target=... to Simulator()",
-            ));
-        }
-        let p = match point.filter(|p| !p.is_none()) {
-            Some(p) => point_from_py(p, "point", |x, z| floor_at(&self.sim, x, z))?,
-            None => self.sim.state().position,
-        };
+        let p = self.goal_query_point(point)?;
         Ok(self.sim.distance_to_target(&p))
     }
 
