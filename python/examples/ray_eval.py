@@ -1,6 +1,6 @@
 """Evaluate an episode set on a Ray cluster: one Ray task per shard, results merged.
 
-Each task runs ``panonav.evaluate`` on shard ``i/N`` of the set (jobs ``j`` with ``j % N == i``)
+Each Ray task runs ``panonav.evaluate`` on shard ``i/N`` of the set (jobs ``j`` with ``j % N == i``)
 into its own results folder and returns its records; the driver writes the merged
 ``results.jsonl`` and prints the summary table. The scenes (and the episode file) must be
 readable at the same path on every node (a shared file system), as with Habitat datasets.
@@ -23,23 +23,6 @@ import os
 from typing import Any, Dict, List, Optional
 
 
-def run_shard(
-    episodes: str,
-    out_root: str,
-    index: int,
-    count: int,
-    options: Dict[str, Any],
-    workers: int = 1,
-) -> List[Dict[str, Any]]:
-    """Runs shard ``index/count`` into ``out_root/shard-index`` and returns all its records
-    (those of this run and any resumed from before)."""
-    import panonav
-
-    out = os.path.join(out_root, f"shard-{index}")
-    panonav.evaluate(episodes, out, shard=(index, count), workers=workers, **options)
-    return panonav.read_results(out)
-
-
 def evaluate_on_ray(
     episodes: str,
     out_root: str,
@@ -56,7 +39,19 @@ def evaluate_on_ray(
 
     if not ray.is_initialized():
         ray.init(address=address, include_dashboard=False)
-    task = ray.remote(num_cpus=workers_per_task)(run_shard)
+
+    # defined here so that Ray ships the function itself to the workers (cloudpickle pickles
+    # nested functions by value), whose Python path need not hold this script
+    def shard_task(episodes, out_root, index, count, options, workers):
+        import os
+
+        import panonav
+
+        out = os.path.join(out_root, f"shard-{index}")
+        panonav.evaluate(episodes, out, shard=(index, count), workers=workers, **options)
+        return panonav.read_results(out)
+
+    task = ray.remote(num_cpus=workers_per_task)(shard_task)
     futures = [
         task.remote(
             os.path.abspath(episodes),
