@@ -82,6 +82,13 @@ impl RunOptions {
 
     /// The episode config for `target`.
     pub fn episode_config(&self, target: &str) -> Result<EpisodeConfig, AgentError> {
+        if self.memory == 0 {
+            return Err(AgentError::Config(
+                "memory = 0: the memory queue holds at least one summary; use \
+                 memory_policy = never (--memory-policy never) for a memory-less agent"
+                    .into(),
+            ));
+        }
         Ok(EpisodeConfig {
             target: target.to_string(),
             layout: self.layout()?,
@@ -204,4 +211,41 @@ pub fn make_renderer(scene: &Scene, embodiment: &Embodiment) -> Result<Renderer,
         },
     )
     .map_err(|e| AgentError::Render(e.to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bad_options_are_config_errors_that_say_what_to_use() {
+        let zero = RunOptions {
+            memory: 0,
+            ..Default::default()
+        };
+        let e = build_agent(&zero, &Backends::default(), "sofa")
+            .err()
+            .unwrap();
+        assert!(e.to_string().contains("memory-policy never"), "{e}");
+        let four = RunOptions {
+            views: 4,
+            ..Default::default()
+        };
+        let e = build_agent(&four, &Backends::default(), "sofa")
+            .err()
+            .unwrap();
+        assert!(e.to_string().contains("use 6"), "{e}");
+        let one_step = RunOptions {
+            one_step: true,
+            ..Default::default()
+        };
+        let e = build_agent(&one_step, &Backends::default(), "sofa")
+            .err()
+            .unwrap();
+        assert!(e.to_string().contains("multimodal"), "{e}");
+        // the defaults build the offline agent
+        let ok = build_agent(&RunOptions::default(), &Backends::default(), "sofa").unwrap();
+        assert!(ok.parser.needs_ground_truth());
+        assert_eq!(ok.config.memory_capacity, 5);
+    }
 }
