@@ -9,15 +9,13 @@ use nalgebra::Point3;
 use panonav_agent::client::{AgentModelsConfig, ModelConfig};
 use panonav_agent::episode::run_episode;
 use panonav_agent::mcap_log::EpisodeLog;
-use panonav_agent::setup::{build_agent, make_renderer, AgentParts, Backends, RunOptions};
+use panonav_agent::setup::{
+    build_agent, floor_at, load_scene_source, make_renderer, AgentParts, Backends, RunOptions,
+};
 use panonav_panorama::{draw_dot_matrix, DotGrid};
 use panonav_sim::house::{generate_house, write_house, HouseSpec};
 use panonav_sim::render::{capture_panorama, image_io, CameraIntrinsics, Renderer, ViewLayout};
-use panonav_sim::scene::UpAxis;
-use panonav_sim::{
-    load_scene, parse_actions, AgentState, Embodiment, LoadOptions, Scene, Simulator,
-    SuccessCriterion,
-};
+use panonav_sim::{parse_actions, AgentState, Embodiment, Scene, Simulator, SuccessCriterion};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
@@ -99,17 +97,7 @@ fn dispatch(cli: Cli) -> Result<i32> {
 }
 
 fn load(source: &SceneSource) -> Result<Arc<Scene>> {
-    let scene = match &source.scene {
-        Some(p) => load_scene(
-            p,
-            &LoadOptions {
-                up_axis: if source.z_up { UpAxis::Z } else { UpAxis::Y },
-                ..Default::default()
-            },
-        )?,
-        None => generate_house(&HouseSpec::default())?,
-    };
-    Ok(Arc::new(scene))
+    Ok(load_scene_source(source.scene.as_deref(), source.z_up)?.0)
 }
 
 fn floor_hint(source: &SceneSource) -> Option<f32> {
@@ -123,14 +111,7 @@ fn parse_point(s: &str, sim: &Simulator) -> Result<Point3<f32>> {
         .collect::<Result<_, _>>()
         .map_err(|_| anyhow!("'{s}' is not x,z or x,y,z in metres"))?;
     match v.as_slice() {
-        [x, z] => {
-            let floor = sim
-                .grid
-                .nearest_free(&Point3::new(*x, 0.0, *z), 0.5)
-                .map(|c| sim.grid.ground[c])
-                .unwrap_or(0.0);
-            Ok(Point3::new(*x, floor, *z))
-        }
+        [x, z] => Ok(Point3::new(*x, floor_at(sim, *x, *z), *z)),
         [x, y, z] => Ok(Point3::new(*x, *y, *z)),
         _ => bail!("'{s}' is not x,z or x,y,z"),
     }

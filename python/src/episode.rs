@@ -6,10 +6,8 @@ use crate::errors::{agent_err, log_err, nav_err, scene_err, value_err};
 use crate::model::{backend_from_py, CallbackState};
 use panonav_agent::episode::{episode_metadata, run_episode as run_loop};
 use panonav_agent::mcap_log::EpisodeLog;
-use panonav_agent::setup::{build_agent, make_renderer, AgentParts, Backends, RunOptions};
-use panonav_sim::house::{generate_house, HouseSpec};
-use panonav_sim::scene::UpAxis;
-use panonav_sim::{load_scene, AgentState, Embodiment, LoadOptions, Scene, Simulator};
+use panonav_agent::setup::{self, build_agent, make_renderer, AgentParts, Backends, RunOptions};
+use panonav_sim::{AgentState, Embodiment, Scene, Simulator};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::{Path, PathBuf};
@@ -18,32 +16,11 @@ use std::sync::Arc;
 /// The scene of a `scene=` argument: a file, or the bundled generated house (seed 0, 4 rooms)
 /// when None. Returns the scene and the floor-height hint (known for the bundled house).
 pub fn load_source(scene: Option<&Path>, z_up: bool) -> PyResult<(Arc<Scene>, Option<f32>)> {
-    match scene {
-        Some(p) => {
-            let s = load_scene(
-                p,
-                &LoadOptions {
-                    up_axis: if z_up { UpAxis::Z } else { UpAxis::Y },
-                    ..Default::default()
-                },
-            )
-            .map_err(scene_err)?;
-            Ok((Arc::new(s), None))
-        }
-        None => Ok((
-            Arc::new(generate_house(&HouseSpec::default()).map_err(scene_err)?),
-            Some(0.0),
-        )),
-    }
+    setup::load_scene_source(scene, z_up).map_err(scene_err)
 }
 
 /// The floor height under (x, z), as `panonav run --start x,z` takes it.
-pub fn floor_at(sim: &Simulator, x: f32, z: f32) -> f32 {
-    sim.grid
-        .nearest_free(&nalgebra::Point3::new(x, 0.0, z), 0.5)
-        .map(|c| sim.grid.ground[c])
-        .unwrap_or(0.0)
-}
+pub use panonav_agent::setup::floor_at;
 
 /// A start given as (x, z) or (x, y, z), resolved once the grid exists.
 #[derive(Clone, Copy)]

@@ -5,13 +5,19 @@
 use crate::client::{AgentModelsConfig, ModelConfig, OpenAiClient};
 use crate::episode::{Decider, DecisionMode, EpisodeConfig, HeuristicPlanner, LlmDecider};
 use crate::AgentError;
+use nalgebra::Point3;
 use panonav_memory::MemoryPolicy;
 use panonav_panorama::parser::{GroundTruthParser, MllmParser, SceneParser};
 use panonav_panorama::prompts::PromptSet;
 use panonav_panorama::{ChatModel, DotGrid};
+use panonav_sim::house::{generate_house, HouseSpec};
 use panonav_sim::render::ViewLayout;
-use panonav_sim::{CameraIntrinsics, Embodiment, Renderer, Scene, SuccessCriterion};
-use std::path::PathBuf;
+use panonav_sim::scene::UpAxis;
+use panonav_sim::{
+    load_scene, CameraIntrinsics, Embodiment, LoadOptions, Renderer, Scene, SceneError, Simulator,
+    SuccessCriterion,
+};
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// The options of `panonav run` that shape the agent and the episode (not the scene or the
@@ -211,6 +217,34 @@ pub fn make_renderer(scene: &Scene, embodiment: &Embodiment) -> Result<Renderer,
         },
     )
     .map_err(|e| AgentError::Render(e.to_string()))
+}
+
+/// The scene of a command or call: the file at `path` (`z_up` for Z-up files), or the bundled
+/// generated house (seed 0, 4 rooms) without one. Also returns the floor height to build the
+/// navigable grid at: 0 for the bundled house, `None` (estimate it) for files.
+pub fn load_scene_source(
+    path: Option<&Path>,
+    z_up: bool,
+) -> Result<(Arc<Scene>, Option<f32>), SceneError> {
+    match path {
+        Some(p) => {
+            let options = LoadOptions {
+                up_axis: if z_up { UpAxis::Z } else { UpAxis::Y },
+                ..Default::default()
+            };
+            Ok((Arc::new(load_scene(p, &options)?), None))
+        }
+        None => Ok((Arc::new(generate_house(&HouseSpec::default())?), Some(0.0))),
+    }
+}
+
+/// The floor height under (x, z): the ground of the nearest navigable cell within 0.5 m, else 0
+/// (how `--start x,z` and `--at x,z` are put on the floor).
+pub fn floor_at(sim: &Simulator, x: f32, z: f32) -> f32 {
+    sim.grid
+        .nearest_free(&Point3::new(x, 0.0, z), 0.5)
+        .map(|c| sim.grid.ground[c])
+        .unwrap_or(0.0)
 }
 
 #[cfg(test)]

@@ -5,16 +5,15 @@
 use super::record::{file_stem, read_results, EpisodeRecord, ResultsError, ResultsWriter};
 use crate::episode::{episode_metadata, run_episode};
 use crate::mcap_log::EpisodeLog;
-use crate::setup::{build_agent, make_renderer, Backends, RunOptions};
+use crate::setup::{build_agent, load_scene_source, make_renderer, Backends, RunOptions};
 use crate::AgentError;
 use panonav_sim::episodes::{EpisodeSet, EpisodeSpec};
 use panonav_sim::render::Renderer;
-use panonav_sim::scene::UpAxis;
-use panonav_sim::{load_scene, Embodiment, LoadOptions, Simulator, SuccessCriterion};
+use panonav_sim::{Embodiment, Simulator, SuccessCriterion};
 use std::collections::HashSet;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::Mutex;
 use std::time::Instant;
 
 /// Why an evaluation could not run.
@@ -140,15 +139,7 @@ struct Loaded {
 }
 
 fn load_for(ep: &EpisodeSpec, cell: f32) -> Result<Loaded, String> {
-    let scene = load_scene(
-        &ep.scene,
-        &LoadOptions {
-            up_axis: if ep.z_up { UpAxis::Z } else { UpAxis::Y },
-            ..Default::default()
-        },
-    )
-    .map_err(|e| e.to_string())?;
-    let scene = Arc::new(scene);
+    let (scene, _) = load_scene_source(Some(&ep.scene), ep.z_up).map_err(|e| e.to_string())?;
     let e = Embodiment::default();
     let renderer = make_renderer(&scene, &e).map_err(|e| e.to_string())?;
     let sim = Simulator::new(scene, e, cell, None);
