@@ -2,8 +2,9 @@
 //! views per frame rendered into the layers of one texture array and read back in one copy.
 //!
 //! Backend: a real GPU first; on CPU-only machines GL/EGL (llvmpipe), then Vulkan (lavapipe);
-//! `WGPU_BACKEND` (`vulkan`, `gl`, ...) overrides. Colour is written to an sRGB target, so the bytes read back
-//! are 8-bit sRGB as everywhere else in PanoNav.
+//! `WGPU_BACKEND` (`vulkan`, `gl`, ...) overrides. The bytes read back are 8-bit sRGB as
+//! everywhere else in PanoNav: the shader writes sRGB-encoded colour into a plain Rgba8Unorm
+//! target (see `shader.wgsl` for why).
 
 use super::frustum::Frustum;
 use crate::scene::{AlphaMode, Scene, WrapMode};
@@ -126,12 +127,14 @@ pub struct Renderer {
     /// Index ranges in material order, each with its world box for frustum culling.
     draws: Vec<Draw>,
     material_groups: Vec<wgpu::BindGroup>,
+    /// Per material: has a base colour texture (drawn with the textured pipelines).
+    material_textured: Vec<bool>,
     camera_buf: wgpu::Buffer,
     camera_group: wgpu::BindGroup,
     camera_stride: u64,
     max_views: u32,
-    pipeline_color: wgpu::RenderPipeline,
-    pipeline_gt: wgpu::RenderPipeline,
+    /// `[ground truth][textured]`: the fragment entry points of `shader.wgsl`.
+    pipelines: [[wgpu::RenderPipeline; 2]; 2],
     targets: Option<Targets>,
     clear: wgpu::Color,
 }
@@ -144,6 +147,16 @@ struct Draw {
     count: u32,
     min: [f32; 3],
     max: [f32; 3],
+}
+
+/// The fragment entry point of `shader.wgsl` for a pipeline.
+fn entry_point(ground_truth: bool, textured: bool) -> &'static str {
+    match (ground_truth, textured) {
+        (false, false) => "fs_color",
+        (false, true) => "fs_color_textured",
+        (true, false) => "fs_ground_truth",
+        (true, true) => "fs_ground_truth_textured",
+    }
 }
 
 /// Triangles per culling chunk: big meshes are split so that a view skips what it cannot see.
@@ -275,7 +288,7 @@ impl Renderer {
             entries: &[
                 wgpu::BindGroupLayoutEntry {
                     binding: 0,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
                     ty: wgpu::BindingType::Buffer {
                         ty: wgpu::BufferBindingType::Uniform,
                         has_dynamic_offset: false,
@@ -317,6 +330,7 @@ impl Renderer {
         };
         let default_material = crate::scene::Material::default();
         let mut material_groups = Vec::new();
+        let mut material_textured = Vec::new();
         for m in 0..=n_mat {
             let mat = scene.materials.get(m).unwrap_or(&default_material);
             let tex = mat.base_color_texture.filter(|&t| t < texture_views.len());
@@ -351,6 +365,7 @@ impl Renderer {
                 contents: bytemuck::bytes_of(&uniform),
                 usage: wgpu::BufferUsages::UNIFORM,
             });
+            material_textured.push(tex.is_some());
             let view = tex.map(|t| &texture_views[t]).unwrap_or(&white_view);
             material_groups.push(device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("material"),
@@ -410,19 +425,19 @@ impl Renderer {
             step_mode: wgpu::VertexStepMode::Vertex,
             attributes: &attrs,
         };
-        let make_pipeline = |gt: bool| {
+        let make_pipeline = |gt: bool, textured: bool| {
             let color_targets: Vec<Option<wgpu::ColorTargetState>> = if gt {
                 vec![
-                    Some(wgpu::TextureFormat::Rgba8UnormSrgb.into()),
+                    Some(wgpu::TextureFormat::Rgba8Unorm.into()),
                     Some(wgpu::TextureFormat::R32Uint.into()),
                     // depth as the bits of an f32: R32Float is not renderable on GLES (llvmpipe)
                     Some(wgpu::TextureFormat::R32Uint.into()),
                 ]
             } else {
-                vec![Some(wgpu::TextureFormat::Rgba8UnormSrgb.into())]
+                vec![Some(wgpu::TextureFormat::Rgba8Unorm.into())]
             };
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(if gt { "ground truth" } else { "colour" }),
+                label: Some(entry_point(gt, textured)),
                 layout: Some(&layout),
                 vertex: wgpu::VertexState {
                     module: &shader,
@@ -445,7 +460,7 @@ impl Renderer {
                 multisample: Default::default(),
                 fragment: Some(wgpu::FragmentState {
                     module: &shader,
-                    entry_point: Some(if gt { "fs_ground_truth" } else { "fs_color" }),
+                    entry_point: Some(entry_point(gt, textured)),
                     compilation_options: Default::default(),
                     targets: &color_targets,
                 }),
@@ -453,13 +468,16 @@ impl Renderer {
                 cache: None,
             })
         };
-        let pipeline_color = make_pipeline(false);
-        let pipeline_gt = make_pipeline(true);
-        // the sky / outside colour: a neutral grey-blue, in linear space
+        let pipelines = [
+            [make_pipeline(false, false), make_pipeline(false, true)],
+            [make_pipeline(true, false), make_pipeline(true, true)],
+        ];
+        // the sky / outside colour: a neutral grey-blue, as the sRGB bytes the target holds
+        // (linear 0.45, 0.5, 0.56)
         let clear = wgpu::Color {
-            r: 0.45,
-            g: 0.5,
-            b: 0.56,
+            r: 0.7014,
+            g: 0.7354,
+            b: 0.7736,
             a: 1.0,
         };
         Ok(Renderer {
@@ -471,12 +489,12 @@ impl Renderer {
             index_buf,
             draws,
             material_groups,
+            material_textured,
             camera_buf,
             camera_group,
             camera_stride,
             max_views,
-            pipeline_color,
-            pipeline_gt,
+            pipelines,
             targets: None,
             clear,
         })
@@ -533,7 +551,7 @@ impl Renderer {
             layers,
             color: tex(
                 "colour",
-                wgpu::TextureFormat::Rgba8UnormSrgb,
+                wgpu::TextureFormat::Rgba8Unorm,
                 wgpu::TextureUsages::COPY_SRC,
             ),
             id: tex(
@@ -660,11 +678,6 @@ impl Renderer {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            pass.set_pipeline(if gt {
-                &self.pipeline_gt
-            } else {
-                &self.pipeline_color
-            });
             pass.set_bind_group(
                 0,
                 &self.camera_group,
@@ -675,8 +688,14 @@ impl Renderer {
             // the visible ranges, neighbours of one material merged into one draw
             let frustum = Frustum::from_clip_from_world(&clip_from_world[layer as usize]);
             let mut bound: Option<usize> = None;
+            let mut pipeline: Option<bool> = None;
             let mut run: Option<(usize, u32, u32)> = None;
             let mut flush = |pass: &mut wgpu::RenderPass, run: (usize, u32, u32)| {
+                let textured = self.material_textured[run.0];
+                if pipeline != Some(textured) {
+                    pass.set_pipeline(&self.pipelines[gt as usize][textured as usize]);
+                    pipeline = Some(textured);
+                }
                 if bound != Some(run.0) {
                     pass.set_bind_group(1, &self.material_groups[run.0], &[]);
                     bound = Some(run.0);
@@ -766,33 +785,32 @@ impl Renderer {
             let depth = if gt { Some(map(&t.depth_buf)?) } else { None };
             let layer_bytes = (row * h) as usize;
             for layer in 0..n as usize {
+                let rows = |y: usize| {
+                    let at = layer * layer_bytes + y * row as usize;
+                    at..at + w as usize * 4
+                };
                 let mut rgb = RgbImage::new(w, h);
-                let base = layer * layer_bytes;
-                for y in 0..h as usize {
-                    let src =
-                        &color[base + y * row as usize..base + y * row as usize + w as usize * 4];
-                    let dst = &mut rgb.as_mut()[y * w as usize * 3..(y + 1) * w as usize * 3];
-                    for (d, s) in dst.chunks_exact_mut(3).zip(src.chunks_exact(4)) {
-                        d.copy_from_slice(&s[..3]);
-                    }
+                for (y, dst) in rgb.chunks_exact_mut(w as usize * 3).enumerate() {
+                    rgba_to_rgb(&color[rows(y)], dst);
                 }
-                let read32 = |m: &wgpu::BufferView| -> Vec<[u8; 4]> {
+                // 4-byte texels, little-endian, as u32 / f32
+                let read32 = |m: &wgpu::BufferView| -> Vec<u32> {
                     let mut v = Vec::with_capacity((w * h) as usize);
                     for y in 0..h as usize {
-                        let src =
-                            &m[base + y * row as usize..base + y * row as usize + w as usize * 4];
-                        v.extend(src.chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]]));
+                        v.extend(
+                            m[rows(y)]
+                                .chunks_exact(4)
+                                .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]])),
+                        );
                     }
                     v
                 };
                 views.push(RenderedView {
                     rgb,
-                    instance: ids
-                        .as_ref()
-                        .map(|m| read32(m).into_iter().map(u32::from_le_bytes).collect()),
+                    instance: ids.as_ref().map(read32),
                     depth: depth
                         .as_ref()
-                        .map(|m| read32(m).into_iter().map(f32::from_le_bytes).collect()),
+                        .map(|m| read32(m).into_iter().map(f32::from_bits).collect()),
                 });
             }
         }
@@ -802,6 +820,26 @@ impl Renderer {
             t.depth_buf.unmap();
         }
         Ok(views)
+    }
+}
+
+/// Drops the alpha byte of every RGBA texel of `src` into `dst` (RGB, 3/4 of its length).
+fn rgba_to_rgb(src: &[u8], dst: &mut [u8]) {
+    // four texels at a time: 16 bytes in, 12 out (the compiler vectorises the fixed-size copies)
+    let mut s4 = src.chunks_exact(16);
+    let mut d4 = dst.chunks_exact_mut(12);
+    for (s, d) in (&mut s4).zip(&mut d4) {
+        d[0..3].copy_from_slice(&s[0..3]);
+        d[3..6].copy_from_slice(&s[4..7]);
+        d[6..9].copy_from_slice(&s[8..11]);
+        d[9..12].copy_from_slice(&s[12..15]);
+    }
+    for (s, d) in s4
+        .remainder()
+        .chunks_exact(4)
+        .zip(d4.into_remainder().chunks_exact_mut(3))
+    {
+        d.copy_from_slice(&s[..3]);
     }
 }
 
@@ -871,7 +909,8 @@ fn upload_texture(
         mip_level_count: mips,
         sample_count: 1,
         dimension: wgpu::TextureDimension::D2,
-        format: wgpu::TextureFormat::Rgba8UnormSrgb,
+        // the sRGB bytes as they are: shader.wgsl works in sRGB space
+        format: wgpu::TextureFormat::Rgba8Unorm,
         usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
         view_formats: &[],
     });
