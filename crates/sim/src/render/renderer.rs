@@ -107,6 +107,8 @@ struct MaterialUniform {
 
 struct Targets {
     layers: u32,
+    /// Per layer: the views of colour, instance, depth-out and depth, made once.
+    layer_views: Vec<[wgpu::TextureView; 4]>,
     color: wgpu::Texture,
     id: wgpu::Texture,
     depth_out: wgpu::Texture,
@@ -547,28 +549,51 @@ impl Renderer {
                 mapped_at_creation: false,
             })
         };
+        let color = tex(
+            "colour",
+            wgpu::TextureFormat::Rgba8Unorm,
+            wgpu::TextureUsages::COPY_SRC,
+        );
+        let id = tex(
+            "instance",
+            wgpu::TextureFormat::R32Uint,
+            wgpu::TextureUsages::COPY_SRC,
+        );
+        let depth_out = tex(
+            "depth out",
+            wgpu::TextureFormat::R32Uint,
+            wgpu::TextureUsages::COPY_SRC,
+        );
+        let depth = tex(
+            "depth",
+            wgpu::TextureFormat::Depth32Float,
+            wgpu::TextureUsages::empty(),
+        );
+        let layer_view = |tex: &wgpu::Texture, layer: u32| {
+            tex.create_view(&wgpu::TextureViewDescriptor {
+                dimension: Some(wgpu::TextureViewDimension::D2),
+                base_array_layer: layer,
+                array_layer_count: Some(1),
+                ..Default::default()
+            })
+        };
+        let layer_views = (0..layers)
+            .map(|l| {
+                [
+                    layer_view(&color, l),
+                    layer_view(&id, l),
+                    layer_view(&depth_out, l),
+                    layer_view(&depth, l),
+                ]
+            })
+            .collect();
         self.targets = Some(Targets {
             layers,
-            color: tex(
-                "colour",
-                wgpu::TextureFormat::Rgba8Unorm,
-                wgpu::TextureUsages::COPY_SRC,
-            ),
-            id: tex(
-                "instance",
-                wgpu::TextureFormat::R32Uint,
-                wgpu::TextureUsages::COPY_SRC,
-            ),
-            depth_out: tex(
-                "depth out",
-                wgpu::TextureFormat::R32Uint,
-                wgpu::TextureUsages::COPY_SRC,
-            ),
-            depth: tex(
-                "depth",
-                wgpu::TextureFormat::Depth32Float,
-                wgpu::TextureUsages::empty(),
-            ),
+            layer_views,
+            color,
+            id,
+            depth_out,
+            depth,
             color_buf: buf("colour readback"),
             id_buf: buf("instance readback"),
             depth_buf: buf("depth readback"),
@@ -626,19 +651,8 @@ impl Renderer {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("panorama"),
             });
-        let layer_view = |tex: &wgpu::Texture, layer: u32| {
-            tex.create_view(&wgpu::TextureViewDescriptor {
-                dimension: Some(wgpu::TextureViewDimension::D2),
-                base_array_layer: layer,
-                array_layer_count: Some(1),
-                ..Default::default()
-            })
-        };
         for layer in 0..n {
-            let cv = layer_view(&t.color, layer);
-            let iv = layer_view(&t.id, layer);
-            let dv = layer_view(&t.depth_out, layer);
-            let zv = layer_view(&t.depth, layer);
+            let [cv, iv, dv, zv] = &t.layer_views[layer as usize];
             let att = |v| {
                 Some(wgpu::RenderPassColorAttachment {
                     view: v,
@@ -651,7 +665,7 @@ impl Renderer {
                 })
             };
             let mut colors = vec![Some(wgpu::RenderPassColorAttachment {
-                view: &cv,
+                view: cv,
                 depth_slice: None,
                 resolve_target: None,
                 ops: wgpu::Operations {
@@ -660,14 +674,14 @@ impl Renderer {
                 },
             })];
             if gt {
-                colors.push(att(&iv));
-                colors.push(att(&dv));
+                colors.push(att(iv));
+                colors.push(att(dv));
             }
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("view"),
                 color_attachments: &colors,
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: &zv,
+                    view: zv,
                     depth_ops: Some(wgpu::Operations {
                         load: wgpu::LoadOp::Clear(1.0),
                         store: wgpu::StoreOp::Discard,
