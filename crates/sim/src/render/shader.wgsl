@@ -60,20 +60,21 @@ fn vs_main(v: VIn) -> VOut {
     var o: VOut;
     o.clip = cam.view_proj * vec4<f32>(v.pos, 1.0);
     let base = mat.color * v.color;
-    var light = 1.0;
-    if (mat.params.x < 0.5) {
-        let to_eye = cam.eye.xyz - v.pos;
-        var n = vec3<f32>(0.0, 1.0, 0.0);
-        if (dot(v.normal, v.normal) > 1e-12) {
-            n = normalize(v.normal);
-        }
-        if (dot(n, to_eye) < 0.0) {
-            n = -n; // light both faces: real meshes have inconsistent winding
-        }
-        let head = max(dot(n, to_eye) / max(length(to_eye), 1e-6), 0.0);
-        let sun = max(dot(n, -cam.light_dir.xyz), 0.0);
-        light = min(0.42 + 0.38 * head + 0.25 * sun, 1.15);
+    // no branch on a uniform alone: lavapipe (Mesa 22) inlines the uniforms such a branch reads
+    // and recompiles the shader whenever they change (every material, every frame); unlit is
+    // blended in instead
+    let to_eye = cam.eye.xyz - v.pos;
+    var n = vec3<f32>(0.0, 1.0, 0.0);
+    if (dot(v.normal, v.normal) > 1e-12) {
+        n = normalize(v.normal);
     }
+    if (dot(n, to_eye) < 0.0) {
+        n = -n; // light both faces: real meshes have inconsistent winding
+    }
+    let head = max(dot(n, to_eye) / max(length(to_eye), 1e-6), 0.0);
+    let sun = max(dot(n, -cam.light_dir.xyz), 0.0);
+    let lit = min(0.42 + 0.38 * head + 0.25 * sun, 1.15);
+    let light = mix(lit, 1.0, mat.params.x);
     o.color = vec4<f32>(srgb(base.rgb * light), base.a);
     o.uv = v.uv;
     o.axial = dot(v.pos - cam.eye.xyz, cam.forward.xyz);
@@ -82,7 +83,8 @@ fn vs_main(v: VIn) -> VOut {
 }
 
 fn masked(c: vec4<f32>) -> vec4<f32> {
-    if (mat.params.y >= 0.0 && c.a < mat.params.y) {
+    // the cutoff is -1 without a mask: alpha is never below it
+    if (c.a < mat.params.y) {
         discard;
     }
     return vec4<f32>(c.rgb, 1.0);
