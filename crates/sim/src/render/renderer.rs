@@ -107,12 +107,12 @@ struct MaterialUniform {
 
 struct Targets {
     layers: u32,
-    /// Per layer: the views of colour, instance, depth-out and depth, made once.
+    /// Per layer: the views of colour, instance, depth-out and depth, made once (the depth
+    /// buffer lives on in its views).
     layer_views: Vec<[wgpu::TextureView; 4]>,
     color: wgpu::Texture,
     id: wgpu::Texture,
     depth_out: wgpu::Texture,
-    depth: wgpu::Texture,
     color_buf: wgpu::Buffer,
     id_buf: wgpu::Buffer,
     depth_buf: wgpu::Buffer,
@@ -593,7 +593,6 @@ impl Renderer {
             color,
             id,
             depth_out,
-            depth,
             color_buf: buf("colour readback"),
             id_buf: buf("instance readback"),
             depth_buf: buf("depth readback"),
