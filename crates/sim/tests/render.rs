@@ -116,11 +116,25 @@ fn a_view_facing_a_wall_is_not_blank_and_has_no_object_pixels() {
         .remove(0);
     let ids = v.instance.unwrap();
     assert!(ids.iter().all(|&i| i == 0), "a bare wall shows no object");
-    let px: Vec<_> = v.rgb.pixels().collect();
-    let first = px[0];
+    // the wall fills the view: every pixel hit it, about 0.45 m away (less the body-to-camera
+    // offset), and none shows the background
+    let depth = v.depth.unwrap();
     assert!(
-        px.iter().any(|p| *p != first),
-        "the view is not one flat colour"
+        depth.iter().all(|&d| (0.2..0.6).contains(&d)),
+        "depth range {:?}",
+        depth
+            .iter()
+            .fold((f32::MAX, f32::MIN), |(a, b), &d| (a.min(d), b.max(d)))
+    );
+    let px: Vec<_> = v.rgb.pixels().collect();
+    let background = image::Rgb([179u8, 188, 197]);
+    assert!(
+        px.iter().all(|p| p
+            .0
+            .iter()
+            .zip(background.0)
+            .any(|(&a, b)| a.abs_diff(b) > 8)),
+        "background colour in the view"
     );
     assert!(
         px.iter()

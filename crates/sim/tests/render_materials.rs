@@ -114,7 +114,7 @@ fn srgb_decode(s: f32) -> f32 {
 }
 
 #[test]
-fn a_base_colour_texture_shows_its_own_bytes_and_the_factor_scales_it_in_linear_light() {
+fn a_base_colour_texture_shows_its_own_bytes_and_a_colour_factor_scales_it() {
     let mut s = Scene::default();
     s.textures.push(texture(quadrants()));
     s.materials.push(unlit([1.0; 4], Some(0)));
@@ -155,7 +155,8 @@ fn a_base_colour_texture_shows_its_own_bytes_and_the_factor_scales_it_in_linear_
             "texel {want:?} rendered as {got:?} at ({x}, {y})"
         );
     }
-    // the right quad: red scaled by 0.5 in linear light, green and blue untouched
+    // the right quad: red scaled by 0.5 (a linear factor: 200 -> 146 in linear light; the
+    // renderer multiplies in sRGB space, 147), green and blue untouched
     let got = at(0.55, 0.5);
     let want_r = (srgb_encode(0.5 * srgb_decode(200.0 / 255.0)) * 255.0).round() as u8;
     assert!(
@@ -247,8 +248,18 @@ fn mipmaps_turn_a_minified_checkerboard_into_its_mean() {
     );
 }
 
+/// The documented lighting (shader.wgsl): 0.42 ambient + 0.38 headlight along the optical axis
+/// + 0.25 directional light along (-0.35, -0.8, -0.45), on the side of the face that the camera
+/// sees; the lit colour is encoded to sRGB.
+fn expected_lit(grey: f32, normal: Vector3<f32>) -> u8 {
+    let forward = -Vector3::z();
+    let sun = -Vector3::new(-0.35f32, -0.8, -0.45).normalize();
+    let light = 0.42 + 0.38 * normal.dot(&-forward).max(0.0) + 0.25 * normal.dot(&sun).max(0.0);
+    (srgb_encode(grey * light) * 255.0).round() as u8
+}
+
 #[test]
-fn a_face_seen_from_behind_is_lit_like_its_front() {
+fn a_face_seen_from_behind_is_lit_like_its_front_and_as_documented() {
     let lit = Material {
         base_color: [0.6, 0.6, 0.6, 1.0],
         ..Default::default()
@@ -257,11 +268,43 @@ fn a_face_seen_from_behind_is_lit_like_its_front() {
     front.materials.push(lit.clone());
     quad(&mut front, -2.0, 5.0, 0, 1, 1.0); // normal towards the camera
     let mut back = Scene::default();
-    back.materials.push(lit);
+    back.materials.push(lit.clone());
     quad(&mut back, -2.0, 5.0, 0, 1, -1.0); // normal away from the camera
     let (f, b) = (render(&front), render(&back));
-    let (pf, pb) = (px(&f, 80, 60), px(&b, 80, 60));
-    assert_eq!(pf, pb, "front {pf:?}, back {pb:?}");
-    // lit, not black and not the flat unlit colour's blow-out
-    assert!(pf[0] > 100 && pf[0] < 250, "lit grey {pf:?}");
+    let want = expected_lit(0.6, Vector3::z());
+    let unlit = (srgb_encode(0.6) * 255.0).round() as u8;
+    assert!(want.abs_diff(unlit) > 4, "the test needs lit != unlit");
+    // the same everywhere on the face: corners, centre (lighting does not depend on the size
+    // of the quad or where its vertices are)
+    for (x, y) in [(80, 60), (5, 5), (154, 114), (20, 100)] {
+        let (pf, pb) = (px(&f, x, y), px(&b, x, y));
+        assert!(
+            close(pf, [want; 3], 2),
+            "front {pf:?} at ({x}, {y}), expected {want}"
+        );
+        assert_eq!(
+            pf, pb,
+            "back {pb:?} differs from front {pf:?} at ({x}, {y})"
+        );
+    }
+    // a face turned 60 degrees away from the camera gets less of the headlight
+    let mut oblique = Scene::default();
+    oblique.materials.push(lit);
+    quad(&mut oblique, 0.0, 5.0, 0, 1, 1.0);
+    let turn = nalgebra::Rotation3::from_axis_angle(&Vector3::y_axis(), 60f32.to_radians());
+    let p = &mut oblique.primitives[0];
+    for q in p.positions.iter_mut() {
+        *q = turn * *q + Vector3::new(0.0, 0.0, -3.0);
+    }
+    for n in p.normals.iter_mut() {
+        *n = turn * *n;
+    }
+    let n = turn * Vector3::z();
+    let o = render(&oblique);
+    let want_oblique = expected_lit(0.6, n);
+    let got = px(&o, 80, 60);
+    assert!(
+        close(got, [want_oblique; 3], 2) && got[0] < px(&f, 80, 60)[0],
+        "oblique face {got:?}, expected {want_oblique} (face-on {want})"
+    );
 }

@@ -129,14 +129,14 @@ pub struct Renderer {
     /// Index ranges in material order, each with its world box for frustum culling.
     draws: Vec<Draw>,
     material_groups: Vec<wgpu::BindGroup>,
-    /// Per material: has a base colour texture (drawn with the textured pipelines).
-    material_textured: Vec<bool>,
+    /// Per material: which fragment entry point draws it.
+    material_shading: Vec<Shading>,
     camera_buf: wgpu::Buffer,
     camera_group: wgpu::BindGroup,
     camera_stride: u64,
     max_views: u32,
-    /// `[ground truth][textured]`: the fragment entry points of `shader.wgsl`.
-    pipelines: [[wgpu::RenderPipeline; 2]; 2],
+    /// `[ground truth][shading]`: the fragment entry points of `shader.wgsl`.
+    pipelines: [[wgpu::RenderPipeline; 3]; 2],
     targets: Option<Targets>,
     clear: wgpu::Color,
 }
@@ -151,13 +151,26 @@ struct Draw {
     max: [f32; 3],
 }
 
+/// How a material's pixels are shaded: one fragment entry point of `shader.wgsl` each.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Shading {
+    /// Base colour factor x vertex colour.
+    Plain = 0,
+    /// Times the base colour texture.
+    Textured = 1,
+    /// Textured (a white texel without a texture) and alpha-masked: the only one that discards.
+    Masked = 2,
+}
+
 /// The fragment entry point of `shader.wgsl` for a pipeline.
-fn entry_point(ground_truth: bool, textured: bool) -> &'static str {
-    match (ground_truth, textured) {
-        (false, false) => "fs_color",
-        (false, true) => "fs_color_textured",
-        (true, false) => "fs_ground_truth",
-        (true, true) => "fs_ground_truth_textured",
+fn entry_point(ground_truth: bool, shading: Shading) -> &'static str {
+    match (ground_truth, shading) {
+        (false, Shading::Plain) => "fs_color",
+        (false, Shading::Textured) => "fs_color_textured",
+        (false, Shading::Masked) => "fs_color_masked",
+        (true, Shading::Plain) => "fs_ground_truth",
+        (true, Shading::Textured) => "fs_ground_truth_textured",
+        (true, Shading::Masked) => "fs_ground_truth_masked",
     }
 }
 
@@ -332,7 +345,7 @@ impl Renderer {
         };
         let default_material = crate::scene::Material::default();
         let mut material_groups = Vec::new();
-        let mut material_textured = Vec::new();
+        let mut material_shading = Vec::new();
         for m in 0..=n_mat {
             let mat = scene.materials.get(m).unwrap_or(&default_material);
             let tex = mat.base_color_texture.filter(|&t| t < texture_views.len());
@@ -355,19 +368,18 @@ impl Renderer {
             };
             let uniform = MaterialUniform {
                 color: mat.base_color,
-                params: [
-                    if mat.unlit { 1.0 } else { 0.0 },
-                    cutoff,
-                    if tex.is_some() { 1.0 } else { 0.0 },
-                    0.0,
-                ],
+                params: [if mat.unlit { 1.0 } else { 0.0 }, cutoff, 0.0, 0.0],
             };
             let buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("material"),
                 contents: bytemuck::bytes_of(&uniform),
                 usage: wgpu::BufferUsages::UNIFORM,
             });
-            material_textured.push(tex.is_some());
+            material_shading.push(match (mat.alpha_mode, tex) {
+                (AlphaMode::Mask(_), _) => Shading::Masked,
+                (_, Some(_)) => Shading::Textured,
+                _ => Shading::Plain,
+            });
             let view = tex.map(|t| &texture_views[t]).unwrap_or(&white_view);
             material_groups.push(device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("material"),
@@ -427,7 +439,7 @@ impl Renderer {
             step_mode: wgpu::VertexStepMode::Vertex,
             attributes: &attrs,
         };
-        let make_pipeline = |gt: bool, textured: bool| {
+        let make_pipeline = |gt: bool, shading: Shading| {
             let color_targets: Vec<Option<wgpu::ColorTargetState>> = if gt {
                 vec![
                     Some(wgpu::TextureFormat::Rgba8Unorm.into()),
@@ -439,7 +451,7 @@ impl Renderer {
                 vec![Some(wgpu::TextureFormat::Rgba8Unorm.into())]
             };
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(entry_point(gt, textured)),
+                label: Some(entry_point(gt, shading)),
                 layout: Some(&layout),
                 vertex: wgpu::VertexState {
                     module: &shader,
@@ -462,7 +474,7 @@ impl Renderer {
                 multisample: Default::default(),
                 fragment: Some(wgpu::FragmentState {
                     module: &shader,
-                    entry_point: Some(entry_point(gt, textured)),
+                    entry_point: Some(entry_point(gt, shading)),
                     compilation_options: Default::default(),
                     targets: &color_targets,
                 }),
@@ -470,10 +482,9 @@ impl Renderer {
                 cache: None,
             })
         };
-        let pipelines = [
-            [make_pipeline(false, false), make_pipeline(false, true)],
-            [make_pipeline(true, false), make_pipeline(true, true)],
-        ];
+        let shadings =
+            |gt| [Shading::Plain, Shading::Textured, Shading::Masked].map(|s| make_pipeline(gt, s));
+        let pipelines = [shadings(false), shadings(true)];
         // the sky / outside colour: a neutral grey-blue, as the sRGB bytes the target holds
         // (linear 0.45, 0.5, 0.56)
         let clear = wgpu::Color {
@@ -491,7 +502,7 @@ impl Renderer {
             index_buf,
             draws,
             material_groups,
-            material_textured,
+            material_shading,
             camera_buf,
             camera_group,
             camera_stride,
@@ -701,13 +712,13 @@ impl Renderer {
             // the visible ranges, neighbours of one material merged into one draw
             let frustum = Frustum::from_clip_from_world(&clip_from_world[layer as usize]);
             let mut bound: Option<usize> = None;
-            let mut pipeline: Option<bool> = None;
+            let mut pipeline: Option<Shading> = None;
             let mut run: Option<(usize, u32, u32)> = None;
             let mut flush = |pass: &mut wgpu::RenderPass, run: (usize, u32, u32)| {
-                let textured = self.material_textured[run.0];
-                if pipeline != Some(textured) {
-                    pass.set_pipeline(&self.pipelines[gt as usize][textured as usize]);
-                    pipeline = Some(textured);
+                let shading = self.material_shading[run.0];
+                if pipeline != Some(shading) {
+                    pass.set_pipeline(&self.pipelines[gt as usize][shading as usize]);
+                    pipeline = Some(shading);
                 }
                 if bound != Some(run.0) {
                     pass.set_bind_group(1, &self.material_groups[run.0], &[]);

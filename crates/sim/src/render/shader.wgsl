@@ -1,17 +1,25 @@
 // PanoNav headless renderer: glTF base colour (factor x texture x vertex colour), alpha mask,
-// KHR_materials_unlit, and a fixed, stable lighting (ambient + headlight + one directional).
+// KHR_materials_unlit, and a fixed, stable lighting: ambient + a headlight along the camera's
+// optical axis + one directional light, both faces lit alike.
 //
-// Everything a software rasteriser (llvmpipe) would pay for per pixel is done per vertex or
-// on the CPU, which made the bundled house's panorama 3x faster on llvmpipe:
-// - Lighting is per vertex. The eye side and the directional term are exact on flat faces
-//   (walls, floors, boxes); the headlight term is interpolated between vertices.
+// What a software rasteriser (llvmpipe) would pay for per pixel is done per vertex or on the
+// CPU, which made the bundled house's panorama about 4x faster on llvmpipe:
+// - Lighting is per vertex. It depends on the normal only (both lights are directional), so it
+//   is exact on every face whose vertices share a normal (walls, floors, boxes) whatever its
+//   size or tessellation, and Gouraud-interpolated on smooth meshes.
 // - The colour target is plain Rgba8Unorm and holds sRGB bytes: the vertex stage encodes the lit
-//   colour, and textures are uploaded as their sRGB bytes (Rgba8Unorm, mipmapped on the CPU)
-//   and multiplied in sRGB space. For a power-law curve that product is exact; for sRGB it is
-//   within about 1%, and a texel under a factor of 1 at full light comes out as its own bytes.
-//   An Rgba8UnormSrgb target (encode per pixel) rendered 2.5x slower.
-// - Textured and untextured materials are separate entry points, so that untextured draws
-//   never pay for a texture sample.
+//   colour, and textures are uploaded as their sRGB bytes (Rgba8Unorm, mipmapped on the CPU in
+//   that space) and multiplied in sRGB space. With a colour factor of 1 and full light a texel
+//   comes out as its own bytes. Otherwise the product is exact for a power-law curve and for
+//   sRGB is brighter than the linear-light result by at most 4/255 (dark texels in dim light),
+//   7/255 under dark colour factors. An Rgba8UnormSrgb target (encoded per pixel) rendered
+//   2.5x slower.
+// - Untextured, textured and alpha-masked materials are separate entry points: untextured draws
+//   never sample, and only masked ones can discard (a shader that may discard loses the early
+//   depth test).
+// - No branch depends on uniforms alone: lavapipe (Mesa 22) inlines the uniforms such a branch
+//   reads and recompiles the shader whenever their values change (every material, every
+//   frame). Unlit is blended in with `mix` instead.
 
 struct Camera {
     view_proj: mat4x4<f32>,
@@ -23,7 +31,7 @@ struct Camera {
 
 struct Mat {
     color: vec4<f32>,
-    // x: unlit (1/0), y: alpha cutoff (< 0: no mask), z: has texture (1/0)
+    // x: unlit (1/0), y: alpha cutoff (-1 without a mask: alpha is never below it)
     params: vec4<f32>,
 };
 @group(1) @binding(0) var<uniform> mat: Mat;
@@ -49,9 +57,10 @@ struct VOut {
     @location(3) @interpolate(flat) id: u32,
 };
 
-// linear -> sRGB (IEC 61966-2-1)
+// linear -> sRGB (IEC 61966-2-1); above 1 the curve goes on (the target clamps), so that a
+// texel under a light above 1 still brightens
 fn srgb(c: vec3<f32>) -> vec3<f32> {
-    let x = clamp(c, vec3<f32>(0.0), vec3<f32>(1.0));
+    let x = max(c, vec3<f32>(0.0));
     return select(1.055 * pow(x, vec3<f32>(1.0 / 2.4)) - 0.055, 12.92 * x, x <= vec3<f32>(0.0031308));
 }
 
@@ -60,20 +69,16 @@ fn vs_main(v: VIn) -> VOut {
     var o: VOut;
     o.clip = cam.view_proj * vec4<f32>(v.pos, 1.0);
     let base = mat.color * v.color;
-    // no branch on a uniform alone: lavapipe (Mesa 22) inlines the uniforms such a branch reads
-    // and recompiles the shader whenever they change (every material, every frame); unlit is
-    // blended in instead
-    let to_eye = cam.eye.xyz - v.pos;
     var n = vec3<f32>(0.0, 1.0, 0.0);
     if (dot(v.normal, v.normal) > 1e-12) {
         n = normalize(v.normal);
     }
-    if (dot(n, to_eye) < 0.0) {
+    if (dot(n, cam.eye.xyz - v.pos) < 0.0) {
         n = -n; // light both faces: real meshes have inconsistent winding
     }
-    let head = max(dot(n, to_eye) / max(length(to_eye), 1e-6), 0.0);
+    let head = max(dot(n, -cam.forward.xyz), 0.0);
     let sun = max(dot(n, -cam.light_dir.xyz), 0.0);
-    let lit = min(0.42 + 0.38 * head + 0.25 * sun, 1.15);
+    let lit = 0.42 + 0.38 * head + 0.25 * sun;
     let light = mix(lit, 1.0, mat.params.x);
     o.color = vec4<f32>(srgb(base.rgb * light), base.a);
     o.uv = v.uv;
@@ -82,22 +87,35 @@ fn vs_main(v: VIn) -> VOut {
     return o;
 }
 
+fn opaque(c: vec4<f32>) -> vec4<f32> {
+    return vec4<f32>(c.rgb, 1.0);
+}
+
 fn masked(c: vec4<f32>) -> vec4<f32> {
-    // the cutoff is -1 without a mask: alpha is never below it
     if (c.a < mat.params.y) {
         discard;
     }
     return vec4<f32>(c.rgb, 1.0);
 }
 
+fn textured(i: VOut) -> vec4<f32> {
+    return i.color * textureSample(tex, samp, i.uv);
+}
+
 @fragment
 fn fs_color(i: VOut) -> @location(0) vec4<f32> {
-    return masked(i.color);
+    return opaque(i.color);
 }
 
 @fragment
 fn fs_color_textured(i: VOut) -> @location(0) vec4<f32> {
-    return masked(i.color * textureSample(tex, samp, i.uv));
+    return opaque(textured(i));
+}
+
+// alpha mask (with the material's texture, or a white one)
+@fragment
+fn fs_color_masked(i: VOut) -> @location(0) vec4<f32> {
+    return masked(textured(i));
 }
 
 struct GtOut {
@@ -108,20 +126,25 @@ struct GtOut {
     @location(2) depth: u32,
 };
 
-@fragment
-fn fs_ground_truth(i: VOut) -> GtOut {
+fn ground_truth(i: VOut, color: vec4<f32>) -> GtOut {
     var o: GtOut;
-    o.color = masked(i.color);
+    o.color = color;
     o.id = i.id;
     o.depth = bitcast<u32>(i.axial);
     return o;
 }
 
 @fragment
+fn fs_ground_truth(i: VOut) -> GtOut {
+    return ground_truth(i, opaque(i.color));
+}
+
+@fragment
 fn fs_ground_truth_textured(i: VOut) -> GtOut {
-    var o: GtOut;
-    o.color = masked(i.color * textureSample(tex, samp, i.uv));
-    o.id = i.id;
-    o.depth = bitcast<u32>(i.axial);
-    return o;
+    return ground_truth(i, opaque(textured(i)));
+}
+
+@fragment
+fn fs_ground_truth_masked(i: VOut) -> GtOut {
+    return ground_truth(i, masked(textured(i)));
 }

@@ -90,7 +90,7 @@ pub enum AlphaMode {
     /// Fragments with alpha below the cutoff are discarded.
     Mask(f32),
     /// Rendered as opaque by the headless renderer (order-independent transparency is not
-    /// implemented); the alpha still scales the colour.
+    /// implemented): alpha is ignored.
     Blend,
 }
 
