@@ -25,16 +25,16 @@ cargo test "$@"
 kill $server 2>/dev/null || true
 
 # the wheel (pyo3, abi3): built by maturin from PyPI in pip's isolated build environment, as a
-# user's `pip install ./python` builds it, but with the tests' dev profile rather than the
-# wheel's release one (python/pyproject.toml), so that it reuses the crates `cargo test` just
-# built (seconds instead of a second 8-minute release build); then a fresh venv with the test
-# packages
+# user's `pip install ./python` builds it (the Cargo profile `wheel` of python/pyproject.toml:
+# release, no debug info); then a fresh venv with the test packages. (Building it with the tests'
+# dev profile does not reuse their crates: `-p panonav-python` resolves other features than the
+# workspace's tests with their dev-dependencies, and it took longer than the release build.)
 PY=${PYTHON:-python3}
 venv=$(mktemp -d)/venv
 wheels=$(mktemp -d)
 $PY -m venv "$venv"
 "$venv/bin/python" -m pip install -q --upgrade pip
-MATURIN_PEP517_ARGS="--profile dev" "$venv/bin/python" -m pip wheel -q --no-deps -w "$wheels" ./python
+"$venv/bin/python" -m pip wheel -q --no-deps -w "$wheels" ./python
 # ray: the Ray example (python/examples/ray_eval.py) is tested on a local Ray instance
 "$venv/bin/python" -m pip install -q "$wheels"/panonav-*.whl numpy pytest mcap mcap-protobuf-support ray
 if [ -z "${PANONAV_BIN:-}" ] && [ -x target/debug/panonav ]; then export PANONAV_BIN="$PWD/target/debug/panonav"; fi
