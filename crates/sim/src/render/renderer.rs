@@ -868,8 +868,8 @@ fn rgba_to_rgb(src: &[u8], dst: &mut [u8]) {
 }
 
 /// The adapter: a real GPU first (Vulkan, Metal, DX12, then GL); among software rasterisers
-/// (lavapipe, llvmpipe) GL: as fast as lavapipe on the bundled house and 1.15x faster at 200k
-/// triangles here (`cargo bench -p panonav-sim --bench render`).
+/// (lavapipe, llvmpipe) GL, as fast as lavapipe or faster (up to 1.4x) in every run of
+/// `cargo bench -p panonav-sim --bench render` here.
 /// With `WGPU_BACKEND` set, the first adapter of that backend.
 fn pick_adapter(instance: &wgpu::Instance, forced: bool) -> Result<wgpu::Adapter, RenderError> {
     let adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
