@@ -551,7 +551,7 @@ fn episodes_cmd(cmd: cli::EpisodesCommand) -> Result<i32> {
                     episodes_per_house,
                     furnished,
                     min_distance,
-                    cell: 0.05,
+                    ..Default::default()
                 },
                 deadlock,
                 &output,

@@ -245,7 +245,7 @@ pub fn generate_episodes(
             episodes_per_house,
             furnished,
             min_distance,
-            cell: 0.05,
+            ..Default::default()
         };
         let (_, path) = generate::generate_into(&spec, deadlock, &out_dir).map_err(set_err)?;
         Ok(path.display().to_string())

@@ -174,6 +174,10 @@ fn entry_point(ground_truth: bool, shading: Shading) -> &'static str {
     }
 }
 
+/// The colour target: plain 8-bit RGBA holding the sRGB bytes the shader writes (an sRGB
+/// format, encoded per pixel, rendered 2.5x slower on llvmpipe).
+const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+
 /// Triangles per culling chunk: big meshes are split so that a view skips what it cannot see.
 const CHUNK_TRIANGLES: usize = 2048;
 
@@ -442,13 +446,13 @@ impl Renderer {
         let make_pipeline = |gt: bool, shading: Shading| {
             let color_targets: Vec<Option<wgpu::ColorTargetState>> = if gt {
                 vec![
-                    Some(wgpu::TextureFormat::Rgba8Unorm.into()),
+                    Some(COLOR_FORMAT.into()),
                     Some(wgpu::TextureFormat::R32Uint.into()),
                     // depth as the bits of an f32: R32Float is not renderable on GLES (llvmpipe)
                     Some(wgpu::TextureFormat::R32Uint.into()),
                 ]
             } else {
-                vec![Some(wgpu::TextureFormat::Rgba8Unorm.into())]
+                vec![Some(COLOR_FORMAT.into())]
             };
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(entry_point(gt, shading)),
@@ -560,11 +564,7 @@ impl Renderer {
                 mapped_at_creation: false,
             })
         };
-        let color = tex(
-            "colour",
-            wgpu::TextureFormat::Rgba8Unorm,
-            wgpu::TextureUsages::COPY_SRC,
-        );
+        let color = tex("colour", COLOR_FORMAT, wgpu::TextureUsages::COPY_SRC);
         let id = tex(
             "instance",
             wgpu::TextureFormat::R32Uint,
