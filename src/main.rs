@@ -124,7 +124,7 @@ fn scene_info(source: &SceneSource, json: bool) -> Result<i32> {
         Embodiment::default(),
         source.cell,
         floor_hint(source),
-    );
+    )?;
     let b = scene.bounds();
     let mut by_cat: std::collections::BTreeMap<String, Vec<&panonav_sim::ObjectInstance>> =
         Default::default();
@@ -195,7 +195,7 @@ fn sim_cmd(args: cli::SimArgs) -> Result<i32> {
     let scene = load(&args.source)?;
     let mut e = Embodiment::default();
     e.allow_sliding = args.sliding;
-    let mut sim = Simulator::new(scene, e, args.source.cell, floor_hint(&args.source));
+    let mut sim = Simulator::new(scene, e, args.source.cell, floor_hint(&args.source))?;
     let actions = parse_actions(&args.actions).map_err(|e| anyhow!(e))?;
     let goal = match &args.target {
         Some(t) => Some(sim.make_goal(t, SuccessCriterion::default())?),
@@ -277,7 +277,7 @@ fn render_cmd(args: cli::RenderArgs) -> Result<i32> {
         e.clone(),
         args.source.cell,
         floor_hint(&args.source),
-    );
+    )?;
     let state = match &args.at {
         Some(s) => AgentState::new(parse_point(s, &sim)?, args.yaw.to_radians()),
         None => {
@@ -405,7 +405,7 @@ fn run(args: RunArgs) -> Result<i32> {
         e.clone(),
         args.source.cell,
         floor_hint(&args.source),
-    );
+    )?;
     let options = run_options(&args.agent)?;
     let criterion = options.criterion(SuccessCriterion::default());
     let goal = sim.make_goal(&args.target, criterion)?;

@@ -151,7 +151,7 @@ impl PySimulator {
         };
         let (sim, goal) = py.detach(|| -> PyResult<_> {
             let (scene, floor) = load_source(scene.as_deref(), z_up)?;
-            let sim = Simulator::new(scene, e, cell, floor);
+            let sim = Simulator::new(scene, e, cell, floor).map_err(nav_err)?;
             let goal = target
                 .as_deref()
                 .map(|t| sim.make_goal(t, criterion))

@@ -173,7 +173,7 @@ fn main() {
         .unwrap(),
     );
     let e = Embodiment::default();
-    let mut sim = Simulator::new(scene.clone(), e.clone(), 0.05, Some(0.0));
+    let mut sim = Simulator::new(scene.clone(), e.clone(), 0.05, Some(0.0)).expect("simulator");
     let goal = sim.make_goal("sofa", SuccessCriterion::default()).unwrap();
     let start = sim.sample_start(0, Some(&goal), 2.0).unwrap();
     sim.reset(start, Some(goal)).unwrap();

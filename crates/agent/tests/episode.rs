@@ -75,7 +75,7 @@ fn world(house: (u64, usize), start_seed: u64) -> World {
         .unwrap(),
     );
     let e = Embodiment::default();
-    let mut sim = Simulator::new(scene.clone(), e.clone(), 0.05, Some(0.0));
+    let mut sim = Simulator::new(scene.clone(), e.clone(), 0.05, Some(0.0)).expect("simulator");
     let goal = sim.make_goal("sofa", SuccessCriterion::default()).unwrap();
     let start = sim.sample_start(start_seed, Some(&goal), 2.0).unwrap();
     sim.reset(start, Some(goal)).unwrap();

@@ -110,7 +110,7 @@ fn bench_collision(
         bvh_s * 1e3
     );
     let e = Embodiment::default();
-    let sim = Simulator::new(Arc::new(scene), e.clone(), 0.05, Some(0.0));
+    let sim = Simulator::new(Arc::new(scene), e.clone(), 0.05, Some(0.0)).expect("simulator");
     let poses = free_poses(&sim, 5000, 7);
     let (move_us, blocked) = per_call_us(&poses, 7, |s| {
         apply_action(&sim.world, &e, s, Action::MoveAhead).collided
@@ -275,7 +275,7 @@ fn main() {
     );
 
     // 3. geodesics on the 10 x 8 m house
-    let mut sim = Simulator::new(Arc::new(h108.clone()), e.clone(), 0.05, Some(0.0));
+    let mut sim = Simulator::new(Arc::new(h108.clone()), e.clone(), 0.05, Some(0.0)).expect("simulator");
     let mut field_ms = Vec::new();
     let mut goals = Vec::new();
     for cat in ["sofa", "chair", "bed", "toilet", "tv", "plant"] {

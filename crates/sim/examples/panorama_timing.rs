@@ -10,7 +10,7 @@ use std::time::Instant;
 fn main() {
     let scene = Arc::new(generate_house(&HouseSpec::default()).expect("house"));
     let e = Embodiment::default();
-    let sim = Simulator::new(scene.clone(), e.clone(), 0.05, Some(0.0));
+    let sim = Simulator::new(scene.clone(), e.clone(), 0.05, Some(0.0)).expect("simulator");
     let s = sim.sample_start(1, None, 0.0).expect("start");
     let mut r = Renderer::new(
         &scene,

@@ -53,4 +53,17 @@ pub enum NavError {
     Unreachable { target: String, distance: f32 },
     #[error("no navigable start could be sampled: {0}")]
     Sampling(String),
+    #[error("the scene spans {x:.1} m x {z:.1} m horizontally and {detail}: a navigable grid over it needs {cells:.0} cells, more than the limit ({max_extent} m a side, {max_cells} cells). If the scene really is this large, pass --max-extent {needed:.0} (or a coarser --cell); otherwise remove the stray geometry", needed = x.max(*z).ceil())]
+    ExtentTooLarge {
+        x: f32,
+        z: f32,
+        detail: String,
+        max_extent: f32,
+        cells: f64,
+        max_cells: usize,
+    },
+    #[error("{0}")]
+    NoFloor(String),
+    #[error("the navigable-grid cell size {0} m is not usable: give a finite size from 0.01 to 1 m (0.05 is the default)")]
+    BadCellSize(f32),
 }

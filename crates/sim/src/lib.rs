@@ -8,6 +8,7 @@ pub mod collision;
 pub mod embodiment;
 pub mod episodes;
 mod error;
+pub mod extent;
 pub mod house;
 pub mod metrics;
 pub mod motion;
@@ -18,6 +19,7 @@ pub mod simulator;
 
 pub use collision::CollisionWorld;
 pub use embodiment::Embodiment;
+pub use extent::{GridExtent, GridLimits};
 pub use error::{EmbodimentError, NavError, SceneError};
 pub use metrics::{EpisodeMetrics, SuccessCriterion};
 pub use motion::{parse_actions, Action, AgentState, StepOutcome};

@@ -6,6 +6,7 @@ use crate::metrics::{spl, EpisodeMetrics, SuccessCriterion};
 use crate::motion::{apply_action, Action, AgentState, StepOutcome};
 use crate::navgrid::{DistanceField, NavGrid, NavGridOptions};
 use crate::scene::{canonical_category, Aabb, Scene};
+use crate::extent::{grid_extent, GridExtent, GridLimits};
 use crate::{Embodiment, NavError, SceneError};
 use nalgebra::Point3;
 use rand::{Rng, SeedableRng};
@@ -30,6 +31,9 @@ pub struct Simulator {
     pub world: Arc<CollisionWorld>,
     pub grid: Arc<NavGrid>,
     pub embodiment: Embodiment,
+    /// What the navigable grid covers (outlier vertices left out).
+    pub extent: GridExtent,
+    warnings: Vec<String>,
     state: AgentState,
     goal: Option<Goal>,
     start: AgentState,
@@ -51,8 +55,8 @@ impl std::fmt::Debug for Simulator {
 
 /// Estimates the main floor height: the median height of the lowest surface under a lattice of
 /// points (rays cast upwards from below the scene).
-pub fn estimate_floor_y(world: &CollisionWorld, scene: &Scene) -> f32 {
-    let b = scene.bounds();
+pub fn estimate_floor_y(world: &CollisionWorld, bounds: &Aabb) -> f32 {
+    let b = *bounds;
     let mut hs = Vec::new();
     for i in 1..12 {
         for j in 1..12 {
@@ -66,35 +70,60 @@ pub fn estimate_floor_y(world: &CollisionWorld, scene: &Scene) -> f32 {
     if hs.is_empty() {
         return b.min.y;
     }
-    hs.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    hs.sort_by(f32::total_cmp);
     hs[hs.len() / 2]
 }
 
 impl Simulator {
-    /// Builds the collision world and the navigable grid. `floor_y` None estimates it.
+    /// Builds the collision world and the navigable grid (default [`GridLimits`]). `floor_y`
+    /// None estimates it.
     pub fn new(
         scene: Arc<Scene>,
         embodiment: Embodiment,
         cell_size: f32,
         floor_y: Option<f32>,
-    ) -> Self {
+    ) -> Result<Self, NavError> {
+        Self::with_limits(scene, embodiment, cell_size, floor_y, &GridLimits::default())
+    }
+
+    /// [`Simulator::new`] with explicit grid limits. A scene too large for them is an error
+    /// naming its extent; isolated outlier vertices are left out of the grid with a warning
+    /// (in [`Simulator::warnings`]).
+    pub fn with_limits(
+        scene: Arc<Scene>,
+        embodiment: Embodiment,
+        cell_size: f32,
+        floor_y: Option<f32>,
+        limits: &GridLimits,
+    ) -> Result<Self, NavError> {
+        if !(0.01..=1.0).contains(&cell_size) {
+            return Err(NavError::BadCellSize(cell_size));
+        }
+        let extent = grid_extent(&scene, cell_size, limits)?;
         let world = Arc::new(CollisionWorld::new(&scene));
-        let floor = floor_y.unwrap_or_else(|| estimate_floor_y(&world, &scene));
+        let floor = match floor_y {
+            Some(y) if y.is_finite() => y,
+            _ => estimate_floor_y(&world, &extent.bounds),
+        };
         let grid = Arc::new(NavGrid::build(
             &world,
-            &scene.bounds(),
+            &extent.bounds,
             &embodiment,
             &NavGridOptions {
                 cell_size,
                 floor_y: floor,
             },
         ));
+        let mut warnings = scene.warnings.clone();
+        warnings.extend(extent.warning.clone());
         let start = AgentState::new(Point3::new(0.0, floor, 0.0), 0.0);
-        Self {
+        Ok(Self {
             scene,
             world,
             grid,
             embodiment,
+            extent,
+            warnings,
             state: start,
             goal: None,
             start,
@@ -103,7 +132,12 @@ impl Simulator {
             collisions: 0,
             called_stop: false,
             shortest: f32::INFINITY,
-        }
+        })
+    }
+
+    /// What loading and grid building repaired or left out, for the user.
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
     }
 
     pub fn state(&self) -> &AgentState {

@@ -15,7 +15,7 @@ fn house_sim(seed: u64, rooms: usize) -> Simulator {
         relocate: None,
     })
     .unwrap();
-    Simulator::new(Arc::new(scene), Embodiment::default(), 0.05, Some(0.0))
+    Simulator::new(Arc::new(scene), Embodiment::default(), 0.05, Some(0.0)).expect("simulator")
 }
 
 #[test]
@@ -180,7 +180,7 @@ fn l_corridor() -> Scene {
 fn geodesic_distance_matches_the_hand_computed_value_in_a_bent_corridor() {
     let e = Embodiment::default();
     let sim_scene = Arc::new(l_corridor());
-    let mut sim = Simulator::new(sim_scene, e.clone(), 0.05, Some(0.0));
+    let mut sim = Simulator::new(sim_scene, e.clone(), 0.05, Some(0.0)).expect("simulator");
     let goal = sim
         .make_goal("sofa", SuccessCriterion::Distance { distance: 0.3 })
         .unwrap();
@@ -209,7 +209,7 @@ fn geodesic_distance_matches_the_hand_computed_value_in_a_bent_corridor() {
 fn spl_is_one_for_the_shortest_path_and_lower_for_a_detour() {
     let e = Embodiment::default();
     let scene = Arc::new(l_corridor());
-    let mut sim = Simulator::new(scene, e, 0.05, Some(0.0));
+    let mut sim = Simulator::new(scene, e, 0.05, Some(0.0)).expect("simulator");
     let goal = sim
         .make_goal("sofa", SuccessCriterion::Distance { distance: 1.0 })
         .unwrap();

@@ -53,7 +53,7 @@ fn facing(sim: &Simulator, id: u32, dist: f32) -> AgentState {
 fn a_view_facing_an_object_shows_its_instance_id_and_colour_at_the_centre() {
     let (scene, mut r) = setup();
     let e = Embodiment::default();
-    let sim = Simulator::new(scene.clone(), e.clone(), 0.05, Some(0.0));
+    let sim = Simulator::new(scene.clone(), e.clone(), 0.05, Some(0.0)).expect("simulator");
     let sofa = scene.objects.iter().find(|o| o.category == "sofa").unwrap();
     let mut s = facing(&sim, sofa.id, 1.6);
     s.pitch = -20f32.to_radians(); // the sofa is low: look down at it
@@ -95,7 +95,7 @@ fn a_view_facing_a_wall_is_not_blank_and_has_no_object_pixels() {
     // 0.4 m in front of the outer wall z = 0 of the first room, looking at it (-Z), in a spot
     // where no furniture stands
     let room = &scene.rooms[0];
-    let sim = Simulator::new(scene.clone(), e.clone(), 0.05, Some(0.0));
+    let sim = Simulator::new(scene.clone(), e.clone(), 0.05, Some(0.0)).expect("simulator");
     let mut pose = None;
     for k in 0..80 {
         let x = room.bounds.min.x + 0.4 + k as f32 * 0.05;
@@ -149,7 +149,7 @@ fn a_view_facing_a_wall_is_not_blank_and_has_no_object_pixels() {
 fn views_are_deterministic_and_six_views_cover_the_circle() {
     let (scene, mut r) = setup();
     let e = Embodiment::default();
-    let sim = Simulator::new(scene.clone(), e.clone(), 0.05, Some(0.0));
+    let sim = Simulator::new(scene.clone(), e.clone(), 0.05, Some(0.0)).expect("simulator");
     let s = sim.sample_start(2, None, 0.0).unwrap();
     let a = capture_panorama(&mut r, &s, &e, ViewLayout::Full(6), false).unwrap();
     let b = capture_panorama(&mut r, &s, &e, ViewLayout::Full(6), false).unwrap();

@@ -142,7 +142,7 @@ fn load_for(ep: &EpisodeSpec, cell: f32) -> Result<Loaded, String> {
     let (scene, _) = load_scene_source(Some(&ep.scene), ep.z_up).map_err(|e| e.to_string())?;
     let e = Embodiment::default();
     let renderer = make_renderer(&scene, &e).map_err(|e| e.to_string())?;
-    let sim = Simulator::new(scene, e, cell, None);
+    let sim = Simulator::new(scene, e, cell, None).map_err(|e| e.to_string())?;
     Ok(Loaded {
         scene: ep.scene.clone(),
         sim,

@@ -73,7 +73,8 @@ fn write_and_load(
     let path = scenes.join(format!("{name}.glb"));
     write_house(&scene, &path).map_err(|e| gen_err(e.to_string()))?;
     let scene = load_scene(&path, &LoadOptions::default()).map_err(|e| gen_err(e.to_string()))?;
-    let sim = Simulator::new(Arc::new(scene), Embodiment::default(), cell, None);
+    let sim = Simulator::new(Arc::new(scene), Embodiment::default(), cell, None)
+        .map_err(|e| gen_err(e.to_string()))?;
     Ok((path, sim))
 }
 

@@ -10,7 +10,7 @@ mod objects;
 mod write;
 
 pub use categories::{canonical_category, categories_in_name, CATEGORY_VOCABULARY};
-pub use gltf::{load_scene, LoadOptions, UpAxis, SUPPORTED_EXTENSIONS};
+pub use gltf::{load_scene, parse_scene_bytes, LoadLimits, LoadOptions, UpAxis, SUPPORTED_EXTENSIONS};
 pub use objects::{sidecar_path, ObjectInstance, ObjectsSidecar, SidecarObject, SidecarRoom};
 pub use write::write_glb;
 
@@ -188,6 +188,8 @@ pub struct Scene {
     pub primitive_object: Vec<u32>,
     /// Annotated rooms (from the sidecar or the house generator), for ground truth.
     pub rooms: Vec<Room>,
+    /// What the loader repaired or dropped (non-finite vertices, ...): shown to the user.
+    pub warnings: Vec<String>,
 }
 
 /// An annotated room: a name ("kitchen") and its floor-plan box.

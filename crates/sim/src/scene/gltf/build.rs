@@ -1,0 +1,348 @@
+//! The scene from a parsed document: textures, materials, the node tree; meshes in [`mesh`].
+//!
+//! [`mesh`]: super::mesh
+
+use super::mesh::{load_mesh, MaterialInfo};
+use super::views::{Doc, ViewBytes};
+use super::{arr, index_field, invalid, fmt_err, uri, LoadOptions, UpAxis};
+use crate::scene::{AlphaMode, Material, Scene, SceneNode, Texture, WrapMode};
+use crate::SceneError;
+use nalgebra::{Matrix3, Matrix4, Quaternion, UnitQuaternion, Vector3};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+pub(super) fn build_scene(
+    doc: &Doc,
+    base_dir: &Path,
+    options: &LoadOptions,
+) -> Result<Scene, SceneError> {
+    let path = doc.path;
+    let mut scene = Scene {
+        source: PathBuf::from(path),
+        ..Default::default()
+    };
+    let texture_slot = load_textures(doc, base_dir, options, &mut scene)?;
+    let infos = load_materials(doc, &texture_slot, &mut scene)?;
+    walk_nodes(doc, options, &infos, &mut scene)?;
+    if scene.primitives.iter().all(|p| p.indices.is_empty()) {
+        return Err(SceneError::Empty {
+            path: path.to_path_buf(),
+        });
+    }
+    Ok(scene)
+}
+
+/// Decodes every texture's image (once per image) under the load's size limits; returns the
+/// slot in `scene.textures` of each glTF texture.
+fn load_textures(
+    doc: &Doc,
+    base_dir: &Path,
+    options: &LoadOptions,
+    scene: &mut Scene,
+) -> Result<Vec<Option<usize>>, SceneError> {
+    let path = doc.path;
+    let mut image_cache: Vec<Option<Arc<image::RgbaImage>>> =
+        vec![None; arr(doc.json, "images").len()];
+    let mut texture_slot = Vec::new();
+    for (ti, tex) in arr(doc.json, "textures").iter().enumerate() {
+        let Some(src) = index_field(path, tex, "source", &format!("textures[{ti}]"))? else {
+            texture_slot.push(None);
+            continue;
+        };
+        if src >= image_cache.len() {
+            return Err(invalid(
+                path,
+                format!("textures[{ti}] uses images[{src}], which does not exist"),
+            ));
+        }
+        let image = match &image_cache[src] {
+            Some(img) => img.clone(),
+            None => {
+                let img = Arc::new(decode_image(doc, base_dir, src, options)?);
+                image_cache[src] = Some(img.clone());
+                img
+            }
+        };
+        let sampler = index_field(path, tex, "sampler", &format!("textures[{ti}]"))?
+            .and_then(|s| arr(doc.json, "samplers").get(s));
+        scene.textures.push(Texture {
+            image,
+            wrap_u: wrap(sampler.and_then(|s| s.get("wrapS")).and_then(Value::as_u64)),
+            wrap_v: wrap(sampler.and_then(|s| s.get("wrapT")).and_then(Value::as_u64)),
+        });
+        texture_slot.push(Some(scene.textures.len() - 1));
+    }
+    Ok(texture_slot)
+}
+
+fn decode_image(
+    doc: &Doc,
+    base_dir: &Path,
+    src: usize,
+    options: &LoadOptions,
+) -> Result<image::RgbaImage, SceneError> {
+    let path = doc.path;
+    let what = format!("images[{src}]");
+    let img = doc.get("images", src)?;
+    let owned;
+    let bytes: &[u8] = if let Some(bv) = index_field(path, img, "bufferView", &what)? {
+        owned = doc.buffer_view(bv)?.0;
+        &owned
+    } else if let Some(u) = img.get("uri").and_then(Value::as_str) {
+        owned = ViewBytes::Decoded(std::rc::Rc::new(
+            uri::load_uri(base_dir, u, options.limits.max_file_bytes)
+                .map_err(|d| invalid(path, format!("{what}: {d}")))?,
+        ));
+        &owned
+    } else {
+        return Err(invalid(path, format!("{what} has neither bufferView nor uri")));
+    };
+    let side = options.limits.max_texture_side;
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(side);
+    limits.max_image_height = Some(side);
+    limits.max_alloc = Some((side as u64 * side as u64 * 4).saturating_add(64 << 20));
+    let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| fmt_err(path, format!("{what}: {e}")))?;
+    reader.limits(limits);
+    let decoded = reader.decode().map_err(|e| {
+        fmt_err(
+            path,
+            format!("{what} does not decode as PNG or JPEG within {side}x{side} pixels: {e}"),
+        )
+    })?;
+    Ok(decoded.to_rgba8())
+}
+
+fn load_materials(
+    doc: &Doc,
+    texture_slot: &[Option<usize>],
+    scene: &mut Scene,
+) -> Result<Vec<MaterialInfo>, SceneError> {
+    let path = doc.path;
+    let mut infos = Vec::new();
+    for (mi, m) in arr(doc.json, "materials").iter().enumerate() {
+        let pbr = m.get("pbrMetallicRoughness");
+        let base_color = pbr
+            .and_then(|p| p.get("baseColorFactor"))
+            .and_then(Value::as_array)
+            .filter(|a| a.len() == 4)
+            .map(|a| {
+                let c = |i: usize| {
+                    let v = a[i].as_f64().unwrap_or(1.0) as f32;
+                    if v.is_finite() {
+                        v
+                    } else {
+                        1.0
+                    }
+                };
+                [c(0), c(1), c(2), c(3)]
+            })
+            .unwrap_or([1.0; 4]);
+        let tex_info = pbr.and_then(|p| p.get("baseColorTexture"));
+        let base_color_texture = match tex_info
+            .map(|t| index_field(path, t, "index", &format!("materials[{mi}].baseColorTexture")))
+            .transpose()?
+            .flatten()
+        {
+            Some(i) => match texture_slot.get(i) {
+                Some(slot) => *slot,
+                None => {
+                    return Err(invalid(
+                        path,
+                        format!("materials[{mi}] uses textures[{i}], which does not exist"),
+                    ))
+                }
+            },
+            None => None,
+        };
+        let (uv_transform, tex_coord) = tex_info
+            .map(texture_transform)
+            .unwrap_or((Matrix3::identity(), 0));
+        let cutoff = m.get("alphaCutoff").and_then(Value::as_f64).unwrap_or(0.5) as f32;
+        let cutoff = if cutoff.is_finite() { cutoff } else { 0.5 };
+        let alpha_mode = match m.get("alphaMode").and_then(Value::as_str) {
+            Some("MASK") => AlphaMode::Mask(cutoff),
+            Some("BLEND") => AlphaMode::Blend,
+            _ => AlphaMode::Opaque,
+        };
+        scene.materials.push(Material {
+            name: m
+                .get("name")
+                .and_then(Value::as_str)
+                .unwrap_or("")
+                .to_string(),
+            base_color,
+            base_color_texture,
+            alpha_mode,
+            double_sided: m
+                .get("doubleSided")
+                .and_then(Value::as_bool)
+                .unwrap_or(false),
+            unlit: m.pointer("/extensions/KHR_materials_unlit").is_some(),
+        });
+        infos.push(MaterialInfo {
+            uv_transform,
+            tex_coord,
+        });
+    }
+    Ok(infos)
+}
+
+/// Walks the node tree from the default scene's roots (or every parentless node), flattening
+/// transforms and loading each node's mesh.
+fn walk_nodes(
+    doc: &Doc,
+    options: &LoadOptions,
+    infos: &[MaterialInfo],
+    scene: &mut Scene,
+) -> Result<(), SceneError> {
+    let path = doc.path;
+    let nodes = arr(doc.json, "nodes");
+    let mut parent: Vec<Option<usize>> = vec![None; nodes.len()];
+    for (i, n) in nodes.iter().enumerate() {
+        for c in arr(n, "children") {
+            let c = c
+                .as_u64()
+                .and_then(|c| usize::try_from(c).ok())
+                .filter(|&c| c < nodes.len() && c != i && parent[c].is_none())
+                .ok_or_else(|| invalid(path, format!("nodes[{i}] has a bad or shared child {c}")))?;
+            parent[c] = Some(i);
+        }
+    }
+    let scene_index = index_field(path, doc.json, "scene", "the document")?.unwrap_or(0);
+    let roots: Vec<usize> = match arr(doc.json, "scenes").get(scene_index) {
+        Some(s) => arr(s, "nodes")
+            .iter()
+            .map(|v| {
+                v.as_u64()
+                    .and_then(|u| usize::try_from(u).ok())
+                    .ok_or_else(|| invalid(path, format!("scenes[{scene_index}] lists node {v}")))
+            })
+            .collect::<Result<_, _>>()?,
+        None => (0..nodes.len()).filter(|&i| parent[i].is_none()).collect(),
+    };
+    let scale = if options.scale > 0.0 && options.scale.is_finite() {
+        options.scale
+    } else {
+        1.0
+    };
+    let mut world_from_file = Matrix4::new_scaling(scale);
+    if options.up_axis == UpAxis::Z {
+        // +Z up → +Y up: (x, y, z) ↦ (x, z, -y)
+        world_from_file = Matrix4::new(
+            1.0, 0.0, 0.0, 0.0, //
+            0.0, 0.0, 1.0, 0.0, //
+            0.0, -1.0, 0.0, 0.0, //
+            0.0, 0.0, 0.0, 1.0,
+        ) * world_from_file;
+    }
+    let mut stack: Vec<(usize, Option<usize>, Matrix4<f32>)> = roots
+        .iter()
+        .rev()
+        .map(|&r| (r, None, world_from_file))
+        .collect();
+    let mut visited = vec![false; nodes.len()];
+    while let Some((ni, parent_slot, parent_m)) = stack.pop() {
+        let node = nodes.get(ni).ok_or_else(|| {
+            invalid(path, format!("scene refers to nodes[{ni}], which does not exist"))
+        })?;
+        if visited[ni] {
+            return Err(invalid(
+                path,
+                format!("nodes[{ni}] is reachable twice (a cycle in the node tree)"),
+            ));
+        }
+        visited[ni] = true;
+        let world = parent_m * local_transform(node);
+        scene.nodes.push(SceneNode {
+            name: node
+                .get("name")
+                .and_then(Value::as_str)
+                .unwrap_or("")
+                .to_string(),
+            parent: parent_slot,
+            world_from_node: world,
+        });
+        let slot = scene.nodes.len() - 1;
+        if let Some(mesh) = index_field(path, node, "mesh", &format!("nodes[{ni}]"))? {
+            load_mesh(doc, mesh, slot, &world, infos, scene)?;
+        }
+        for c in arr(node, "children").iter().rev().filter_map(Value::as_u64) {
+            stack.push((c as usize, Some(slot), world));
+        }
+    }
+    Ok(())
+}
+
+fn local_transform(node: &Value) -> Matrix4<f32> {
+    if let Some(m) = node.get("matrix").and_then(Value::as_array) {
+        if m.len() == 16 {
+            let v: Vec<f32> = m.iter().map(|x| x.as_f64().unwrap_or(0.0) as f32).collect();
+            return Matrix4::from_column_slice(&v);
+        }
+    }
+    let f = |k: &str, d: &[f32]| -> Vec<f32> {
+        node.get(k)
+            .and_then(Value::as_array)
+            .map(|a| a.iter().map(|x| x.as_f64().unwrap_or(0.0) as f32).collect())
+            .filter(|v: &Vec<f32>| v.len() == d.len())
+            .unwrap_or_else(|| d.to_vec())
+    };
+    let t = f("translation", &[0.0, 0.0, 0.0]);
+    let r = f("rotation", &[0.0, 0.0, 0.0, 1.0]);
+    let s = f("scale", &[1.0, 1.0, 1.0]);
+    let q = Quaternion::new(r[3], r[0], r[1], r[2]);
+    // a zero or non-finite quaternion has no rotation to normalise: identity (and the
+    // vertices' finiteness check catches a non-finite transform)
+    let rotation = if q.norm() > 1e-12 && q.norm().is_finite() {
+        UnitQuaternion::from_quaternion(q).to_homogeneous()
+    } else {
+        Matrix4::identity()
+    };
+    Matrix4::new_translation(&Vector3::new(t[0], t[1], t[2]))
+        * rotation
+        * Matrix4::new_nonuniform_scaling(&Vector3::new(s[0], s[1], s[2]))
+}
+
+fn wrap(v: Option<u64>) -> WrapMode {
+    match v {
+        Some(33071) => WrapMode::ClampToEdge,
+        Some(33648) => WrapMode::MirroredRepeat,
+        _ => WrapMode::Repeat,
+    }
+}
+
+/// The texture transform of a texture-info object as a 3x3 UV matrix, and its texCoord.
+fn texture_transform(info: &Value) -> (Matrix3<f32>, usize) {
+    let as_index = |v: &Value| v.as_u64().map(|t| t.min(u32::MAX as u64) as usize);
+    let mut tex_coord = info.get("texCoord").and_then(as_index).unwrap_or(0);
+    let Some(t) = info.pointer("/extensions/KHR_texture_transform") else {
+        return (Matrix3::identity(), tex_coord);
+    };
+    let v2 = |k: &str, d: [f32; 2]| -> [f32; 2] {
+        t.get(k)
+            .and_then(Value::as_array)
+            .filter(|a| a.len() == 2)
+            .map(|a| {
+                [
+                    a[0].as_f64().unwrap_or(d[0] as f64) as f32,
+                    a[1].as_f64().unwrap_or(d[1] as f64) as f32,
+                ]
+            })
+            .unwrap_or(d)
+    };
+    let offset = v2("offset", [0.0, 0.0]);
+    let scale = v2("scale", [1.0, 1.0]);
+    let rot = t.get("rotation").and_then(Value::as_f64).unwrap_or(0.0) as f32;
+    if let Some(tc) = t.get("texCoord").and_then(as_index) {
+        tex_coord = tc;
+    }
+    let translation = Matrix3::new(1.0, 0.0, offset[0], 0.0, 1.0, offset[1], 0.0, 0.0, 1.0);
+    let (s, c) = rot.sin_cos();
+    let rotation = Matrix3::new(c, s, 0.0, -s, c, 0.0, 0.0, 0.0, 1.0);
+    let scaling = Matrix3::new(scale[0], 0.0, 0.0, 0.0, scale[1], 0.0, 0.0, 0.0, 1.0);
+    (translation * rotation * scaling, tex_coord)
+}
