@@ -1,6 +1,7 @@
 //! Every command-line definition of `panonav`, in one place.
 
 use clap::{Args, Parser, Subcommand};
+use panonav_sim::GridLimits;
 use std::path::PathBuf;
 
 /// PanoNav: mapless, RGB-only, zero-shot object navigation.
@@ -153,6 +154,9 @@ pub struct EvalRunArgs {
     /// Keep Habitat's file order (no shuffle, no grouping by scene).
     #[arg(long)]
     pub habitat_file_order: bool,
+    /// Largest horizontal side (m) of a scene's navigable grid (see `run --help`).
+    #[arg(long, default_value_t = GridLimits::DEFAULT_MAX_EXTENT)]
+    pub max_extent: f32,
     /// Navigable-grid cell size (m).
     #[arg(long, default_value_t = 0.05)]
     pub cell: f32,
@@ -179,6 +183,10 @@ pub struct SceneSource {
     /// The scene file is Z-up (rotated so that +Z becomes +Y).
     #[arg(long)]
     pub z_up: bool,
+    /// Largest horizontal side (m) the navigable grid may cover; isolated outlier vertices
+    /// beyond it are left out with a warning, a larger scene is an error.
+    #[arg(long, default_value_t = GridLimits::DEFAULT_MAX_EXTENT)]
+    pub max_extent: f32,
     /// Navigable-grid cell size (m).
     #[arg(long, default_value_t = 0.05)]
     pub cell: f32,

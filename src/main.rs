@@ -15,7 +15,9 @@ use panonav_agent::setup::{
 use panonav_panorama::{draw_dot_matrix, DotGrid};
 use panonav_sim::house::{generate_house, write_house, HouseSpec};
 use panonav_sim::render::{capture_panorama, image_io, CameraIntrinsics, Renderer, ViewLayout};
-use panonav_sim::{parse_actions, AgentState, Embodiment, Scene, Simulator, SuccessCriterion};
+use panonav_sim::{
+    parse_actions, AgentState, Embodiment, GridLimits, Scene, Simulator, SuccessCriterion,
+};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
@@ -104,6 +106,17 @@ fn floor_hint(source: &SceneSource) -> Option<f32> {
     source.scene.is_none().then_some(0.0)
 }
 
+/// The simulator of a scene source (grid within `--max-extent`); what the loader and the grid
+/// repaired or left out is printed as warnings.
+fn simulator(source: &SceneSource, scene: Arc<Scene>, e: Embodiment) -> Result<Simulator> {
+    let limits = GridLimits::with_max_extent(source.max_extent);
+    let sim = Simulator::with_limits(scene, e, source.cell, floor_hint(source), &limits)?;
+    for w in sim.warnings() {
+        eprintln!("warning: {w}");
+    }
+    Ok(sim)
+}
+
 fn parse_point(s: &str, sim: &Simulator) -> Result<Point3<f32>> {
     let v: Vec<f32> = s
         .split(',')
@@ -119,12 +132,7 @@ fn parse_point(s: &str, sim: &Simulator) -> Result<Point3<f32>> {
 
 fn scene_info(source: &SceneSource, json: bool) -> Result<i32> {
     let scene = load(source)?;
-    let sim = Simulator::new(
-        scene.clone(),
-        Embodiment::default(),
-        source.cell,
-        floor_hint(source),
-    )?;
+    let sim = simulator(source, scene.clone(), Embodiment::default())?;
     let b = scene.bounds();
     let mut by_cat: std::collections::BTreeMap<String, Vec<&panonav_sim::ObjectInstance>> =
         Default::default();
@@ -195,7 +203,7 @@ fn sim_cmd(args: cli::SimArgs) -> Result<i32> {
     let scene = load(&args.source)?;
     let mut e = Embodiment::default();
     e.allow_sliding = args.sliding;
-    let mut sim = Simulator::new(scene, e, args.source.cell, floor_hint(&args.source))?;
+    let mut sim = simulator(&args.source, scene, e)?;
     let actions = parse_actions(&args.actions).map_err(|e| anyhow!(e))?;
     let goal = match &args.target {
         Some(t) => Some(sim.make_goal(t, SuccessCriterion::default())?),
@@ -272,12 +280,7 @@ fn render_cmd(args: cli::RenderArgs) -> Result<i32> {
         ..Default::default()
     };
     e.hfov_deg = args.hfov;
-    let sim = Simulator::new(
-        scene.clone(),
-        e.clone(),
-        args.source.cell,
-        floor_hint(&args.source),
-    )?;
+    let sim = simulator(&args.source, scene.clone(), e.clone())?;
     let state = match &args.at {
         Some(s) => AgentState::new(parse_point(s, &sim)?, args.yaw.to_radians()),
         None => {
@@ -400,12 +403,7 @@ fn run(args: RunArgs) -> Result<i32> {
     }
     let scene = load(&args.source)?;
     let e = Embodiment::default();
-    let mut sim = Simulator::new(
-        scene.clone(),
-        e.clone(),
-        args.source.cell,
-        floor_hint(&args.source),
-    )?;
+    let mut sim = simulator(&args.source, scene.clone(), e.clone())?;
     let options = run_options(&args.agent)?;
     let criterion = options.criterion(SuccessCriterion::default());
     let goal = sim.make_goal(&args.target, criterion)?;
@@ -738,6 +736,7 @@ fn eval_cmd(cmd: cli::EvalCommand) -> Result<i32> {
             habitat_success: a.habitat_success,
             escape_radius: a.escape_radius,
             cell: a.cell,
+            grid_limits: GridLimits::with_max_extent(a.max_extent),
         };
         let label = v.label.clone();
         let progress = move |p: &EvalProgress| {

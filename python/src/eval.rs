@@ -129,6 +129,7 @@ pub fn evaluate(
         habitat_success,
         escape_radius,
         cell,
+        ..Default::default()
     };
     let sampling = HabitatSampling {
         num_episode_sample,

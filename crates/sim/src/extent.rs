@@ -25,6 +25,19 @@ impl GridLimits {
     pub const DEFAULT_MAX_CELLS: usize = 1 << 24;
 }
 
+impl GridLimits {
+    /// Limits for a larger largest side: the cell budget grows in proportion (a long scene
+    /// at the same cell size), never below the default.
+    pub fn with_max_extent(max_extent: f32) -> Self {
+        let factor = (max_extent / Self::DEFAULT_MAX_EXTENT).max(1.0);
+        Self {
+            max_extent,
+            max_cells: (Self::DEFAULT_MAX_CELLS as f64 * factor as f64).min(usize::MAX as f64 / 2.0)
+                as usize,
+        }
+    }
+}
+
 impl Default for GridLimits {
     fn default() -> Self {
         Self {
@@ -70,15 +83,15 @@ pub fn grid_extent(
             warning: None,
         });
     }
-    // leave out isolated vertices: at most 0.1 % of them (at least 4, at most 10 %) per end of
-    // an axis
+    // leave out isolated vertices: at most 0.1 % of them (at least 4) per end of an axis, and
+    // always fewer than the rest
     let mut xs: Vec<f32> = Vec::new();
     let mut zs: Vec<f32> = Vec::new();
     for p in scene.primitives.iter().flat_map(|p| &p.positions) {
         xs.push(p.x);
         zs.push(p.z);
     }
-    let budget = (xs.len() / 1000).max(4).min(xs.len() / 10);
+    let budget = (xs.len() / 1000).max(4);
     let (x0, x1, ox) = trim_axis(&mut xs, budget);
     let (z0, z1, oz) = trim_axis(&mut zs, budget);
     let mut core = scene_bounds;

@@ -9,7 +9,7 @@ use crate::setup::{build_agent, load_scene_source, make_renderer, Backends, RunO
 use crate::AgentError;
 use panonav_sim::episodes::{EpisodeSet, EpisodeSpec};
 use panonav_sim::render::Renderer;
-use panonav_sim::{Embodiment, Simulator, SuccessCriterion};
+use panonav_sim::{Embodiment, GridLimits, Simulator, SuccessCriterion};
 use std::collections::HashSet;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -81,6 +81,8 @@ pub struct EvalOptions {
     pub escape_radius: f32,
     /// Navigable-grid cell size (m).
     pub cell: f32,
+    /// Bounds of each scene's navigable grid.
+    pub grid_limits: GridLimits,
 }
 
 impl Default for EvalOptions {
@@ -97,6 +99,7 @@ impl Default for EvalOptions {
             habitat_success: false,
             escape_radius: 2.0,
             cell: 0.05,
+            grid_limits: GridLimits::default(),
         }
     }
 }
@@ -138,11 +141,11 @@ struct Loaded {
     renderer: Renderer,
 }
 
-fn load_for(ep: &EpisodeSpec, cell: f32) -> Result<Loaded, String> {
+fn load_for(ep: &EpisodeSpec, cell: f32, limits: &GridLimits) -> Result<Loaded, String> {
     let (scene, _) = load_scene_source(Some(&ep.scene), ep.z_up).map_err(|e| e.to_string())?;
     let e = Embodiment::default();
     let renderer = make_renderer(&scene, &e).map_err(|e| e.to_string())?;
-    let sim = Simulator::new(scene, e, cell, None).map_err(|e| e.to_string())?;
+    let sim = Simulator::with_limits(scene, e, cell, None, limits).map_err(|e| e.to_string())?;
     Ok(Loaded {
         scene: ep.scene.clone(),
         sim,
@@ -205,7 +208,7 @@ fn run_job(
     };
     if loaded.as_ref().is_none_or(|l| l.scene != ep.scene) {
         *loaded = None;
-        match load_for(ep, opts.cell) {
+        match load_for(ep, opts.cell, &opts.grid_limits) {
             Ok(l) => *loaded = Some(l),
             Err(e) => return fail(record, e),
         }

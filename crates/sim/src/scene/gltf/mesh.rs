@@ -63,7 +63,7 @@ pub(super) fn load_mesh(
         pos_acc.expect(doc, &[3], &format!("{what}.POSITION"))?;
         let n_verts = pos_acc.count;
         let pos = pos_acc.read_f32(doc)?;
-        let positions: Vec<Point3<f32>> = pos
+        let mut positions: Vec<Point3<f32>> = pos
             .chunks_exact(3)
             .map(|p| world.transform_point(&Point3::new(p[0], p[1], p[2])))
             .collect();
@@ -100,7 +100,7 @@ pub(super) fn load_mesh(
                 .saturating_add((indices.len() as u64).saturating_mul(4)),
             &what,
         )?;
-        let dropped = drop_non_finite(&positions, &mut indices);
+        let dropped = drop_non_finite(&mut positions, &mut indices);
         if dropped.vertices > 0 {
             scene.warnings.push(format!(
                 "{what}: {} vertices have non-finite coordinates (NaN or infinite); the {} triangles that use them were dropped",
@@ -195,8 +195,9 @@ struct Dropped {
     triangles: usize,
 }
 
-/// Removes the triangles that use a non-finite vertex.
-fn drop_non_finite(positions: &[Point3<f32>], indices: &mut Vec<u32>) -> Dropped {
+/// Removes the triangles that use a non-finite vertex, and moves those vertices (no longer
+/// used) onto a finite one so that bounds and collision stay finite.
+fn drop_non_finite(positions: &mut [Point3<f32>], indices: &mut Vec<u32>) -> Dropped {
     let bad: Vec<bool> = positions
         .iter()
         .map(|p| !p.iter().all(|c| c.is_finite()))
@@ -216,6 +217,16 @@ fn drop_non_finite(positions: &[Point3<f32>], indices: &mut Vec<u32>) -> Dropped
         .copied()
         .collect();
     *indices = kept;
+    let finite = positions
+        .iter()
+        .copied()
+        .find(|p| p.iter().all(|c| c.is_finite()))
+        .unwrap_or_else(Point3::origin);
+    for (p, b) in positions.iter_mut().zip(&bad) {
+        if *b {
+            *p = finite;
+        }
+    }
     Dropped {
         vertices,
         triangles: before - indices.len() / 3,
