@@ -20,6 +20,8 @@ done
 url=$(grep '^READY ' "$log" | head -n1 | cut -d' ' -f2)
 if [ -z "$url" ]; then cat "$log" >&2; echo "the llama.cpp test server did not become ready" >&2; exit 1; fi
 export PANONAV_TEST_LLM_URL="$url"
+# the scene loader's mutation fuzzer (crates/sim/tests/fuzz_loader.rs) runs this long
+export PANONAV_FUZZ_SECS="${PANONAV_FUZZ_SECS:-120}"
 echo "llama.cpp test server at $url" >&2
 cargo test "$@"
 kill $server 2>/dev/null || true

@@ -15,6 +15,11 @@ pub(super) struct MaterialInfo {
     pub tex_coord: usize,
 }
 
+/// Vertices farther than this (m) from the origin on any axis are treated like non-finite
+/// ones: no scene is 10,000 km wide, and such values (a flipped exponent bit) overflow the
+/// collision world's bounding-volume arithmetic.
+pub(super) const MAX_COORDINATE: f32 = 1e7;
+
 /// Bytes of one output vertex (position, normal, UV, colour) and index, for the output budget.
 const VERTEX_BYTES: u64 = 12 + 12 + 8 + 16;
 
@@ -65,7 +70,7 @@ pub(super) fn load_mesh(
         let pos = pos_acc.read_f32(doc)?;
         let mut positions: Vec<Point3<f32>> = pos
             .chunks_exact(3)
-            .map(|p| world.transform_point(&Point3::new(p[0], p[1], p[2])))
+            .map(|p| world.transform_point(&Point3::new(p[0], p[1], p[2])).map(flush_tiny))
             .collect();
         let mut indices = match index_field(path, prim, "indices", &what)? {
             Some(i) => Accessor::parse(doc, i)?.read_indices(doc)?,
@@ -103,7 +108,7 @@ pub(super) fn load_mesh(
         let dropped = drop_non_finite(&mut positions, &mut indices);
         if dropped.vertices > 0 {
             scene.warnings.push(format!(
-                "{what}: {} vertices have non-finite coordinates (NaN or infinite); the {} triangles that use them were dropped",
+                "{what}: {} vertices have non-finite coordinates (NaN, infinite, or beyond 10,000 km); the {} triangles that use them were dropped",
                 dropped.vertices, dropped.triangles
             ));
         }
@@ -190,6 +195,16 @@ pub(super) fn load_mesh(
     Ok(())
 }
 
+/// Coordinates below 1e-20 m become 0: subnormal floats (a flipped bit) make the collision
+/// world's bounding-volume binning index out of range.
+fn flush_tiny(c: f32) -> f32 {
+    if c.abs() < 1e-20 {
+        0.0
+    } else {
+        c
+    }
+}
+
 struct Dropped {
     vertices: usize,
     triangles: usize,
@@ -200,7 +215,7 @@ struct Dropped {
 fn drop_non_finite(positions: &mut [Point3<f32>], indices: &mut Vec<u32>) -> Dropped {
     let bad: Vec<bool> = positions
         .iter()
-        .map(|p| !p.iter().all(|c| c.is_finite()))
+        .map(|p| !p.iter().all(|c| c.is_finite() && c.abs() <= MAX_COORDINATE))
         .collect();
     let vertices = bad.iter().filter(|&&b| b).count();
     if vertices == 0 {
@@ -220,7 +235,7 @@ fn drop_non_finite(positions: &mut [Point3<f32>], indices: &mut Vec<u32>) -> Dro
     let finite = positions
         .iter()
         .copied()
-        .find(|p| p.iter().all(|c| c.is_finite()))
+        .find(|p| p.iter().all(|c| c.is_finite() && c.abs() <= MAX_COORDINATE))
         .unwrap_or_else(Point3::origin);
     for (p, b) in positions.iter_mut().zip(&bad) {
         if *b {
