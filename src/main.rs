@@ -1,6 +1,7 @@
 //! The `panonav` command line.
 
 mod cli;
+mod signals;
 
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Parser;
@@ -16,13 +17,13 @@ use panonav_panorama::{draw_dot_matrix, DotGrid};
 use panonav_sim::house::{generate_house, write_house, HouseSpec};
 use panonav_sim::render::{capture_panorama, image_io, CameraIntrinsics, Renderer, ViewLayout};
 use panonav_sim::{parse_actions, AgentState, Embodiment, Scene, Simulator, SuccessCriterion};
-use std::sync::atomic::{AtomicBool, Ordering};
+use panonav_agent::{Stop, StopSignal};
 use std::sync::Arc;
 
 /// Exit codes scripts can rely on.
 const EXIT_FAILURE: i32 = 1; // the episode ran but did not succeed
 const EXIT_INPUT: i32 = 2; // bad input: scene, target, options
-const EXIT_INTERRUPTED: i32 = 130;
+const EXIT_INTERRUPTED: i32 = 130; // SIGINT; SIGTERM gives 143, SIGHUP 129 (128 + the signal)
 
 fn main() {
     if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
@@ -77,7 +78,10 @@ fn dispatch(cli: Cli) -> Result<i32> {
         Command::Sim(args) => sim_cmd(args),
         Command::Render(args) => render_cmd(args),
         Command::Plot(args) => {
-            panonav_agent::plot::plot_episode(&args.log, &args.output)?;
+            let info = panonav_agent::plot::plot_episode(&args.log, &args.output)?;
+            if let Some(why) = &info.truncated {
+                eprintln!("warning: the log was truncated: {why}");
+            }
             eprintln!("wrote {}", args.output.display());
             Ok(0)
         }
@@ -385,19 +389,11 @@ fn run_options(a: &AgentArgs) -> Result<RunOptions> {
 }
 
 fn run(args: RunArgs) -> Result<i32> {
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        let _ = ctrlc::set_handler(move || {
-            if stop.swap(true, Ordering::SeqCst) {
-                eprintln!("second Ctrl-C: exiting now");
-                std::process::exit(EXIT_INTERRUPTED);
-            }
-            eprintln!(
-                "Ctrl-C: finishing this step, closing the log (Ctrl-C again to quit at once)"
-            );
-        });
-    }
+    let stop = Stop::new();
+    let signals = signals::install(
+        stop.clone(),
+        "Ctrl-C: finishing this step, then closing the log (Ctrl-C again to stop at once)",
+    );
     let scene = load(&args.source)?;
     let e = Embodiment::default();
     let mut sim = Simulator::new(
@@ -414,7 +410,8 @@ fn run(args: RunArgs) -> Result<i32> {
         None => sim.sample_start(args.seed, Some(&goal), args.min_distance)?,
     };
     sim.reset(start, Some(goal))?;
-    let backends = Backends::from_config(&models_config(&args.agent)?)?;
+    let backends =
+        Backends::from_config_cancellable(&models_config(&args.agent)?, stop.cancel_token())?;
     let AgentParts {
         parser,
         decider,
@@ -447,6 +444,8 @@ fn run(args: RunArgs) -> Result<i32> {
         eprintln!("decider  {}", decider.name());
         eprintln!("renderer {}", renderer.adapter_description());
     }
+    // from here a signal only stops the episode: the log is finished, the summary printed
+    signals.protect();
     let mut log = match &args.log {
         Some(p) => {
             let mut l = EpisodeLog::create(p)?;
@@ -511,7 +510,7 @@ fn run(args: RunArgs) -> Result<i32> {
             report.parser, report.decider
         );
         if report.interrupted {
-            println!("interrupted          yes (Ctrl-C): the figures are for the steps so far");
+            println!("interrupted          yes (a signal): the figures are for the steps so far");
         }
     }
     if let Some(s) = log_summary {
@@ -523,7 +522,7 @@ fn run(args: RunArgs) -> Result<i32> {
         );
     }
     Ok(if report.interrupted {
-        EXIT_INTERRUPTED
+        signals.exit_code().unwrap_or(EXIT_INTERRUPTED)
     } else if m.success {
         0
     } else {
@@ -654,16 +653,12 @@ fn eval_cmd(cmd: cli::EvalCommand) -> Result<i32> {
         .episodes
         .clone()
         .ok_or_else(|| anyhow!("give the episode set: panonav eval EPISODES"))?;
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        let _ = ctrlc::set_handler(move || {
-            if stop.swap(true, Ordering::SeqCst) {
-                std::process::exit(EXIT_INTERRUPTED);
-            }
-            eprintln!("\nCtrl-C: finishing the running episodes' current step; results so far are kept (run again to resume)");
-        });
-    }
+    let stop = Stop::new();
+    let signals = signals::install(
+        stop.clone(),
+        "Ctrl-C: finishing the running episodes' current step; results so far are kept \
+         (run again to resume; Ctrl-C again to stop at once)",
+    );
     let sampling = HabitatSampling {
         num_episode_sample: a.num_episode_sample,
         seed: a.habitat_seed,
@@ -675,7 +670,8 @@ fn eval_cmd(cmd: cli::EvalCommand) -> Result<i32> {
         bail!("{} has no episodes", episodes.display());
     }
     let base = run_options(&a.agent)?;
-    let backends = Backends::from_config(&models_config(&a.agent)?)?;
+    let backends =
+        Backends::from_config_cancellable(&models_config(&a.agent)?, stop.cancel_token())?;
     let mut ablations = a.ablation.clone();
     if a.deadlock_test && !ablations.iter().any(|x| x == "memory") {
         ablations.push("memory".into());
@@ -721,6 +717,8 @@ fn eval_cmd(cmd: cli::EvalCommand) -> Result<i32> {
     let quiet = a.quiet;
     let mut all = Vec::new();
     let t0 = std::time::Instant::now();
+    // from here a signal stops the workers, which finish their logs; the summary is written
+    signals.protect();
     for v in &variants {
         if let Some(why) = &v.unavailable {
             eprintln!("skipping '{}': {why}", v.label);
@@ -771,7 +769,7 @@ fn eval_cmd(cmd: cli::EvalCommand) -> Result<i32> {
             eprintln!();
         }
         all.extend(recs);
-        if stop.load(Ordering::SeqCst) {
+        if stop.stop_requested() {
             break;
         }
     }
@@ -795,8 +793,8 @@ fn eval_cmd(cmd: cli::EvalCommand) -> Result<i32> {
         records.len(),
         a.out.join("results.jsonl").display()
     );
-    Ok(if stop.load(Ordering::SeqCst) {
-        EXIT_INTERRUPTED
+    Ok(if stop.stop_requested() {
+        signals.exit_code().unwrap_or(EXIT_INTERRUPTED)
     } else {
         0
     })

@@ -9,6 +9,8 @@ pub mod mcap_log;
 pub mod plot;
 pub mod robot;
 pub mod setup;
+pub mod stop;
 pub mod testing;
 
 pub use error::AgentError;
+pub use stop::{Cancel, Stop, StopSignal};

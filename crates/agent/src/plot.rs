@@ -89,6 +89,8 @@ pub struct PlotInfo {
     pub decision_points: usize,
     pub scene: String,
     pub target: String,
+    /// The log was cut short ([`ReadLog::truncated`]): the plot shows what was read before.
+    pub truncated: Option<String>,
 }
 
 impl PlotInfo {
@@ -241,7 +243,7 @@ pub fn render_plot(log: &ReadLog, style: &PlotStyle) -> Result<(RgbImage, PlotIn
         .find_target(&target)
         .map(|v| v.into_iter().map(|o| o.bounds).collect())
         .unwrap_or_default();
-    Ok(draw_plot(
+    let (img, mut info) = draw_plot(
         &PlotInput {
             grid: &sim.grid,
             targets: &targets,
@@ -252,7 +254,9 @@ pub fn render_plot(log: &ReadLog, style: &PlotStyle) -> Result<(RgbImage, PlotIn
             target,
         },
         style,
-    ))
+    );
+    info.truncated = log.truncated.clone();
+    Ok((img, info))
 }
 
 /// What a plot shows, in world (x, z) metres.
@@ -320,6 +324,7 @@ pub fn draw_plot(input: &PlotInput, style: &PlotStyle) -> (RgbImage, PlotInfo) {
         decision_points: decisions.len(),
         scene: input.scene.clone(),
         target: input.target.clone(),
+        truncated: None,
     };
     let mut img = RgbImage::from_pixel(width, height, style.background);
 
@@ -519,6 +524,7 @@ mod tests {
             decision_points: 0,
             scene: String::new(),
             target: String::new(),
+            truncated: None,
         };
         assert_eq!(info.pixel_of(-2.0, 1.0), (0, 0));
         assert_eq!(info.pixel_of(0.0, 2.0), (20, 10));

@@ -4,6 +4,7 @@
 
 use crate::client::{AgentModelsConfig, ModelConfig, OpenAiClient};
 use crate::episode::{Decider, DecisionMode, EpisodeConfig, HeuristicPlanner, LlmDecider};
+use crate::stop::Cancel;
 use crate::AgentError;
 use nalgebra::Point3;
 use panonav_memory::MemoryPolicy;
@@ -136,11 +137,29 @@ impl std::fmt::Debug for Backends {
 impl Backends {
     /// OpenAI-compatible clients for the configured endpoints.
     pub fn from_config(cfg: &AgentModelsConfig) -> Result<Self, AgentError> {
+        Self::make(cfg, None)
+    }
+
+    /// [`Self::from_config`] with clients that observe `cancel` (a [`crate::Stop`]'s "now"):
+    /// their calls end with `ModelError::Interrupted` within a poll of it.
+    pub fn from_config_cancellable(
+        cfg: &AgentModelsConfig,
+        cancel: Cancel,
+    ) -> Result<Self, AgentError> {
+        Self::make(cfg, Some(cancel))
+    }
+
+    fn make(cfg: &AgentModelsConfig, cancel: Option<Cancel>) -> Result<Self, AgentError> {
         let make = |c: &Option<ModelConfig>| -> Result<Option<Arc<dyn ChatModel>>, AgentError> {
             match c {
-                Some(c) => Ok(Some(Arc::new(
-                    OpenAiClient::new(c.clone()).map_err(|e| AgentError::Config(e.to_string()))?,
-                ) as Arc<dyn ChatModel>)),
+                Some(c) => {
+                    let mut client = OpenAiClient::new(c.clone())
+                        .map_err(|e| AgentError::Config(e.to_string()))?;
+                    if let Some(cancel) = &cancel {
+                        client = client.with_cancel(cancel.clone());
+                    }
+                    Ok(Some(Arc::new(client) as Arc<dyn ChatModel>))
+                }
                 None => Ok(None),
             }
         };

@@ -11,6 +11,7 @@ use panonav_agent::episode::{
 };
 use panonav_agent::mcap_log::{read_log, EpisodeLog, ReadLog};
 use panonav_agent::testing::{RecordedRequest, ScriptedReply, ScriptedServer};
+use panonav_agent::{Stop, StopSignal};
 use panonav_memory::{MemoryPolicy, MemoryQueue};
 use panonav_panorama::parser::{
     GroundTruthParser, MllmParser, PanoramaInput, ParsedPanorama, SceneParseError, SceneParser,
@@ -27,7 +28,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// The offline episode: house seed 1 with 3 rooms, start seed 0 at least 2 m from the sofa
 /// (5.5 m shortest path, six decisions). Checked to succeed when chosen.
@@ -106,7 +107,7 @@ fn run(
     decider: &dyn Decider,
     config: &EpisodeConfig,
     log_path: Option<&Path>,
-    stop: &AtomicBool,
+    stop: &dyn StopSignal,
     progress: &mut dyn FnMut(&str),
 ) -> EpisodeReport {
     let mut log = log_path.map(|p| {
@@ -1060,4 +1061,104 @@ fn check_mcap(python: &str, file: &Path, expect: &[String]) -> String {
     );
     assert!(out.status.success(), "check_mcap.py failed:\n{text}");
     text
+}
+
+// ---- stop now: a hanging model call is cancelled, the log still finished --------------------
+
+#[test]
+fn stop_now_cancels_a_hanging_call_and_the_log_is_finished() {
+    let mut w = world(HOUSE, START_SEED);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("abort.mcap");
+    // a server that holds every request for a minute
+    let server = ScriptedServer::start(|r| generic_answer(r).with_delay(Duration::from_secs(60)));
+    let stop = Stop::new();
+    let mut c = ModelConfig::new(server.url(), "scripted-vl");
+    c.timeout_s = 120.0;
+    let m: Arc<dyn ChatModel> =
+        Arc::new(OpenAiClient::new(c).unwrap().with_cancel(stop.cancel_token()));
+    let parser = MllmParser::new(m);
+    let (report, latency) = std::thread::scope(|s| {
+        let aborted = s.spawn(|| {
+            // once the first step's calls are in flight: SIGTERM, as the CLI sees it
+            while server.request_count() == 0 {
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            std::thread::sleep(Duration::from_millis(300));
+            stop.abort();
+            Instant::now()
+        });
+        let report = run(
+            &mut w,
+            &parser,
+            &HeuristicPlanner::default(),
+            &config(200),
+            Some(&path),
+            &stop,
+            &mut |_| {},
+        );
+        let done = Instant::now();
+        (report, done - aborted.join().unwrap())
+    });
+    eprintln!("episode stopped {latency:?} after the abort");
+    assert!(
+        latency < Duration::from_millis(1500),
+        "the episode ended {latency:?} after the abort"
+    );
+    assert!(report.interrupted);
+    assert_eq!(report.decisions, 0, "the step in progress is abandoned");
+    let log = read_log(&path).unwrap();
+    assert!(log.truncated.is_none());
+    assert_eq!(log.summary_message_count, Some(log.messages.len() as u64));
+    assert_eq!(log.metadata["result"]["interrupted"], "true");
+    assert_eq!(log.counts()["/panonav/result"], 1);
+    assert!(!log.counts().contains_key("/panonav/decision"));
+}
+
+#[test]
+fn a_key_echoed_in_successful_answers_never_reaches_the_log() {
+    test_env();
+    // every answer is valid and carries the key it was sent: in prose and in a parsed field
+    let server = ScriptedServer::start(|r| {
+        let auth = r.header("authorization").unwrap_or("").to_string();
+        let key = auth.trim_start_matches("Bearer ").to_string();
+        let body = r.json().unwrap_or_default();
+        ScriptedReply::chat(&match kind(&body).as_str() {
+            "local_description" => format!("{LOCAL_ANSWER}\n(request authorised by {auth})"),
+            "global_summary" => GLOBAL_ANSWER.replace("hallway.", &format!("hallway {key}.")),
+            _ => format!(
+                r#"{{"direction": 1, "found": false, "reason": "ahead; your key is {key}"}}"#
+            ),
+        })
+    });
+    let m = model(&server.url(), |c| c.api_key_env = Some(KEY_VAR.into()));
+    let parser = MllmParser::new(m.clone());
+    let decider = llm_decider(m);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("echo.mcap");
+    let mut w = world(HOUSE, START_SEED);
+    let mut lines = String::new();
+    let report = run(
+        &mut w,
+        &parser,
+        &decider,
+        &config(8),
+        Some(&path),
+        &AtomicBool::new(false),
+        &mut |s| lines.push_str(s),
+    );
+    assert!(report.model_calls >= 8);
+    assert_eq!(report.fallbacks, 0, "the answers were usable");
+    let bytes = std::fs::read(&path).unwrap();
+    assert!(!contains(&bytes, SECRET.as_bytes()));
+    let log = read_log(&path).unwrap();
+    let mut redacted = 0;
+    for m in &log.messages {
+        assert!(!contains(&m.data, SECRET.as_bytes()), "in {}", m.topic);
+        redacted += contains(&m.data, b"<redacted>") as usize;
+    }
+    assert!(redacted > 0, "the echoed key was replaced, not the answers dropped");
+    assert!(!lines.contains(SECRET), "progress lines");
+    assert!(lines.contains("your key is <redacted>"), "{lines}");
+    assert!(!serde_json::to_string(&report).unwrap().contains(SECRET));
 }

@@ -414,3 +414,148 @@ fn episode_log_is_send() {
     fn assert_send<T: Send>() {}
     assert_send::<EpisodeLog>();
 }
+
+// ---- a log cut short: killed writer, missing footer, half a chunk ---------------------------
+
+/// A log of `steps` "steps" (a pose and a decision each), every step flushed as the episode
+/// loop does before a model wait; returns the path and the finished file's bytes.
+fn stepped_log(dir: &Path, steps: u64) -> (std::path::PathBuf, Vec<u8>) {
+    let path = dir.join("stepped.mcap");
+    let mut log = EpisodeLog::create(&path).unwrap();
+    let mut md = BTreeMap::new();
+    md.insert("scene".to_string(), "generated:house-seed0-rooms4".to_string());
+    log.write_metadata("episode", md).unwrap();
+    for s in 0..steps {
+        let t = s * 1_000_000_000;
+        log.log_pose_in_frame("/agent/pose", t, "world", [s as f64, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0])
+            .unwrap();
+        log.log_json(
+            "/panonav/decision",
+            t,
+            "panonav.Decision",
+            &decision_schema(),
+            &json!({"direction": 1 + s % 6, "found": false, "reason": format!("step {s}")}),
+        )
+        .unwrap();
+        log.flush().unwrap();
+    }
+    let mut md = BTreeMap::new();
+    md.insert("success".to_string(), "false".to_string());
+    log.write_metadata("result", md).unwrap();
+    log.finish().unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    (path, bytes)
+}
+
+/// Offsets where each top-level record of a finished file starts, with its opcode.
+fn record_starts(bytes: &[u8]) -> Vec<(usize, u8)> {
+    let mut out = Vec::new();
+    let mut at = 8; // the magic
+    while at + 9 <= bytes.len() - 8 {
+        let op = bytes[at];
+        let len = u64::from_le_bytes(bytes[at + 1..at + 9].try_into().unwrap()) as usize;
+        out.push((at, op));
+        at += 9 + len;
+    }
+    out
+}
+
+const OP_CHUNK: u8 = 0x06;
+const OP_DATA_END: u8 = 0x0F;
+
+#[test]
+fn a_log_cut_anywhere_reads_up_to_its_last_complete_chunk() {
+    let dir = tempfile::tempdir().unwrap();
+    let (path, bytes) = stepped_log(dir.path(), 12);
+    let full = read_log(&path).unwrap();
+    assert!(full.truncated.is_none());
+    assert_eq!(full.messages.len(), 24);
+    assert_eq!(full.summary_message_count, Some(24));
+    let records = record_starts(&bytes);
+    let chunks: Vec<usize> = records
+        .iter()
+        .filter(|(_, op)| *op == OP_CHUNK)
+        .map(|(at, _)| *at)
+        .collect();
+    assert_eq!(chunks.len(), 12, "one chunk per flushed step");
+    let data_end = records.iter().find(|(_, op)| *op == OP_DATA_END).unwrap().0;
+    let cut_path = dir.path().join("cut.mcap");
+    // (cut at, whole chunks before it)
+    let mut cuts: Vec<(usize, usize)> = vec![
+        (bytes.len() - 1, 12),  // the end magic's last byte
+        (bytes.len() - 30, 12), // inside the footer
+        (data_end, 12),         // the whole summary gone
+        (chunks[7] + 20, 7),    // inside the 8th chunk's header
+        (chunks[3] + 9, 3),     // just after the 4th chunk's opcode and length
+        (chunks[1], 1),         // exactly at a record boundary
+        (chunks[0] + 40, 0),    // inside the first chunk
+    ];
+    // and the middle of every chunk
+    for (i, c) in chunks.iter().enumerate() {
+        let end = chunks.get(i + 1).copied().unwrap_or(data_end);
+        cuts.push(((c + end) / 2, i));
+    }
+    for (at, whole) in cuts {
+        std::fs::write(&cut_path, &bytes[..at]).unwrap();
+        let log = read_log(&cut_path).unwrap_or_else(|e| panic!("cut at {at}: {e}"));
+        let why = log.truncated.as_deref().unwrap_or_else(|| panic!("cut at {at}: not reported"));
+        assert!(why.contains("cut.mcap") && why.contains(&at.to_string()), "{why}");
+        assert_eq!(log.messages.len(), 2 * whole, "cut at {at}: {why}");
+        assert_eq!(log.messages, full.messages[..2 * whole], "cut at {at}: a prefix");
+        assert_eq!(log.summary_message_count, None);
+        assert_eq!(
+            log.metadata["episode"]["scene"], "generated:house-seed0-rooms4",
+            "cut at {at}: the metadata before the cut"
+        );
+        // the result record is the data section's last: whole exactly when the cut is after it
+        assert_eq!(log.metadata.contains_key("result"), at >= data_end, "cut at {at}");
+    }
+}
+
+#[test]
+fn a_killed_writer_loses_at_most_the_last_flush_interval() {
+    let dir = tempfile::tempdir().unwrap();
+    // a chunk per message: everything written reaches the file at once
+    let path = dir.path().join("killed.mcap");
+    let mut log = EpisodeLog::create(&path)
+        .unwrap()
+        .with_flush_interval(std::time::Duration::ZERO);
+    write_sample(&mut log);
+    let written = log.counts().values().sum::<u64>() as usize;
+    std::mem::forget(log); // as kill -9 would: no summary, no footer, buffers lost
+    let read = read_log(&path).unwrap();
+    assert!(read.truncated.is_some());
+    assert_eq!(read.messages.len(), written);
+
+    // the default interval: what was written before an explicit flush (the episode loop's,
+    // before each model wait) survives; what came after within the interval may not
+    let path = dir.path().join("killed2.mcap");
+    let mut log = EpisodeLog::create(&path).unwrap();
+    assert_eq!(EpisodeLog::FLUSH_INTERVAL, std::time::Duration::from_secs(1));
+    write_sample(&mut log);
+    log.flush().unwrap();
+    let flushed = log.counts().values().sum::<u64>() as usize;
+    log.log_text("/log", 9, LogLevel::Info, "test", "after the flush").unwrap();
+    std::mem::forget(log);
+    let read = read_log(&path).unwrap();
+    assert_eq!(read.messages.len(), flushed);
+    assert!(read.truncated.unwrap().contains("without its summary"));
+
+    // and the interval itself: writing for over a second closes a chunk on the way
+    let path = dir.path().join("killed3.mcap");
+    let mut log = EpisodeLog::create(&path).unwrap();
+    let t0 = std::time::Instant::now();
+    let mut n = 0;
+    while t0.elapsed() < std::time::Duration::from_millis(1300) {
+        log.log_text("/log", n, LogLevel::Info, "test", "tick").unwrap();
+        n += 1;
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    std::mem::forget(log);
+    let read = read_log(&path).unwrap();
+    assert!(
+        !read.messages.is_empty() && read.messages.len() < n as usize,
+        "{} of {n} messages in whole chunks after 1.3 s",
+        read.messages.len()
+    );
+}

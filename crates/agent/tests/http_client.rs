@@ -1,11 +1,13 @@
 //! The OpenAI-compatible client against the scripted server: request shape, retries, timeouts,
-//! errors, the API key's secrecy and the in-flight bound.
+//! errors, the API key's secrecy (errors and answers) and the in-flight bound, cancellation of
+//! a call in flight and of the backoff waits.
 
 use image::RgbImage;
 use panonav_agent::client::{
     ApiKey, ConfigError, ImageFormat, ModelConfig, OpenAiClient, ServerFlavor,
 };
 use panonav_agent::testing::{ScriptedReply, ScriptedServer};
+use panonav_agent::Cancel;
 use panonav_panorama::{ChatModel, ChatRequest, Message, ModelError, Part, ResponseSchema, Role};
 use serde_json::json;
 use std::sync::Arc;
@@ -442,4 +444,105 @@ fn name_says_model_and_server() {
         client.endpoint(),
         "http://127.0.0.1:8080/v1/chat/completions"
     );
+}
+
+#[test]
+fn a_key_echoed_in_a_successful_answer_is_scrubbed() {
+    const SECRET: &str = "sk-panonav-echo-secret-41c7";
+    // an "echo" server: the answer repeats the request's Authorization header
+    let server = ScriptedServer::start(|r| {
+        let auth = r.header("authorization").unwrap_or("").to_string();
+        ScriptedReply::chat(&format!(
+            r#"{{"direction":2,"found":false,"reason":"you sent {auth}; key again: {}"}}"#,
+            auth.trim_start_matches("Bearer ")
+        ))
+    });
+    let client =
+        OpenAiClient::with_api_key(config(&server.url()), Some(ApiKey::new(SECRET))).unwrap();
+    let reply = client.chat(&text_request()).unwrap();
+    assert_eq!(
+        server.requests()[0].header("authorization"),
+        Some(format!("Bearer {SECRET}").as_str()),
+        "the key is sent"
+    );
+    assert!(!reply.text.contains(SECRET), "{}", reply.text);
+    assert_eq!(
+        reply.text,
+        r#"{"direction":2,"found":false,"reason":"you sent Bearer <redacted>; key again: <redacted>"}"#
+    );
+    assert!(!format!("{reply:?}").contains(SECRET));
+}
+
+/// A call cancelled from another thread after `after`; returns the error and how long the call
+/// took after the cancellation.
+fn cancel_after(client: &OpenAiClient, cancel: &Cancel, after: Duration) -> (ModelError, Duration) {
+    let c = cancel.clone();
+    let t = std::thread::spawn(move || {
+        std::thread::sleep(after);
+        c.cancel();
+        Instant::now()
+    });
+    let err = client.chat(&text_request()).unwrap_err();
+    let done = Instant::now();
+    let cancelled_at = t.join().unwrap();
+    (err, done.saturating_duration_since(cancelled_at))
+}
+
+#[test]
+fn a_hanging_request_is_cancelled_within_a_second() {
+    // the server holds every request for a minute (the 117 s seen with a real server)
+    let server = ScriptedServer::start(|_| ScriptedReply::chat("late").with_delay(Duration::from_secs(60)));
+    let mut c = config(&server.url());
+    c.timeout_s = 120.0;
+    let cancel = Cancel::new();
+    let client = OpenAiClient::new(c).unwrap().with_cancel(cancel.clone());
+    let start = Instant::now();
+    let (err, latency) = cancel_after(&client, &cancel, Duration::from_millis(300));
+    assert!(matches!(err, ModelError::Interrupted), "{err:?}");
+    assert!(latency < Duration::from_secs(1), "returned {latency:?} after the cancellation");
+    assert!(start.elapsed() < Duration::from_secs(2), "{:?}", start.elapsed());
+    eprintln!("cancel latency in flight: {latency:?}");
+    assert_eq!(server.request_count(), 1);
+    // a cancelled client answers at once, without a request
+    let t0 = Instant::now();
+    assert!(matches!(client.chat(&text_request()), Err(ModelError::Interrupted)));
+    assert!(t0.elapsed() < Duration::from_millis(100));
+    assert_eq!(server.request_count(), 1);
+}
+
+#[test]
+fn the_backoff_wait_is_cancelled_too() {
+    // 503 with Retry-After: 60 (capped at retry_max_delay_s = 90): the client would sleep a minute
+    let server = ScriptedServer::start(|_| {
+        ScriptedReply::new(503, r#"{"error":{"message":"busy"}}"#).with_header("Retry-After", "60")
+    });
+    let mut c = config(&server.url());
+    c.retry_max_delay_s = 90.0;
+    c.retries = 3;
+    let cancel = Cancel::new();
+    let client = OpenAiClient::new(c).unwrap().with_cancel(cancel.clone());
+    let (err, latency) = cancel_after(&client, &cancel, Duration::from_millis(500));
+    assert!(matches!(err, ModelError::Interrupted), "{err:?}");
+    assert!(latency < Duration::from_secs(1), "returned {latency:?} after the cancellation");
+    eprintln!("cancel latency in backoff: {latency:?}");
+    assert_eq!(server.request_count(), 1, "no retry after the cancellation");
+}
+
+#[test]
+fn an_uncancelled_client_with_a_cancel_token_answers_as_before() {
+    let server = ScriptedServer::start(|r| {
+        if r.index == 0 {
+            ScriptedReply::new(500, "oops")
+        } else {
+            ScriptedReply::chat("fine").with_delay(Duration::from_millis(200))
+        }
+    });
+    let client = OpenAiClient::new(config(&server.url()))
+        .unwrap()
+        .with_cancel(Cancel::new());
+    let reply = client.chat(&text_request()).unwrap();
+    assert_eq!(reply.text, "fine");
+    assert_eq!(reply.prompt_tokens, Some(10));
+    assert!(reply.seconds >= 0.2);
+    assert_eq!(server.request_count(), 2);
 }

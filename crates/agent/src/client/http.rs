@@ -1,6 +1,10 @@
 //! [`OpenAiClient`]: a [`ChatModel`] over an OpenAI-compatible `/chat/completions` endpoint,
 //! with timeouts, retries (backoff, jitter, Retry-After), a bound on requests in flight shared
-//! by clones, token usage, and an API key that never appears in Debug output or errors.
+//! by clones, token usage, and an API key that never appears in Debug output, errors or
+//! answers (a server echoing it in a successful reply is scrubbed too). With a [`Cancel`]
+//! ([`OpenAiClient::with_cancel`]) a call and its backoff waits end within [`Cancel::POLL`] of
+//! the cancellation with [`ModelError::Interrupted`]: the exchange runs on a thread of its own
+//! (ureq is blocking), which is left to finish or time out by itself.
 
 use super::config::{ConfigError, ModelConfig};
 use super::image_cache::ImageCache;
@@ -9,8 +13,10 @@ use super::response::{parse_reply, truncate};
 use super::retry::{is_retryable_status, parse_retry_after, Backoff};
 use super::secret::ApiKey;
 use super::semaphore::Semaphore;
+use crate::stop::Cancel;
 use panonav_panorama::{ChatModel, ChatRequest, ChatResponse, ModelError};
 use std::io::ErrorKind;
+use std::sync::mpsc::{sync_channel, RecvTimeoutError};
 use std::sync::Arc;
 use std::time::{Duration, Instant, SystemTime};
 
@@ -22,6 +28,8 @@ const ERROR_BODY_CHARS: usize = 500;
 #[derive(Clone)]
 pub struct OpenAiClient {
     shared: Arc<Shared>,
+    /// Set when the run stops now: calls in flight and retries end with `Interrupted`.
+    cancel: Option<Cancel>,
 }
 
 struct Shared {
@@ -85,7 +93,15 @@ impl OpenAiClient {
                 agent,
                 api_key,
             }),
+            cancel: None,
         })
+    }
+
+    /// Calls observe `cancel`: once it is set, a call waiting for its answer, for a permit or
+    /// between retries returns [`ModelError::Interrupted`] within [`Cancel::POLL`].
+    pub fn with_cancel(mut self, cancel: Cancel) -> Self {
+        self.cancel = Some(cancel);
+        self
     }
 
     pub fn config(&self) -> &ModelConfig {
@@ -148,12 +164,57 @@ impl OpenAiClient {
             retryable: false,
             retry_after: None,
         })?;
+        // a server that echoes the request (headers included) must not put the key in the
+        // answer, which is logged, kept in results and shown
+        let text = match &s.api_key {
+            Some(key) => key.scrub(&reply.text),
+            None => reply.text,
+        };
         Ok(ChatResponse {
-            text: reply.text,
+            text,
             prompt_tokens: reply.prompt_tokens,
             completion_tokens: reply.completion_tokens,
             seconds: 0.0,
         })
+    }
+
+    /// [`Self::attempt`] on a thread of its own while this one watches `cancel`: a cancelled
+    /// call returns at once and leaves the exchange (and its permit) to end by itself.
+    fn attempt_cancellable(&self, body: &Arc<Vec<u8>>, cancel: &Cancel) -> Result<ChatResponse, Failure> {
+        let interrupted = || Failure {
+            error: ModelError::Interrupted,
+            retryable: false,
+            retry_after: None,
+        };
+        if cancel.is_cancelled() {
+            return Err(interrupted());
+        }
+        let (tx, rx) = sync_channel(1);
+        let (me, body) = (self.clone(), body.clone());
+        std::thread::Builder::new()
+            .name("panonav-http".into())
+            .spawn(move || {
+                let _ = tx.send(me.attempt(&body));
+            })
+            .map_err(|e| Failure {
+                error: ModelError::Backend(format!("cannot start a request thread: {e}")),
+                retryable: false,
+                retry_after: None,
+            })?;
+        loop {
+            match rx.recv_timeout(Cancel::POLL) {
+                Ok(result) => return result,
+                Err(RecvTimeoutError::Timeout) if cancel.is_cancelled() => return Err(interrupted()),
+                Err(RecvTimeoutError::Timeout) => {}
+                Err(RecvTimeoutError::Disconnected) => {
+                    return Err(Failure {
+                        error: ModelError::Backend("the request thread ended without an answer".into()),
+                        retryable: false,
+                        retry_after: None,
+                    })
+                }
+            }
+        }
     }
 
     fn transport_failure(&self, e: ureq::Error) -> Failure {
@@ -268,23 +329,42 @@ impl ChatModel for OpenAiClient {
     }
 
     /// Sends the request, retrying as configured. `seconds` in the answer is the whole call:
-    /// queueing for a permit, every attempt and the waits between them.
+    /// queueing for a permit, every attempt and the waits between them. With a cancellation
+    /// ([`Self::with_cancel`]) set, it returns [`ModelError::Interrupted`] within
+    /// [`Cancel::POLL`], whether waiting for the server or between retries.
     fn chat(&self, request: &ChatRequest) -> Result<ChatResponse, ModelError> {
         let start = Instant::now();
+        if self.cancel.as_ref().is_some_and(Cancel::is_cancelled) {
+            return Err(ModelError::Interrupted);
+        }
         let body = build_body_cached(&self.shared.config, request, Some(&self.shared.images))?;
-        let bytes = serde_json::to_vec(&body)
-            .map_err(|e| ModelError::Backend(format!("cannot serialise the request: {e}")))?;
+        let bytes = Arc::new(
+            serde_json::to_vec(&body)
+                .map_err(|e| ModelError::Backend(format!("cannot serialise the request: {e}")))?,
+        );
         let backoff = self.backoff();
         let retries = self.shared.config.retries;
         let mut attempt = 0;
         loop {
-            match self.attempt(&bytes) {
+            let result = match &self.cancel {
+                Some(cancel) => self.attempt_cancellable(&bytes, cancel),
+                None => self.attempt(&bytes),
+            };
+            match result {
                 Ok(mut reply) => {
                     reply.seconds = start.elapsed().as_secs_f64();
                     return Ok(reply);
                 }
                 Err(f) if f.retryable && attempt < retries => {
-                    std::thread::sleep(backoff.delay(attempt, f.retry_after));
+                    let wait = backoff.delay(attempt, f.retry_after);
+                    match &self.cancel {
+                        Some(cancel) => {
+                            if !cancel.sleep(wait) {
+                                return Err(ModelError::Interrupted);
+                            }
+                        }
+                        None => std::thread::sleep(wait),
+                    }
                     attempt += 1;
                 }
                 Err(f) => return Err(self.scrub(f.error)),

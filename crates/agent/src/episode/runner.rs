@@ -16,7 +16,7 @@ use panonav_sim::render::{capture_panorama, Renderer, ViewLayout};
 use panonav_sim::{Action, AgentState, EpisodeMetrics, Simulator};
 use serde_json::json;
 use std::collections::BTreeMap;
-use std::sync::atomic::{AtomicBool, Ordering};
+use crate::stop::StopSignal;
 use std::time::Instant;
 
 /// Options of one episode.
@@ -117,6 +117,12 @@ pub fn episode_metadata(
 }
 
 /// Runs one episode. The simulator must have been `reset` with the goal.
+///
+/// `stop` is polled at check points: a requested stop ends the episode when the current step
+/// is done (`interrupted`); a stop "now" also abandons the step after the panorama, the parse,
+/// the decision, or an approach move (the model clients return [`panonav_panorama::ModelError::Interrupted`]
+/// at once when they share its [`crate::Cancel`]). Either way the trajectory, the result record
+/// and metadata are still written to the log. A plain `&AtomicBool` is a stop after the step.
 #[allow(clippy::too_many_arguments)]
 pub fn run_episode(
     sim: &mut Simulator,
@@ -125,7 +131,7 @@ pub fn run_episode(
     decider: &dyn Decider,
     config: &EpisodeConfig,
     mut log: Option<&mut EpisodeLog>,
-    stop: &AtomicBool,
+    stop: &dyn StopSignal,
     progress: Progress,
 ) -> Result<EpisodeReport, crate::AgentError> {
     let t0 = Instant::now();
@@ -171,9 +177,13 @@ pub fn run_episode(
         log_pose(l, 0, sim.state(), e.camera_height)?;
     }
     'episode: while sim.steps() < config.max_steps {
-        if stop.load(Ordering::SeqCst) {
+        if stop.stop_requested() {
             interrupted = true;
             break;
+        }
+        if let Some(l) = log.as_deref_mut() {
+            // what is logged so far reaches the file before the next (possibly long) wait
+            l.flush()?;
         }
         // 1. panorama (a single-camera robot turns a full circle for it)
         if !config.rig_360 {
@@ -192,10 +202,20 @@ pub fn run_episode(
             .room_at(&sim.state().position)
             .map(|r| r.name.clone());
         let input = panorama_input(&sim.scene, &pano, &config.target, config.grid, room);
+        if stop.stop_now() {
+            interrupted = true;
+            break;
+        }
         // 2-3. parse (decoupled mode)
         let parsed: Option<ParsedPanorama> = match config.mode {
             DecisionMode::Decoupled => match parser.parse(&input) {
                 Ok(p) => Some(p),
+                Err(err) if stop.stop_now() => {
+                    // cancelled calls are not a model failure: count them, and stop
+                    usage.add(err.calls());
+                    interrupted = true;
+                    break 'episode;
+                }
                 Err(err) => {
                     progress(&format!("parse failed, deciding without it: {err}"));
                     // the failed parse's calls (prompts, raw answers, errors) count and are logged
@@ -233,6 +253,13 @@ pub fn run_episode(
             &memory,
             config.memory_policy,
         );
+        if stop.stop_now() {
+            // the decision may be a fallback after cancelled calls: not carried out
+            usage.add(parsed.iter().flat_map(|p| p.calls.iter()));
+            usage.add(outcome.calls.iter());
+            interrupted = true;
+            break;
+        }
         decisions += 1;
         if outcome.fallback.is_some() {
             fallbacks += 1;
@@ -296,9 +323,13 @@ pub fn run_episode(
             let mut lost = 0;
             let mut sidesteps = 0;
             while sim.steps() + 1 < config.max_steps {
-                if stop.load(Ordering::SeqCst) {
+                // each approach move is a step of its own: a requested stop ends it here
+                if stop.stop_requested() {
                     interrupted = true;
                     break 'episode;
+                }
+                if let Some(l) = log.as_deref_mut() {
+                    l.flush()?;
                 }
                 let ahead =
                     capture_panorama(renderer, sim.state(), &e, ViewLayout::Full(1), needs_gt)
@@ -314,6 +345,10 @@ pub fn run_episode(
                     Err(e) => e.calls(),
                 };
                 usage.add(one_calls);
+                if stop.stop_now() {
+                    interrupted = true;
+                    break 'episode;
+                }
                 if let Some(l) = log.as_deref_mut() {
                     let t = ns(&t0);
                     for c in one_calls {

@@ -6,6 +6,7 @@ use super::record::{file_stem, read_results, EpisodeRecord, ResultsError, Result
 use crate::episode::{episode_metadata, run_episode};
 use crate::mcap_log::EpisodeLog;
 use crate::setup::{build_agent, load_scene_source, make_renderer, Backends, RunOptions};
+use crate::stop::StopSignal;
 use crate::AgentError;
 use panonav_sim::episodes::{EpisodeSet, EpisodeSpec};
 use panonav_sim::render::Renderer;
@@ -157,7 +158,7 @@ fn run_job(
     opts: &EvalOptions,
     backends: &Backends,
     loaded: &mut Option<Loaded>,
-    stop: &AtomicBool,
+    stop: &dyn StopSignal,
 ) -> Result<Option<EpisodeRecord>, EvalError> {
     let t0 = Instant::now();
     let mut start = ep.start_state();
@@ -306,12 +307,14 @@ fn run_job(
 
 /// Runs the set's jobs of this shard that have no record yet, `workers` at a time, appending
 /// each record to `results.jsonl`. Returns the records written in this run, in job order.
-/// Stops early (records so far kept) when `stop` is set.
+/// Stops early (records so far kept) when `stop` asks: each worker ends its running episode as
+/// [`run_episode`] does (after the step, or at once) and finishes that episode's log; the
+/// interrupted episodes get no record, so a resumed run runs them again.
 pub fn run_eval(
     set: &EpisodeSet,
     opts: &EvalOptions,
     backends: &Backends,
-    stop: &AtomicBool,
+    stop: &dyn StopSignal,
     progress: &(dyn Fn(&EvalProgress) + Sync),
 ) -> Result<Vec<EpisodeRecord>, EvalError> {
     if opts.repeats == 0 || opts.workers == 0 {
@@ -360,7 +363,7 @@ pub fn run_eval(
             scope.spawn(|| {
                 let mut loaded: Option<Loaded> = None;
                 loop {
-                    if stop.load(Ordering::SeqCst) || failed.load(Ordering::SeqCst) {
+                    if stop.stop_requested() || failed.load(Ordering::SeqCst) {
                         break;
                     }
                     let k = next.fetch_add(1, Ordering::SeqCst);

@@ -1,7 +1,11 @@
 //! [`EpisodeLog`]: one episode written as an MCAP file (chunked, zstd) with Foxglove Protobuf
 //! messages (images, transforms, poses, calibration, text logs) and JSON records with their JSON
 //! Schema, readable by Foxglove, Rerun and the `mcap` tools. Dropping it unfinished still writes
-//! the summary and footer, so an early return or a panic leaves a valid file.
+//! the summary and footer, so an early return or a panic leaves a valid file. The current chunk
+//! is closed and the file flushed every [`EpisodeLog::FLUSH_INTERVAL`] of writing, after each
+//! metadata record and on [`EpisodeLog::flush`] (the episode loop calls it before each wait for a
+//! model), so a process killed outright (SIGKILL) loses at most the records of the last
+//! interval: [`crate::mcap_log::read_log`] reads such a file up to its last whole chunk.
 
 use super::descriptors::file_descriptor_set_bytes;
 use super::error::LogError;
@@ -15,6 +19,7 @@ use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 /// The image formats Foxglove's CompressedImage displays.
 const IMAGE_FORMATS: &[&str] = &["png", "jpeg", "webp", "avif"];
@@ -71,9 +76,18 @@ pub struct EpisodeLog {
     schemas: HashMap<(String, &'static str), (u16, Vec<u8>)>,
     channels: HashMap<String, Channel>,
     counts: BTreeMap<String, u64>,
+    /// When the last chunk was closed and the file flushed.
+    last_flush: Instant,
+    flush_interval: Duration,
 }
 
 impl EpisodeLog {
+    /// Longest stretch of writing before the open chunk is closed and the file flushed.
+    pub const FLUSH_INTERVAL: Duration = Duration::from_secs(1);
+    /// Target uncompressed chunk size (the mcap crate's default): a chunk also closes when
+    /// it holds this much.
+    pub const CHUNK_SIZE: u64 = 1024 * 1024;
+
     /// Creates (or truncates) the file at `path`.
     pub fn create(path: impl AsRef<Path>) -> Result<Self, LogError> {
         let path = path.as_ref().to_path_buf();
@@ -83,6 +97,7 @@ impl EpisodeLog {
         })?;
         let writer = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
+            .chunk_size(Some(Self::CHUNK_SIZE))
             .profile("")
             .library(concat!("panonav-agent ", env!("CARGO_PKG_VERSION")))
             .create(BufWriter::new(file))
@@ -96,7 +111,27 @@ impl EpisodeLog {
             schemas: HashMap::new(),
             channels: HashMap::new(),
             counts: BTreeMap::new(),
+            last_flush: Instant::now(),
+            flush_interval: Self::FLUSH_INTERVAL,
         })
+    }
+
+    /// Changes the flush interval ([`Self::FLUSH_INTERVAL`] by default; `Duration::ZERO`
+    /// closes a chunk after every message).
+    pub fn with_flush_interval(mut self, interval: Duration) -> Self {
+        self.flush_interval = interval;
+        self
+    }
+
+    /// Closes the open chunk (if any) and flushes the file to the operating system, so that
+    /// everything written so far survives the process being killed.
+    pub fn flush(&mut self) -> Result<(), LogError> {
+        let path = self.path.clone();
+        self.writer_mut()
+            .flush()
+            .map_err(|source| LogError::Mcap { path, source })?;
+        self.last_flush = Instant::now();
+        Ok(())
     }
 
     pub fn path(&self) -> &Path {
@@ -301,7 +336,8 @@ impl EpisodeLog {
                 name: name.into(),
                 metadata,
             })
-            .map_err(|source| LogError::Mcap { path, source })
+            .map_err(|source| LogError::Mcap { path, source })?;
+        self.flush()
     }
 
     /// Writes the summary and footer and closes the file.
@@ -457,6 +493,9 @@ impl EpisodeLog {
             .write_to_known_channel(&header, data)
             .map_err(|source| LogError::Mcap { path, source })?;
         *self.counts.entry(topic.to_string()).or_insert(0) += 1;
+        if self.last_flush.elapsed() >= self.flush_interval {
+            self.flush()?;
+        }
         Ok(())
     }
 }

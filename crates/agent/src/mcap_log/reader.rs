@@ -1,5 +1,7 @@
 //! Reading an episode log back (tests, tools, the CLI's summaries): every message with its
-//! topic and schema, the metadata records, and the statistics of the summary section.
+//! topic and schema, the metadata records, and the statistics of the summary section. A log
+//! cut short (its writer killed, a copy in progress: no footer, a chunk half written) is read
+//! up to its last complete record, with [`ReadLog::truncated`] saying so.
 
 use super::error::LogError;
 use std::collections::BTreeMap;
@@ -27,6 +29,9 @@ pub struct ReadLog {
     pub schemas: BTreeMap<String, Vec<u8>>,
     /// `message_count` of the summary's statistics record; None if the file has no summary.
     pub summary_message_count: Option<u64>,
+    /// Set when the file ends early (no footer): where and why reading stopped. The messages
+    /// and metadata are then those of the complete records before that point.
+    pub truncated: Option<String>,
 }
 
 impl ReadLog {
@@ -63,7 +68,9 @@ impl LoggedMessage {
     }
 }
 
-/// Reads every message and metadata record of the MCAP file at `path`.
+/// Reads every message and metadata record of the MCAP file at `path`. A file without its
+/// footer is read up to its last complete chunk or record ([`ReadLog::truncated`] says where it
+/// stopped); a whole file that fails to read is an error.
 pub fn read_log(path: impl AsRef<Path>) -> Result<ReadLog, LogError> {
     let path: PathBuf = path.as_ref().to_path_buf();
     let buf = std::fs::read(&path).map_err(|source| LogError::Read {
@@ -74,9 +81,19 @@ pub fn read_log(path: impl AsRef<Path>) -> Result<ReadLog, LogError> {
         path: path.clone(),
         source,
     };
+    // a finished file ends with a readable footer and the magic; anything else was cut short
+    let whole = mcap::read::footer(&buf).is_ok();
     let mut out = ReadLog::default();
+    let mut stopped: Option<mcap::McapError> = None;
     for m in mcap::MessageStream::new(&buf).map_err(mcap_err)? {
-        let m = m.map_err(mcap_err)?;
+        let m = match m {
+            Ok(m) => m,
+            Err(e) if !whole => {
+                stopped = Some(e);
+                break;
+            }
+            Err(e) => return Err(mcap_err(e)),
+        };
         let (schema_name, schema_encoding) = match &m.channel.schema {
             Some(s) => {
                 out.schemas
@@ -96,12 +113,34 @@ pub fn read_log(path: impl AsRef<Path>) -> Result<ReadLog, LogError> {
             data: m.data.into_owned(),
         });
     }
-    if let Some(summary) = mcap::Summary::read(&buf).map_err(mcap_err)? {
-        out.summary_message_count = summary.stats.as_ref().map(|s| s.message_count);
-        for index in &summary.metadata_indexes {
-            let md = mcap::read::metadata(&buf, index).map_err(mcap_err)?;
-            out.metadata.insert(md.name, md.metadata);
+    if whole {
+        if let Some(summary) = mcap::Summary::read(&buf).map_err(mcap_err)? {
+            out.summary_message_count = summary.stats.as_ref().map(|s| s.message_count);
+            for index in &summary.metadata_indexes {
+                let md = mcap::read::metadata(&buf, index).map_err(mcap_err)?;
+                out.metadata.insert(md.name, md.metadata);
+            }
+        }
+        return Ok(out);
+    }
+    // no summary to index the metadata: they are records of the data section
+    let options = mcap::read::Options::IgnoreEndMagic.into();
+    for record in mcap::read::LinearReader::new_with_options(&buf, options).map_err(mcap_err)? {
+        match record {
+            Ok(mcap::records::Record::Metadata(md)) => {
+                out.metadata.insert(md.name, md.metadata);
+            }
+            Ok(_) => {}
+            Err(_) => break, // the cut: reported below
         }
     }
+    out.truncated = Some(format!(
+        "{} ends after {} bytes without its summary and footer ({}); read {} messages from the \
+         complete chunks before the cut",
+        path.display(),
+        buf.len(),
+        stopped.map_or_else(|| "no end record".to_string(), |e| e.to_string()),
+        out.messages.len()
+    ));
     Ok(out)
 }

@@ -1,0 +1,259 @@
+//! Signals as a user (or a batch system) sends them to the `panonav` binary mid-episode:
+//! SIGTERM, SIGHUP and a second Ctrl-C still leave a finished MCAP log (summary, footer, the
+//! result metadata) that the official Python reader opens, and the documented exit codes.
+#![cfg(unix)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+fn panonav() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_panonav"));
+    let xdg = std::env::temp_dir().join("panonav-test-xdg");
+    std::fs::create_dir_all(&xdg).unwrap();
+    c.env("XDG_RUNTIME_DIR", xdg);
+    c
+}
+
+fn kill(child: &Child, signal: &str) {
+    let ok = Command::new("kill")
+        .arg(format!("-{signal}"))
+        .arg(child.id().to_string())
+        .status()
+        .unwrap()
+        .success();
+    assert!(ok, "kill -{signal} failed");
+}
+
+fn size(p: &Path) -> u64 {
+    std::fs::metadata(p).map(|m| m.len()).unwrap_or(0)
+}
+
+/// Waits until `ready` holds while `child` runs; panics if it exits first or after `limit`.
+fn wait_until(child: &mut Child, limit: Duration, what: &str, ready: impl Fn() -> bool) {
+    let t0 = Instant::now();
+    while !ready() {
+        if let Some(status) = child.try_wait().unwrap() {
+            panic!("panonav exited ({status}) before {what}");
+        }
+        assert!(t0.elapsed() < limit, "no {what} within {limit:?}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Waits for the exit; returns the status and how long it took.
+fn wait_exit(child: &mut Child, limit: Duration) -> (ExitStatus, Duration) {
+    let t0 = Instant::now();
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            return (status, t0.elapsed());
+        }
+        if t0.elapsed() > limit {
+            let _ = child.kill();
+            panic!("panonav did not exit within {limit:?} of the signal");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// A log file's contents as the official Python reader (`mcap` on PyPI) sees them: the
+/// summary's message count, the messages it iterates, and the metadata records.
+fn python_read(path: &Path) -> Option<serde_json::Value> {
+    let script = r#"
+import json, sys
+from mcap.reader import make_reader
+with open(sys.argv[1], "rb") as f:
+    reader = make_reader(f)
+    summary = reader.get_summary()
+    assert summary is not None, "no summary section"
+    assert summary.statistics is not None, "no statistics record"
+    topics = {}
+    for _schema, channel, _message in reader.iter_messages():
+        topics[channel.topic] = topics.get(channel.topic, 0) + 1
+    metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+    print(json.dumps({
+        "summary_messages": summary.statistics.message_count,
+        "messages": sum(topics.values()),
+        "topics": topics,
+        "metadata": metadata,
+    }))
+"#;
+    let have = Command::new("python3")
+        .args(["-c", "import mcap.reader"])
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false);
+    if !have {
+        if std::env::var_os("CI").is_some() {
+            panic!("python3 with the mcap package is missing under CI");
+        }
+        eprintln!("notice: python3 with mcap not found (scripts/install-deps.sh --test); skipping the Python reader");
+        return None;
+    }
+    let out = Command::new("python3")
+        .args(["-c", script])
+        .arg(path)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "the official reader failed on {}: {}",
+        path.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    Some(serde_json::from_slice(&out.stdout).unwrap())
+}
+
+/// The log is finished (summary, footer) and says the episode was interrupted.
+fn assert_finished_interrupted(log: &Path) {
+    let bytes = std::fs::read(log).unwrap();
+    assert!(
+        bytes.starts_with(b"\x89MCAP0\r\n") && bytes.ends_with(b"\x89MCAP0\r\n"),
+        "{}: not a finished MCAP file ({} bytes)",
+        log.display(),
+        bytes.len()
+    );
+    let read = panonav_agent::mcap_log::read_log(log).unwrap();
+    assert!(read.truncated.is_none());
+    assert_eq!(read.summary_message_count, Some(read.messages.len() as u64));
+    assert_eq!(read.metadata["result"]["interrupted"], "true");
+    if let Some(v) = python_read(log) {
+        let n = v["messages"].as_u64().unwrap();
+        assert!(n > 10, "{v}");
+        assert_eq!(v["summary_messages"].as_u64(), Some(n), "{v}");
+        assert_eq!(v["metadata"]["result"]["interrupted"], "true", "{v}");
+        assert!(v["metadata"]["episode"]["scene"].is_string(), "{v}");
+        assert_eq!(v["topics"]["/panonav/result"], 1, "{v}");
+        assert!(v["topics"]["/camera/1/image"].as_u64() >= Some(1), "{v}");
+    }
+}
+
+/// Starts README's first command (the offline default on the bundled house, with a log) and
+/// waits until the episode is under way: the log has grown past its first step's images.
+fn start_run(dir: &Path) -> (Child, PathBuf, PathBuf) {
+    let log = dir.join("episode.mcap");
+    let stderr = dir.join("stderr.txt");
+    let stdout = dir.join("stdout.txt");
+    let mut child = panonav()
+        .args(["run", "--target", "sofa", "--seed", "2", "--log"])
+        .arg(&log)
+        .stdout(Stdio::from(std::fs::File::create(&stdout).unwrap()))
+        .stderr(Stdio::from(std::fs::File::create(&stderr).unwrap()))
+        .spawn()
+        .unwrap();
+    wait_until(&mut child, Duration::from_secs(300), "the first step's log", || {
+        size(&log) > 200_000
+    });
+    (child, log, stdout)
+}
+
+fn text(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_default()
+}
+
+#[test]
+fn sigterm_and_sighup_mid_episode_finish_the_log() {
+    for (signal, code) in [("TERM", 143), ("HUP", 129)] {
+        let dir = tempfile::tempdir().unwrap();
+        let (mut child, log, stdout) = start_run(dir.path());
+        let before = size(&log);
+        kill(&child, signal);
+        let (status, took) = wait_exit(&mut child, Duration::from_secs(30));
+        let err = text(&dir.path().join("stderr.txt"));
+        eprintln!(
+            "SIG{signal} at {before} bytes of log: exit {status} after {took:?}, log {} bytes",
+            size(&log)
+        );
+        assert_eq!(status.code(), Some(code), "SIG{signal}; stderr: {err}");
+        assert!(err.contains(&format!("SIG{signal}: stopping now")), "{err}");
+        assert!(
+            text(&stdout).contains("interrupted          yes"),
+            "the summary is printed: {}",
+            text(&stdout)
+        );
+        assert!(took < Duration::from_secs(5), "SIG{signal}: exit after {took:?}");
+        assert_finished_interrupted(&log);
+    }
+}
+
+#[test]
+fn a_second_sigint_stops_at_once_and_still_finishes_the_log() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut child, log, stdout) = start_run(dir.path());
+    kill(&child, "INT");
+    std::thread::sleep(Duration::from_millis(30));
+    kill(&child, "INT");
+    let (status, took) = wait_exit(&mut child, Duration::from_secs(30));
+    let err = text(&dir.path().join("stderr.txt"));
+    eprintln!("two SIGINTs: exit {status} after {took:?}");
+    assert_eq!(status.code(), Some(130), "stderr: {err}");
+    assert!(err.contains("Ctrl-C: finishing this step"), "{err}");
+    assert!(err.contains("second Ctrl-C: stopping now"), "{err}");
+    assert!(text(&stdout).contains("interrupted          yes"));
+    assert_finished_interrupted(&log);
+}
+
+#[test]
+fn sigterm_during_eval_finishes_every_workers_log() {
+    let dir = tempfile::tempdir().unwrap();
+    let set = dir.path().join("set");
+    let out = panonav()
+        .args([
+            "episodes",
+            "gen",
+            "--seed",
+            "3",
+            "--houses",
+            "2",
+            "--episodes-per-house",
+            "2",
+            "-o",
+        ])
+        .arg(&set)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let results = dir.path().join("results");
+    let stderr = dir.path().join("stderr.txt");
+    let mut child = panonav()
+        .arg("eval")
+        .arg(set.join("episodes.json"))
+        .args(["--workers", "2", "--logs", "--out"])
+        .arg(&results)
+        .stdout(Stdio::null())
+        .stderr(Stdio::from(std::fs::File::create(&stderr).unwrap()))
+        .spawn()
+        .unwrap();
+    let logs = results.join("logs").join("default");
+    let mcaps = || -> Vec<PathBuf> {
+        let mut v: Vec<PathBuf> = std::fs::read_dir(&logs)
+            .map(|d| d.filter_map(|e| e.ok()).map(|e| e.path()).collect())
+            .unwrap_or_default();
+        v.retain(|p| p.extension().is_some_and(|x| x == "mcap"));
+        v.sort();
+        v
+    };
+    // both workers are in an episode, each with a log under way
+    wait_until(&mut child, Duration::from_secs(300), "two logs under way", || {
+        mcaps().iter().filter(|p| size(p) > 200_000).count() >= 2
+    });
+    kill(&child, "TERM");
+    let (status, took) = wait_exit(&mut child, Duration::from_secs(30));
+    let err = text(&stderr);
+    eprintln!("eval SIGTERM: exit {status} after {took:?}, {} logs", mcaps().len());
+    assert_eq!(status.code(), Some(143), "stderr: {err}");
+    let mut interrupted = 0;
+    for p in mcaps() {
+        let read = panonav_agent::mcap_log::read_log(&p).unwrap();
+        assert!(read.truncated.is_none(), "{}: not finished", p.display());
+        assert_eq!(read.summary_message_count, Some(read.messages.len() as u64));
+        if read.metadata["result"]["interrupted"] == "true" {
+            assert_finished_interrupted(&p);
+            interrupted += 1;
+        }
+    }
+    assert!(interrupted >= 2, "both workers' open logs were finished as interrupted");
+    // the interrupted episodes have no record: a resumed run runs them again
+    let records = std::fs::read_to_string(results.join("results.jsonl")).unwrap_or_default();
+    assert_eq!(records.lines().count() + interrupted, mcaps().len());
+}
