@@ -13,11 +13,11 @@ use panonav_agent::mcap_log::EpisodeLog;
 use panonav_agent::setup::{
     build_agent, floor_at, load_scene_source, make_renderer, AgentParts, Backends, RunOptions,
 };
+use panonav_agent::{Stop, StopSignal};
 use panonav_panorama::{draw_dot_matrix, DotGrid};
 use panonav_sim::house::{generate_house, write_house, HouseSpec};
 use panonav_sim::render::{capture_panorama, image_io, CameraIntrinsics, Renderer, ViewLayout};
 use panonav_sim::{parse_actions, AgentState, Embodiment, Scene, Simulator, SuccessCriterion};
-use panonav_agent::{Stop, StopSignal};
 use std::sync::Arc;
 
 /// Exit codes scripts can rely on.

@@ -117,7 +117,9 @@ mod platform {
         if let Err(e) = spawned {
             // back to the default actions rather than signals nobody takes
             let _ = set.thread_unblock();
-            eprintln!("warning: cannot start the signal thread ({e}); Ctrl-C will not close the log");
+            eprintln!(
+                "warning: cannot start the signal thread ({e}); Ctrl-C will not close the log"
+            );
         }
     }
 }

@@ -128,22 +128,28 @@ fn assert_finished_interrupted(log: &Path) {
     }
 }
 
-/// Starts README's first command (the offline default on the bundled house, with a log) and
-/// waits until the episode is under way: the log has grown past its first step's images.
+/// Starts README's first command (the offline default on the bundled house, with a log) with
+/// a target the heuristic planner does not find from this start, so that the episode runs its
+/// whole default budget (500 steps, 26 decisions, ~5 MB of log, 3-5 s in a debug build;
+/// README's sofa episode is over in 0.6 s), and waits until the episode is under way: the log
+/// has grown past its first three steps' images.
 fn start_run(dir: &Path) -> (Child, PathBuf, PathBuf) {
     let log = dir.join("episode.mcap");
     let stderr = dir.join("stderr.txt");
     let stdout = dir.join("stdout.txt");
     let mut child = panonav()
-        .args(["run", "--target", "sofa", "--seed", "2", "--log"])
+        .args(["run", "--target", "bed", "--seed", "3", "--log"])
         .arg(&log)
         .stdout(Stdio::from(std::fs::File::create(&stdout).unwrap()))
         .stderr(Stdio::from(std::fs::File::create(&stderr).unwrap()))
         .spawn()
         .unwrap();
-    wait_until(&mut child, Duration::from_secs(300), "the first step's log", || {
-        size(&log) > 200_000
-    });
+    wait_until(
+        &mut child,
+        Duration::from_secs(300),
+        "the first steps' log",
+        || size(&log) > 600_000,
+    );
     (child, log, stdout)
 }
 
@@ -171,7 +177,10 @@ fn sigterm_and_sighup_mid_episode_finish_the_log() {
             "the summary is printed: {}",
             text(&stdout)
         );
-        assert!(took < Duration::from_secs(5), "SIG{signal}: exit after {took:?}");
+        assert!(
+            took < Duration::from_secs(5),
+            "SIG{signal}: exit after {took:?}"
+        );
         assert_finished_interrupted(&log);
     }
 }
@@ -212,7 +221,11 @@ fn sigterm_during_eval_finishes_every_workers_log() {
         .arg(&set)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let results = dir.path().join("results");
     let stderr = dir.path().join("stderr.txt");
     let mut child = panonav()
@@ -233,14 +246,26 @@ fn sigterm_during_eval_finishes_every_workers_log() {
         v.sort();
         v
     };
-    // both workers are in an episode, each with a log under way
-    wait_until(&mut child, Duration::from_secs(300), "two logs under way", || {
-        mcaps().iter().filter(|p| size(p) > 200_000).count() >= 2
-    });
+    // both workers are in an episode, each with a log under way (grown, not finished yet)
+    let open = |p: &PathBuf| {
+        size(p) > 200_000
+            && !std::fs::read(p)
+                .unwrap_or_default()
+                .ends_with(b"\x89MCAP0\r\n")
+    };
+    wait_until(
+        &mut child,
+        Duration::from_secs(300),
+        "two logs under way",
+        || mcaps().iter().filter(|p| open(p)).count() >= 2,
+    );
     kill(&child, "TERM");
     let (status, took) = wait_exit(&mut child, Duration::from_secs(30));
     let err = text(&stderr);
-    eprintln!("eval SIGTERM: exit {status} after {took:?}, {} logs", mcaps().len());
+    eprintln!(
+        "eval SIGTERM: exit {status} after {took:?}, {} logs",
+        mcaps().len()
+    );
     assert_eq!(status.code(), Some(143), "stderr: {err}");
     let mut interrupted = 0;
     for p in mcaps() {
@@ -252,8 +277,55 @@ fn sigterm_during_eval_finishes_every_workers_log() {
             interrupted += 1;
         }
     }
-    assert!(interrupted >= 2, "both workers' open logs were finished as interrupted");
+    assert!(
+        interrupted >= 2,
+        "both workers' open logs were finished as interrupted"
+    );
     // the interrupted episodes have no record: a resumed run runs them again
     let records = std::fs::read_to_string(results.join("results.jsonl")).unwrap_or_default();
     assert_eq!(records.lines().count() + interrupted, mcaps().len());
+}
+
+#[test]
+fn after_kill_9_the_log_reads_and_plots_up_to_its_last_chunk() {
+    use std::os::unix::process::ExitStatusExt;
+    let dir = tempfile::tempdir().unwrap();
+    let (mut child, log, _stdout) = start_run(dir.path());
+    std::thread::sleep(Duration::from_millis(500));
+    kill(&child, "KILL");
+    let (status, _) = wait_exit(&mut child, Duration::from_secs(30));
+    assert_eq!(status.signal(), Some(9));
+    let err = text(&dir.path().join("stderr.txt"));
+    // a decision is logged before its progress line is printed
+    let printed = err.lines().filter(|l| l.starts_with("step ")).count();
+    let read = panonav_agent::mcap_log::read_log(&log).unwrap();
+    let why = read
+        .truncated
+        .clone()
+        .expect("a killed writer leaves no footer");
+    let logged = read.counts().get("/panonav/decision").copied().unwrap_or(0) as usize;
+    let last_s = read.messages.iter().map(|m| m.log_time).max().unwrap_or(0) as f64 / 1e9;
+    eprintln!(
+        "kill -9 at {} bytes: {} messages read, last at {last_s:.2} s, {logged} of {printed} printed decisions in the log",
+        size(&log),
+        read.messages.len()
+    );
+    assert!(logged >= 3, "{why}");
+    assert!(
+        printed <= logged + 1,
+        "at most the step in progress is lost: {printed} decisions printed, {logged} logged"
+    );
+    // panonav plot reads it too, and says so
+    let png = dir.path().join("plot.png");
+    let out = panonav()
+        .arg("plot")
+        .arg(&log)
+        .arg("-o")
+        .arg(&png)
+        .output()
+        .unwrap();
+    let perr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{perr}");
+    assert!(perr.contains("warning: the log was truncated"), "{perr}");
+    assert!(image::open(&png).is_ok());
 }

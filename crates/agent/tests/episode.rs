@@ -1075,8 +1075,11 @@ fn stop_now_cancels_a_hanging_call_and_the_log_is_finished() {
     let stop = Stop::new();
     let mut c = ModelConfig::new(server.url(), "scripted-vl");
     c.timeout_s = 120.0;
-    let m: Arc<dyn ChatModel> =
-        Arc::new(OpenAiClient::new(c).unwrap().with_cancel(stop.cancel_token()));
+    let m: Arc<dyn ChatModel> = Arc::new(
+        OpenAiClient::new(c)
+            .unwrap()
+            .with_cancel(stop.cancel_token()),
+    );
     let parser = MllmParser::new(m);
     let (report, latency) = std::thread::scope(|s| {
         let aborted = s.spawn(|| {
@@ -1157,7 +1160,10 @@ fn a_key_echoed_in_successful_answers_never_reaches_the_log() {
         assert!(!contains(&m.data, SECRET.as_bytes()), "in {}", m.topic);
         redacted += contains(&m.data, b"<redacted>") as usize;
     }
-    assert!(redacted > 0, "the echoed key was replaced, not the answers dropped");
+    assert!(
+        redacted > 0,
+        "the echoed key was replaced, not the answers dropped"
+    );
     assert!(!lines.contains(SECRET), "progress lines");
     assert!(lines.contains("your key is <redacted>"), "{lines}");
     assert!(!serde_json::to_string(&report).unwrap().contains(SECRET));

@@ -423,12 +423,21 @@ fn stepped_log(dir: &Path, steps: u64) -> (std::path::PathBuf, Vec<u8>) {
     let path = dir.join("stepped.mcap");
     let mut log = EpisodeLog::create(&path).unwrap();
     let mut md = BTreeMap::new();
-    md.insert("scene".to_string(), "generated:house-seed0-rooms4".to_string());
+    md.insert(
+        "scene".to_string(),
+        "generated:house-seed0-rooms4".to_string(),
+    );
     log.write_metadata("episode", md).unwrap();
     for s in 0..steps {
         let t = s * 1_000_000_000;
-        log.log_pose_in_frame("/agent/pose", t, "world", [s as f64, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0])
-            .unwrap();
+        log.log_pose_in_frame(
+            "/agent/pose",
+            t,
+            "world",
+            [s as f64, 0.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+        )
+        .unwrap();
         log.log_json(
             "/panonav/decision",
             t,
@@ -498,17 +507,31 @@ fn a_log_cut_anywhere_reads_up_to_its_last_complete_chunk() {
     for (at, whole) in cuts {
         std::fs::write(&cut_path, &bytes[..at]).unwrap();
         let log = read_log(&cut_path).unwrap_or_else(|e| panic!("cut at {at}: {e}"));
-        let why = log.truncated.as_deref().unwrap_or_else(|| panic!("cut at {at}: not reported"));
-        assert!(why.contains("cut.mcap") && why.contains(&at.to_string()), "{why}");
+        let why = log
+            .truncated
+            .as_deref()
+            .unwrap_or_else(|| panic!("cut at {at}: not reported"));
+        assert!(
+            why.contains("cut.mcap") && why.contains(&at.to_string()),
+            "{why}"
+        );
         assert_eq!(log.messages.len(), 2 * whole, "cut at {at}: {why}");
-        assert_eq!(log.messages, full.messages[..2 * whole], "cut at {at}: a prefix");
+        assert_eq!(
+            log.messages,
+            full.messages[..2 * whole],
+            "cut at {at}: a prefix"
+        );
         assert_eq!(log.summary_message_count, None);
         assert_eq!(
             log.metadata["episode"]["scene"], "generated:house-seed0-rooms4",
             "cut at {at}: the metadata before the cut"
         );
         // the result record is the data section's last: whole exactly when the cut is after it
-        assert_eq!(log.metadata.contains_key("result"), at >= data_end, "cut at {at}");
+        assert_eq!(
+            log.metadata.contains_key("result"),
+            at >= data_end,
+            "cut at {at}"
+        );
     }
 }
 
@@ -531,11 +554,15 @@ fn a_killed_writer_loses_at_most_the_last_flush_interval() {
     // before each model wait) survives; what came after within the interval may not
     let path = dir.path().join("killed2.mcap");
     let mut log = EpisodeLog::create(&path).unwrap();
-    assert_eq!(EpisodeLog::FLUSH_INTERVAL, std::time::Duration::from_secs(1));
+    assert_eq!(
+        EpisodeLog::FLUSH_INTERVAL,
+        std::time::Duration::from_secs(1)
+    );
     write_sample(&mut log);
     log.flush().unwrap();
     let flushed = log.counts().values().sum::<u64>() as usize;
-    log.log_text("/log", 9, LogLevel::Info, "test", "after the flush").unwrap();
+    log.log_text("/log", 9, LogLevel::Info, "test", "after the flush")
+        .unwrap();
     std::mem::forget(log);
     let read = read_log(&path).unwrap();
     assert_eq!(read.messages.len(), flushed);
@@ -547,7 +574,8 @@ fn a_killed_writer_loses_at_most_the_last_flush_interval() {
     let t0 = std::time::Instant::now();
     let mut n = 0;
     while t0.elapsed() < std::time::Duration::from_millis(1300) {
-        log.log_text("/log", n, LogLevel::Info, "test", "tick").unwrap();
+        log.log_text("/log", n, LogLevel::Info, "test", "tick")
+            .unwrap();
         n += 1;
         std::thread::sleep(std::time::Duration::from_millis(5));
     }

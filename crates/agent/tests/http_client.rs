@@ -491,7 +491,8 @@ fn cancel_after(client: &OpenAiClient, cancel: &Cancel, after: Duration) -> (Mod
 #[test]
 fn a_hanging_request_is_cancelled_within_a_second() {
     // the server holds every request for a minute (the 117 s seen with a real server)
-    let server = ScriptedServer::start(|_| ScriptedReply::chat("late").with_delay(Duration::from_secs(60)));
+    let server =
+        ScriptedServer::start(|_| ScriptedReply::chat("late").with_delay(Duration::from_secs(60)));
     let mut c = config(&server.url());
     c.timeout_s = 120.0;
     let cancel = Cancel::new();
@@ -499,13 +500,23 @@ fn a_hanging_request_is_cancelled_within_a_second() {
     let start = Instant::now();
     let (err, latency) = cancel_after(&client, &cancel, Duration::from_millis(300));
     assert!(matches!(err, ModelError::Interrupted), "{err:?}");
-    assert!(latency < Duration::from_secs(1), "returned {latency:?} after the cancellation");
-    assert!(start.elapsed() < Duration::from_secs(2), "{:?}", start.elapsed());
+    assert!(
+        latency < Duration::from_secs(1),
+        "returned {latency:?} after the cancellation"
+    );
+    assert!(
+        start.elapsed() < Duration::from_secs(2),
+        "{:?}",
+        start.elapsed()
+    );
     eprintln!("cancel latency in flight: {latency:?}");
     assert_eq!(server.request_count(), 1);
     // a cancelled client answers at once, without a request
     let t0 = Instant::now();
-    assert!(matches!(client.chat(&text_request()), Err(ModelError::Interrupted)));
+    assert!(matches!(
+        client.chat(&text_request()),
+        Err(ModelError::Interrupted)
+    ));
     assert!(t0.elapsed() < Duration::from_millis(100));
     assert_eq!(server.request_count(), 1);
 }
@@ -523,7 +534,10 @@ fn the_backoff_wait_is_cancelled_too() {
     let client = OpenAiClient::new(c).unwrap().with_cancel(cancel.clone());
     let (err, latency) = cancel_after(&client, &cancel, Duration::from_millis(500));
     assert!(matches!(err, ModelError::Interrupted), "{err:?}");
-    assert!(latency < Duration::from_secs(1), "returned {latency:?} after the cancellation");
+    assert!(
+        latency < Duration::from_secs(1),
+        "returned {latency:?} after the cancellation"
+    );
     eprintln!("cancel latency in backoff: {latency:?}");
     assert_eq!(server.request_count(), 1, "no retry after the cancellation");
 }

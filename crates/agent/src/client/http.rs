@@ -180,7 +180,11 @@ impl OpenAiClient {
 
     /// [`Self::attempt`] on a thread of its own while this one watches `cancel`: a cancelled
     /// call returns at once and leaves the exchange (and its permit) to end by itself.
-    fn attempt_cancellable(&self, body: &Arc<Vec<u8>>, cancel: &Cancel) -> Result<ChatResponse, Failure> {
+    fn attempt_cancellable(
+        &self,
+        body: &Arc<Vec<u8>>,
+        cancel: &Cancel,
+    ) -> Result<ChatResponse, Failure> {
         let interrupted = || Failure {
             error: ModelError::Interrupted,
             retryable: false,
@@ -204,11 +208,15 @@ impl OpenAiClient {
         loop {
             match rx.recv_timeout(Cancel::POLL) {
                 Ok(result) => return result,
-                Err(RecvTimeoutError::Timeout) if cancel.is_cancelled() => return Err(interrupted()),
+                Err(RecvTimeoutError::Timeout) if cancel.is_cancelled() => {
+                    return Err(interrupted())
+                }
                 Err(RecvTimeoutError::Timeout) => {}
                 Err(RecvTimeoutError::Disconnected) => {
                     return Err(Failure {
-                        error: ModelError::Backend("the request thread ended without an answer".into()),
+                        error: ModelError::Backend(
+                            "the request thread ended without an answer".into(),
+                        ),
                         retryable: false,
                         retry_after: None,
                     })

@@ -7,6 +7,7 @@ use super::observation::panorama_input;
 use crate::client::request::encode_image;
 use crate::client::ImageFormat;
 use crate::mcap_log::{EpisodeLog, LogError, PinholeCalibration};
+use crate::stop::StopSignal;
 use panonav_memory::{MemoryPolicy, MemoryQueue};
 use panonav_panorama::answer::{Distance, GlobalSummary, LocalDescription};
 use panonav_panorama::categories::same_category;
@@ -16,7 +17,6 @@ use panonav_sim::render::{capture_panorama, Renderer, ViewLayout};
 use panonav_sim::{Action, AgentState, EpisodeMetrics, Simulator};
 use serde_json::json;
 use std::collections::BTreeMap;
-use crate::stop::StopSignal;
 use std::time::Instant;
 
 /// Options of one episode.
