@@ -1,6 +1,7 @@
 //! Evaluation at scale: generated sets, the Habitat format giving the same numbers as the
 //! native one, resume, shards + merge equal to one run, workers equal to one worker, Habitat's
-//! sampling, deceptive episodes, summaries and the report.
+//! sampling, deceptive episodes, summaries and the report; a stop-now with workers waiting on
+//! a hanging model ends every episode at once and finishes every log.
 
 use panonav_agent::eval::{
     merge_results, read_results, run_eval, summarize, summarize_by, write_report, EpisodeRecord,
@@ -342,4 +343,67 @@ fn walk_pngs(dir: &Path) -> usize {
         }
     }
     n
+}
+
+#[test]
+fn stop_now_ends_every_workers_episode_and_finishes_its_log() {
+    use panonav_agent::client::{ModelConfig, OpenAiClient};
+    use panonav_agent::testing::{ScriptedReply, ScriptedServer};
+    use panonav_agent::{Stop, StopSignal};
+    use std::sync::Arc;
+    use std::time::{Duration, Instant};
+    xdg();
+    let dir = tempfile::tempdir().unwrap();
+    let set = small_set(dir.path());
+    // an MLLM that holds every request for a minute
+    let server =
+        ScriptedServer::start(|_| ScriptedReply::chat("{}").with_delay(Duration::from_secs(60)));
+    let stop = Stop::new();
+    let mut c = ModelConfig::new(server.url(), "scripted-vl");
+    c.timeout_s = 120.0;
+    let backends = Backends {
+        mllm: Some(Arc::new(
+            OpenAiClient::new(c)
+                .unwrap()
+                .with_cancel(stop.cancel_token()),
+        )),
+        llm: None,
+    };
+    let mut opts = options(&dir.path().join("res"));
+    opts.workers = 2;
+    opts.write_logs = true;
+    let logs = dir.path().join("res").join("logs").join("default");
+    let count_logs = || std::fs::read_dir(&logs).map(|d| d.count()).unwrap_or(0);
+    let (recs, latency) = std::thread::scope(|s| {
+        let aborted = s.spawn(|| {
+            // both workers are in their first episode, waiting on the model
+            let t0 = Instant::now();
+            while (count_logs() < 2 || server.request_count() < 2)
+                && t0.elapsed() < Duration::from_secs(120)
+            {
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            std::thread::sleep(Duration::from_millis(300));
+            stop.abort();
+            Instant::now()
+        });
+        let recs = run_eval(&set, &opts, &backends, &stop, &|_| {}).unwrap();
+        let done = Instant::now();
+        (recs, done - aborted.join().unwrap())
+    });
+    eprintln!("eval with 2 workers stopped {latency:?} after the abort");
+    assert!(latency < Duration::from_millis(1500), "{latency:?}");
+    assert!(stop.stop_now());
+    assert!(recs.is_empty(), "interrupted episodes are not records");
+    let files: Vec<_> = std::fs::read_dir(&logs)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(files.len(), 2, "{files:?}");
+    for f in files {
+        let log = panonav_agent::mcap_log::read_log(&f).unwrap();
+        assert!(log.truncated.is_none(), "{}", f.display());
+        assert_eq!(log.summary_message_count, Some(log.messages.len() as u64));
+        assert_eq!(log.metadata["result"]["interrupted"], "true");
+    }
 }
