@@ -311,9 +311,17 @@ fn after_kill_9_the_log_reads_and_plots_up_to_its_last_chunk() {
         read.messages.len()
     );
     assert!(logged >= 3, "{why}");
+    // offline steps take no model wait: chunks close every second of writing (FLUSH_INTERVAL),
+    // so the decisions printed but lost are at most a second's worth, and the step in progress
+    let per_decision_s = last_s / logged as f64;
+    let lost_s = (printed - logged) as f64 * per_decision_s;
+    eprintln!(
+        "lost {} decisions ≈ {lost_s:.2} s of the episode",
+        printed - logged
+    );
     assert!(
-        printed <= logged + 1,
-        "at most the step in progress is lost: {printed} decisions printed, {logged} logged"
+        lost_s <= 1.0 + 2.0 * per_decision_s,
+        "{printed} decisions printed, {logged} logged ({per_decision_s:.3} s each)"
     );
     // panonav plot reads it too, and says so
     let png = dir.path().join("plot.png");

@@ -83,6 +83,9 @@ pub struct EpisodeReport {
     pub decision_points: Vec<[f32; 3]>,
 }
 
+/// A parse and decision slower than this counts as waiting for a model (see `waits`).
+const SLOW_WAIT: std::time::Duration = std::time::Duration::from_millis(200);
+
 /// Progress lines for the caller (stderr in the CLI).
 pub type Progress<'a> = &'a mut dyn FnMut(&str);
 
@@ -146,6 +149,10 @@ pub fn run_episode(
     let ns = |t: &Instant| t.elapsed().as_nanos() as u64;
     let start = *sim.start_state();
     let mut interrupted = false;
+    // whether the parser and decider wait (for a model): the log is then flushed before each
+    // wait, so that a process killed during one loses nothing written before it; instant ones
+    // (the offline default) leave the chunks to the log's own interval, which compresses better
+    let mut waits = true;
     let act = |sim: &mut Simulator,
                a: Action,
                log: &mut Option<&mut EpisodeLog>,
@@ -181,9 +188,11 @@ pub fn run_episode(
             interrupted = true;
             break;
         }
-        if let Some(l) = log.as_deref_mut() {
-            // what is logged so far reaches the file before the next (possibly long) wait
-            l.flush()?;
+        if waits {
+            if let Some(l) = log.as_deref_mut() {
+                // what is logged so far reaches the file before the next (long) wait
+                l.flush()?;
+            }
         }
         // 1. panorama (a single-camera robot turns a full circle for it)
         if !config.rig_360 {
@@ -207,6 +216,7 @@ pub fn run_episode(
             break;
         }
         // 2-3. parse (decoupled mode)
+        let wait = Instant::now();
         let parsed: Option<ParsedPanorama> = match config.mode {
             DecisionMode::Decoupled => match parser.parse(&input) {
                 Ok(p) => Some(p),
@@ -253,6 +263,7 @@ pub fn run_episode(
             &memory,
             config.memory_policy,
         );
+        waits = wait.elapsed() > SLOW_WAIT;
         if stop.stop_now() {
             // the decision may be a fallback after cancelled calls: not carried out
             usage.add(parsed.iter().flat_map(|p| p.calls.iter()));
@@ -328,8 +339,10 @@ pub fn run_episode(
                     interrupted = true;
                     break 'episode;
                 }
-                if let Some(l) = log.as_deref_mut() {
-                    l.flush()?;
+                if waits {
+                    if let Some(l) = log.as_deref_mut() {
+                        l.flush()?;
+                    }
                 }
                 let ahead =
                     capture_panorama(renderer, sim.state(), &e, ViewLayout::Full(1), needs_gt)
@@ -339,7 +352,9 @@ pub fn run_episode(
                     .room_at(&sim.state().position)
                     .map(|r| r.name.clone());
                 let one = panorama_input(&sim.scene, &ahead, &config.target, config.grid, room);
+                let wait = Instant::now();
                 let parsed_one = parser.parse(&one);
+                waits = wait.elapsed() > SLOW_WAIT;
                 let one_calls = match &parsed_one {
                     Ok(p) => p.calls.as_slice(),
                     Err(e) => e.calls(),
