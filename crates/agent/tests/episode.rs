@@ -1168,3 +1168,61 @@ fn a_key_echoed_in_successful_answers_never_reaches_the_log() {
     assert!(lines.contains("your key is <redacted>"), "{lines}");
     assert!(!serde_json::to_string(&report).unwrap().contains(SECRET));
 }
+
+#[test]
+fn while_a_model_call_hangs_the_steps_before_it_are_on_disk() {
+    let mut w = world(SMALL_HOUSE, START_SEED);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("hang.mcap");
+    // the first step's seven calls answer at once; from the second step on the server hangs
+    let server = ScriptedServer::start(|r| {
+        let reply = generic_answer(r);
+        if r.index >= 7 {
+            reply.with_delay(Duration::from_secs(60))
+        } else {
+            reply
+        }
+    });
+    let stop = Stop::new();
+    let mut c = ModelConfig::new(server.url(), "scripted-vl");
+    c.timeout_s = 120.0;
+    let m: Arc<dyn ChatModel> = Arc::new(
+        OpenAiClient::new(c)
+            .unwrap()
+            .with_cancel(stop.cancel_token()),
+    );
+    let parser = MllmParser::new(m);
+    let seen = std::thread::scope(|s| {
+        let reader = s.spawn(|| {
+            while server.request_count() <= 7 {
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            std::thread::sleep(Duration::from_millis(200));
+            // what a kill -9 now would leave: the file as it is, no footer
+            let read = read_log(&path).unwrap();
+            stop.abort();
+            read
+        });
+        run(
+            &mut w,
+            &parser,
+            &HeuristicPlanner::default(),
+            &config(200),
+            Some(&path),
+            &stop,
+            &mut |_| {},
+        );
+        reader.join().unwrap()
+    });
+    assert!(seen.truncated.is_some(), "the log was still open");
+    assert_eq!(seen.metadata["episode"]["target"], "sofa");
+    let c = seen.counts();
+    assert_eq!(c.get("/panonav/decision"), Some(&1), "{c:?}");
+    assert_eq!(c.get("/panonav/model_call"), Some(&7), "{c:?}");
+    assert!(c.get("/camera/1/image").is_some(), "{c:?}");
+    // and the first step's moves, logged after the decision, before the next wait
+    assert!(c.get("/panonav/action").is_some_and(|n| *n >= 1), "{c:?}");
+    let done = read_log(&path).unwrap();
+    assert!(done.truncated.is_none());
+    assert_eq!(done.metadata["result"]["interrupted"], "true");
+}

@@ -151,7 +151,9 @@ pub fn run_episode(
     let mut interrupted = false;
     // whether the parser and decider wait (for a model): the log is then flushed before each
     // wait, so that a process killed during one loses nothing written before it; instant ones
-    // (the offline default) leave the chunks to the log's own interval, which compresses better
+    // (the offline default) leave the chunks to the log's own interval, which compresses better.
+    // A model parser always counts as waiting; otherwise the last step's wait is the guess.
+    let model_parser = !needs_gt;
     let mut waits = true;
     let act = |sim: &mut Simulator,
                a: Action,
@@ -263,7 +265,7 @@ pub fn run_episode(
             &memory,
             config.memory_policy,
         );
-        waits = wait.elapsed() > SLOW_WAIT;
+        waits = model_parser || wait.elapsed() > SLOW_WAIT;
         if stop.stop_now() {
             // the decision may be a fallback after cancelled calls: not carried out
             usage.add(parsed.iter().flat_map(|p| p.calls.iter()));
@@ -354,7 +356,7 @@ pub fn run_episode(
                 let one = panorama_input(&sim.scene, &ahead, &config.target, config.grid, room);
                 let wait = Instant::now();
                 let parsed_one = parser.parse(&one);
-                waits = wait.elapsed() > SLOW_WAIT;
+                waits = model_parser || wait.elapsed() > SLOW_WAIT;
                 let one_calls = match &parsed_one {
                     Ok(p) => p.calls.as_slice(),
                     Err(e) => e.calls(),
