@@ -337,3 +337,46 @@ fn after_kill_9_the_log_reads_and_plots_up_to_its_last_chunk() {
     assert!(perr.contains("warning: the log was truncated"), "{perr}");
     assert!(image::open(&png).is_ok());
 }
+
+#[test]
+fn sigterm_while_the_model_hangs_exits_within_a_second() {
+    use panonav_agent::testing::{ScriptedReply, ScriptedServer};
+    // a model server that holds every request for a minute (a real one took 117 s)
+    let server =
+        ScriptedServer::start(|_| ScriptedReply::chat("{}").with_delay(Duration::from_secs(60)));
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("hang.mcap");
+    let stderr = dir.path().join("stderr.txt");
+    let mut child = panonav()
+        .args([
+            "run",
+            "--target",
+            "sofa",
+            "--seed",
+            "2",
+            "--mllm-url",
+            &server.url(),
+            "--log",
+        ])
+        .arg(&log)
+        .stdout(Stdio::null())
+        .stderr(Stdio::from(std::fs::File::create(&stderr).unwrap()))
+        .spawn()
+        .unwrap();
+    wait_until(
+        &mut child,
+        Duration::from_secs(300),
+        "a model request",
+        || server.request_count() > 0,
+    );
+    std::thread::sleep(Duration::from_millis(300));
+    kill(&child, "TERM");
+    let (status, took) = wait_exit(&mut child, Duration::from_secs(30));
+    eprintln!("SIGTERM during a hanging model call: exit {status} after {took:?}");
+    assert_eq!(status.code(), Some(143), "{}", text(&stderr));
+    assert!(took < Duration::from_secs(1), "exit {took:?} after SIGTERM");
+    let read = panonav_agent::mcap_log::read_log(&log).unwrap();
+    assert!(read.truncated.is_none());
+    assert_eq!(read.metadata["result"]["interrupted"], "true");
+    assert!(python_read(&log).is_none_or(|v| v["metadata"]["result"]["interrupted"] == "true"));
+}
