@@ -7,6 +7,7 @@ use super::observation::panorama_input;
 use crate::client::request::encode_image;
 use crate::client::ImageFormat;
 use crate::mcap_log::{EpisodeLog, LogError, PinholeCalibration};
+use crate::stop::StopSignal;
 use panonav_memory::{MemoryPolicy, MemoryQueue};
 use panonav_panorama::answer::{Distance, GlobalSummary, LocalDescription};
 use panonav_panorama::categories::same_category;
@@ -16,7 +17,6 @@ use panonav_sim::render::{capture_panorama, Renderer, ViewLayout};
 use panonav_sim::{Action, AgentState, EpisodeMetrics, Simulator};
 use serde_json::json;
 use std::collections::BTreeMap;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 /// Options of one episode.
@@ -83,6 +83,9 @@ pub struct EpisodeReport {
     pub decision_points: Vec<[f32; 3]>,
 }
 
+/// A parse and decision slower than this counts as waiting for a model (see `waits`).
+const SLOW_WAIT: std::time::Duration = std::time::Duration::from_millis(200);
+
 /// Progress lines for the caller (stderr in the CLI).
 pub type Progress<'a> = &'a mut dyn FnMut(&str);
 
@@ -117,6 +120,12 @@ pub fn episode_metadata(
 }
 
 /// Runs one episode. The simulator must have been `reset` with the goal.
+///
+/// `stop` is polled at check points: a requested stop ends the episode when the current step
+/// is done (`interrupted`); a stop "now" also abandons the step after the panorama, the parse,
+/// the decision, or an approach move (the model clients return [`panonav_panorama::ModelError::Interrupted`]
+/// at once when they share its [`crate::Cancel`]). Either way the trajectory, the result record
+/// and metadata are still written to the log. A plain `&AtomicBool` is a stop after the step.
 #[allow(clippy::too_many_arguments)]
 pub fn run_episode(
     sim: &mut Simulator,
@@ -125,7 +134,7 @@ pub fn run_episode(
     decider: &dyn Decider,
     config: &EpisodeConfig,
     mut log: Option<&mut EpisodeLog>,
-    stop: &AtomicBool,
+    stop: &dyn StopSignal,
     progress: Progress,
 ) -> Result<EpisodeReport, crate::AgentError> {
     let t0 = Instant::now();
@@ -140,6 +149,12 @@ pub fn run_episode(
     let ns = |t: &Instant| t.elapsed().as_nanos() as u64;
     let start = *sim.start_state();
     let mut interrupted = false;
+    // whether the parser and decider wait (for a model): the log is then flushed before each
+    // wait, so that a process killed during one loses nothing written before it; instant ones
+    // (the offline default) leave the chunks to the log's own interval, which compresses better.
+    // A model parser always counts as waiting; otherwise the last step's wait is the guess.
+    let model_parser = !needs_gt;
+    let mut waits = true;
     let act = |sim: &mut Simulator,
                a: Action,
                log: &mut Option<&mut EpisodeLog>,
@@ -171,9 +186,15 @@ pub fn run_episode(
         log_pose(l, 0, sim.state(), e.camera_height)?;
     }
     'episode: while sim.steps() < config.max_steps {
-        if stop.load(Ordering::SeqCst) {
+        if stop.stop_requested() {
             interrupted = true;
             break;
+        }
+        if waits {
+            if let Some(l) = log.as_deref_mut() {
+                // what is logged so far reaches the file before the next (long) wait
+                l.flush()?;
+            }
         }
         // 1. panorama (a single-camera robot turns a full circle for it)
         if !config.rig_360 {
@@ -192,10 +213,21 @@ pub fn run_episode(
             .room_at(&sim.state().position)
             .map(|r| r.name.clone());
         let input = panorama_input(&sim.scene, &pano, &config.target, config.grid, room);
+        if stop.stop_now() {
+            interrupted = true;
+            break;
+        }
         // 2-3. parse (decoupled mode)
+        let wait = Instant::now();
         let parsed: Option<ParsedPanorama> = match config.mode {
             DecisionMode::Decoupled => match parser.parse(&input) {
                 Ok(p) => Some(p),
+                Err(err) if stop.stop_now() => {
+                    // cancelled calls are not a model failure: count them, and stop
+                    usage.add(err.calls());
+                    interrupted = true;
+                    break 'episode;
+                }
                 Err(err) => {
                     progress(&format!("parse failed, deciding without it: {err}"));
                     // the failed parse's calls (prompts, raw answers, errors) count and are logged
@@ -233,6 +265,14 @@ pub fn run_episode(
             &memory,
             config.memory_policy,
         );
+        waits = model_parser || wait.elapsed() > SLOW_WAIT;
+        if stop.stop_now() {
+            // the decision may be a fallback after cancelled calls: not carried out
+            usage.add(parsed.iter().flat_map(|p| p.calls.iter()));
+            usage.add(outcome.calls.iter());
+            interrupted = true;
+            break;
+        }
         decisions += 1;
         if outcome.fallback.is_some() {
             fallbacks += 1;
@@ -296,9 +336,15 @@ pub fn run_episode(
             let mut lost = 0;
             let mut sidesteps = 0;
             while sim.steps() + 1 < config.max_steps {
-                if stop.load(Ordering::SeqCst) {
+                // each approach move is a step of its own: a requested stop ends it here
+                if stop.stop_requested() {
                     interrupted = true;
                     break 'episode;
+                }
+                if waits {
+                    if let Some(l) = log.as_deref_mut() {
+                        l.flush()?;
+                    }
                 }
                 let ahead =
                     capture_panorama(renderer, sim.state(), &e, ViewLayout::Full(1), needs_gt)
@@ -308,12 +354,18 @@ pub fn run_episode(
                     .room_at(&sim.state().position)
                     .map(|r| r.name.clone());
                 let one = panorama_input(&sim.scene, &ahead, &config.target, config.grid, room);
+                let wait = Instant::now();
                 let parsed_one = parser.parse(&one);
+                waits = model_parser || wait.elapsed() > SLOW_WAIT;
                 let one_calls = match &parsed_one {
                     Ok(p) => p.calls.as_slice(),
                     Err(e) => e.calls(),
                 };
                 usage.add(one_calls);
+                if stop.stop_now() {
+                    interrupted = true;
+                    break 'episode;
+                }
                 if let Some(l) = log.as_deref_mut() {
                     let t = ns(&t0);
                     for c in one_calls {
