@@ -395,7 +395,7 @@ fn run(args: RunArgs) -> Result<i32> {
     let stop = Stop::new();
     let signals = signals::install(
         stop.clone(),
-        "Ctrl-C: finishing this step, then closing the log (Ctrl-C again to stop at once)",
+        "The summary follows.",
     );
     let scene = load(&args.source)?;
     let e = Embodiment::default();
@@ -654,8 +654,8 @@ fn eval_cmd(cmd: cli::EvalCommand) -> Result<i32> {
     let stop = Stop::new();
     let signals = signals::install(
         stop.clone(),
-        "Ctrl-C: finishing the running episodes' current step; results so far are kept \
-         (run again to resume; Ctrl-C again to stop at once)",
+        "Results so far are kept; the interrupted episodes get no record (run again to \
+         resume).",
     );
     let sampling = HabitatSampling {
         num_episode_sample: a.num_episode_sample,

@@ -1,7 +1,7 @@
 //! SIGINT, SIGTERM and SIGHUP during `panonav run` and `panonav eval`. Signals only set the
-//! run's [`Stop`] flags: a first SIGINT asks to finish the current step; a second SIGINT, a
-//! SIGTERM or a SIGHUP stop now (the step in progress is abandoned at its next check point, the
-//! model calls in flight are cancelled). The main thread then finishes the logs, prints what it
+//! run's [`Stop`] flags: SIGINT (Ctrl-C), SIGTERM and SIGHUP stop now: the step in progress is
+//! abandoned at its next check point and the model calls in flight are cancelled (within the
+//! clients' 50 ms poll), so a Ctrl-C never waits for a slow server. The main thread then finishes the logs, prints what it
 //! has and exits with 128 + the number of the last signal (130, 143, 129).
 //!
 //! On Unix the three signals are blocked in every thread and taken by one thread with
@@ -53,15 +53,12 @@ impl Shared {
     fn on_signal(&self, number: i32, name: &str) {
         self.code.store(128 + number, Ordering::SeqCst);
         let interrupt = number == SIGINT;
-        if interrupt && !self.stop.request() {
-            eprintln!("\n{}", self.first_note);
-            return;
-        }
+        let again = self.stop.request();
         self.stop.abort();
-        let what = if interrupt {
-            "second Ctrl-C".to_string()
-        } else {
-            name.to_string()
+        let what = match (interrupt, again) {
+            (true, false) => "Ctrl-C".to_string(),
+            (true, true) => "Ctrl-C again".to_string(),
+            _ => name.to_string(),
         };
         let exit_allowed = self.exit_allowed.lock().unwrap_or_else(|e| e.into_inner());
         if *exit_allowed {
@@ -71,7 +68,8 @@ impl Shared {
         }
         eprintln!(
             "\n{what}: stopping now (the step in progress is abandoned, model calls cancelled); \
-             finishing the log"
+             finishing the log. {}",
+            self.first_note
         );
     }
 }

@@ -1,5 +1,5 @@
 //! Signals as a user (or a batch system) sends them to the `panonav` binary mid-episode:
-//! SIGTERM, SIGHUP and a second Ctrl-C still leave a finished MCAP log (summary, footer, the
+//! Ctrl-C, SIGTERM and SIGHUP still leave a finished MCAP log (summary, footer, the
 //! result metadata) that the official Python reader opens, and the documented exit codes.
 #![cfg(unix)]
 
@@ -186,7 +186,7 @@ fn sigterm_and_sighup_mid_episode_finish_the_log() {
 }
 
 #[test]
-fn a_second_sigint_stops_at_once_and_still_finishes_the_log() {
+fn sigint_stops_at_once_and_a_second_one_changes_nothing_the_log_is_finished() {
     let dir = tempfile::tempdir().unwrap();
     let (mut child, log, stdout) = start_run(dir.path());
     kill(&child, "INT");
@@ -196,8 +196,7 @@ fn a_second_sigint_stops_at_once_and_still_finishes_the_log() {
     let err = text(&dir.path().join("stderr.txt"));
     eprintln!("two SIGINTs: exit {status} after {took:?}");
     assert_eq!(status.code(), Some(130), "stderr: {err}");
-    assert!(err.contains("Ctrl-C: finishing this step"), "{err}");
-    assert!(err.contains("second Ctrl-C: stopping now"), "{err}");
+    assert!(err.contains("Ctrl-C: stopping now"), "{err}");
     assert!(text(&stdout).contains("interrupted          yes"));
     assert_finished_interrupted(&log);
 }
@@ -338,8 +337,8 @@ fn after_kill_9_the_log_reads_and_plots_up_to_its_last_chunk() {
     assert!(image::open(&png).is_ok());
 }
 
-#[test]
-fn sigterm_while_the_model_hangs_exits_within_a_second() {
+/// Ctrl-C or SIGTERM while a model call hangs: the call is cancelled, the log finished.
+fn signal_while_the_model_hangs_exits_within_a_second(signal: &str, code: i32) {
     use panonav_agent::testing::{ScriptedReply, ScriptedServer};
     // a model server that holds every request for a minute (a real one took 117 s)
     let server =
@@ -370,13 +369,23 @@ fn sigterm_while_the_model_hangs_exits_within_a_second() {
         || server.request_count() > 0,
     );
     std::thread::sleep(Duration::from_millis(300));
-    kill(&child, "TERM");
+    kill(&child, signal);
     let (status, took) = wait_exit(&mut child, Duration::from_secs(30));
-    eprintln!("SIGTERM during a hanging model call: exit {status} after {took:?}");
-    assert_eq!(status.code(), Some(143), "{}", text(&stderr));
-    assert!(took < Duration::from_secs(1), "exit {took:?} after SIGTERM");
+    eprintln!("SIG{signal} during a hanging model call: exit {status} after {took:?}");
+    assert_eq!(status.code(), Some(code), "{}", text(&stderr));
+    assert!(took < Duration::from_secs(1), "exit {took:?} after SIG{signal}");
     let read = panonav_agent::mcap_log::read_log(&log).unwrap();
     assert!(read.truncated.is_none());
     assert_eq!(read.metadata["result"]["interrupted"], "true");
     assert!(python_read(&log).is_none_or(|v| v["metadata"]["result"]["interrupted"] == "true"));
+}
+
+#[test]
+fn ctrl_c_while_the_model_hangs_exits_within_a_second() {
+    signal_while_the_model_hangs_exits_within_a_second("INT", 130);
+}
+
+#[test]
+fn sigterm_while_the_model_hangs_exits_within_a_second() {
+    signal_while_the_model_hangs_exits_within_a_second("TERM", 143);
 }

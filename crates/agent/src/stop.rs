@@ -1,6 +1,6 @@
-//! Asking a run to stop. [`Stop`] holds the two requests a user can make: finish the current
-//! step, then stop (a first Ctrl-C), or stop now (a second Ctrl-C, SIGTERM, SIGHUP): abandon
-//! the step at its next check point. [`Cancel`] is the "now" half, shared with the model
+//! Asking a run to stop. [`Stop`] holds two requests: finish the current step, then stop (what
+//! an embedding program or a plain `AtomicBool` asks), or stop now (what the CLI's Ctrl-C,
+//! SIGTERM and SIGHUP ask): abandon the step at its next check point. [`Cancel`] is the "now" half, shared with the model
 //! clients so that an HTTP call and its backoff waits end within [`Cancel::POLL`] of it.
 //! The episode loop and the evaluation read either through [`StopSignal`], which a plain
 //! `AtomicBool` (stop after the step) also implements.
