@@ -29,13 +29,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 fn shared() -> PathBuf {
-    let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared");
-    assert!(
-        d.is_dir(),
-        "{} is missing: the fuzz seeds need the project's shared/ folder beside the checkout",
-        d.display()
-    );
-    d
+    common::shared_dir("")
 }
 
 /// A meshopt-compressed grid: positions (no filter), octahedral normals, TRIANGLES indices,

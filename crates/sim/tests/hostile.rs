@@ -11,17 +11,11 @@ use panonav_sim::{
     load_scene, Embodiment, GridLimits, LoadOptions, NavError, Scene, SceneError, Simulator,
 };
 use serde_json::{json, Value};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 
 fn repro_dir() -> PathBuf {
-    let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/repro/hostile-scenes");
-    assert!(
-        d.is_dir(),
-        "{} is missing: these tests need the project's shared/ folder beside the checkout",
-        d.display()
-    );
-    d
+    common::shared_dir("repro/hostile-scenes")
 }
 
 fn load_bytes(name: &str, bytes: &[u8]) -> (tempfile::TempDir, Result<Scene, SceneError>) {
