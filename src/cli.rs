@@ -1,7 +1,99 @@
 //! Every command-line definition of `panonav`, in one place.
 
 use clap::{Args, Parser, Subcommand};
+use panonav_agent::eval::Shard;
+use panonav_agent::limits;
+use panonav_panorama::DotGrid;
 use std::path::PathBuf;
+
+// Every numeric flag is read by one of these parsers: a value out of range is refused by clap
+// (exit 2) with the range in the message, before anything runs. The ranges live in
+// `panonav_agent::limits`, which the library and the Python wheel check too. Numeric flags
+// take negative values (`--yaw -90`): `allow_negative_numbers` on each.
+
+fn seed(s: &str) -> Result<u64, String> {
+    limits::SEED.parse(s)
+}
+fn habitat_seed(s: &str) -> Result<u64, String> {
+    limits::HABITAT_SEED.parse(s)
+}
+fn houses(s: &str) -> Result<usize, String> {
+    limits::HOUSES.parse_usize(s)
+}
+fn episodes_per_house(s: &str) -> Result<usize, String> {
+    limits::EPISODES_PER_HOUSE.parse_usize(s)
+}
+fn rooms(s: &str) -> Result<usize, String> {
+    limits::ROOMS.parse_usize(s)
+}
+fn episode_sample(s: &str) -> Result<usize, String> {
+    limits::EPISODE_SAMPLE.parse_usize(s)
+}
+fn workers(s: &str) -> Result<usize, String> {
+    limits::WORKERS.parse_usize(s)
+}
+fn repeats(s: &str) -> Result<usize, String> {
+    limits::REPEATS.parse_usize(s)
+}
+fn memory(s: &str) -> Result<usize, String> {
+    limits::MEMORY.parse_usize(s)
+}
+fn max_steps(s: &str) -> Result<usize, String> {
+    limits::MAX_STEPS.parse_usize(s)
+}
+fn agent_views(s: &str) -> Result<u8, String> {
+    limits::parse_agent_views(s)
+}
+fn render_views(s: &str) -> Result<u8, String> {
+    limits::RENDER_VIEWS.parse(s).map(|v| v as u8)
+}
+fn cell(s: &str) -> Result<f32, String> {
+    limits::CELL.parse(s)
+}
+fn yaw(s: &str) -> Result<f32, String> {
+    limits::YAW_DEG.parse(s)
+}
+fn hfov(s: &str) -> Result<f32, String> {
+    limits::HFOV_DEG.parse(s)
+}
+fn min_distance(s: &str) -> Result<f32, String> {
+    limits::MIN_DISTANCE.parse(s)
+}
+fn success_distance(s: &str) -> Result<f32, String> {
+    limits::SUCCESS_DISTANCE.parse(s)
+}
+fn escape_radius(s: &str) -> Result<f32, String> {
+    limits::ESCAPE_RADIUS.parse(s)
+}
+fn shard(s: &str) -> Result<Shard, String> {
+    s.parse()
+}
+fn dot_grid(s: &str) -> Result<DotGrid, String> {
+    s.parse()
+        .map_err(|e: panonav_panorama::DotGridError| e.to_string())
+}
+
+/// An image size `WIDTHxHEIGHT` in pixels.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ImageSize {
+    pub width: u32,
+    pub height: u32,
+}
+
+fn image_size(s: &str) -> Result<ImageSize, String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| "use WIDTHxHEIGHT, e.g. 640x480".to_string())?;
+    let side = |v: &str, which: &str| {
+        limits::IMAGE_SIDE
+            .parse_u32(v)
+            .map_err(|e| format!("{which}: {e} (the renderer's texture limit)"))
+    };
+    Ok(ImageSize {
+        width: side(w, "width")?,
+        height: side(h, "height")?,
+    })
+}
 
 /// PanoNav: mapless, RGB-only, zero-shot object navigation.
 ///
@@ -42,18 +134,18 @@ pub enum Command {
 pub enum EpisodesCommand {
     /// Generate seeded houses and episodes into a folder (OUT/episodes.json, OUT/scenes/).
     Gen {
-        #[arg(long, default_value_t = 0)]
+        #[arg(long, default_value_t = 0, value_parser = seed, allow_negative_numbers = true)]
         seed: u64,
         /// Procedural houses (4, 5, 6, 4, ... rooms).
-        #[arg(long, default_value_t = 5)]
+        #[arg(long, default_value_t = 5, value_parser = houses, allow_negative_numbers = true)]
         houses: usize,
-        #[arg(long, default_value_t = 10)]
+        #[arg(long, default_value_t = 10, value_parser = episodes_per_house, allow_negative_numbers = true)]
         episodes_per_house: usize,
         /// Add one house furnished with the GLB furniture in this folder.
         #[arg(long, value_name = "DIR")]
         furnished: Option<PathBuf>,
         /// Minimum geodesic start-to-goal distance (m).
-        #[arg(long, default_value_t = 3.0)]
+        #[arg(long, default_value_t = 3.0, value_parser = min_distance, allow_negative_numbers = true)]
         min_distance: f32,
         /// Make the Deadlock Avoidance Test's deceptive episodes instead (5 episodes: start in
         /// the room where the target usually is but is not, or at the house's boundary).
@@ -113,15 +205,16 @@ pub struct EvalRunArgs {
     /// Where results.jsonl, summary.{json,csv} and logs/ go.
     #[arg(long, default_value = "eval-results")]
     pub out: PathBuf,
-    /// Worker threads (each renders and steps its own episodes).
-    #[arg(long, default_value_t = 1)]
+    /// Worker threads (each renders and steps its own episodes), 1 to 256.
+    #[arg(long, default_value_t = 1, value_parser = workers, allow_negative_numbers = true)]
     pub workers: usize,
     /// Run only shard i of N (0-based), e.g. --shard 0/4; merge with `panonav eval merge`.
-    #[arg(long, value_name = "i/N")]
-    pub shard: Option<String>,
-    /// Runs per episode (repeat r starts turned by r·360°/R).
-    #[arg(long, default_value_t = 1)]
-    pub repeats: usize,
+    #[arg(long, value_name = "i/N", value_parser = shard)]
+    pub shard: Option<Shard>,
+    /// Runs per episode, 1 to 1000 (repeat r starts turned by r·360°/R) [default: 1; 10 with
+    /// --deadlock-test].
+    #[arg(long, value_parser = repeats, allow_negative_numbers = true)]
+    pub repeats: Option<usize>,
     /// Write one MCAP log per episode under OUT/logs/.
     #[arg(long)]
     pub logs: bool,
@@ -136,7 +229,7 @@ pub struct EvalRunArgs {
     #[arg(long)]
     pub deadlock_test: bool,
     /// An escape is unsuccessful if the agent ends within this distance (m) of its start.
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = 2.0, value_parser = escape_radius, allow_negative_numbers = true)]
     pub escape_radius: f32,
     /// Habitat's strict success: stop within 0.1 m of a goal view point.
     #[arg(long)]
@@ -145,16 +238,16 @@ pub struct EvalRunArgs {
     #[arg(long)]
     pub scenes_dir: Option<PathBuf>,
     /// Habitat's num_episode_sample: evaluate this many episodes, chosen as Habitat does.
-    #[arg(long)]
+    #[arg(long, value_parser = episode_sample, allow_negative_numbers = true)]
     pub num_episode_sample: Option<usize>,
-    /// Habitat's seed (habitat.seed) for the episode sampling and order.
-    #[arg(long, default_value_t = 100)]
+    /// Habitat's seed (habitat.seed) for the episode sampling and order, 0 to 2^32-1.
+    #[arg(long, default_value_t = 100, value_parser = habitat_seed, allow_negative_numbers = true)]
     pub habitat_seed: u64,
     /// Keep Habitat's file order (no shuffle, no grouping by scene).
     #[arg(long)]
     pub habitat_file_order: bool,
-    /// Navigable-grid cell size (m).
-    #[arg(long, default_value_t = 0.05)]
+    /// Navigable-grid cell size (m), 0.01 to 1.
+    #[arg(long, default_value_t = 0.05, value_parser = cell, allow_negative_numbers = true)]
     pub cell: f32,
     #[command(flatten)]
     pub agent: AgentArgs,
@@ -179,8 +272,8 @@ pub struct SceneSource {
     /// The scene file is Z-up (rotated so that +Z becomes +Y).
     #[arg(long)]
     pub z_up: bool,
-    /// Navigable-grid cell size (m).
-    #[arg(long, default_value_t = 0.05)]
+    /// Navigable-grid cell size (m), 0.01 to 1.
+    #[arg(long, default_value_t = 0.05, value_parser = cell, allow_negative_numbers = true)]
     pub cell: f32,
 }
 
@@ -192,16 +285,16 @@ pub struct RunArgs {
     #[arg(long, default_value = "sofa")]
     pub target: String,
     /// Seed of the random start pose (ignored with --start).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = seed, allow_negative_numbers = true)]
     pub seed: u64,
     /// Start position x,z (or x,y,z) in metres, instead of a random start.
-    #[arg(long, value_name = "X,Z")]
+    #[arg(long, value_name = "X,Z", allow_hyphen_values = true)]
     pub start: Option<String>,
-    /// Start heading in degrees (0 looks along -Z, positive turns left).
-    #[arg(long, default_value_t = 0.0)]
+    /// Start heading in degrees, -360 to 360 (0 looks along -Z, positive turns left).
+    #[arg(long, default_value_t = 0.0, value_parser = yaw, allow_negative_numbers = true)]
     pub yaw: f32,
     /// Minimum geodesic distance (m) of a random start from the goal.
-    #[arg(long, default_value_t = 3.0)]
+    #[arg(long, default_value_t = 3.0, value_parser = min_distance, allow_negative_numbers = true)]
     pub min_distance: f32,
     /// Write the whole episode to this MCAP file (open it in Foxglove or Rerun).
     #[arg(long, value_name = "FILE")]
@@ -220,10 +313,10 @@ pub struct RunArgs {
 #[derive(Args, Debug, Clone)]
 pub struct AgentArgs {
     /// Views per panorama: 6 (the paper) or 3 (left, ahead, right: the ablation).
-    #[arg(long, default_value_t = 6)]
+    #[arg(long, default_value_t = 6, value_parser = agent_views, allow_negative_numbers = true)]
     pub views: u8,
-    /// Memory queue capacity n.
-    #[arg(long, default_value_t = 5)]
+    /// Memory queue capacity n, 1 to 1000.
+    #[arg(long, default_value_t = 5, value_parser = memory, allow_negative_numbers = true)]
     pub memory: usize,
     /// When memory enters the decision: when-full (the paper), always, never.
     #[arg(long, default_value = "when-full")]
@@ -231,15 +324,15 @@ pub struct AgentArgs {
     /// Decide straight from the images (the paper's one-step ablation; needs an MLLM).
     #[arg(long)]
     pub one_step: bool,
-    /// Step budget; panorama turns count unless --rig-360.
-    #[arg(long, default_value_t = 500)]
+    /// Step budget, 1 to 100000; panorama turns count unless --rig-360.
+    #[arg(long, default_value_t = 500, value_parser = max_steps, allow_negative_numbers = true)]
     pub max_steps: usize,
     /// The camera rig sees 360° at once (panorama capture costs no turns).
     #[arg(long)]
     pub rig_360: bool,
     /// Success distance (m) to the target's bounding box [default: 1.0; episode sets with
-    /// Habitat view points use those unless this is given].
-    #[arg(long)]
+    /// Habitat view points use those unless this is given]; above 0, at most 100.
+    #[arg(long, value_parser = success_distance, allow_negative_numbers = true)]
     pub success_distance: Option<f32>,
     /// TOML file with [mllm] and [llm] model settings (see README).
     #[arg(long, value_name = "FILE")]
@@ -266,9 +359,10 @@ pub struct AgentArgs {
 pub enum SceneCommand {
     /// Generate a multi-room house as GLB (+ NAME.objects.json with objects and rooms).
     Gen {
-        #[arg(long, default_value_t = 0)]
+        #[arg(long, default_value_t = 0, value_parser = seed, allow_negative_numbers = true)]
         seed: u64,
-        #[arg(long, default_value_t = 4)]
+        /// Rooms, 1 to 12.
+        #[arg(long, default_value_t = 4, value_parser = rooms, allow_negative_numbers = true)]
         rooms: usize,
         /// Furnish with the GLB assets in this folder where a file name gives the category.
         #[arg(long)]
@@ -290,9 +384,10 @@ pub struct SimArgs {
     #[command(flatten)]
     pub source: SceneSource,
     /// Start position x,y,z (or x,z).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub start: Option<String>,
-    #[arg(long, default_value_t = 0.0)]
+    /// Heading in degrees, -360 to 360 (0 looks along -Z, positive turns left).
+    #[arg(long, default_value_t = 0.0, value_parser = yaw, allow_negative_numbers = true)]
     pub yaw: f32,
     /// Actions: F (ahead), L, R (turn), U, D (look), S (stop), separated by spaces.
     #[arg(long, default_value = "")]
@@ -312,16 +407,20 @@ pub struct RenderArgs {
     #[command(flatten)]
     pub source: SceneSource,
     /// Camera position x,z on the floor.
-    #[arg(long, value_name = "X,Z")]
+    #[arg(long, value_name = "X,Z", allow_hyphen_values = true)]
     pub at: Option<String>,
-    #[arg(long, default_value_t = 0.0)]
+    /// Heading in degrees, -360 to 360 (0 looks along -Z, positive turns left).
+    #[arg(long, default_value_t = 0.0, value_parser = yaw, allow_negative_numbers = true)]
     pub yaw: f32,
-    #[arg(long, default_value_t = 6)]
+    /// Views evenly spaced over 360°, 1 to 36 (view 1 ahead, the next ones clockwise).
+    #[arg(long, default_value_t = 6, value_parser = render_views, allow_negative_numbers = true)]
     pub views: u8,
-    #[arg(long, default_value_t = 79.0)]
+    /// Horizontal field of view in degrees, 1 to 179.
+    #[arg(long, default_value_t = 79.0, value_parser = hfov, allow_negative_numbers = true)]
     pub hfov: f32,
-    #[arg(long, default_value = "640x480")]
-    pub size: String,
+    /// Image size WIDTHxHEIGHT, each 1 to 8192 px (the renderer's texture limit).
+    #[arg(long, default_value = "640x480", value_parser = image_size)]
+    pub size: ImageSize,
     /// Also write depth images.
     #[arg(long)]
     pub depth: bool,
@@ -337,7 +436,7 @@ pub struct DotsArgs {
     pub input: PathBuf,
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Rows x columns of the lattice.
-    #[arg(long, default_value = "6x6")]
-    pub grid: String,
+    /// Rows x columns of the lattice, each 1 to 30.
+    #[arg(long, default_value = "6x6", value_parser = dot_grid)]
+    pub grid: DotGrid,
 }

@@ -84,7 +84,7 @@ fn dispatch(cli: Cli) -> Result<i32> {
         Command::Episodes(cmd) => episodes_cmd(cmd),
         Command::Eval(cmd) => eval_cmd(cmd),
         Command::Dots(args) => {
-            let grid: DotGrid = args.grid.parse().map_err(|e| anyhow!("--grid: {e}"))?;
+            let grid: DotGrid = args.grid;
             let img = image::open(&args.input)
                 .with_context(|| format!("cannot read image {}", args.input.display()))?
                 .to_rgb8();
@@ -110,6 +110,9 @@ fn parse_point(s: &str, sim: &Simulator) -> Result<Point3<f32>> {
         .map(|x| x.trim().parse::<f32>())
         .collect::<Result<_, _>>()
         .map_err(|_| anyhow!("'{s}' is not x,z or x,y,z in metres"))?;
+    if v.iter().any(|c| !c.is_finite()) {
+        bail!("'{s}': the coordinates must be finite numbers of metres");
+    }
     match v.as_slice() {
         [x, z] => Ok(Point3::new(*x, floor_at(sim, *x, *z), *z)),
         [x, y, z] => Ok(Point3::new(*x, *y, *z)),
@@ -252,19 +255,9 @@ fn sim_cmd(args: cli::SimArgs) -> Result<i32> {
     Ok(0)
 }
 
-fn parse_size(s: &str) -> Result<(u32, u32)> {
-    let (w, h) = s
-        .split_once(['x', 'X'])
-        .ok_or_else(|| anyhow!("--size '{s}': use WIDTHxHEIGHT, e.g. 640x480"))?;
-    Ok((
-        w.parse().context("--size width")?,
-        h.parse().context("--size height")?,
-    ))
-}
-
 fn render_cmd(args: cli::RenderArgs) -> Result<i32> {
     let scene = load(&args.source)?;
-    let (w, h) = parse_size(&args.size)?;
+    let (w, h) = (args.size.width, args.size.height);
     let mut e = Embodiment {
         image_width: w,
         image_height: h,
@@ -616,8 +609,8 @@ fn eval_cmd(cmd: cli::EvalCommand) -> Result<i32> {
     match cmd.sub {
         Some(EvalSub::Merge { inputs, output }) => {
             let records = eval::merge_results(&inputs)?;
-            std::fs::create_dir_all(&output)
-                .with_context(|| format!("cannot create {}", output.display()))?;
+            // no evaluation may write into the merged folder meanwhile
+            let _lock = eval::ResultsLock::acquire(&output)?;
             let path = output.join("results.jsonl");
             if path.exists() {
                 bail!("{} exists; merge into an empty folder", path.display());
@@ -689,17 +682,12 @@ fn eval_cmd(cmd: cli::EvalCommand) -> Result<i32> {
     } else {
         eval::variants(&ablations, &base, &backends).map_err(|e| anyhow!("--ablation: {e}"))?
     };
-    let repeats = if a.deadlock_test && a.repeats == 1 {
-        10
-    } else {
-        a.repeats
-    };
-    let shard = a
-        .shard
-        .as_deref()
-        .map(|s| s.parse::<eval::Shard>())
-        .transpose()
-        .map_err(|e| anyhow!("--shard {e}"))?;
+    // the Deadlock Avoidance Test's 10 runs unless --repeats says otherwise
+    let repeats = a.repeats.unwrap_or(if a.deadlock_test { 10 } else { 1 });
+    let shard = a.shard;
+    // one evaluation at a time in a results folder: refused at once, naming the holder, while
+    // another one runs there; held until the summary is written
+    let lock = eval::ResultsLock::acquire(&a.out)?;
     if !a.quiet {
         eprintln!(
             "episodes {} ({} episodes × {repeats} runs{}), {} configuration(s), {} worker(s)",
@@ -766,7 +754,7 @@ fn eval_cmd(cmd: cli::EvalCommand) -> Result<i32> {
                 eprintln!("{line}");
             }
         };
-        let recs = eval::run_eval(&set, &opts, &backends, &stop, &progress)?;
+        let recs = eval::run_eval_locked(&set, &opts, &backends, &stop, &progress, &lock)?;
         if tty && !quiet {
             eprintln!();
         }

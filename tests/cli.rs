@@ -252,3 +252,296 @@ fn render_and_dots_write_images() {
     assert!(p.0 == [0, 0, 0] || p.0 == [255, 255, 255], "{p:?}");
     assert_ne!(a, b);
 }
+
+fn stderr(out: &std::process::Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// Exit 2 with `want` in the message, and no panic.
+fn refused(args: &[&str], want: &[&str]) {
+    let out = panonav().args(args).output().unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+    for w in want {
+        assert!(err.contains(w), "{args:?}: want {w:?} in: {err}");
+    }
+    assert!(!err.contains("panicked"), "{args:?}: {err}");
+}
+
+#[test]
+fn numeric_flags_out_of_range_are_refused_with_their_range() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = dir.path().join("out");
+    let o = o.to_str().unwrap();
+    let mem = "the memory queue's capacity must be an integer from 1 to 1000";
+    for args in [
+        &["run", "--memory", "18446744073709551615"][..],
+        &["run", "--memory", "4294967296"],
+        &["run", "--memory", "0"],
+    ] {
+        refused(args, &["--memory", mem]);
+    }
+    let side = "from 1 to 8192";
+    refused(&["render", "--size", "0x0", "-o", o], &["--size", side]);
+    refused(
+        &["render", "--size", "16384x16384", "-o", o],
+        &["--size", side],
+    );
+    refused(&["render", "--size", "640", "-o", o], &["WIDTHxHEIGHT"]);
+    refused(&["run", "--yaw", "NaN"], &["--yaw", "not a finite number"]);
+    refused(&["sim", "--yaw", "inf"], &["--yaw", "from -360 to 360"]);
+    for h in ["0", "NaN", "360"] {
+        refused(
+            &["render", "--hfov", h, "-o", o],
+            &["--hfov", "field of view must be a number from 1 to 179"],
+        );
+    }
+    refused(
+        &["run", "--views", "0"],
+        &["--views", "use 6 (panorama) or 3"],
+    );
+    refused(
+        &["render", "--views", "0", "-o", o],
+        &["--views", "from 1 to 36"],
+    );
+    refused(&["run", "--cell", "NaN"], &["--cell", "from 0.01 to 1 m"]);
+    refused(
+        &["scene", "info", "--cell", "0"],
+        &["--cell", "from 0.01 to 1 m"],
+    );
+    refused(
+        &["scene", "gen", "--rooms", "100000", "-o", o],
+        &["--rooms", "from 1 to 12"],
+    );
+    refused(
+        &["run", "--success-distance", "0"],
+        &["--success-distance", "above 0"],
+    );
+    refused(
+        &["run", "--max-steps", "0"],
+        &["--max-steps", "from 1 to 100000"],
+    );
+    refused(
+        &["run", "--seed", "-1"],
+        &["--seed", "seed must be an integer"],
+    );
+    refused(
+        &["run", "--min-distance", "-3"],
+        &["--min-distance", "from 0"],
+    );
+    refused(
+        &["eval", "x.json", "--repeats", "0"],
+        &["--repeats", "from 1 to 1000"],
+    );
+    refused(
+        &["eval", "x.json", "--workers", "0"],
+        &["--workers", "from 1 to 256"],
+    );
+    refused(
+        &["eval", "x.json", "--shard", "2/2"],
+        &["--shard", "0 <= i < N"],
+    );
+    refused(
+        &["eval", "x.json", "--habitat-seed", "4294967296"],
+        &["--habitat-seed", "np.random.seed"],
+    );
+    refused(
+        &["episodes", "gen", "--houses", "0", "-o", o],
+        &["--houses", "from 1 to 1000"],
+    );
+    refused(
+        &["dots", "in.png", "-o", o, "--grid", "0x0"],
+        &["--grid", "1 to 30"],
+    );
+    // a start that is not a finite number
+    refused(&["sim", "--start", "nan,2"], &["finite"]);
+}
+
+#[test]
+fn negative_numbers_are_values() {
+    let rows = json(
+        &panonav()
+            .args(["sim", "--yaw", "-90", "--actions", "L", "--json"])
+            .output()
+            .unwrap(),
+    );
+    let rows = rows.as_array().unwrap();
+    assert!(
+        (rows[0]["yaw_deg"].as_f64().unwrap() + 90.0).abs() < 1e-3,
+        "{rows:?}"
+    );
+    assert!((rows[1]["yaw_deg"].as_f64().unwrap() + 60.0).abs() < 1e-3);
+    // a negative start coordinate too
+    let out = panonav()
+        .args(["sim", "--start", "-1.5,2", "--yaw", "-45", "--json"])
+        .output()
+        .unwrap();
+    let err = stderr(&out);
+    assert!(!err.contains("unexpected argument"), "{err}");
+}
+
+#[test]
+fn eval_merge_of_a_missing_input_fails_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("no_such_shard");
+    let out = panonav()
+        .args(["eval", "merge"])
+        .arg(&missing)
+        .arg("-o")
+        .arg(dir.path().join("merged"))
+        .output()
+        .unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("no_such_shard"), "{err}");
+    assert!(!dir.path().join("merged").join("results.jsonl").exists());
+}
+
+fn results_lines(dir: &std::path::Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(dir.join("results.jsonl"))
+        .unwrap_or_default()
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+/// Waits until the eval `child` has locked `out` (its pid is in the lock file).
+fn wait_for_lock(child: &mut std::process::Child, out: &std::path::Path) {
+    let t0 = std::time::Instant::now();
+    let want = format!("\"pid\":{}", child.id());
+    loop {
+        let text = std::fs::read_to_string(out.join(".lock")).unwrap_or_default();
+        if text.contains(&want) {
+            return;
+        }
+        if let Some(status) = child.try_wait().unwrap() {
+            panic!("the first eval exited ({status}) before locking");
+        }
+        assert!(t0.elapsed().as_secs() < 120, "the first eval never locked");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn two_evals_on_one_folder_cannot_both_write_and_a_killed_one_does_not_block() {
+    let dir = tempfile::tempdir().unwrap();
+    let set = dir.path().join("set");
+    let out = panonav()
+        .args([
+            "episodes",
+            "gen",
+            "--seed",
+            "1",
+            "--houses",
+            "1",
+            "--episodes-per-house",
+            "3",
+            "-o",
+        ])
+        .arg(&set)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let episodes = set.join("episodes.json");
+    let res = dir.path().join("res");
+    let eval = |extra: &[&str]| {
+        let mut c = panonav();
+        c.arg("eval")
+            .arg(&episodes)
+            .arg("--out")
+            .arg(&res)
+            .args(["--quiet", "--max-steps", "300"])
+            .args(extra)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped());
+        c
+    };
+    let mut first = eval(&["--repeats", "4"]).spawn().unwrap();
+    wait_for_lock(&mut first, &res);
+    let second = eval(&["--repeats", "4"]).output().unwrap();
+    assert!(
+        first.try_wait().unwrap().is_none(),
+        "the first eval ended before the second one was refused: the test needs it running"
+    );
+    let err = stderr(&second);
+    assert_eq!(second.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("is in use by another evaluation")
+            && err.contains(&format!("pid {}", first.id()))
+            && err.contains("running since")
+            && err.contains("another --out"),
+        "{err}"
+    );
+    let status = first.wait().unwrap();
+    assert!(status.success(), "first eval: {status}");
+    // 3 episodes × 4 repeats, each once
+    let recs = results_lines(&res);
+    assert_eq!(recs.len(), 12);
+    let mut keys: Vec<String> = recs
+        .iter()
+        .map(|r| format!("{}#{}", r["episode_id"], r["repeat"]))
+        .collect();
+    keys.sort();
+    keys.dedup();
+    assert_eq!(keys.len(), 12);
+
+    // killed with SIGKILL while holding the lock: the next eval is not blocked and resumes
+    let res2 = dir.path().join("res2");
+    let mut c = panonav();
+    c.arg("eval")
+        .arg(&episodes)
+        .arg("--out")
+        .arg(&res2)
+        .args(["--quiet", "--max-steps", "300", "--repeats", "2"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null());
+    let mut victim = c.spawn().unwrap();
+    wait_for_lock(&mut victim, &res2);
+    victim.kill().unwrap();
+    victim.wait().unwrap();
+    let after = panonav()
+        .arg("eval")
+        .arg(&episodes)
+        .arg("--out")
+        .arg(&res2)
+        .args(["--quiet", "--max-steps", "300", "--repeats", "2"])
+        .output()
+        .unwrap();
+    assert_eq!(after.status.code(), Some(0), "{}", stderr(&after));
+    let recs = results_lines(&res2);
+    assert_eq!(recs.len(), 6, "3 episodes × 2 repeats, once each");
+}
+
+#[test]
+fn the_deadlock_test_respects_repeats() {
+    let dir = tempfile::tempdir().unwrap();
+    let set = dir.path().join("deadlock");
+    let out = panonav()
+        .args(["episodes", "gen", "--deadlock", "--seed", "1", "-o"])
+        .arg(&set)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let res = dir.path().join("res");
+    let out = panonav()
+        .arg("eval")
+        .arg(set.join("episodes.json"))
+        .arg("--out")
+        .arg(&res)
+        .args([
+            "--deadlock-test",
+            "--repeats",
+            "1",
+            "--max-steps",
+            "15",
+            "--quiet",
+        ])
+        .output()
+        .unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(err.contains("× 1 runs"), "{err}");
+    // 5 deceptive episodes × 2 configurations (memory on, off) × 1 run
+    assert_eq!(results_lines(&res).len(), 10);
+}

@@ -5,6 +5,7 @@ use crate::convert::{point_from_py, to_py};
 use crate::errors::{agent_err, log_err, nav_err, scene_err, value_err};
 use crate::model::{backend_from_py, CallbackState};
 use panonav_agent::episode::{episode_metadata, run_episode as run_loop};
+use panonav_agent::limits;
 use panonav_agent::mcap_log::EpisodeLog;
 use panonav_agent::setup::{self, build_agent, make_renderer, AgentParts, Backends, RunOptions};
 use panonav_sim::{AgentState, Embodiment, Scene, Simulator};
@@ -90,14 +91,15 @@ pub fn run_episode(
     options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Py<PyAny>> {
     let options = run_options(options)?;
-    if !(cell.is_finite() && cell > 0.0 && cell <= 1.0) {
-        return Err(value_err(format!(
-            "cell = {cell}: the grid cell size must be in (0, 1] metres"
-        )));
-    }
-    if !yaw.is_finite() {
-        return Err(value_err("yaw must be a finite number of degrees"));
-    }
+    options.validate().map_err(|e| value_err(e.to_string()))?;
+    limits::named("cell", cell, limits::CELL.check(cell)).map_err(value_err)?;
+    limits::named("yaw", yaw, limits::YAW_DEG.check(yaw)).map_err(value_err)?;
+    limits::named(
+        "min_distance",
+        min_distance,
+        limits::MIN_DISTANCE.check(min_distance),
+    )
+    .map_err(value_err)?;
     let start = start
         .filter(|s| !s.is_none())
         .map(|s| StartSpec::from_py(s, "start"))

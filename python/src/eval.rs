@@ -7,13 +7,15 @@ use crate::convert::{from_py, to_py};
 use crate::episode::run_options;
 use crate::errors::{agent_err, value_err};
 use crate::model::{backend_from_py, CallbackState};
+use panonav_agent::eval::LockError;
 use panonav_agent::eval::{
     self, EpisodeRecord, EvalError, EvalOptions, EvalProgress, ResultsError, Shard,
 };
+use panonav_agent::limits;
 use panonav_agent::setup::Backends;
 use panonav_sim::episodes::sample::HabitatSampling;
 use panonav_sim::episodes::{generate, load_episode_set, EpisodeSetError};
-use pyo3::exceptions::PyOSError;
+use pyo3::exceptions::{PyBlockingIOError, PyOSError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 use std::path::PathBuf;
@@ -39,6 +41,9 @@ fn eval_err(e: EvalError) -> PyErr {
         EvalError::Results(r) => results_err(r),
         EvalError::Agent(a) => agent_err(a),
         EvalError::Options(m) => value_err(format!("bad evaluation options: {m}")),
+        // another evaluation writes into out_dir: BlockingIOError, as for a held lock
+        EvalError::Lock(l @ LockError::Busy { .. }) => PyBlockingIOError::new_err(l.to_string()),
+        EvalError::Lock(l) => PyOSError::new_err(l.to_string()),
     }
 }
 
@@ -112,11 +117,7 @@ pub fn evaluate(
     progress: Option<Py<PyAny>>,
     options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Py<PyAny>> {
-    if !(cell.is_finite() && cell > 0.0 && cell <= 1.0) {
-        return Err(value_err(format!(
-            "cell = {cell}: the grid cell size must be in (0, 1] metres"
-        )));
-    }
+    limits::named("cell", cell, limits::CELL.check(cell)).map_err(value_err)?;
     let opts = EvalOptions {
         run: run_options(options)?,
         variant: variant.to_string(),

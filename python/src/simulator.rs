@@ -7,6 +7,7 @@ use crate::convert::{plane_to_array, point_from_py, rgb_to_array, to_py, xyz};
 use crate::episode::{floor_at, load_source, StartSpec};
 use crate::errors::{agent_err, nav_err, render_err, scene_err, value_err};
 use nalgebra::Point3;
+use panonav_agent::limits;
 use panonav_agent::setup::make_renderer;
 use panonav_sim::render::{capture_panorama, ViewLayout};
 use panonav_sim::{Action, AgentState, Embodiment, Goal, Renderer, Simulator, SuccessCriterion};
@@ -73,9 +74,7 @@ impl PySimulator {
         yaw: Option<f32>,
     ) -> PyResult<()> {
         if let Some(y) = yaw {
-            if !y.is_finite() {
-                return Err(value_err("yaw must be a finite number of degrees"));
-            }
+            limits::named("yaw", y, limits::YAW_DEG.check(y)).map_err(value_err)?;
         }
         let start = start
             .filter(|s| !s.is_none())
@@ -121,16 +120,13 @@ impl PySimulator {
         cell: f32,
         embodiment: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        if !(cell.is_finite() && cell > 0.0 && cell <= 1.0) {
-            return Err(value_err(format!(
-                "cell = {cell}: the grid cell size must be in (0, 1] metres"
-            )));
-        }
-        if !(success_distance.is_finite() && success_distance > 0.0) {
-            return Err(value_err(format!(
-                "success_distance = {success_distance}: must be a positive number of metres"
-            )));
-        }
+        limits::named("cell", cell, limits::CELL.check(cell)).map_err(value_err)?;
+        limits::named(
+            "success_distance",
+            success_distance,
+            limits::SUCCESS_DISTANCE.check(success_distance),
+        )
+        .map_err(value_err)?;
         let e: Embodiment = match embodiment {
             Some(d) => serde_json::from_value(crate::convert::from_py(d.as_any())?)
                 .map_err(|e| value_err(format!("bad embodiment: {e}")))?,
@@ -246,11 +242,8 @@ impl PySimulator {
         views: u32,
         ground_truth: bool,
     ) -> PyResult<Bound<'py, PyList>> {
-        if !(1..=36).contains(&views) {
-            return Err(value_err(format!(
-                "views = {views}: use 1 to 36 views (6 is the paper's panorama)"
-            )));
-        }
+        limits::named("views", views, limits::RENDER_VIEWS.check(views as u64))
+            .map_err(value_err)?;
         let (sim, renderer) = (&self.sim, &mut self.renderer);
         let pano = py.detach(|| -> PyResult<_> {
             if renderer.is_none() {

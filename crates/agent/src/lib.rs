@@ -5,6 +5,7 @@ pub mod client;
 pub mod episode;
 mod error;
 pub mod eval;
+pub mod limits;
 pub mod mcap_log;
 pub mod plot;
 pub mod robot;

@@ -86,8 +86,10 @@ impl RunOptions {
         }
     }
 
-    /// The episode config for `target`.
-    pub fn episode_config(&self, target: &str) -> Result<EpisodeConfig, AgentError> {
+    /// Checks every numeric option against its range ([`crate::limits`], the CLI's flags check
+    /// the same): views 6 or 3, memory, max_steps, success_distance.
+    pub fn validate(&self) -> Result<(), AgentError> {
+        use crate::limits::{self, named};
         if self.memory == 0 {
             return Err(AgentError::Config(
                 "memory = 0: the memory queue holds at least one summary; use \
@@ -95,6 +97,35 @@ impl RunOptions {
                     .into(),
             ));
         }
+        let ok = |r: Result<(), String>| r.map_err(AgentError::Config);
+        ok(named(
+            "views",
+            self.views,
+            limits::agent_views(self.views as u64).map(drop),
+        ))?;
+        ok(named(
+            "memory",
+            self.memory,
+            limits::MEMORY.check(self.memory as u64).map(drop),
+        ))?;
+        ok(named(
+            "max_steps",
+            self.max_steps,
+            limits::MAX_STEPS.check(self.max_steps as u64).map(drop),
+        ))?;
+        if let Some(d) = self.success_distance {
+            ok(named(
+                "success_distance",
+                d,
+                limits::SUCCESS_DISTANCE.check(d).map(drop),
+            ))?;
+        }
+        Ok(())
+    }
+
+    /// The episode config for `target`.
+    pub fn episode_config(&self, target: &str) -> Result<EpisodeConfig, AgentError> {
+        self.validate()?;
         Ok(EpisodeConfig {
             target: target.to_string(),
             layout: self.layout()?,

@@ -270,7 +270,7 @@ fn deceptive_episodes_start_where_the_target_usually_is_but_is_not() {
     assert_eq!(set.episodes.len(), 5);
     for e in &set.episodes {
         let scene = load_scene(&e.scene, &LoadOptions::default()).unwrap();
-        let start = e.start_state().position;
+        let start = e.start_state().unwrap().position;
         if e.tags.iter().any(|t| t == "deceptive-room") {
             let room = scene.room_at(&start).expect("starts in a room");
             let usual = match e.object_category.as_str() {
@@ -342,4 +342,147 @@ fn walk_pngs(dir: &Path) -> usize {
         }
     }
     n
+}
+
+#[test]
+fn a_results_folder_takes_one_eval_at_a_time_and_a_killed_holder_does_not_block() {
+    use panonav_agent::eval::{EvalError, LockError, ResultsLock};
+    xdg();
+    let dir = tempfile::tempdir().unwrap();
+    let set = small_set(dir.path());
+    let out = dir.path().join("res");
+    // another evaluation holds the folder: refused at once, naming it, nothing written
+    let held = ResultsLock::acquire(&out).unwrap();
+    let e = run_eval(
+        &set,
+        &options(&out),
+        &Backends::default(),
+        &AtomicBool::new(false),
+        &|_| {},
+    )
+    .unwrap_err();
+    let msg = e.to_string();
+    assert!(
+        matches!(e, EvalError::Lock(LockError::Busy { .. })),
+        "{msg}"
+    );
+    assert!(
+        msg.contains(&format!("pid {}", std::process::id())) && msg.contains("another --out"),
+        "{msg}"
+    );
+    assert!(read_results(&out).unwrap().is_empty());
+    drop(held);
+    #[cfg(unix)]
+    {
+        // a holder killed with SIGKILL: the OS drops its lock, the file (with the dead holder's
+        // details) stays and does not block
+        let lock = out.join(".lock");
+        std::fs::write(
+            &lock,
+            r#"{"pid":999999,"host":"gone","started":"2026-01-01T00:00:00Z","started_unix":0}"#,
+        )
+        .unwrap();
+        let mut child = std::process::Command::new("sh")
+            .arg("-c")
+            .arg(r#"exec 9>>"$0"; flock -n 9 || exit 3; exec sleep 60"#)
+            .arg(&lock)
+            .spawn()
+            .unwrap();
+        let t0 = std::time::Instant::now();
+        while ResultsLock::acquire(&out).is_ok() {
+            assert!(t0.elapsed().as_secs() < 20, "the child never took the lock");
+            assert!(
+                child.try_wait().unwrap().is_none(),
+                "the child could not lock"
+            );
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        child.kill().unwrap(); // SIGKILL
+        child.wait().unwrap();
+    }
+    let recs = run(&set, &options(&out));
+    assert_eq!(recs.len(), 4);
+    assert_eq!(read_results(&out).unwrap().len(), 4);
+    let holder = std::fs::read_to_string(out.join(".lock")).unwrap();
+    assert!(
+        holder.contains(&format!("\"pid\":{}", std::process::id())),
+        "{holder}"
+    );
+}
+
+#[test]
+fn unusable_starts_are_error_records_that_read_back_summarise_merge_and_report() {
+    xdg();
+    let dir = tempfile::tempdir().unwrap();
+    let set = small_set(dir.path());
+    // the set as JSON, with a zero quaternion, an infinite one (1e39 is inf as f32) and an
+    // infinite start position: the file loads, the three episodes are error records
+    let path = dir.path().join("episodes.json");
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let eps = v["episodes"].as_array_mut().unwrap();
+    eps[0]["start_rotation"] = serde_json::json!([0, 0, 0, 0]);
+    eps[1]["start_rotation"] = serde_json::json!([0, 1e39, 0, 1]);
+    eps[2]["start_position"] = serde_json::json!([1.0, -1e39, 2.0]);
+    let bad = dir.path().join("bad.json");
+    std::fs::write(&bad, v.to_string()).unwrap();
+    let set2 = load_episode_set(&bad, None, &HabitatSampling::default()).unwrap();
+    assert_eq!(set2.episodes.len(), set.episodes.len());
+    let out = dir.path().join("res");
+    let recs = run(&set2, &options(&out));
+    assert_eq!(recs.len(), 4);
+    let by_id = |i: usize| {
+        recs.iter()
+            .find(|r| r.episode_id == set.episodes[i].episode_id)
+            .unwrap()
+    };
+    let e0 = by_id(0).error.as_deref().unwrap();
+    assert!(e0.contains("zero quaternion"), "{e0}");
+    let e1 = by_id(1).error.as_deref().unwrap();
+    assert!(e1.contains("non-finite component"), "{e1}");
+    let e2 = by_id(2).error.as_deref().unwrap();
+    assert!(e2.contains("start_position"), "{e2}");
+    assert!(by_id(3).error.is_none());
+    for i in 0..3 {
+        assert!(!by_id(i).success);
+    }
+    // every record reads back (NaN and inf were written as strings, not null)
+    let text = std::fs::read_to_string(out.join("results.jsonl")).unwrap();
+    assert!(text.contains("\"start_yaw_deg\":\"NaN\""), "{text}");
+    assert!(
+        text.contains("\"inf\"") || text.contains("\"-inf\""),
+        "{text}"
+    );
+    let back = read_results(&out).unwrap();
+    assert_eq!(back.len(), 4);
+    let b2 = back
+        .iter()
+        .find(|r| r.episode_id == set.episodes[2].episode_id)
+        .unwrap();
+    assert!(b2.start[1].is_infinite() && b2.start_yaw_deg.is_nan());
+    assert!(b2.shortest_path.is_nan() || b2.shortest_path.is_finite());
+    // summary, resume (the error records are rerun, the good one skipped), merge, report
+    let s = summarize(&back);
+    assert_eq!((s.overall.episodes, s.overall.errors), (4, 3));
+    let json = serde_json::to_string(&s).unwrap();
+    let s2: panonav_agent::eval::Summary = serde_json::from_str(&json).unwrap();
+    assert_eq!(s2.overall.errors, 3);
+    let again = run(&set2, &options(&out));
+    assert_eq!(again.len(), 3);
+    let merged = merge_results(&[out.clone()]).unwrap();
+    assert_eq!(merged.len(), 4);
+    let md = dir.path().join("report.md");
+    let r = write_report(&out, &md).unwrap();
+    assert_eq!((r.records, r.figures), (4, 1));
+    assert!(r.markdown.contains("could not run"), "{}", r.markdown);
+}
+
+#[test]
+fn merge_refuses_an_input_that_is_not_there() {
+    let dir = tempfile::tempdir().unwrap();
+    let e = merge_results(&[dir.path().join("no_such_shard")]).unwrap_err();
+    assert!(e.to_string().contains("no_such_shard"), "{e}");
+    let empty = dir.path().join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    assert!(merge_results(&[empty]).is_err());
 }

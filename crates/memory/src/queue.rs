@@ -18,6 +18,9 @@ pub struct MemoryQueue<T> {
     entries: VecDeque<T>,
 }
 
+/// Entries allocated up front at most (the paper's n is 5).
+const PREALLOCATE: usize = 16;
+
 impl<T> MemoryQueue<T> {
     /// An empty queue holding at most `capacity` entries.
     ///
@@ -29,7 +32,8 @@ impl<T> MemoryQueue<T> {
         }
         Ok(Self {
             capacity,
-            entries: VecDeque::with_capacity(capacity),
+            // grows as entries arrive: a huge capacity must not allocate up front
+            entries: VecDeque::with_capacity(capacity.min(PREALLOCATE)),
         })
     }
 
@@ -237,5 +241,15 @@ mod tests {
         let err = serde_json::from_str::<MemoryQueue<u8>>(r#"{"capacity":1,"entries":[1,2]}"#)
             .unwrap_err();
         assert!(err.to_string().contains("capacity is 1"), "{err}");
+    }
+
+    #[test]
+    fn a_huge_capacity_allocates_nothing_up_front() {
+        // 2^32 summaries would be hundreds of GB if preallocated
+        let mut q = MemoryQueue::<[u8; 64]>::new(1 << 32).unwrap();
+        assert!(q.entries.capacity() <= PREALLOCATE);
+        q.push([0; 64]);
+        assert_eq!(q.len(), 1);
+        assert!(!q.is_full());
     }
 }

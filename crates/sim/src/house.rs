@@ -481,10 +481,13 @@ struct Placed {
     h: f32,
 }
 
+/// The most rooms a generated house has (more are clamped to it; the CLI refuses them).
+pub const MAX_ROOMS: usize = 12;
+
 /// Generates a house. Returns the scene (objects and rooms annotated).
 pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
     let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
-    let k = spec.rooms.clamp(1, 12);
+    let k = spec.rooms.clamp(1, MAX_ROOMS);
     let cols = (k as f32).sqrt().ceil() as usize;
     let rows = k.div_ceil(cols);
     // rows of rooms: row r has n_r rooms; depths per row, widths per room

@@ -306,6 +306,57 @@ impl Simulator {
         }
     }
 
+    /// Why no start at least `min_geodesic` from `g` exists: the actual cause, checked in
+    /// order (the goal's numbers, an empty goal set, no floor, then the distance itself).
+    fn why_no_start(&self, g: &Goal, min_geodesic: f32) -> String {
+        let radius = g.criterion.goal_radius();
+        let goal_cells = (0..self.grid.free.len())
+            .filter(|&c| g.field.is_goal(c))
+            .count();
+        let farthest = (0..self.grid.free.len())
+            .map(|c| g.field.at(c))
+            .filter(|d| d.is_finite())
+            .fold(f32::NEG_INFINITY, f32::max);
+        let bad_box = g
+            .boxes
+            .iter()
+            .any(|b| !(b.min.coords.iter().chain(b.max.coords.iter())).all(|c| c.is_finite()));
+        if !min_geodesic.is_finite() || min_geodesic < 0.0 {
+            format!("the minimum distance {min_geodesic} m is not a distance (give a number >= 0)")
+        } else if !(radius.is_finite() && radius > 0.0) {
+            format!(
+                "the success distance {radius} m leaves no navigable cell to stop at; give a \
+                 positive distance (1.0 m is the paper's)"
+            )
+        } else if bad_box {
+            format!(
+                "a '{}' box has non-finite coordinates (NaN or infinite geometry in the scene or \
+                 the episode's goals)",
+                g.category
+            )
+        } else if g.boxes.is_empty() && goal_cells == 0 {
+            format!(
+                "no '{}' box or view point is known: nothing to reach",
+                g.category
+            )
+        } else if goal_cells == 0 {
+            format!(
+                "no navigable floor cell lies within the success distance {radius:.2} m of any \
+                 '{}' (the floor around it is blocked or missing); raise --success-distance or \
+                 check the scene",
+                g.category
+            )
+        } else if self.grid.free.iter().all(|f| !f) {
+            "the scene has no navigable floor for this agent".into()
+        } else {
+            format!(
+                "no navigable cell is at least {min_geodesic:.1} m from '{}' (the farthest is \
+                 {farthest:.1} m); lower the minimum distance",
+                g.category
+            )
+        }
+    }
+
     /// A random navigable start in the largest component (or the one that reaches the goal),
     /// at least `min_geodesic` from the goal when one is given; seeded and reproducible.
     pub fn sample_start(
@@ -343,10 +394,7 @@ impl Simulator {
         let pool = if inner.is_empty() { candidates } else { inner };
         if pool.is_empty() {
             return Err(NavError::Sampling(match goal {
-                Some(g) => format!(
-                    "no navigable cell reaches '{}' from at least {min_geodesic:.1} m away; lower the minimum distance",
-                    g.category
-                ),
+                Some(g) => self.why_no_start(g, min_geodesic),
                 None => "the scene has no navigable floor for this agent".into(),
             }));
         }

@@ -331,3 +331,44 @@ fn unknown_target_lists_the_scene_categories() {
     // synonyms work
     assert!(sim.make_goal("couch", SuccessCriterion::default()).is_ok());
 }
+
+#[test]
+fn a_failed_start_sampling_names_the_actual_cause() {
+    let sim = house_sim(3, 4);
+    // the distance itself: the only case that says to lower it
+    let g = sim.make_goal("sofa", SuccessCriterion::default()).unwrap();
+    let e = sim
+        .sample_start(0, Some(&g), 500.0)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("lower the minimum distance") && e.contains("the farthest is"),
+        "{e}"
+    );
+    // a zero success distance leaves no cell to stop at: say so, not "lower the distance"
+    let zero = sim
+        .make_goal("sofa", SuccessCriterion::Distance { distance: 0.0 })
+        .unwrap();
+    let e = sim
+        .sample_start(0, Some(&zero), 3.0)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("success distance 0 m"), "{e}");
+    assert!(!e.contains("lower the minimum distance"), "{e}");
+    // NaN geometry in the goal's boxes
+    let nan_box =
+        panonav_sim::scene::Aabb::new(Point3::new(f32::NAN, 0.0, 0.0), Point3::new(1.0, 1.0, 1.0));
+    let bad = sim.goal_from("sofa", &[nan_box], &[], SuccessCriterion::default());
+    let e = sim
+        .sample_start(0, Some(&bad), 3.0)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("non-finite coordinates"), "{e}");
+    assert!(!e.contains("lower the minimum distance"), "{e}");
+    // a NaN minimum distance
+    let e = sim
+        .sample_start(0, Some(&g), f32::NAN)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("minimum distance NaN"), "{e}");
+}

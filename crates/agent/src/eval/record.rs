@@ -2,8 +2,170 @@
 //! (so that an interrupted evaluation loses nothing and resumes where it stopped).
 
 use std::collections::BTreeMap;
-use std::io::{BufRead, Write};
+use std::io::{Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
+
+/// Floats that may be NaN or infinite, written so that they read back: a finite value is a JSON
+/// number, NaN and the infinities are the strings `"NaN"`, `"inf"` and `"-inf"` (JSON has no
+/// number for them, and serde_json would write `null`). Reading takes numbers, those strings,
+/// and `null` as NaN (files written before this format).
+pub mod float {
+    use serde::de::{self, Deserializer, Visitor};
+    use serde::ser::Serializer;
+    use serde::{Deserialize, Serialize};
+
+    /// A float (f32 or f64) that serialises losslessly, non-finite values included.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct Lossless<T>(pub T);
+
+    /// What [`Lossless`] needs of a float type.
+    pub trait Float: Copy {
+        fn is_finite(self) -> bool;
+        fn is_nan(self) -> bool;
+        fn is_sign_positive(self) -> bool;
+        fn from_f64(v: f64) -> Self;
+        fn serialize_finite<S: Serializer>(self, s: S) -> Result<S::Ok, S::Error>;
+    }
+
+    macro_rules! impl_float {
+        ($t:ty, $ser:ident) => {
+            impl Float for $t {
+                fn is_finite(self) -> bool {
+                    <$t>::is_finite(self)
+                }
+                fn is_nan(self) -> bool {
+                    <$t>::is_nan(self)
+                }
+                fn is_sign_positive(self) -> bool {
+                    <$t>::is_sign_positive(self)
+                }
+                fn from_f64(v: f64) -> Self {
+                    v as $t
+                }
+                fn serialize_finite<S: Serializer>(self, s: S) -> Result<S::Ok, S::Error> {
+                    s.$ser(self)
+                }
+            }
+        };
+    }
+    impl_float!(f32, serialize_f32);
+    impl_float!(f64, serialize_f64);
+
+    impl<T: Float> Serialize for Lossless<T> {
+        fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+            let v = self.0;
+            if v.is_finite() {
+                v.serialize_finite(s)
+            } else if v.is_nan() {
+                s.serialize_str("NaN")
+            } else if v.is_sign_positive() {
+                s.serialize_str("inf")
+            } else {
+                s.serialize_str("-inf")
+            }
+        }
+    }
+
+    struct FloatVisitor;
+
+    impl Visitor<'_> for FloatVisitor {
+        type Value = f64;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("a number, or \"NaN\", \"inf\", \"-inf\"")
+        }
+        fn visit_f64<E: de::Error>(self, v: f64) -> Result<f64, E> {
+            Ok(v)
+        }
+        fn visit_i64<E: de::Error>(self, v: i64) -> Result<f64, E> {
+            Ok(v as f64)
+        }
+        fn visit_u64<E: de::Error>(self, v: u64) -> Result<f64, E> {
+            Ok(v as f64)
+        }
+        fn visit_str<E: de::Error>(self, v: &str) -> Result<f64, E> {
+            match v.trim().to_ascii_lowercase().as_str() {
+                "nan" => Ok(f64::NAN),
+                "inf" | "+inf" | "infinity" | "+infinity" => Ok(f64::INFINITY),
+                "-inf" | "-infinity" => Ok(f64::NEG_INFINITY),
+                _ => Err(E::invalid_value(de::Unexpected::Str(v), &self)),
+            }
+        }
+        fn visit_unit<E: de::Error>(self) -> Result<f64, E> {
+            Ok(f64::NAN)
+        }
+        fn visit_none<E: de::Error>(self) -> Result<f64, E> {
+            Ok(f64::NAN)
+        }
+    }
+
+    impl<'de, T: Float> Deserialize<'de> for Lossless<T> {
+        fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+            d.deserialize_any(FloatVisitor)
+                .map(|v| Lossless(T::from_f64(v)))
+        }
+    }
+
+    /// `#[serde(with = "float::scalar")]` for an f32 or f64 field.
+    pub mod scalar {
+        use super::{Float, Lossless};
+        use serde::{Deserialize, Deserializer, Serialize, Serializer};
+        pub fn serialize<T: Float, S: Serializer>(v: &T, s: S) -> Result<S::Ok, S::Error> {
+            Lossless(*v).serialize(s)
+        }
+        pub fn deserialize<'de, T: Float, D: Deserializer<'de>>(d: D) -> Result<T, D::Error> {
+            Lossless::<T>::deserialize(d).map(|v| v.0)
+        }
+    }
+
+    /// `#[serde(with = "float::option")]` for an `Option<f32>`/`Option<f64>` field: `None` is
+    /// `null`, a non-finite value its string.
+    pub mod option {
+        use super::{Float, Lossless};
+        use serde::{Deserialize, Deserializer, Serialize, Serializer};
+        pub fn serialize<T: Float, S: Serializer>(v: &Option<T>, s: S) -> Result<S::Ok, S::Error> {
+            v.map(Lossless).serialize(s)
+        }
+        pub fn deserialize<'de, T: Float, D: Deserializer<'de>>(
+            d: D,
+        ) -> Result<Option<T>, D::Error> {
+            Option::<Lossless<T>>::deserialize(d).map(|v| v.map(|v| v.0))
+        }
+    }
+
+    /// `#[serde(with = "float::array")]` for an `[f32; N]` field.
+    pub mod array {
+        use super::{Float, Lossless};
+        use serde::{Deserialize, Deserializer, Serializer};
+        pub fn serialize<T: Float, S: Serializer, const N: usize>(
+            v: &[T; N],
+            s: S,
+        ) -> Result<S::Ok, S::Error> {
+            s.collect_seq(v.iter().map(|x| Lossless(*x)))
+        }
+        pub fn deserialize<'de, T: Float, D: Deserializer<'de>, const N: usize>(
+            d: D,
+        ) -> Result<[T; N], D::Error> {
+            let v = Vec::<Lossless<T>>::deserialize(d)?;
+            let n = v.len();
+            let v: Vec<T> = v.into_iter().map(|x| x.0).collect();
+            v.try_into()
+                .map_err(|_| serde::de::Error::invalid_length(n, &format!("{N} numbers").as_str()))
+        }
+    }
+
+    /// `#[serde(with = "float::points")]` for a `Vec<[f32; 2]>` field (a path).
+    pub mod points {
+        use super::Lossless;
+        use serde::{Deserialize, Deserializer, Serializer};
+        pub fn serialize<S: Serializer>(v: &[[f32; 2]], s: S) -> Result<S::Ok, S::Error> {
+            s.collect_seq(v.iter().map(|p| [Lossless(p[0]), Lossless(p[1])]))
+        }
+        pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<[f32; 2]>, D::Error> {
+            let v = Vec::<[Lossless<f32>; 2]>::deserialize(d)?;
+            Ok(v.into_iter().map(|p| [p[0].0, p[1].0]).collect())
+        }
+    }
+}
 
 /// Why results could not be read or written.
 #[derive(Debug, thiserror::Error)]
@@ -18,6 +180,8 @@ pub enum ResultsError {
     },
     #[error("cannot write {path}: {detail}")]
     Write { path: PathBuf, detail: String },
+    #[error("no results at {path}: it does not exist, or holds no *.jsonl results file")]
+    NoResults { path: PathBuf },
 }
 
 /// `id` as a file name: anything but ASCII letters, digits, `-` and `_` becomes `_`.
@@ -46,10 +210,15 @@ pub struct EpisodeRecord {
     #[serde(default)]
     pub tags: Vec<String>,
     pub success: bool,
+    #[serde(with = "float::scalar")]
     pub spl: f32,
     /// Geodesic distance (m) from the stop position to success; `None` when unreachable.
+    #[serde(with = "float::option")]
     pub distance_to_success: Option<f32>,
+    /// NaN when unknown (an episode that could not run).
+    #[serde(with = "float::scalar")]
     pub shortest_path: f32,
+    #[serde(with = "float::scalar")]
     pub path_length: f32,
     pub steps: usize,
     pub decisions: usize,
@@ -57,21 +226,30 @@ pub struct EpisodeRecord {
     pub fallbacks: usize,
     pub called_stop: bool,
     /// Horizontal distance (m) from the start to where the agent ended.
+    #[serde(with = "float::scalar")]
     pub distance_from_start: f32,
     /// Whether the agent escaped: it ended farther than the escape radius from its start.
     pub escaped: bool,
+    #[serde(with = "float::scalar")]
     pub escape_radius: f32,
     pub model_calls: usize,
     pub prompt_tokens: u64,
     pub completion_tokens: u64,
+    #[serde(with = "float::scalar")]
     pub model_seconds: f64,
+    #[serde(with = "float::scalar")]
     pub wall_seconds: f64,
     pub parser: String,
     pub decider: String,
+    /// The start as the episode gave it (non-finite values kept: they are why it errored).
+    #[serde(with = "float::array")]
     pub start: [f32; 3],
+    #[serde(with = "float::scalar")]
     pub start_yaw_deg: f32,
     /// The walked path (x, z), one point per step.
+    #[serde(with = "float::points")]
     pub trajectory: Vec<[f32; 2]>,
+    #[serde(with = "float::points")]
     pub decision_points: Vec<[f32; 2]>,
     /// The episode's MCAP log, when logs were written.
     pub log: Option<String>,
@@ -93,6 +271,8 @@ pub struct ResultsWriter {
 }
 
 impl ResultsWriter {
+    /// Opens `path` for appending (created if missing). A last line cut off by a crash is
+    /// ended first, so that the next record starts on a line of its own.
     pub fn append(path: &Path) -> Result<Self, ResultsError> {
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir).map_err(|e| ResultsError::Write {
@@ -100,14 +280,25 @@ impl ResultsWriter {
                 detail: e.to_string(),
             })?;
         }
-        let file = std::fs::OpenOptions::new()
+        let err = |e: std::io::Error| ResultsError::Write {
+            path: path.to_path_buf(),
+            detail: e.to_string(),
+        };
+        let mut file = std::fs::OpenOptions::new()
             .create(true)
+            .read(true)
             .append(true)
             .open(path)
-            .map_err(|e| ResultsError::Write {
-                path: path.to_path_buf(),
-                detail: e.to_string(),
-            })?;
+            .map_err(err)?;
+        let len = file.metadata().map_err(err)?.len();
+        if len > 0 {
+            let mut last = [0u8; 1];
+            file.seek(SeekFrom::Start(len - 1)).map_err(err)?;
+            file.read_exact(&mut last).map_err(err)?;
+            if last[0] != b'\n' {
+                file.write_all(b"\n").map_err(err)?;
+            }
+        }
         Ok(Self {
             path: path.to_path_buf(),
             file,
@@ -119,39 +310,74 @@ impl ResultsWriter {
             path: self.path.clone(),
             detail: e.to_string(),
         };
-        let line = serde_json::to_string(r).map_err(|e| err(&e))?;
-        writeln!(self.file, "{line}").map_err(|e| err(&e))?;
+        let mut line = serde_json::to_string(r).map_err(|e| err(&e))?;
+        line.push('\n');
+        // one write per record: a crash leaves at most the last line cut off
+        self.file.write_all(line.as_bytes()).map_err(|e| err(&e))?;
         self.file.flush().map_err(|e| err(&e))
     }
 }
 
+/// A line of a results file that was skipped: a record cut off by a crash mid-write.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SkippedLine {
+    pub path: PathBuf,
+    pub line: usize,
+    pub detail: String,
+}
+
+impl std::fmt::Display for SkippedLine {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{}, line {}: a record cut off mid-write (a run killed while writing?), skipped: {}",
+            self.path.display(),
+            self.line,
+            self.detail
+        )
+    }
+}
+
 /// Reads a results file, or every `*.jsonl` below a folder (shards, variants), in path order.
-/// A missing file reads as no records. A torn last line (a crash mid-write) is skipped.
+/// A missing file reads as no records. A record cut off by a crash mid-write (a line that
+/// ends before its JSON does) is skipped, and reported on stderr as a warning; any other
+/// unreadable line is an error.
 pub fn read_results(path: &Path) -> Result<Vec<EpisodeRecord>, ResultsError> {
+    let (records, skipped) = read_results_checked(path)?;
+    for s in skipped {
+        eprintln!("warning: results {s}");
+    }
+    Ok(records)
+}
+
+/// [`read_results`], returning the skipped (cut-off) lines instead of printing them.
+pub fn read_results_checked(
+    path: &Path,
+) -> Result<(Vec<EpisodeRecord>, Vec<SkippedLine>), ResultsError> {
     let mut files = Vec::new();
     collect_jsonl(path, &mut files)?;
     files.sort();
     let mut out = Vec::new();
+    let mut skipped = Vec::new();
     for f in files {
-        let file = std::fs::File::open(&f).map_err(|e| ResultsError::Read {
+        let bytes = std::fs::read(&f).map_err(|e| ResultsError::Read {
             path: f.clone(),
             detail: e.to_string(),
         })?;
-        let lines: Vec<String> = std::io::BufReader::new(file)
-            .lines()
-            .collect::<Result<_, _>>()
-            .map_err(|e| ResultsError::Read {
-                path: f.clone(),
-                detail: e.to_string(),
-            })?;
-        let n = lines.len();
-        for (i, line) in lines.iter().enumerate() {
+        // a cut can fall inside a multi-byte character: read lossily, the line is skipped
+        let text = String::from_utf8_lossy(&bytes);
+        for (i, line) in text.lines().enumerate() {
             if line.trim().is_empty() {
                 continue;
             }
             match serde_json::from_str::<EpisodeRecord>(line) {
                 Ok(r) => out.push(r),
-                Err(_) if i + 1 == n && !line.ends_with('}') => {} // torn last line
+                // the line ends before its JSON does: a torn write
+                Err(e) if e.is_eof() => skipped.push(SkippedLine {
+                    path: f.clone(),
+                    line: i + 1,
+                    detail: e.to_string(),
+                }),
                 Err(e) => {
                     return Err(ResultsError::Parse {
                         path: f.clone(),
@@ -162,7 +388,15 @@ pub fn read_results(path: &Path) -> Result<Vec<EpisodeRecord>, ResultsError> {
             }
         }
     }
-    Ok(out)
+    Ok((out, skipped))
+}
+
+/// The results files at `path`: the file itself, or the `*.jsonl` files below a folder.
+pub fn results_files(path: &Path) -> Result<Vec<PathBuf>, ResultsError> {
+    let mut files = Vec::new();
+    collect_jsonl(path, &mut files)?;
+    files.sort();
+    Ok(files)
 }
 
 fn collect_jsonl(path: &Path, out: &mut Vec<PathBuf>) -> Result<(), ResultsError> {
@@ -192,4 +426,129 @@ pub fn dedup(records: &[EpisodeRecord]) -> Vec<EpisodeRecord> {
     let mut idx: Vec<usize> = last.into_values().collect();
     idx.sort_unstable();
     idx.into_iter().map(|i| records[i].clone()).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(id: &str) -> EpisodeRecord {
+        EpisodeRecord {
+            episode_id: id.into(),
+            repeat: 0,
+            variant: "default".into(),
+            scene: "s.glb".into(),
+            category: "sofa".into(),
+            tags: Vec::new(),
+            success: false,
+            spl: 0.0,
+            distance_to_success: Some(1.5),
+            shortest_path: 4.25,
+            path_length: 2.0,
+            steps: 10,
+            decisions: 2,
+            collisions: 0,
+            fallbacks: 0,
+            called_stop: false,
+            distance_from_start: 1.0,
+            escaped: false,
+            escape_radius: 2.0,
+            model_calls: 0,
+            prompt_tokens: 0,
+            completion_tokens: 0,
+            model_seconds: 0.0,
+            wall_seconds: 0.5,
+            parser: "ground-truth".into(),
+            decider: "heuristic".into(),
+            start: [1.0, 0.0, 2.0],
+            start_yaw_deg: 30.0,
+            trajectory: vec![[1.0, 2.0], [1.25, 2.0]],
+            decision_points: vec![[1.0, 2.0]],
+            log: None,
+            error: None,
+        }
+    }
+
+    #[test]
+    fn non_finite_floats_are_written_as_strings_and_read_back() {
+        let mut r = record("e1");
+        r.spl = f32::NAN;
+        r.shortest_path = f32::INFINITY;
+        r.start = [f32::NAN, 0.0, f32::NEG_INFINITY];
+        r.start_yaw_deg = f32::NAN;
+        r.distance_to_success = Some(f32::INFINITY);
+        r.wall_seconds = f64::NAN;
+        r.trajectory = vec![[f32::NAN, 1.0]];
+        r.error = Some("start_rotation is the zero quaternion".into());
+        let line = serde_json::to_string(&r).unwrap();
+        assert!(!line.contains("null"), "{line}");
+        assert!(line.contains(r#""shortest_path":"inf""#), "{line}");
+        assert!(line.contains(r#""start":["NaN",0.0,"-inf"]"#), "{line}");
+        let back: EpisodeRecord = serde_json::from_str(&line).unwrap();
+        assert!(back.spl.is_nan() && back.start_yaw_deg.is_nan() && back.wall_seconds.is_nan());
+        assert_eq!(back.shortest_path, f32::INFINITY);
+        assert_eq!(back.start[2], f32::NEG_INFINITY);
+        assert_eq!(back.distance_to_success, Some(f32::INFINITY));
+        assert!(back.trajectory[0][0].is_nan());
+        // finite values are plain numbers, exactly as before (f32 stays short)
+        let plain = serde_json::to_string(&record("e2")).unwrap();
+        assert!(plain.contains(r#""shortest_path":4.25"#) && plain.contains(r#""spl":0.0"#));
+        assert_eq!(
+            serde_json::from_str::<EpisodeRecord>(&plain).unwrap(),
+            record("e2")
+        );
+        // files of the old writer, which wrote NaN as null, read back (null is NaN)
+        let old = plain.replace(r#""shortest_path":4.25"#, r#""shortest_path":null"#);
+        let back: EpisodeRecord = serde_json::from_str(&old).unwrap();
+        assert!(back.shortest_path.is_nan());
+        assert_eq!(
+            serde_json::from_str::<EpisodeRecord>(&plain)
+                .unwrap()
+                .distance_to_success,
+            Some(1.5)
+        );
+    }
+
+    #[test]
+    fn a_record_cut_off_mid_write_is_skipped_with_a_warning_and_appending_goes_on() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("results.jsonl");
+        let mut w = ResultsWriter::append(&path).unwrap();
+        w.write(&record("a")).unwrap();
+        w.write(&record("b")).unwrap();
+        drop(w);
+        // killed mid-write: half of the third line, no newline
+        let third = serde_json::to_string(&record("c")).unwrap();
+        let mut f = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&path)
+            .unwrap();
+        f.write_all(third[..third.len() / 2].as_bytes()).unwrap();
+        drop(f);
+        let (recs, skipped) = read_results_checked(&path).unwrap();
+        assert_eq!(recs.len(), 2);
+        assert_eq!(skipped.len(), 1);
+        assert_eq!(skipped[0].line, 3);
+        assert!(skipped[0].to_string().contains("cut off"), "{}", skipped[0]);
+        // resume appends after it on a line of its own: nothing is lost
+        let mut w = ResultsWriter::append(&path).unwrap();
+        w.write(&record("c")).unwrap();
+        w.write(&record("d")).unwrap();
+        drop(w);
+        let (recs, skipped) = read_results_checked(&path).unwrap();
+        assert_eq!(
+            recs.iter()
+                .map(|r| r.episode_id.as_str())
+                .collect::<Vec<_>>(),
+            ["a", "b", "c", "d"]
+        );
+        assert_eq!(skipped.len(), 1);
+        assert_eq!(read_results(&path).unwrap().len(), 4);
+        // a line that is complete JSON but not a record is still an error, not skipped
+        std::fs::write(&path, "{\"episode_id\": 3}\n").unwrap();
+        assert!(matches!(
+            read_results(&path),
+            Err(ResultsError::Parse { line: 1, .. })
+        ));
+    }
 }

@@ -106,6 +106,15 @@ pub fn write_report(results: &Path, out_md: &Path) -> Result<ReportSummary, Repo
     let mut figures = 0;
     let dir = base.join("trajectories");
     for r in records.iter().filter(|r| r.repeat == 0) {
+        if let Some(e) = &r.error {
+            md += &format!(
+                "- {} ({}): could not run, no figure: {}\n",
+                r.episode_id,
+                r.variant,
+                e.replace('\n', " ")
+            );
+            continue;
+        }
         let sim = sims.entry(r.scene.clone()).or_insert_with(|| {
             let scene = load_scene(Path::new(&r.scene), &LoadOptions::default()).ok()?;
             Some(Simulator::new(

@@ -2,6 +2,7 @@
 //! in one process (each with its own simulator and renderer per scene), every result appended
 //! to `results.jsonl` as it ends, episodes already there skipped on resume.
 
+use super::lock::{LockError, ResultsLock};
 use super::record::{file_stem, read_results, EpisodeRecord, ResultsError, ResultsWriter};
 use crate::episode::{episode_metadata, run_episode};
 use crate::mcap_log::EpisodeLog;
@@ -23,6 +24,8 @@ pub enum EvalError {
     Results(#[from] ResultsError),
     #[error(transparent)]
     Agent(#[from] AgentError),
+    #[error(transparent)]
+    Lock(#[from] LockError),
     #[error("bad evaluation options: {0}")]
     Options(String),
 }
@@ -102,6 +105,35 @@ impl Default for EvalOptions {
 }
 
 impl EvalOptions {
+    /// Checks the options' ranges (the same checks as the CLI's flags and the wheel's
+    /// arguments: [`crate::limits`]).
+    pub fn validate(&self) -> Result<(), EvalError> {
+        use crate::limits::{self, named};
+        let ok = |r: Result<(), String>| r.map_err(EvalError::Options);
+        ok(named(
+            "repeats",
+            self.repeats,
+            limits::REPEATS.check(self.repeats as u64).map(drop),
+        ))?;
+        ok(named(
+            "workers",
+            self.workers,
+            limits::WORKERS.check(self.workers as u64).map(drop),
+        ))?;
+        ok(named(
+            "escape_radius",
+            self.escape_radius,
+            limits::ESCAPE_RADIUS.check(self.escape_radius).map(drop),
+        ))?;
+        ok(named(
+            "cell",
+            self.cell,
+            limits::CELL.check(self.cell).map(drop),
+        ))?;
+        self.run.validate()?;
+        Ok(())
+    }
+
     /// The results file.
     pub fn results_path(&self) -> PathBuf {
         self.out_dir.join("results.jsonl")
@@ -160,10 +192,18 @@ fn run_job(
     stop: &AtomicBool,
 ) -> Result<Option<EpisodeRecord>, EvalError> {
     let t0 = Instant::now();
-    let mut start = ep.start_state();
-    if opts.repeats > 1 {
-        start.yaw += repeat as f32 * std::f32::consts::TAU / opts.repeats as f32;
-    }
+    // an unusable start (zero or non-finite quaternion, non-finite position) is this episode's
+    // error record, with the start as the episode gave it
+    let start = ep.start_state().map(|mut s| {
+        if opts.repeats > 1 {
+            s.yaw += repeat as f32 * std::f32::consts::TAU / opts.repeats as f32;
+        }
+        s
+    });
+    let (start_position, start_yaw_deg) = match &start {
+        Ok(s) => (s.position.into(), s.yaw.to_degrees()),
+        Err(_) => (ep.start_position, f32::NAN),
+    };
     let mut record = EpisodeRecord {
         episode_id: ep.episode_id.clone(),
         repeat,
@@ -191,8 +231,8 @@ fn run_job(
         wall_seconds: 0.0,
         parser: String::new(),
         decider: String::new(),
-        start: start.position.into(),
-        start_yaw_deg: start.yaw.to_degrees(),
+        start: start_position,
+        start_yaw_deg,
         trajectory: Vec::new(),
         decision_points: Vec::new(),
         log: None,
@@ -202,6 +242,10 @@ fn run_job(
         r.error = Some(e);
         r.wall_seconds = t0.elapsed().as_secs_f64();
         Ok(Some(r))
+    };
+    let start = match start {
+        Ok(s) => s,
+        Err(e) => return fail(record, e.to_string()),
     };
     if loaded.as_ref().is_none_or(|l| l.scene != ep.scene) {
         *loaded = None;
@@ -307,6 +351,10 @@ fn run_job(
 /// Runs the set's jobs of this shard that have no record yet, `workers` at a time, appending
 /// each record to `results.jsonl`. Returns the records written in this run, in job order.
 /// Stops early (records so far kept) when `stop` is set.
+///
+/// The results folder is locked for the run ([`ResultsLock`]): while another evaluation
+/// (another process, or another lock in this one) writes there, this fails at once with
+/// [`EvalError::Lock`] naming the holder.
 pub fn run_eval(
     set: &EpisodeSet,
     opts: &EvalOptions,
@@ -314,12 +362,29 @@ pub fn run_eval(
     stop: &AtomicBool,
     progress: &(dyn Fn(&EvalProgress) + Sync),
 ) -> Result<Vec<EpisodeRecord>, EvalError> {
-    if opts.repeats == 0 || opts.workers == 0 {
-        return Err(EvalError::Options(
-            "repeats and workers must be at least 1".into(),
-        ));
+    opts.validate()?;
+    let lock = ResultsLock::acquire(&opts.out_dir)?;
+    run_eval_locked(set, opts, backends, stop, progress, &lock)
+}
+
+/// [`run_eval`] under a lock the caller holds on `opts.out_dir` (to keep the folder across
+/// several runs, e.g. one per ablation variant, and the summary written after them).
+pub fn run_eval_locked(
+    set: &EpisodeSet,
+    opts: &EvalOptions,
+    backends: &Backends,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(&EvalProgress) + Sync),
+    lock: &ResultsLock,
+) -> Result<Vec<EpisodeRecord>, EvalError> {
+    opts.validate()?;
+    if !lock.covers(&opts.out_dir) {
+        return Err(EvalError::Options(format!(
+            "the lock held is on {}, not on the results folder {}",
+            lock.dir().display(),
+            opts.out_dir.display()
+        )));
     }
-    opts.run.layout()?;
     let done: HashSet<(String, String, usize)> = if opts.resume {
         read_results(&opts.results_path())?
             .into_iter()

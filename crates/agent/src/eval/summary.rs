@@ -2,29 +2,37 @@
 //! failures only), escape rate, steps, model calls and tokens, and wall time; printed as
 //! Markdown, written as JSON and CSV.
 
-use super::record::{dedup, EpisodeRecord};
+use super::record::{dedup, float, EpisodeRecord};
 use std::collections::BTreeMap;
 
-/// One row of a results table.
+/// One row of a results table. Rates and means of no episodes are NaN, written as "NaN" (see
+/// [`float`]) so that the JSON reads back.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SummaryRow {
     pub label: String,
     pub episodes: usize,
     /// Episodes that could not run (counted as failures).
     pub errors: usize,
+    #[serde(with = "float::scalar")]
     pub success_rate: f64,
+    #[serde(with = "float::scalar")]
     pub spl: f64,
     /// Mean distance to success (m) over all episodes with a finite one.
+    #[serde(with = "float::scalar")]
     pub dts: f64,
     /// Mean distance to success (m) over the failures: the paper's DTS (f).
+    #[serde(with = "float::scalar")]
     pub dts_failures: f64,
     /// Share of episodes in which the agent ended beyond the escape radius (or succeeded).
+    #[serde(with = "float::scalar")]
     pub escape_rate: f64,
+    #[serde(with = "float::scalar")]
     pub mean_steps: f64,
     pub model_calls: usize,
     pub prompt_tokens: u64,
     pub completion_tokens: u64,
     /// Sum of the episodes' wall times (s).
+    #[serde(with = "float::scalar")]
     pub wall_seconds: f64,
 }
 
@@ -189,5 +197,20 @@ impl Summary {
         let json = serde_json::to_string_pretty(self).map_err(std::io::Error::other)?;
         std::fs::write(dir.join(format!("{name}.json")), json)?;
         std::fs::write(dir.join(format!("{name}.csv")), self.to_csv())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_summary_with_nan_cells_reads_back() {
+        let s = summarize(&[]);
+        assert!(s.overall.success_rate.is_nan());
+        let json = serde_json::to_string(&s).unwrap();
+        assert!(json.contains("\"success_rate\":\"NaN\""), "{json}");
+        let back: Summary = serde_json::from_str(&json).unwrap();
+        assert!(back.overall.success_rate.is_nan() && back.overall.dts.is_nan());
     }
 }

@@ -102,21 +102,56 @@ pub fn yaw_to_quaternion(yaw: f32) -> [f32; 4] {
     [0.0, h.sin(), 0.0, h.cos()]
 }
 
-/// The yaw about +Y of a rotation quaternion (x, y, z, w): the heading of its −Z axis.
+/// The yaw about +Y of a rotation quaternion (x, y, z, w): the heading of its −Z axis. NaN for
+/// a quaternion that is no rotation (zero or non-finite; [`checked_yaw`] says which).
 pub fn quaternion_to_yaw(q: [f32; 4]) -> f32 {
+    checked_yaw(q).unwrap_or(f32::NAN)
+}
+
+/// [`quaternion_to_yaw`], or why `q` is no rotation: a non-finite component, or all zeros. Any
+/// other quaternion is normalised (scaled first, so that huge components do not overflow).
+pub fn checked_yaw(q: [f32; 4]) -> Result<f32, String> {
+    if q.iter().any(|c| !c.is_finite()) {
+        return Err(format!(
+            "start_rotation {q:?} has a non-finite component; give a rotation quaternion \
+             (x, y, z, w), e.g. [0, 0, 0, 1] for yaw 0"
+        ));
+    }
+    let scale = q.iter().fold(0.0f32, |m, c| m.max(c.abs()));
+    if scale < 1e-30 {
+        return Err(format!(
+            "start_rotation {q:?} is the zero quaternion, which is no rotation; give a unit \
+             quaternion (x, y, z, w), e.g. [0, 0, 0, 1] for yaw 0"
+        ));
+    }
+    let q = q.map(|c| c / scale);
     let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[3], q[0], q[1], q[2]));
     let f = q * Vector3::new(0.0, 0.0, -1.0);
-    (-f.x).atan2(-f.z)
+    let yaw = (-f.x).atan2(-f.z);
+    if yaw.is_finite() {
+        Ok(yaw)
+    } else {
+        Err(format!("start_rotation {q:?} gives no finite heading"))
+    }
 }
 
 impl EpisodeSpec {
-    /// The start pose.
-    pub fn start_state(&self) -> AgentState {
+    /// The start pose, or why the episode's start is unusable: a non-finite start position, a
+    /// zero or non-finite rotation quaternion. An evaluation turns the error into the episode's
+    /// error record (a failure), never a NaN pose.
+    pub fn start_state(&self) -> Result<AgentState, EpisodeSetError> {
+        let err = |detail: String| EpisodeSetError::Episode {
+            episode: self.episode_id.clone(),
+            detail,
+        };
         let p = self.start_position;
-        AgentState::new(
-            Point3::new(p[0], p[1], p[2]),
-            quaternion_to_yaw(self.start_rotation),
-        )
+        if p.iter().any(|c| !c.is_finite()) {
+            return Err(err(format!(
+                "start_position {p:?} is not a finite position (x, y, z) in metres"
+            )));
+        }
+        let yaw = checked_yaw(self.start_rotation).map_err(err)?;
+        Ok(AgentState::new(Point3::new(p[0], p[1], p[2]), yaw))
     }
 
     /// The success criterion when the caller gives none: the 1.0 m distance to the target's
@@ -257,5 +292,45 @@ mod tests {
         }
         // Habitat's identity rotation looks along -Z: yaw 0
         assert!(quaternion_to_yaw([0.0, 0.0, 0.0, 1.0]).abs() < 1e-6);
+        // not normalised, even huge: the same heading
+        let q = yaw_to_quaternion(0.5).map(|c| c * 3e37);
+        assert!((quaternion_to_yaw(q) - 0.5).abs() < 1e-5);
+    }
+
+    fn episode(position: [f32; 3], rotation: [f32; 4]) -> EpisodeSpec {
+        EpisodeSpec {
+            episode_id: "e1".into(),
+            scene: "s.glb".into(),
+            z_up: false,
+            start_position: position,
+            start_rotation: rotation,
+            object_category: "sofa".into(),
+            goals: Vec::new(),
+            geodesic_distance: None,
+            tags: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn unusable_starts_are_errors_naming_the_cause_never_a_nan_pose() {
+        let ok = episode([1.0, 0.0, 2.0], [0.0, 0.0, 0.0, 1.0])
+            .start_state()
+            .unwrap();
+        assert!(ok.yaw.abs() < 1e-6);
+        let zero = episode([1.0, 0.0, 2.0], [0.0; 4])
+            .start_state()
+            .unwrap_err();
+        assert!(zero.to_string().contains("e1") && zero.to_string().contains("zero quaternion"));
+        for bad in [f32::NAN, f32::INFINITY] {
+            let e = episode([1.0, 0.0, 2.0], [0.0, bad, 0.0, 1.0])
+                .start_state()
+                .unwrap_err();
+            assert!(e.to_string().contains("non-finite component"), "{e}");
+            let e = episode([1.0, bad, 2.0], [0.0, 0.0, 0.0, 1.0])
+                .start_state()
+                .unwrap_err();
+            assert!(e.to_string().contains("start_position"), "{e}");
+        }
+        assert!(quaternion_to_yaw([0.0; 4]).is_nan());
     }
 }

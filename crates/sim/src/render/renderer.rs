@@ -191,6 +191,19 @@ fn align(v: u32, a: u32) -> u32 {
 impl Renderer {
     /// Creates the device and uploads the scene (geometry, materials, mipmapped textures).
     pub fn new(scene: &Scene, intrinsics: CameraIntrinsics) -> Result<Renderer, RenderError> {
+        // wgpu panics on empty textures and NaN projections: refuse them here
+        if intrinsics.width == 0 || intrinsics.height == 0 {
+            return Err(RenderError::Limits(format!(
+                "{}x{} images: width and height must be at least 1 px",
+                intrinsics.width, intrinsics.height
+            )));
+        }
+        let hfov = intrinsics.hfov_deg;
+        if !(hfov.is_finite() && hfov > 0.0 && hfov < 180.0) {
+            return Err(RenderError::Limits(format!(
+                "horizontal field of view {hfov}°: must be above 0° and below 180°"
+            )));
+        }
         let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
         // no validation layers unless asked for (WGPU_VALIDATION=1, WGPU_DEBUG=1): they cost
         // several times the frame time on software rasterisers
