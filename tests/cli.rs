@@ -529,14 +529,7 @@ fn the_deadlock_test_respects_repeats() {
         .arg(set.join("episodes.json"))
         .arg("--out")
         .arg(&res)
-        .args([
-            "--deadlock-test",
-            "--repeats",
-            "1",
-            "--max-steps",
-            "15",
-            "--quiet",
-        ])
+        .args(["--deadlock-test", "--repeats", "1", "--max-steps", "15"])
         .output()
         .unwrap();
     let err = stderr(&out);

@@ -356,8 +356,10 @@ fn a_failed_start_sampling_names_the_actual_cause() {
     assert!(e.contains("success distance 0 m"), "{e}");
     assert!(!e.contains("lower the minimum distance"), "{e}");
     // NaN geometry in the goal's boxes
-    let nan_box =
-        panonav_sim::scene::Aabb::new(Point3::new(f32::NAN, 0.0, 0.0), Point3::new(1.0, 1.0, 1.0));
+    let nan_box = panonav_sim::scene::Aabb {
+        min: Point3::new(f32::NAN, 0.0, 0.0),
+        max: Point3::new(1.0, 1.0, 1.0),
+    };
     let bad = sim.goal_from("sofa", &[nan_box], &[], SuccessCriterion::default());
     let e = sim
         .sample_start(0, Some(&bad), 3.0)

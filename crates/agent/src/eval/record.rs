@@ -481,7 +481,10 @@ mod tests {
         r.trajectory = vec![[f32::NAN, 1.0]];
         r.error = Some("start_rotation is the zero quaternion".into());
         let line = serde_json::to_string(&r).unwrap();
-        assert!(!line.contains("null"), "{line}");
+        assert!(
+            !line.replace(r#""log":null"#, "").contains("null"),
+            "{line}"
+        );
         assert!(line.contains(r#""shortest_path":"inf""#), "{line}");
         assert!(line.contains(r#""start":["NaN",0.0,"-inf"]"#), "{line}");
         let back: EpisodeRecord = serde_json::from_str(&line).unwrap();
