@@ -69,8 +69,12 @@ def test_evaluate_with_a_python_decision_callable_on_workers(episode_set, tmp_pa
 def test_evaluate_errors(episode_set, tmp_path):
     with pytest.raises(ValueError, match="shard"):
         panonav.evaluate(episode_set, tmp_path, shard="3/2")
-    with pytest.raises(ValueError, match="repeats and workers"):
+    with pytest.raises(ValueError, match="workers = 0: the worker threads must be an integer from 1"):
         panonav.evaluate(episode_set, tmp_path, workers=0)
+    with pytest.raises(ValueError, match="cell = NaN"):
+        panonav.evaluate(episode_set, tmp_path, cell=float("nan"))
+    with pytest.raises(ValueError, match="memory = 4294967296"):
+        panonav.evaluate(episode_set, tmp_path, memory=4294967296)
     with pytest.raises(ValueError, match="unknown field"):
         panonav.evaluate(episode_set, tmp_path, colour="red")
     with pytest.raises(OSError, match="cannot read episode set"):
@@ -83,3 +87,18 @@ def test_evaluate_errors(episode_set, tmp_path):
 
     with pytest.raises(RuntimeError, match="decision backend down"):
         panonav.evaluate(episode_set, tmp_path / "boom", llm=boom, max_steps=40, rig_360=True)
+
+
+def test_evaluate_refuses_a_folder_another_evaluation_holds(episode_set, tmp_path):
+    import fcntl
+
+    out = tmp_path / "held"
+    out.mkdir()
+    # what another `panonav eval` / evaluate holds: an OS lock on out/.lock (flock)
+    with open(out / ".lock", "a+") as f:
+        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        with pytest.raises(BlockingIOError, match="in use by another evaluation"):
+            panonav.evaluate(episode_set, out, max_steps=40, rig_360=True)
+        assert not (out / "results.jsonl").exists()
+    # released: the folder is free again
+    assert len(panonav.evaluate(episode_set, out, max_steps=40, rig_360=True)) == 2

@@ -357,8 +357,8 @@ fn a_failed_start_sampling_names_the_actual_cause() {
     assert!(!e.contains("lower the minimum distance"), "{e}");
     // NaN geometry in the goal's boxes
     let nan_box = panonav_sim::scene::Aabb {
-        min: Point3::new(f32::NAN, 0.0, 0.0),
-        max: Point3::new(1.0, 1.0, 1.0),
+        min: Point3::new(f32::NAN, 0.0, f32::NAN),
+        max: Point3::new(f32::NAN, 1.0, f32::NAN),
     };
     let bad = sim.goal_from("sofa", &[nan_box], &[], SuccessCriterion::default());
     let e = sim
