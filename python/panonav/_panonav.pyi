@@ -127,10 +127,16 @@ def evaluate(
     progress: Optional[Callable[[Dict[str, Any]], Any]] = None,
     **options: Any,
 ) -> List[Dict[str, Any]]:
-    """Runs an episode set; returns the records written in this run."""
+    """Runs an episode set; returns the records written in this run.
+
+    out_dir is locked for the run (an OS lock on out_dir/.lock): while another evaluation
+    writes there, this raises BlockingIOError at once, naming the holder (pid, host, since).
+    Records are dicts; NaN and infinite numbers in them are the strings "NaN", "inf", "-inf".
+    """
 
 def merge_results(paths: Sequence[StrPath]) -> List[Dict[str, Any]]:
-    """Merges results files or folders (shards); the last record of each run wins."""
+    """Merges results files or folders (shards); the last record of each run wins. A path
+    that does not exist or holds no results file is an error (OSError)."""
 
 def read_results(path: StrPath) -> List[Dict[str, Any]]:
     """The records of a results.jsonl (or of a folder holding one)."""

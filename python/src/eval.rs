@@ -85,6 +85,8 @@ fn records_from_py(records: &Bound<'_, PyAny>) -> PyResult<Vec<EpisodeRecord>> {
 /// label in the records. repeats: runs per episode. workers: threads. shard: "i/N" or (i, N)
 /// to run every N-th job from i. habitat_success: Habitat's strict 0.1 m view-point success.
 /// num_episode_sample / habitat_seed / habitat_file_order: Habitat's iterator options.
+/// out_dir is locked for the run: another evaluation writing there raises BlockingIOError at
+/// once, naming its pid, host and start time.
 /// progress: a callable receiving a dict after each episode (done, total, skipped,
 /// success_rate, spl, elapsed_seconds, eta_seconds, last). **options: the agent options of
 /// run_episode (views, memory, memory_policy, one_step, max_steps, rig_360, success_distance,
