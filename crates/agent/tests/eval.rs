@@ -550,3 +550,35 @@ fn merge_refuses_an_input_that_is_not_there() {
     std::fs::create_dir_all(&empty).unwrap();
     assert!(merge_results(&[empty]).is_err());
 }
+
+#[test]
+fn a_hostile_scene_in_the_set_is_an_error_record_and_the_rest_runs() {
+    // once, a meshopt count that wrapped crashed eval with 0 records on every resume
+    xdg();
+    let repro = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/repro/hostile-scenes/meshopt-count-wraps.glb");
+    assert!(
+        repro.is_file(),
+        "{} is missing: this test needs the project's shared/ folder",
+        repro.display()
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let mut set = small_set(dir.path());
+    let hostile = dir.path().join("scenes").join("hostile.glb");
+    std::fs::copy(&repro, &hostile).unwrap();
+    set.episodes[0].scene = hostile;
+    let out = dir.path().join("res");
+    let recs = run(&set, &options(&out));
+    assert_eq!(recs.len(), set.episodes.len());
+    let bad = recs
+        .iter()
+        .find(|r| r.episode_id == set.episodes[0].episode_id)
+        .unwrap();
+    let e = bad.error.as_deref().unwrap_or_default();
+    assert!(e.contains("overflows") && e.contains("hostile.glb"), "{e}");
+    assert_eq!(recs.iter().filter(|r| r.error.is_none()).count(), recs.len() - 1);
+    // and the folder reads back, resumes (only the error record reruns) and summarises
+    assert_eq!(read_results(&out).unwrap().len(), recs.len());
+    assert_eq!(run(&set, &options(&out)).len(), 1);
+    assert!(summarize(&read_results(&out).unwrap()).overall.errors >= 1);
+}
