@@ -486,3 +486,28 @@ fn merge_refuses_an_input_that_is_not_there() {
     std::fs::create_dir_all(&empty).unwrap();
     assert!(merge_results(&[empty]).is_err());
 }
+
+#[test]
+fn a_small_step_budget_with_a_360_rig_ends_every_episode() {
+    // this set with max_steps 40 and rig_360 looped forever on its last step (the panorama
+    // costs no steps; found, the approach had no room left, and the loop went round again)
+    xdg();
+    let dir = tempfile::tempdir().unwrap();
+    let set = generate_set(
+        &SetSpec {
+            seed: 0,
+            houses: 1,
+            episodes_per_house: 2,
+            min_distance: 2.0,
+            ..Default::default()
+        },
+        dir.path(),
+    )
+    .unwrap();
+    let mut o = options(&dir.path().join("res"));
+    o.run.max_steps = 40;
+    o.run.rig_360 = true;
+    let recs = run(&set, &o);
+    assert_eq!(recs.len(), 2);
+    assert!(recs.iter().all(|r| r.steps <= 40));
+}

@@ -291,6 +291,12 @@ pub fn run_episode(
             act(sim, a, &mut log, &mut trajectory)?;
         }
         if outcome.decision.found {
+            if config.rig_360 && sim.steps() + 1 >= config.max_steps {
+                // no room for an approach step and the Stop: with a 360° rig the panorama costs
+                // no steps, so going round again would loop forever on the last step (without
+                // it, the next panorama's first turn ends the episode at the budget)
+                break 'episode;
+            }
             // approach: keep the target's dot column centred until it is near, then a few steps
             let mut near_steps = 0;
             let mut lost = 0;
