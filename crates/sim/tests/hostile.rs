@@ -282,3 +282,28 @@ fn unusable_cell_sizes_are_errors() {
         assert!(matches!(e, Some(NavError::BadCellSize(_))), "{cell}");
     }
 }
+
+#[test]
+fn subnormal_and_astronomical_coordinates_do_not_reach_the_collision_world() {
+    // found by the fuzzer: a flipped bit made one coordinate subnormal (-1.5e-39) and parry's
+    // bounding-volume build indexed out of range; an exponent flip gives 1e30-sized vertices
+    let mut g = Glb::default();
+    let doc = floor_doc(&mut g, |g| {
+        let p = g.positions(&[
+            [1.0, -1.469_368e-39, 1.0],
+            [2.0, 0.0, 1.0],
+            [1.0, 8.968_31e-44, 2.0],
+            [3.0e30, 0.0, 1.0],
+            [4.0, 0.0, 1.0],
+            [4.0, 0.0, 2.0],
+        ]);
+        let i = g.indices_u16(&[0, 1, 2, 3, 4, 5]);
+        json!({"attributes": {"POSITION": p}, "indices": i})
+    });
+    let (_d, r) = load_bytes("tiny.glb", &g.finish(doc));
+    let scene = r.unwrap();
+    assert_eq!(scene.triangle_count(), 3, "the 3e30 triangle is dropped, the tiny one kept");
+    assert!(scene.warnings.iter().any(|w| w.contains("beyond 10,000 km")), "{:?}", scene.warnings);
+    let sim = Simulator::new(Arc::new(scene), Embodiment::default(), 0.1, None).unwrap();
+    assert!(sim.grid.largest_area() > 50.0);
+}
