@@ -386,10 +386,7 @@ fn run_options(a: &AgentArgs) -> Result<RunOptions> {
 
 fn run(args: RunArgs) -> Result<i32> {
     let stop = Stop::new();
-    let signals = signals::install(
-        stop.clone(),
-        "The summary follows.",
-    );
+    let signals = signals::install(stop.clone(), "The summary follows.");
     let scene = load(&args.source)?;
     let e = Embodiment::default();
     let mut sim = simulator(&args.source, scene.clone(), e.clone())?;

@@ -373,7 +373,10 @@ fn signal_while_the_model_hangs_exits_within_a_second(signal: &str, code: i32) {
     let (status, took) = wait_exit(&mut child, Duration::from_secs(30));
     eprintln!("SIG{signal} during a hanging model call: exit {status} after {took:?}");
     assert_eq!(status.code(), Some(code), "{}", text(&stderr));
-    assert!(took < Duration::from_secs(1), "exit {took:?} after SIG{signal}");
+    assert!(
+        took < Duration::from_secs(1),
+        "exit {took:?} after SIG{signal}"
+    );
     let read = panonav_agent::mcap_log::read_log(&log).unwrap();
     assert!(read.truncated.is_none());
     assert_eq!(read.metadata["result"]["interrupted"], "true");

@@ -172,7 +172,8 @@ impl EpisodeJob {
     ) -> PyResult<panonav_agent::episode::EpisodeReport> {
         let (scene, floor) = load_source(self.scene.as_deref(), self.z_up)?;
         let e = Embodiment::default();
-        let mut sim = Simulator::new(scene.clone(), e.clone(), self.cell, floor).map_err(nav_err)?;
+        let mut sim =
+            Simulator::new(scene.clone(), e.clone(), self.cell, floor).map_err(nav_err)?;
         let criterion = self
             .options
             .criterion(panonav_sim::SuccessCriterion::default());

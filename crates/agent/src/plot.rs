@@ -202,10 +202,11 @@ pub fn render_plot(log: &ReadLog, style: &PlotStyle) -> Result<(RgbImage, PlotIn
     };
     let z_up = md.get("z_up").is_some_and(|v| v == "true");
     let scene = Arc::new(scene_of(&source, z_up)?);
-    let sim = Simulator::new(scene.clone(), embodiment, cell, floor).map_err(|e| PlotError::Scene {
-        scene: source.clone(),
-        detail: e.to_string(),
-    })?;
+    let sim =
+        Simulator::new(scene.clone(), embodiment, cell, floor).map_err(|e| PlotError::Scene {
+            scene: source.clone(),
+            detail: e.to_string(),
+        })?;
 
     // the path: the final trajectory message, else the poses one by one
     let mut path: Vec<(f32, f32)> = match log.on_topic("/agent/trajectory").last() {

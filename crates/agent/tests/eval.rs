@@ -576,7 +576,10 @@ fn a_hostile_scene_in_the_set_is_an_error_record_and_the_rest_runs() {
         .unwrap();
     let e = bad.error.as_deref().unwrap_or_default();
     assert!(e.contains("overflows") && e.contains("hostile.glb"), "{e}");
-    assert_eq!(recs.iter().filter(|r| r.error.is_none()).count(), recs.len() - 1);
+    assert_eq!(
+        recs.iter().filter(|r| r.error.is_none()).count(),
+        recs.len() - 1
+    );
     // and the folder reads back, resumes (only the error record reruns) and summarises
     assert_eq!(read_results(&out).unwrap().len(), recs.len());
     assert_eq!(run(&set, &options(&out)).len(), 1);

@@ -252,7 +252,8 @@ fn main() {
     let dense_glb = dir.path().join("house200k.glb");
     write_glb(&dense, &dense_glb).unwrap();
     // a pose in the middle of the living room, on a navigable cell
-    let sim = Simulator::new(Arc::new(house.clone()), e.clone(), 0.05, Some(0.0)).expect("simulator");
+    let sim =
+        Simulator::new(Arc::new(house.clone()), e.clone(), 0.05, Some(0.0)).expect("simulator");
     let living = house
         .rooms
         .iter()

@@ -275,7 +275,8 @@ fn main() {
     );
 
     // 3. geodesics on the 10 x 8 m house
-    let mut sim = Simulator::new(Arc::new(h108.clone()), e.clone(), 0.05, Some(0.0)).expect("simulator");
+    let mut sim =
+        Simulator::new(Arc::new(h108.clone()), e.clone(), 0.05, Some(0.0)).expect("simulator");
     let mut field_ms = Vec::new();
     let mut goals = Vec::new();
     for cat in ["sofa", "chair", "bed", "toilet", "tv", "plant"] {

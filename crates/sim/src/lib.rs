@@ -19,8 +19,8 @@ pub mod simulator;
 
 pub use collision::CollisionWorld;
 pub use embodiment::Embodiment;
-pub use extent::{GridExtent, GridLimits};
 pub use error::{EmbodimentError, NavError, SceneError};
+pub use extent::{GridExtent, GridLimits};
 pub use metrics::{EpisodeMetrics, SuccessCriterion};
 pub use motion::{parse_actions, Action, AgentState, StepOutcome};
 pub use navgrid::{DistanceField, NavGrid, NavGridOptions};

@@ -2,11 +2,11 @@
 //! the current episode's target with its distance field and metrics.
 
 use crate::collision::CollisionWorld;
+use crate::extent::{grid_extent, GridExtent, GridLimits};
 use crate::metrics::{spl, EpisodeMetrics, SuccessCriterion};
 use crate::motion::{apply_action, Action, AgentState, StepOutcome};
 use crate::navgrid::{DistanceField, NavGrid, NavGridOptions};
 use crate::scene::{canonical_category, Aabb, Scene};
-use crate::extent::{grid_extent, GridExtent, GridLimits};
 use crate::{Embodiment, NavError, SceneError};
 use nalgebra::Point3;
 use rand::{Rng, SeedableRng};
@@ -83,7 +83,13 @@ impl Simulator {
         cell_size: f32,
         floor_y: Option<f32>,
     ) -> Result<Self, NavError> {
-        Self::with_limits(scene, embodiment, cell_size, floor_y, &GridLimits::default())
+        Self::with_limits(
+            scene,
+            embodiment,
+            cell_size,
+            floor_y,
+            &GridLimits::default(),
+        )
     }
 
     /// [`Simulator::new`] with explicit grid limits. A scene too large for them is an error

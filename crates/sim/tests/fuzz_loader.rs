@@ -54,9 +54,27 @@ fn meshopt_seed() -> Vec<u8> {
     let oct: Vec<[i8; 4]> = meshopt::encoding::encode_filter_oct(&nrm, 8);
     let mut g = Glb::default();
     let streams: Vec<(Vec<u8>, usize, &str, &str, usize)> = vec![
-        (meshopt::encoding::encode_vertex_buffer(&pos).unwrap(), 12, "ATTRIBUTES", "NONE", pos.len()),
-        (meshopt::encoding::encode_vertex_buffer(&oct).unwrap(), 4, "ATTRIBUTES", "OCTAHEDRAL", pos.len()),
-        (meshopt::encoding::encode_index_buffer(&idx, pos.len()).unwrap(), 4, "TRIANGLES", "NONE", idx.len()),
+        (
+            meshopt::encoding::encode_vertex_buffer(&pos).unwrap(),
+            12,
+            "ATTRIBUTES",
+            "NONE",
+            pos.len(),
+        ),
+        (
+            meshopt::encoding::encode_vertex_buffer(&oct).unwrap(),
+            4,
+            "ATTRIBUTES",
+            "OCTAHEDRAL",
+            pos.len(),
+        ),
+        (
+            meshopt::encoding::encode_index_buffer(&idx, pos.len()).unwrap(),
+            4,
+            "TRIANGLES",
+            "NONE",
+            idx.len(),
+        ),
     ];
     let mut fallback = 0;
     for (enc, stride, mode, filter, count) in &streams {
@@ -215,9 +233,30 @@ fn at<'v>(v: &'v mut Value, path: &[Value]) -> Option<&'v mut Value> {
 }
 
 const KEYS: &[&str] = &[
-    "count", "byteOffset", "byteLength", "byteStride", "bufferView", "buffer", "componentType",
-    "type", "mode", "filter", "indices", "material", "mesh", "source", "index", "texCoord",
-    "children", "nodes", "scene", "POSITION", "NORMAL", "COLOR_0", "TEXCOORD_0", "uri",
+    "count",
+    "byteOffset",
+    "byteLength",
+    "byteStride",
+    "bufferView",
+    "buffer",
+    "componentType",
+    "type",
+    "mode",
+    "filter",
+    "indices",
+    "material",
+    "mesh",
+    "source",
+    "index",
+    "texCoord",
+    "children",
+    "nodes",
+    "scene",
+    "POSITION",
+    "NORMAL",
+    "COLOR_0",
+    "TEXCOORD_0",
+    "uri",
 ];
 
 /// One structured mutation of the document.
@@ -230,14 +269,22 @@ fn mutate_json(doc: &mut Value, rng: &mut ChaCha8Rng) {
     // prefer the fields the reader trusts: counts, offsets, strides, indices, meshopt
     let keyed: Vec<&Vec<Value>> = all
         .iter()
-        .filter(|p| p.last().and_then(Value::as_str).is_some_and(|k| KEYS.contains(&k)))
+        .filter(|p| {
+            p.last()
+                .and_then(Value::as_str)
+                .is_some_and(|k| KEYS.contains(&k))
+        })
         .collect();
     let path = if !keyed.is_empty() && rng.random_bool(0.8) {
         keyed[rng.random_range(0..keyed.len())].clone()
     } else {
         all[rng.random_range(0..all.len())].clone()
     };
-    let key = path.last().and_then(Value::as_str).unwrap_or("").to_string();
+    let key = path
+        .last()
+        .and_then(Value::as_str)
+        .unwrap_or("")
+        .to_string();
     if rng.random_bool(0.08) {
         // remove the key or element
         let (parent, last) = path.split_at(path.len() - 1);
@@ -262,13 +309,47 @@ fn mutate_json(doc: &mut Value, rng: &mut ChaCha8Rng) {
     };
     let current = slot.as_i64().map(|v| v as i128);
     *slot = match (key.as_str(), rng.random_range(0..10)) {
-        ("type", 0..=6) => json!(["SCALAR", "VEC2", "VEC3", "VEC4", "MAT2", "MAT3", "MAT4", "VEC9"][rng.random_range(0..8)]),
-        ("mode", 0..=6) if slot.is_string() => json!(["ATTRIBUTES", "TRIANGLES", "INDICES", "POINTS"][rng.random_range(0..4)]),
-        ("filter", 0..=6) => json!(["NONE", "OCTAHEDRAL", "QUATERNION", "EXPONENTIAL", "COLOR", "X"][rng.random_range(0..6)]),
-        ("componentType", 0..=6) => json!([5120, 5121, 5122, 5123, 5125, 5126, 5124, 0][rng.random_range(0..8)]),
-        ("uri", 0..=6) => json!(["/etc/passwd", "../x.bin", "/dev/zero", "data:application/octet-stream;base64,AAAA", "data:x", "%2e%2e/%2e%2e/etc/passwd", "a%", "%é"][rng.random_range(0..8)]),
+        ("type", 0..=6) => json!(
+            ["SCALAR", "VEC2", "VEC3", "VEC4", "MAT2", "MAT3", "MAT4", "VEC9"]
+                [rng.random_range(0..8)]
+        ),
+        ("mode", 0..=6) if slot.is_string() => {
+            json!(["ATTRIBUTES", "TRIANGLES", "INDICES", "POINTS"][rng.random_range(0..4)])
+        }
+        ("filter", 0..=6) => json!(
+            [
+                "NONE",
+                "OCTAHEDRAL",
+                "QUATERNION",
+                "EXPONENTIAL",
+                "COLOR",
+                "X"
+            ][rng.random_range(0..6)]
+        ),
+        ("componentType", 0..=6) => {
+            json!([5120, 5121, 5122, 5123, 5125, 5126, 5124, 0][rng.random_range(0..8)])
+        }
+        ("uri", 0..=6) => json!(
+            [
+                "/etc/passwd",
+                "../x.bin",
+                "/dev/zero",
+                "data:application/octet-stream;base64,AAAA",
+                "data:x",
+                "%2e%2e/%2e%2e/etc/passwd",
+                "a%",
+                "%é"
+            ][rng.random_range(0..8)]
+        ),
         ("mode", _) if !slot.is_string() => json!(rng.random_range(0..8)),
-        (_, 7) => [json!("7"), json!(null), json!(true), json!([1, 2]), json!({"a": 1})][rng.random_range(0..5)].clone(),
+        (_, 7) => [
+            json!("7"),
+            json!(null),
+            json!(true),
+            json!([1, 2]),
+            json!({"a": 1}),
+        ][rng.random_range(0..5)]
+        .clone(),
         (_, 8) if slot.is_array() => {
             let mut a = slot.as_array().cloned().unwrap_or_default();
             if let Some(first) = a.first().cloned() {
@@ -420,5 +501,8 @@ fn the_loader_survives_mutated_real_files() {
     );
     assert!(panics.is_empty(), "{summary}\n{}", panics.join("\n"));
     assert!(cases > seeds.len() as u64, "{summary}");
-    assert!(loaded > 0 && errors > 0, "the mutations are too weak or too strong: {summary}");
+    assert!(
+        loaded > 0 && errors > 0,
+        "the mutations are too weak or too strong: {summary}"
+    );
 }

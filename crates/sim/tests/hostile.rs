@@ -64,7 +64,10 @@ fn triangle_with(patch: impl FnOnce(&mut Glb, &mut Value)) -> Vec<u8> {
 fn every_shared_repro_file_is_a_clean_error_or_loads_with_a_warning() {
     let expect = [
         ("accessor-offset-wraps.glb", "reads past the end"),
-        ("color0-scalar.glb", "COLOR_0 uses accessors[2] of type SCALAR"),
+        (
+            "color0-scalar.glb",
+            "COLOR_0 uses accessors[2] of type SCALAR",
+        ),
         ("meshopt-count-wraps.glb", "overflows"),
         ("meshopt-stride-3.glb", "byteStride 3"),
         ("position-count-2pow31.glb", "2147483648 elements"),
@@ -75,12 +78,25 @@ fn every_shared_repro_file_is_a_clean_error_or_loads_with_a_warning() {
         assert!(e.to_string().contains(text), "{file}: {e}");
     }
     // the stray vertex: the scene loads; the grid covers the house and says what it left out
-    let scene = load_scene(&dir.join("one-vertex-10km-away.glb"), &LoadOptions::default()).unwrap();
+    let scene = load_scene(
+        &dir.join("one-vertex-10km-away.glb"),
+        &LoadOptions::default(),
+    )
+    .unwrap();
     assert!(scene.bounds().min.x < -9000.0);
     let sim = Simulator::new(Arc::new(scene), Embodiment::default(), 0.1, None).unwrap();
-    assert!(sim.grid.nx * sim.grid.nz < 20_000, "{}x{}", sim.grid.nx, sim.grid.nz);
+    assert!(
+        sim.grid.nx * sim.grid.nz < 20_000,
+        "{}x{}",
+        sim.grid.nx,
+        sim.grid.nz
+    );
     assert_eq!(sim.extent.outliers, 1);
-    assert!(sim.warnings().iter().any(|w| w.contains("--max-extent")), "{:?}", sim.warnings());
+    assert!(
+        sim.warnings().iter().any(|w| w.contains("--max-extent")),
+        "{:?}",
+        sim.warnings()
+    );
     assert!(sim.grid.largest_area() > 20.0);
 }
 
@@ -89,16 +105,24 @@ fn meshopt_counts_and_strides_are_checked_before_the_decoder_runs() {
     let meshopt_view = |count: u64, stride: u64, mode: &str, filter: &str| {
         triangle_with(|g, prim| {
             let off = g.raw(&[0xa0; 64]);
-            g.views.push(json!({"buffer": 1, "byteLength": 16, "extensions": {"EXT_meshopt_compression": {
+            g.views.push(
+                json!({"buffer": 1, "byteLength": 16, "extensions": {"EXT_meshopt_compression": {
                 "buffer": 0, "byteOffset": off, "byteLength": 64, "byteStride": stride,
-                "count": count, "mode": mode, "filter": filter}}}));
+                "count": count, "mode": mode, "filter": filter}}}),
+            );
             let v = g.views.len() - 1;
             prim["attributes"]["NORMAL"] = json!(g.accessor(v, F32, 3, "VEC3", false));
         })
     };
     for (count, stride, mode, filter, text) in [
         (1u64 << 62, 8, "ATTRIBUTES", "NONE", "overflows"),
-        (1 << 40, 4, "ATTRIBUTES", "NONE", "more than this file's size allows"),
+        (
+            1 << 40,
+            4,
+            "ATTRIBUTES",
+            "NONE",
+            "more than this file's size allows",
+        ),
         (3, 3, "ATTRIBUTES", "NONE", "byteStride 3"),
         (3, 0, "ATTRIBUTES", "NONE", "byteStride 0"),
         (3, 512, "ATTRIBUTES", "NONE", "byteStride 512"),
@@ -163,7 +187,13 @@ fn attribute_types_are_validated_per_attribute() {
 fn offsets_and_counts_that_wrap_are_errors_not_panics() {
     let big = [u64::MAX, 1 << 63, (1 << 62) + 1, u32::MAX as u64];
     for v in big {
-        for (which, key) in [("accessors", "byteOffset"), ("accessors", "count"), ("bufferViews", "byteOffset"), ("bufferViews", "byteLength"), ("bufferViews", "byteStride")] {
+        for (which, key) in [
+            ("accessors", "byteOffset"),
+            ("accessors", "count"),
+            ("bufferViews", "byteOffset"),
+            ("bufferViews", "byteLength"),
+            ("bufferViews", "byteStride"),
+        ] {
             let bytes = triangle_with(|_, _| {});
             let (mut doc, bin) = split(&bytes);
             doc[which][0][key] = json!(v);
@@ -212,7 +242,13 @@ fn declared_sizes_are_bounded_by_the_file_size() {
 
 #[test]
 fn uris_cannot_reach_outside_the_scene_folder() {
-    for uri in ["/etc/passwd", "../outside.bin", "file:///etc/passwd", "/dev/zero", "%2Fetc%2Fpasswd"] {
+    for uri in [
+        "/etc/passwd",
+        "../outside.bin",
+        "file:///etc/passwd",
+        "/dev/zero",
+        "%2Fetc%2Fpasswd",
+    ] {
         let bytes = triangle_with(|_, _| {});
         let (mut doc, _) = split(&bytes);
         doc["buffers"][0]["uri"] = json!(uri);
@@ -222,8 +258,13 @@ fn uris_cannot_reach_outside_the_scene_folder() {
         std::fs::write(dir.path().join("outside.bin"), vec![0u8; 64]).unwrap();
         let p = inner.join("s.gltf");
         std::fs::write(&p, serde_json::to_vec(&doc).unwrap()).unwrap();
-        let e = load_scene(&p, &LoadOptions::default()).unwrap_err().to_string();
-        assert!(e.contains("scene's folder") || e.contains("absolute"), "{uri}: {e}");
+        let e = load_scene(&p, &LoadOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("scene's folder") || e.contains("absolute"),
+            "{uri}: {e}"
+        );
     }
 }
 
@@ -231,13 +272,21 @@ fn uris_cannot_reach_outside_the_scene_folder() {
 fn non_finite_vertices_are_dropped_with_a_warning() {
     let mut g = Glb::default();
     let doc = floor_doc(&mut g, |g| {
-        let p = g.positions(&[[1.0, 0.0, 1.0], [f32::NAN, 0.0, 1.0], [1.0, f32::INFINITY, 2.0]]);
+        let p = g.positions(&[
+            [1.0, 0.0, 1.0],
+            [f32::NAN, 0.0, 1.0],
+            [1.0, f32::INFINITY, 2.0],
+        ]);
         json!({"attributes": {"POSITION": p}})
     });
     let (_d, r) = load_bytes("nan.glb", &g.finish(doc));
     let scene = r.unwrap();
     assert_eq!(scene.triangle_count(), 2, "the NaN triangle is gone");
-    assert!(scene.warnings.iter().any(|w| w.contains("non-finite")), "{:?}", scene.warnings);
+    assert!(
+        scene.warnings.iter().any(|w| w.contains("non-finite")),
+        "{:?}",
+        scene.warnings
+    );
     assert!(scene.bounds().max.iter().all(|c| c.is_finite()));
     let sim = Simulator::new(Arc::new(scene), Embodiment::default(), 0.1, Some(0.0)).unwrap();
     assert!(sim.warnings().iter().any(|w| w.contains("non-finite")));
@@ -255,22 +304,37 @@ fn a_stray_vertex_is_left_out_of_the_grid_and_a_scene_too_large_is_an_error_nami
     let t = std::time::Instant::now();
     let sim = Simulator::new(scene.clone(), Embodiment::default(), 0.05, Some(0.0)).unwrap();
     assert!(t.elapsed().as_secs_f32() < 10.0);
-    assert!(sim.grid.nx <= 202 && sim.grid.nz <= 202, "{}x{}", sim.grid.nx, sim.grid.nz);
+    assert!(
+        sim.grid.nx <= 202 && sim.grid.nz <= 202,
+        "{}x{}",
+        sim.grid.nx,
+        sim.grid.nz
+    );
     assert!(sim.grid.cell_of(&Point3::new(2.0, 0.0, 2.0)).is_some());
-    assert!(sim.warnings()[0].contains("1 isolated vertices"), "{:?}", sim.warnings());
+    assert!(
+        sim.warnings()[0].contains("1 isolated vertices"),
+        "{:?}",
+        sim.warnings()
+    );
     // a scene that really is larger than the limit: an error that names its size and the flag
     let e = Simulator::with_limits(
         scene,
         Embodiment::default(),
         0.05,
         Some(0.0),
-        &GridLimits { max_extent: 5.0, max_cells: 1 << 24 },
+        &GridLimits {
+            max_extent: 5.0,
+            max_cells: 1 << 24,
+        },
     )
     .err()
     .unwrap();
     assert!(matches!(e, NavError::ExtentTooLarge { .. }));
     let text = e.to_string();
-    assert!(text.contains("--max-extent") && text.contains("10010.0 m"), "{text}");
+    assert!(
+        text.contains("--max-extent") && text.contains("10010.0 m"),
+        "{text}"
+    );
 }
 
 #[test]
@@ -302,8 +366,19 @@ fn subnormal_and_astronomical_coordinates_do_not_reach_the_collision_world() {
     });
     let (_d, r) = load_bytes("tiny.glb", &g.finish(doc));
     let scene = r.unwrap();
-    assert_eq!(scene.triangle_count(), 3, "the 3e30 triangle is dropped, the tiny one kept");
-    assert!(scene.warnings.iter().any(|w| w.contains("beyond 10,000 km")), "{:?}", scene.warnings);
+    assert_eq!(
+        scene.triangle_count(),
+        3,
+        "the 3e30 triangle is dropped, the tiny one kept"
+    );
+    assert!(
+        scene
+            .warnings
+            .iter()
+            .any(|w| w.contains("beyond 10,000 km")),
+        "{:?}",
+        scene.warnings
+    );
     let sim = Simulator::new(Arc::new(scene), Embodiment::default(), 0.1, None).unwrap();
     assert!(sim.grid.largest_area() > 50.0);
 }

@@ -1399,7 +1399,8 @@ fn check_house_with_assets(
             o.bounds
         );
     }
-    let sim = Simulator::new(Arc::new(scene), Embodiment::default(), 0.05, Some(0.0)).expect("simulator");
+    let sim =
+        Simulator::new(Arc::new(scene), Embodiment::default(), 0.05, Some(0.0)).expect("simulator");
     // connected: floor-level cells form one component
     let floor: Vec<usize> = (0..sim.grid.free.len())
         .filter(|&c| sim.grid.free[c] && sim.grid.ground[c].abs() < 0.05)

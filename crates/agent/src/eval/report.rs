@@ -117,13 +117,7 @@ pub fn write_report(results: &Path, out_md: &Path) -> Result<ReportSummary, Repo
         }
         let sim = sims.entry(r.scene.clone()).or_insert_with(|| {
             let scene = load_scene(Path::new(&r.scene), &LoadOptions::default()).ok()?;
-            Simulator::new(
-                Arc::new(scene),
-                Embodiment::default(),
-                0.05,
-                None,
-            )
-            .ok()
+            Simulator::new(Arc::new(scene), Embodiment::default(), 0.05, None).ok()
         });
         let Some(sim) = sim.as_ref() else {
             md += &format!(

@@ -10,7 +10,9 @@ mod objects;
 mod write;
 
 pub use categories::{canonical_category, categories_in_name, CATEGORY_VOCABULARY};
-pub use gltf::{load_scene, parse_scene_bytes, LoadLimits, LoadOptions, UpAxis, SUPPORTED_EXTENSIONS};
+pub use gltf::{
+    load_scene, parse_scene_bytes, LoadLimits, LoadOptions, UpAxis, SUPPORTED_EXTENSIONS,
+};
 pub use objects::{sidecar_path, ObjectInstance, ObjectsSidecar, SidecarObject, SidecarRoom};
 pub use write::write_glb;
 

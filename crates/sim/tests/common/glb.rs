@@ -132,4 +132,3 @@ pub fn single_mesh_doc(prim: Value) -> Value {
         "meshes": [{"primitives": [prim]}],
     })
 }
-

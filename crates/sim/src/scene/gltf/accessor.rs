@@ -132,7 +132,10 @@ impl<'a> Accessor<'a> {
             component,
             ncomp,
             type_name,
-            normalized: acc.get("normalized").and_then(Value::as_bool).unwrap_or(false)
+            normalized: acc
+                .get("normalized")
+                .and_then(Value::as_bool)
+                .unwrap_or(false)
                 && component != ComponentType::F32,
             view: index_field(doc.path, acc, "bufferView", &what)?,
             byte_offset: index_field(doc.path, acc, "byteOffset", &what)?.unwrap_or(0),
@@ -147,7 +150,13 @@ impl<'a> Accessor<'a> {
         } else {
             let allowed: Vec<String> = ncomp
                 .iter()
-                .map(|n| if *n == 1 { "SCALAR".into() } else { format!("VEC{n}") })
+                .map(|n| {
+                    if *n == 1 {
+                        "SCALAR".into()
+                    } else {
+                        format!("VEC{n}")
+                    }
+                })
                 .collect();
             Err(invalid(
                 doc.path,
@@ -191,10 +200,12 @@ impl<'a> Accessor<'a> {
         let what = format!("accessors[{}]", self.index);
         let csize = self.component.size();
         let elem = csize * self.ncomp;
-        let total = self
-            .count
-            .checked_mul(self.ncomp)
-            .ok_or_else(|| invalid(path, format!("{what} has count {}, which overflows", self.count)))?;
+        let total = self.count.checked_mul(self.ncomp).ok_or_else(|| {
+            invalid(
+                path,
+                format!("{what} has count {}, which overflows", self.count),
+            )
+        })?;
         let mut out: Vec<T>;
         match self.view {
             Some(view) => {
@@ -248,7 +259,10 @@ impl<'a> Accessor<'a> {
         if n > self.count {
             return Err(invalid(
                 path,
-                format!("{what} has count {n}, more than the accessor's {}", self.count),
+                format!(
+                    "{what} has count {n}, more than the accessor's {}",
+                    self.count
+                ),
             ));
         }
         let idx = sparse
@@ -283,7 +297,10 @@ impl<'a> Accessor<'a> {
             if target >= self.count {
                 return Err(invalid(
                     path,
-                    format!("{what}: index {target} beyond the accessor's count {}", self.count),
+                    format!(
+                        "{what}: index {target} beyond the accessor's count {}",
+                        self.count
+                    ),
                 ));
             }
             let vp = range(voff, k, elem)

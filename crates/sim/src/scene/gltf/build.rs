@@ -4,7 +4,7 @@
 
 use super::mesh::{load_mesh, MaterialInfo};
 use super::views::{Doc, ViewBytes};
-use super::{arr, index_field, invalid, fmt_err, uri, LoadOptions, UpAxis};
+use super::{arr, fmt_err, index_field, invalid, uri, LoadOptions, UpAxis};
 use crate::scene::{AlphaMode, Material, Scene, SceneNode, Texture, WrapMode};
 use crate::SceneError;
 use nalgebra::{Matrix3, Matrix4, Quaternion, UnitQuaternion, Vector3};
@@ -96,7 +96,10 @@ fn decode_image(
         ));
         &owned
     } else {
-        return Err(invalid(path, format!("{what} has neither bufferView nor uri")));
+        return Err(invalid(
+            path,
+            format!("{what} has neither bufferView nor uri"),
+        ));
     };
     let side = options.limits.max_texture_side;
     let mut limits = image::Limits::default();
@@ -143,7 +146,14 @@ fn load_materials(
             .unwrap_or([1.0; 4]);
         let tex_info = pbr.and_then(|p| p.get("baseColorTexture"));
         let base_color_texture = match tex_info
-            .map(|t| index_field(path, t, "index", &format!("materials[{mi}].baseColorTexture")))
+            .map(|t| {
+                index_field(
+                    path,
+                    t,
+                    "index",
+                    &format!("materials[{mi}].baseColorTexture"),
+                )
+            })
             .transpose()?
             .flatten()
         {
@@ -208,7 +218,9 @@ fn walk_nodes(
                 .as_u64()
                 .and_then(|c| usize::try_from(c).ok())
                 .filter(|&c| c < nodes.len() && c != i && parent[c].is_none())
-                .ok_or_else(|| invalid(path, format!("nodes[{i}] has a bad or shared child {c}")))?;
+                .ok_or_else(|| {
+                    invalid(path, format!("nodes[{i}] has a bad or shared child {c}"))
+                })?;
             parent[c] = Some(i);
         }
     }
@@ -247,7 +259,10 @@ fn walk_nodes(
     let mut visited = vec![false; nodes.len()];
     while let Some((ni, parent_slot, parent_m)) = stack.pop() {
         let node = nodes.get(ni).ok_or_else(|| {
-            invalid(path, format!("scene refers to nodes[{ni}], which does not exist"))
+            invalid(
+                path,
+                format!("scene refers to nodes[{ni}], which does not exist"),
+            )
         })?;
         if visited[ni] {
             return Err(invalid(

@@ -14,9 +14,7 @@ pub(super) fn split_glb(bytes: &[u8]) -> Result<(&[u8], Option<&[u8]>), String> 
     };
     let version = u32_at(4).ok_or("truncated GLB header")?;
     if version != 2 {
-        return Err(format!(
-            "GLB version {version}; only glTF 2.0 is supported"
-        ));
+        return Err(format!("GLB version {version}; only glTF 2.0 is supported"));
     }
     let total = u32_at(8).ok_or("truncated GLB header")? as usize;
     if total > bytes.len() {

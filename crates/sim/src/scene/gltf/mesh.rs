@@ -70,12 +70,19 @@ pub(super) fn load_mesh(
         let pos = pos_acc.read_f32(doc)?;
         let mut positions: Vec<Point3<f32>> = pos
             .chunks_exact(3)
-            .map(|p| world.transform_point(&Point3::new(p[0], p[1], p[2])).map(flush_tiny))
+            .map(|p| {
+                world
+                    .transform_point(&Point3::new(p[0], p[1], p[2]))
+                    .map(flush_tiny)
+            })
             .collect();
         let mut indices = match index_field(path, prim, "indices", &what)? {
             Some(i) => Accessor::parse(doc, i)?.read_indices(doc)?,
             None => (0..u32::try_from(n_verts).map_err(|_| {
-                invalid(path, format!("{what} has {n_verts} vertices, more than 2^32"))
+                invalid(
+                    path,
+                    format!("{what} has {n_verts} vertices, more than 2^32"),
+                )
             })?)
                 .collect(),
         };
@@ -174,7 +181,12 @@ pub(super) fn load_mesh(
                         .chunks_exact(nc)
                         .map(|c| {
                             let f = |x: f32| if x.is_finite() { x } else { 1.0 };
-                            [f(c[0]), f(c[1]), f(c[2]), if nc == 4 { f(c[3]) } else { 1.0 }]
+                            [
+                                f(c[0]),
+                                f(c[1]),
+                                f(c[2]),
+                                if nc == 4 { f(c[3]) } else { 1.0 },
+                            ]
                         })
                         .collect::<Vec<_>>(),
                 )

@@ -63,7 +63,11 @@ pub(super) fn parse_params(ext: &Value) -> Result<Params, String> {
         Some("ATTRIBUTES") => Mode::Attributes,
         Some("TRIANGLES") => Mode::Triangles,
         Some("INDICES") => Mode::Indices,
-        other => return Err(format!("has an unknown mode {other:?} (ATTRIBUTES, TRIANGLES or INDICES)")),
+        other => {
+            return Err(format!(
+                "has an unknown mode {other:?} (ATTRIBUTES, TRIANGLES or INDICES)"
+            ))
+        }
     };
     let filter = match ext.get("filter").map(|f| f.as_str()) {
         None | Some(Some("NONE")) => Filter::None,
@@ -83,9 +87,7 @@ pub(super) fn parse_params(ext: &Value) -> Result<Params, String> {
         }
         Mode::Triangles | Mode::Indices => {
             if stride != 2 && stride != 4 {
-                return Err(format!(
-                    "has byteStride {stride}; {mode:?} needs 2 or 4"
-                ));
+                return Err(format!("has byteStride {stride}; {mode:?} needs 2 or 4"));
             }
             if mode == Mode::Triangles && count % 3 != 0 {
                 return Err(format!(
@@ -93,7 +95,9 @@ pub(super) fn parse_params(ext: &Value) -> Result<Params, String> {
                 ));
             }
             if filter != Filter::None {
-                return Err(format!("has filter {filter:?}; only ATTRIBUTES may be filtered"));
+                return Err(format!(
+                    "has filter {filter:?}; only ATTRIBUTES may be filtered"
+                ));
             }
         }
     }
@@ -103,7 +107,9 @@ pub(super) fn parse_params(ext: &Value) -> Result<Params, String> {
         Filter::Quaternion => stride == 8,
     };
     if !filter_ok {
-        return Err(format!("has filter {filter:?} with byteStride {stride}, which it does not allow"));
+        return Err(format!(
+            "has filter {filter:?} with byteStride {stride}, which it does not allow"
+        ));
     }
     let decoded_len = count
         .checked_mul(stride)

@@ -89,13 +89,14 @@ pub struct LoadOptions {
 
 /// Loads a `.glb` or `.gltf` file (and, unless disabled, its `NAME.objects.json` sidecar).
 pub fn load_scene(path: &Path, options: &LoadOptions) -> Result<Scene, SceneError> {
-    let bytes = uri::read_regular_file(path, options.limits.max_file_bytes).map_err(|e| match e {
-        uri::ReadError::Io(source) => SceneError::Io {
-            path: path.to_path_buf(),
-            source,
-        },
-        other => invalid(path, other.to_string()),
-    })?;
+    let bytes =
+        uri::read_regular_file(path, options.limits.max_file_bytes).map_err(|e| match e {
+            uri::ReadError::Io(source) => SceneError::Io {
+                path: path.to_path_buf(),
+                source,
+            },
+            other => invalid(path, other.to_string()),
+        })?;
     let mut scene = parse_scene_bytes(path, &bytes, options)?;
     super::objects::detect_objects(&mut scene, path, options.ignore_sidecar)?;
     Ok(scene)
@@ -209,9 +210,12 @@ pub(super) fn uint_field(
 ) -> Result<u64, SceneError> {
     match v.get(key) {
         None => Ok(default),
-        Some(x) => x
-            .as_u64()
-            .ok_or_else(|| invalid(path, format!("{what}.{key} is {x}, not a non-negative integer"))),
+        Some(x) => x.as_u64().ok_or_else(|| {
+            invalid(
+                path,
+                format!("{what}.{key} is {x}, not a non-negative integer"),
+            )
+        }),
     }
 }
 

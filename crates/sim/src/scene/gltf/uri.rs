@@ -17,7 +17,11 @@ pub(super) enum ReadError {
     #[error("{0} is not a regular file (a device, FIFO or folder); scenes and their buffers must be plain files")]
     NotAFile(PathBuf),
     #[error("{path} has {size} bytes, more than the limit of {limit} bytes")]
-    TooLarge { path: PathBuf, size: u64, limit: u64 },
+    TooLarge {
+        path: PathBuf,
+        size: u64,
+        limit: u64,
+    },
 }
 
 /// Reads a regular file of at most `limit` bytes.
@@ -56,7 +60,9 @@ pub(super) fn load_uri(base_dir: &Path, uri: &str, limit: u64) -> Result<Vec<u8>
             .split_once(";base64,")
             .ok_or("a data: URI that is not base64")?;
         if (data.len() as u64) / 4 * 3 > limit {
-            return Err(format!("a data: URI larger than the limit of {limit} bytes"));
+            return Err(format!(
+                "a data: URI larger than the limit of {limit} bytes"
+            ));
         }
         return base64::engine::general_purpose::STANDARD
             .decode(data)

@@ -217,6 +217,9 @@ impl<'a> Doc<'a> {
         let len = index_field(self.path, view, "byteLength", &what)?
             .ok_or_else(|| invalid(self.path, format!("{what} has no byteLength")))?;
         let data = self.buffer(buffer)?;
-        Ok((ViewBytes::Borrowed(self.slice(data, offset, len, &what)?), stride))
+        Ok((
+            ViewBytes::Borrowed(self.slice(data, offset, len, &what)?),
+            stride,
+        ))
     }
 }
