@@ -382,3 +382,26 @@ fn subnormal_and_astronomical_coordinates_do_not_reach_the_collision_world() {
     let sim = Simulator::new(Arc::new(scene), Embodiment::default(), 0.1, None).unwrap();
     assert!(sim.grid.largest_area() > 50.0);
 }
+
+#[test]
+fn a_primitive_with_no_finite_vertex_leaves_the_bounds_alone() {
+    let mut g = Glb::default();
+    let doc = floor_doc(&mut g, |g| {
+        let p = g.positions(&[
+            [f32::NAN; 3],
+            [f32::INFINITY, 0.0, 0.0],
+            [0.0, 0.0, f32::NAN],
+        ]);
+        json!({"attributes": {"POSITION": p}})
+    });
+    let (_d, r) = load_bytes("allnan.glb", &g.finish(doc));
+    let scene = r.unwrap();
+    assert_eq!(
+        scene.primitives.len(),
+        1,
+        "the all-NaN primitive is left out"
+    );
+    assert!(scene.warnings.iter().any(|w| w.contains("non-finite")));
+    let b = scene.bounds();
+    assert_eq!((b.min.x, b.max.x), (0.0, 10.0));
+}

@@ -118,6 +118,9 @@ pub(super) fn load_mesh(
                 "{what}: {} vertices have non-finite coordinates (NaN, infinite, or beyond 10,000 km); the {} triangles that use them were dropped",
                 dropped.vertices, dropped.triangles
             ));
+            if dropped.vertices == n_verts {
+                continue; // nothing finite left: no vertex may widen the scene's bounds
+            }
         }
         let material = index_field(path, prim, "material", &what)?;
         if let Some(m) = material {
