@@ -179,11 +179,7 @@ fn load_materials(
             _ => AlphaMode::Opaque,
         };
         scene.materials.push(Material {
-            name: m
-                .get("name")
-                .and_then(Value::as_str)
-                .unwrap_or("")
-                .to_string(),
+            name: name_of(m),
             base_color,
             base_color_texture,
             alpha_mode,
@@ -273,11 +269,7 @@ fn walk_nodes(
         visited[ni] = true;
         let world = parent_m * local_transform(node);
         scene.nodes.push(SceneNode {
-            name: node
-                .get("name")
-                .and_then(Value::as_str)
-                .unwrap_or("")
-                .to_string(),
+            name: name_of(node),
             parent: parent_slot,
             world_from_node: world,
         });
@@ -290,6 +282,14 @@ fn walk_nodes(
         }
     }
     Ok(())
+}
+
+/// An object's `name`, or "" (a name that is not a string counts as none).
+fn name_of(v: &Value) -> String {
+    v.get("name")
+        .and_then(Value::as_str)
+        .unwrap_or("")
+        .to_string()
 }
 
 fn local_transform(node: &Value) -> Matrix4<f32> {
