@@ -816,7 +816,7 @@ fn add_wall(
     doors: &mut Vec<(bool, f32, f32)>,
 ) {
     let mut cuts: Vec<f32> = openings.to_vec();
-    cuts.sort_by(|x, y| x.partial_cmp(y).unwrap());
+    cuts.sort_by(f32::total_cmp);
     let mut start = a;
     let id = Matrix4::identity();
     let seg = |b: &mut Builder, s: f32, e: f32, y0: f32, y1: f32| {
