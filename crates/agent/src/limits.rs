@@ -191,12 +191,12 @@ pub const HABITAT_SEED: IntLimit = IntLimit {
     max: u32::MAX as u64,
 };
 
-/// Navigable-grid cell size (m): below 1 cm the grid grows without bound.
+/// Navigable-grid cell size (m): the simulator's usable range.
 pub const CELL: FloatLimit = FloatLimit {
     what: "the grid cell size",
-    min: 0.01,
+    min: panonav_sim::NavGridOptions::MIN_CELL_SIZE,
     min_open: false,
-    max: 1.0,
+    max: panonav_sim::NavGridOptions::MAX_CELL_SIZE,
     unit: " m",
 };
 /// Largest side (m) of a navigable grid (`GridLimits::max_extent`).

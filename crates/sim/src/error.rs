@@ -64,6 +64,6 @@ pub enum NavError {
     },
     #[error("{0}")]
     NoFloor(String),
-    #[error("the navigable-grid cell size {0} m is not usable: give a finite size from 0.01 to 1 m (0.05 is the default)")]
+    #[error("the navigable-grid cell size {0} m is not usable: give a finite size from {min} to {max} m (0.05 is the default)", min = crate::NavGridOptions::MIN_CELL_SIZE, max = crate::NavGridOptions::MAX_CELL_SIZE)]
     BadCellSize(f32),
 }

@@ -22,6 +22,13 @@ pub struct NavGridOptions {
     pub floor_y: f32,
 }
 
+impl NavGridOptions {
+    /// The smallest usable cell edge (m): below 1 cm the grid grows without bound.
+    pub const MIN_CELL_SIZE: f32 = 0.01;
+    /// The largest usable cell edge (m): coarser cells cannot tell a door from a wall.
+    pub const MAX_CELL_SIZE: f32 = 1.0;
+}
+
 impl Default for NavGridOptions {
     fn default() -> Self {
         Self {
@@ -75,7 +82,7 @@ impl NavGrid {
         e: &Embodiment,
         options: &NavGridOptions,
     ) -> NavGrid {
-        let cs = options.cell_size.max(0.01);
+        let cs = options.cell_size.max(NavGridOptions::MIN_CELL_SIZE);
         let origin_x = bounds.min.x;
         let origin_z = bounds.min.z;
         let nx = (((bounds.max.x - bounds.min.x) / cs).ceil() as usize).max(1);

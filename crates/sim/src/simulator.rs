@@ -102,7 +102,7 @@ impl Simulator {
         floor_y: Option<f32>,
         limits: &GridLimits,
     ) -> Result<Self, NavError> {
-        if !(0.01..=1.0).contains(&cell_size) {
+        if !(NavGridOptions::MIN_CELL_SIZE..=NavGridOptions::MAX_CELL_SIZE).contains(&cell_size) {
             return Err(NavError::BadCellSize(cell_size));
         }
         let extent = grid_extent(&scene, cell_size, limits)?;

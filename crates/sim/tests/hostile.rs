@@ -134,15 +134,10 @@ fn meshopt_counts_and_strides_are_checked_before_the_decoder_runs() {
         (3, 12, "ATTRIBUTES", "MAGIC", "unknown filter"),
         (3, 12, "ATTRIBUTES", "NONE", "does not decode"),
     ] {
-        let mut bytes = meshopt_view(count, stride, mode, filter);
         // the fallback buffer of the extension: declared, without data
-        let (_d, r) = load_bytes("m.glb", &{
-            let (doc, bin) = split(&bytes);
-            let mut doc = doc;
-            doc["buffers"] = json!([{"byteLength": bin.len()}, {"byteLength": 16}]);
-            bytes = glb_bytes(&doc, &bin);
-            bytes
-        });
+        let (mut doc, bin) = split(&meshopt_view(count, stride, mode, filter));
+        doc["buffers"] = json!([{"byteLength": bin.len()}, {"byteLength": 16}]);
+        let (_d, r) = load_bytes("m.glb", &glb_bytes(&doc, &bin));
         let e = err_text(r);
         assert!(e.contains(text), "{count} {stride} {mode} {filter}: {e}");
     }
@@ -198,8 +193,12 @@ fn offsets_and_counts_that_wrap_are_errors_not_panics() {
             let (mut doc, bin) = split(&bytes);
             doc[which][0][key] = json!(v);
             let (_d, r) = load_bytes("w.glb", &glb_bytes(&doc, &bin));
+            // an error that names the object at fault or the value (a wrapped offset panicked)
             let e = err_text(r);
-            assert!(!e.is_empty(), "{which}.{key} = {v}");
+            assert!(
+                e.contains(&format!("{which}[0]")) || e.contains(&v.to_string()),
+                "{which}.{key} = {v}: {e}"
+            );
         }
     }
     // sparse: more values than elements, offsets past the view
