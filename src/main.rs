@@ -45,7 +45,8 @@ fn main() {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
-            EXIT_INPUT
+            // an error on the way out of a signalled run is still that signal's exit
+            signals::last_exit_code().unwrap_or(EXIT_INPUT)
         }
     };
     std::process::exit(code);

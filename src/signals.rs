@@ -1,7 +1,9 @@
 //! SIGINT, SIGTERM and SIGHUP during `panonav run` and `panonav eval`. Signals only set the
 //! run's [`Stop`] flags: SIGINT (Ctrl-C), SIGTERM and SIGHUP stop now: the step in progress is
 //! abandoned at its next check point and the model calls in flight are cancelled (within the
-//! clients' 50 ms poll), so a Ctrl-C never waits for a slow server. The main thread then finishes the logs, prints what it
+//! clients' 50 ms poll), so a Ctrl-C never waits for a slow server. A third signal exits at
+//! once, whatever is running (work that does not poll the stop, such as a grid being built,
+//! cannot hold the process); the log then reads up to its last complete chunk. The main thread then finishes the logs, prints what it
 //! has and exits with 128 + the number of the last signal (130, 143, 129).
 //!
 //! On Unix the three signals are blocked in every thread and taken by one thread with
@@ -10,7 +12,7 @@
 //! while the scene is still loading, and nothing can be left half-written after it.
 
 use panonav_agent::Stop;
-use std::sync::atomic::{AtomicI32, Ordering};
+use std::sync::atomic::{AtomicI32, AtomicU32, Ordering};
 use std::sync::{Arc, Mutex};
 
 /// The installed handling; see the module doc.
@@ -21,8 +23,8 @@ pub struct Signals {
 
 struct Shared {
     stop: Stop,
-    /// 128 + the last signal's number; 0 before any.
-    code: AtomicI32,
+    /// Signals received so far.
+    received: AtomicU32,
     /// Whether a stop-now may still exit the process at once (no log open yet).
     exit_allowed: Mutex<bool>,
     /// What the first Ctrl-C does, for the user.
@@ -32,13 +34,11 @@ struct Shared {
 impl Signals {
     /// The exit code of the last signal received (128 + its number), if any.
     pub fn exit_code(&self) -> Option<i32> {
-        match self.shared.code.load(Ordering::SeqCst) {
-            0 => None,
-            c => Some(c),
-        }
+        last_exit_code()
     }
 
-    /// From now on no signal exits the process: the main thread finishes the logs and exits.
+    /// From now on no signal exits the process: the main thread finishes the logs and exits
+    /// (until a third signal, which exits at once).
     pub fn protect(&self) {
         *self
             .shared
@@ -48,13 +48,31 @@ impl Signals {
     }
 }
 
+/// 128 + the last signal's number; 0 before any. Process-wide, so that `main` can give an
+/// error that follows a signal the signal's exit code rather than "bad input".
+static LAST_CODE: AtomicI32 = AtomicI32::new(0);
+
+/// The exit code of the last signal received, if any (see [`Signals::exit_code`]).
+pub fn last_exit_code() -> Option<i32> {
+    match LAST_CODE.load(Ordering::SeqCst) {
+        0 => None,
+        c => Some(c),
+    }
+}
+
 impl Shared {
     /// What a signal does (on the signal thread, not in a handler).
     fn on_signal(&self, number: i32, name: &str) {
-        self.code.store(128 + number, Ordering::SeqCst);
+        LAST_CODE.store(128 + number, Ordering::SeqCst);
         let interrupt = number == SIGINT;
         let again = self.stop.request();
         self.stop.abort();
+        if self.received.fetch_add(1, Ordering::SeqCst) + 1 >= ESCAPE_AFTER {
+            // the user insists: work that does not poll the stop (a grid being built, a disk
+            // that hangs) must not hold the process; the log then reads up to its last chunk
+            eprintln!("\n{name} again: exiting at once without finishing the log");
+            std::process::exit(128 + number);
+        }
         let what = match (interrupt, again) {
             (true, false) => "Ctrl-C".to_string(),
             (true, true) => "Ctrl-C again".to_string(),
@@ -69,20 +87,26 @@ impl Shared {
         eprintln!(
             "\n{what}: stopping now (the step in progress is abandoned, model calls cancelled); \
              finishing the log. {}",
-            self.first_note
+            if again {
+                "A third signal exits at once."
+            } else {
+                self.first_note
+            }
         );
     }
 }
 
 const SIGINT: i32 = 2;
+/// The signal that exits at once, whatever is running.
+const ESCAPE_AFTER: u32 = 3;
 
 /// Takes SIGINT, SIGTERM and SIGHUP for `stop`. Call first thing in the command, before any
-/// other thread is started (they inherit the blocked signals). `first_note` is printed on the
-/// first Ctrl-C.
+/// other thread is started (they inherit the blocked signals). `first_note` is printed with
+/// the first signal's message.
 pub fn install(stop: Stop, first_note: &'static str) -> Signals {
     let shared = Arc::new(Shared {
         stop,
-        code: AtomicI32::new(0),
+        received: AtomicU32::new(0),
         exit_allowed: Mutex::new(true),
         first_note,
     });

@@ -202,6 +202,63 @@ fn sigint_stops_at_once_and_a_second_one_changes_nothing_the_log_is_finished() {
 }
 
 #[test]
+fn a_third_signal_exits_even_while_work_that_does_not_poll_runs() {
+    // an eval worker building a 10 km navigable grid (seconds, no stop check inside): the
+    // first two signals ask for the stop, the third exits at once
+    let repro = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/repro/hostile-scenes/one-vertex-10km-away.glb");
+    assert!(
+        repro.is_file(),
+        "{} is missing (the project's shared/ folder)",
+        repro.display()
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("big.glb");
+    std::fs::copy(&repro, &scene).unwrap();
+    let set = dir.path().join("set.json");
+    std::fs::write(
+        &set,
+        serde_json::json!({"format": "panonav-episodes", "version": 1, "episodes": [{
+            "episode_id": "big", "scene": scene, "start_position": [3.0, 0.0, 3.0],
+            "start_rotation": [0.0, 0.0, 0.0, 1.0], "object_category": "tv"}]})
+        .to_string(),
+    )
+    .unwrap();
+    let out = dir.path().join("res");
+    let stderr = dir.path().join("stderr.txt");
+    let mut child = panonav()
+        .args(["eval"])
+        .arg(&set)
+        .args(["--out"])
+        .arg(&out)
+        .args(["--max-extent", "10100", "--quiet"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::from(std::fs::File::create(&stderr).unwrap()))
+        .spawn()
+        .unwrap();
+    let limit = Duration::from_secs(60);
+    wait_until(&mut child, limit, "the results lock", || {
+        out.join(".lock").exists()
+    });
+    std::thread::sleep(Duration::from_millis(300));
+    kill(&child, "INT");
+    wait_until(&mut child, limit, "the first signal's message", || {
+        text(&stderr).contains("stopping now")
+    });
+    kill(&child, "INT");
+    wait_until(&mut child, limit, "the second signal's message", || {
+        text(&stderr).contains("Ctrl-C again")
+    });
+    kill(&child, "INT");
+    let (status, took) = wait_exit(&mut child, Duration::from_secs(30));
+    let err = text(&stderr);
+    eprintln!("third SIGINT during a grid build: exit {status} after {took:?}");
+    assert_eq!(status.code(), Some(130), "stderr: {err}");
+    assert!(err.contains("exiting at once"), "{err}");
+    assert!(took < Duration::from_secs(1), "{took:?}");
+}
+
+#[test]
 fn sigterm_during_eval_finishes_every_workers_log() {
     let dir = tempfile::tempdir().unwrap();
     let set = dir.path().join("set");

@@ -185,7 +185,15 @@ pub fn run_episode(
         log_cameras(l, config.layout, &e)?;
         log_pose(l, 0, sim.state(), e.camera_height)?;
     }
+    // the step count when the last decision began: a decision that moved nothing would repeat
+    // itself forever (a 360° rig's panorama costs no steps, so a "found" on the last step, with
+    // no room left to approach, came round again)
+    let mut steps_at_last_decision = None;
     'episode: while sim.steps() < config.max_steps {
+        if steps_at_last_decision == Some(sim.steps()) {
+            break;
+        }
+        steps_at_last_decision = Some(sim.steps());
         if stop.stop_requested() {
             interrupted = true;
             break;
@@ -331,12 +339,6 @@ pub fn run_episode(
             act(sim, a, &mut log, &mut trajectory)?;
         }
         if outcome.decision.found {
-            if config.rig_360 && sim.steps() + 1 >= config.max_steps {
-                // no room for an approach step and the Stop: with a 360° rig the panorama costs
-                // no steps, so going round again would loop forever on the last step (without
-                // it, the next panorama's first turn ends the episode at the budget)
-                break 'episode;
-            }
             // approach: keep the target's dot column centred until it is near, then a few steps
             let mut near_steps = 0;
             let mut lost = 0;
