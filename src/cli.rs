@@ -251,7 +251,12 @@ pub struct EvalRunArgs {
     #[arg(long)]
     pub habitat_file_order: bool,
     /// Largest horizontal side (m) of a scene's navigable grid (see `run --help`).
-    #[arg(long, default_value_t = GridLimits::DEFAULT_MAX_EXTENT, value_parser = max_extent)]
+    #[arg(
+        long,
+        default_value_t = GridLimits::DEFAULT_MAX_EXTENT,
+        value_parser = max_extent,
+        allow_negative_numbers = true
+    )]
     pub max_extent: f32,
     /// Navigable-grid cell size (m), 0.01 to 1.
     #[arg(long, default_value_t = 0.05, value_parser = cell, allow_negative_numbers = true)]
@@ -281,7 +286,12 @@ pub struct SceneSource {
     pub z_up: bool,
     /// Largest horizontal side (m) the navigable grid may cover; isolated outlier vertices
     /// beyond it are left out with a warning, a larger scene is an error.
-    #[arg(long, default_value_t = GridLimits::DEFAULT_MAX_EXTENT, value_parser = max_extent)]
+    #[arg(
+        long,
+        default_value_t = GridLimits::DEFAULT_MAX_EXTENT,
+        value_parser = max_extent,
+        allow_negative_numbers = true
+    )]
     pub max_extent: f32,
     /// Navigable-grid cell size (m), 0.01 to 1.
     #[arg(long, default_value_t = 0.05, value_parser = cell, allow_negative_numbers = true)]

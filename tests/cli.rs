@@ -1,15 +1,9 @@
 //! End-to-end tests of the `panonav` command line, as a user runs it.
 
 use std::path::PathBuf;
-use std::process::Command;
+mod common;
 
-fn panonav() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_panonav"));
-    let xdg = std::env::temp_dir().join("panonav-test-xdg");
-    std::fs::create_dir_all(&xdg).unwrap();
-    c.env("XDG_RUNTIME_DIR", xdg);
-    c
-}
+use common::{panonav, wait_until};
 
 fn shared(rel: &str) -> PathBuf {
     let p = PathBuf::from(concat!(
@@ -289,6 +283,12 @@ fn numeric_flags_out_of_range_are_refused_with_their_range() {
     );
     refused(&["render", "--size", "640", "-o", o], &["WIDTHxHEIGHT"]);
     refused(&["run", "--yaw", "NaN"], &["--yaw", "not a finite number"]);
+    for m in ["-5", "0", "NaN"] {
+        refused(
+            &["scene", "info", "--max-extent", m],
+            &["--max-extent", "from 1 to 100000 m"],
+        );
+    }
     refused(&["sim", "--yaw", "inf"], &["--yaw", "from -360 to 360"]);
     for h in ["0", "NaN", "360"] {
         refused(
@@ -408,19 +408,17 @@ fn results_lines(dir: &std::path::Path) -> Vec<serde_json::Value> {
 
 /// Waits until the eval `child` has locked `out` (its pid is in the lock file).
 fn wait_for_lock(child: &mut std::process::Child, out: &std::path::Path) {
-    let t0 = std::time::Instant::now();
     let want = format!("\"pid\":{}", child.id());
-    loop {
-        let text = std::fs::read_to_string(out.join(".lock")).unwrap_or_default();
-        if text.contains(&want) {
-            return;
-        }
-        if let Some(status) = child.try_wait().unwrap() {
-            panic!("the first eval exited ({status}) before locking");
-        }
-        assert!(t0.elapsed().as_secs() < 120, "the first eval never locked");
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
+    wait_until(
+        child,
+        std::time::Duration::from_secs(120),
+        "the first eval's lock",
+        || {
+            std::fs::read_to_string(out.join(".lock"))
+                .unwrap_or_default()
+                .contains(&want)
+        },
+    );
 }
 
 #[test]

@@ -3,17 +3,13 @@
 //! result metadata) that the official Python reader opens, and the documented exit codes.
 #![cfg(unix)]
 
+mod common;
+
+use common::{panonav, wait_until};
+
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
-
-fn panonav() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_panonav"));
-    let xdg = std::env::temp_dir().join("panonav-test-xdg");
-    std::fs::create_dir_all(&xdg).unwrap();
-    c.env("XDG_RUNTIME_DIR", xdg);
-    c
-}
 
 fn kill(child: &Child, signal: &str) {
     let ok = Command::new("kill")
@@ -30,17 +26,6 @@ fn size(p: &Path) -> u64 {
 }
 
 /// Waits until `ready` holds while `child` runs; panics if it exits first or after `limit`.
-fn wait_until(child: &mut Child, limit: Duration, what: &str, ready: impl Fn() -> bool) {
-    let t0 = Instant::now();
-    while !ready() {
-        if let Some(status) = child.try_wait().unwrap() {
-            panic!("panonav exited ({status}) before {what}");
-        }
-        assert!(t0.elapsed() < limit, "no {what} within {limit:?}");
-        std::thread::sleep(Duration::from_millis(20));
-    }
-}
-
 /// Waits for the exit; returns the status and how long it took.
 fn wait_exit(child: &mut Child, limit: Duration) -> (ExitStatus, Duration) {
     let t0 = Instant::now();

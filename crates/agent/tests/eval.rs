@@ -524,7 +524,13 @@ fn unusable_starts_are_error_records_that_read_back_summarise_merge_and_report()
         .find(|r| r.episode_id == set.episodes[2].episode_id)
         .unwrap();
     assert!(b2.start[1].is_infinite() && b2.start_yaw_deg.is_nan());
-    assert!(b2.shortest_path.is_nan() || b2.shortest_path.is_finite());
+    // what was written comes back, NaN included
+    let written = by_id(2).shortest_path;
+    assert!(
+        (written.is_nan() && b2.shortest_path.is_nan()) || written == b2.shortest_path,
+        "{written} came back as {}",
+        b2.shortest_path
+    );
     // summary, resume (the error records are rerun, the good one skipped), merge, report
     let s = summarize(&back);
     assert_eq!((s.overall.episodes, s.overall.errors), (4, 3));

@@ -368,6 +368,7 @@ pub fn run_eval(
     stop: &dyn StopSignal,
     progress: &(dyn Fn(&EvalProgress) + Sync),
 ) -> Result<Vec<EpisodeRecord>, EvalError> {
+    // before the lock creates the folder: bad options leave nothing behind
     opts.validate()?;
     let lock = ResultsLock::acquire(&opts.out_dir)?;
     run_eval_locked(set, opts, backends, stop, progress, &lock)
