@@ -4,7 +4,7 @@ use clap::{Args, Parser, Subcommand};
 use panonav_agent::eval::Shard;
 use panonav_agent::limits;
 use panonav_panorama::DotGrid;
-use panonav_sim::GridLimits;
+use panonav_sim::{GridLimits, SuccessProtocol};
 use std::path::PathBuf;
 
 // Every numeric flag is read by one of these parsers: a value out of range is refused by clap
@@ -65,6 +65,10 @@ fn min_distance(s: &str) -> Result<f32, String> {
 }
 fn success_distance(s: &str) -> Result<f32, String> {
     limits::SUCCESS_DISTANCE.parse(s)
+}
+/// habitat or pixnav (`custom` is `--success-distance`).
+fn success_protocol(s: &str) -> Result<SuccessProtocol, String> {
+    s.parse()
 }
 fn escape_radius(s: &str) -> Result<f32, String> {
     limits::ESCAPE_RADIUS.parse(s)
@@ -232,12 +236,10 @@ pub struct EvalRunArgs {
     /// The Deadlock Avoidance Test: memory on vs off, 10 repeats unless --repeats is given.
     #[arg(long)]
     pub deadlock_test: bool,
-    /// An escape is unsuccessful if the agent ends within this distance (m) of its start.
+    /// Escape Rate where the start is in no annotated room: an escape is unsuccessful if the
+    /// agent ends within this distance (m) of its start (with rooms: in its start room).
     #[arg(long, default_value_t = 2.0, value_parser = escape_radius, allow_negative_numbers = true)]
     pub escape_radius: f32,
-    /// Habitat's strict success: stop within 0.1 m of a goal view point.
-    #[arg(long)]
-    pub habitat_success: bool,
     /// Folder that Habitat scene ids are relative to [default: the split's folder].
     #[arg(long)]
     pub scenes_dir: Option<PathBuf>,
@@ -351,10 +353,20 @@ pub struct AgentArgs {
     /// The camera rig sees 360° at once (panorama capture costs no turns).
     #[arg(long)]
     pub rig_360: bool,
-    /// Success distance (m) to the target's bounding box [default: 1.0; episode sets with
-    /// Habitat view points use those unless this is given]; above 0, at most 100.
+    /// Success protocol: habitat (Stop within 0.1 m geodesic of a view point, Habitat's
+    /// ObjectNav) or pixnav (within 1.0 m, PixNav's evaluation) [default: habitat on Habitat
+    /// datasets, pixnav on native sets and for `run`]. View points: navigable places within
+    /// 1.0 m of the object that see it, on its storey.
+    #[arg(long, value_name = "PROTOCOL", value_parser = success_protocol, conflicts_with = "success_distance")]
+    pub success: Option<SuccessProtocol>,
+    /// Success distance (m), geodesic to a view point, instead of a named protocol; above 0,
+    /// at most 100.
     #[arg(long, value_parser = success_distance, allow_negative_numbers = true)]
     pub success_distance: Option<f32>,
+    /// Slide along obstacles on a blocked move (Habitat's allow_sliding, which PixNav's
+    /// evaluation uses) [default: off, a blocked move stops at contact].
+    #[arg(long)]
+    pub sliding: bool,
     /// TOML file with [mllm] and [llm] model settings (see README).
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,

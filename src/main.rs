@@ -380,7 +380,9 @@ fn run_options(a: &AgentArgs) -> Result<RunOptions> {
         one_step: a.one_step,
         max_steps: a.max_steps,
         rig_360: a.rig_360,
+        success: a.success,
         success_distance: a.success_distance,
+        sliding: a.sliding,
         prompts: a.prompts.clone(),
     })
 }
@@ -389,9 +391,9 @@ fn run(args: RunArgs) -> Result<i32> {
     let stop = Stop::new();
     let signals = signals::install(stop.clone(), "The summary follows.");
     let scene = load(&args.source)?;
-    let e = Embodiment::default();
-    let mut sim = simulator(&args.source, scene.clone(), e.clone())?;
     let options = run_options(&args.agent)?;
+    let e = options.embodiment(Embodiment::default());
+    let mut sim = simulator(&args.source, scene.clone(), e.clone())?;
     let criterion = options.criterion(SuccessCriterion::default());
     let goal = sim.make_goal(&args.target, criterion)?;
     let start = match &args.start {
@@ -420,6 +422,11 @@ fn run(args: RunArgs) -> Result<i32> {
             start.position.z,
             start.yaw.to_degrees(),
             sim.metrics().shortest_path
+        );
+        eprintln!(
+            "protocol {} ({} view points)",
+            criterion.describe(),
+            sim.goal().map(|g| g.view_points.len()).unwrap_or(0)
         );
         eprintln!(
             "parser   {}{}",
@@ -479,9 +486,19 @@ fn run(args: RunArgs) -> Result<i32> {
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
+        println!(
+            "protocol             {}",
+            report
+                .protocol
+                .map(|p| p.describe())
+                .unwrap_or_else(|| "none (no goal)".into())
+        );
         println!("success              {}", m.success);
         println!("spl                  {:.3}", m.spl);
-        println!("distance to success  {:.2} m", m.distance_to_success);
+        println!(
+            "distance to goal     {:.2} m (geodesic to the nearest view point; to the object {:.2} m)",
+            m.distance_to_goal, m.distance_to_object
+        );
         println!(
             "steps                {} ({} decisions, {} fallbacks, {} collisions)",
             m.steps, report.decisions, report.fallbacks, m.collisions
@@ -717,7 +734,6 @@ fn eval_cmd(cmd: cli::EvalCommand) -> Result<i32> {
             out_dir: a.out.clone(),
             write_logs: a.logs,
             resume: !a.no_resume,
-            habitat_success: a.habitat_success,
             escape_radius: a.escape_radius,
             cell: a.cell,
             grid_limits: GridLimits::with_max_extent(a.max_extent),

@@ -64,8 +64,10 @@ impl StartSpec {
 /// z_up: the scene file is Z-up. cell: navigable-grid cell size (m).
 /// progress: None, or a callable receiving each progress line (str).
 /// options: the agent options of `panonav run`: views (6 or 3), memory (queue capacity),
-/// memory_policy ("when-full", "always", "never"), one_step, max_steps, rig_360,
-/// success_distance (m), prompts (a folder of prompt overrides).
+/// memory_policy ("when-full", "always", "never"), one_step, max_steps, rig_360, success
+/// ("habitat": 0.1 m, "pixnav": 1.0 m geodesic to a view point; default pixnav),
+/// success_distance (m, instead of success), sliding (Habitat's allow_sliding), prompts (a
+/// folder of prompt overrides).
 ///
 /// An exception raised by a model callable (or Ctrl-C) ends the episode at its next step; the
 /// log is closed and the exception re-raised. Bad input raises ValueError (unknown target or
@@ -142,7 +144,7 @@ pub fn run_options(options: Option<&Bound<'_, PyDict>>) -> PyResult<RunOptions> 
             serde_json::from_value(v).map_err(|e| {
                 value_err(format!(
                     "bad agent option: {e}. The options are views, memory, memory_policy, \
-                     one_step, max_steps, rig_360, success_distance, prompts"
+                     one_step, max_steps, rig_360, success, success_distance, sliding, prompts"
                 ))
             })
         }
@@ -171,7 +173,7 @@ impl EpisodeJob {
         progress: Option<Py<PyAny>>,
     ) -> PyResult<panonav_agent::episode::EpisodeReport> {
         let (scene, floor) = load_source(self.scene.as_deref(), self.z_up)?;
-        let e = Embodiment::default();
+        let e = self.options.embodiment(Embodiment::default());
         let mut sim =
             Simulator::new(scene.clone(), e.clone(), self.cell, floor).map_err(nav_err)?;
         let criterion = self

@@ -83,17 +83,19 @@ fn records_from_py(records: &Bound<'_, PyAny>) -> PyResult<Vec<EpisodeRecord>> {
 /// recorded there are skipped. mllm / llm: as in run_episode (None, an endpoint, or a Python
 /// callable; callables are called from every worker thread). variant: the configuration's
 /// label in the records. repeats: runs per episode. workers: threads. shard: "i/N" or (i, N)
-/// to run every N-th job from i. habitat_success: Habitat's strict 0.1 m view-point success.
+/// to run every N-th job from i. The success protocol is an agent option (success="habitat"
+/// or "pixnav", or success_distance=D); without one, the set's default (habitat on Habitat
+/// datasets, pixnav on native sets).
 /// num_episode_sample / habitat_seed / habitat_file_order: Habitat's iterator options.
 /// out_dir is locked for the run: another evaluation writing there raises BlockingIOError at
 /// once, naming its pid, host and start time.
 /// progress: a callable receiving a dict after each episode (done, total, skipped,
 /// success_rate, spl, elapsed_seconds, eta_seconds, last). **options: the agent options of
-/// run_episode (views, memory, memory_policy, one_step, max_steps, rig_360, success_distance,
-/// prompts).
+/// run_episode (views, memory, memory_policy, one_step, max_steps, rig_360, success,
+/// success_distance, sliding, prompts).
 #[pyfunction]
 #[pyo3(signature = (episodes, out_dir, *, mllm=None, llm=None, variant="default", repeats=1,
-    workers=1, shard=None, write_logs=false, resume=true, habitat_success=false,
+    workers=1, shard=None, write_logs=false, resume=true,
     escape_radius=2.0, cell=0.05, scenes_dir=None, num_episode_sample=None, habitat_seed=100,
     habitat_file_order=false, progress=None, **options))]
 #[allow(clippy::too_many_arguments)]
@@ -109,7 +111,6 @@ pub fn evaluate(
     shard: Option<&Bound<'_, PyAny>>,
     write_logs: bool,
     resume: bool,
-    habitat_success: bool,
     escape_radius: f32,
     cell: f32,
     scenes_dir: Option<PathBuf>,
@@ -129,7 +130,6 @@ pub fn evaluate(
         out_dir,
         write_logs,
         resume,
-        habitat_success,
         escape_radius,
         cell,
         ..Default::default()

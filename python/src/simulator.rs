@@ -8,9 +8,11 @@ use crate::episode::{floor_at, load_source, StartSpec};
 use crate::errors::{agent_err, nav_err, render_err, scene_err, value_err};
 use nalgebra::Point3;
 use panonav_agent::limits;
-use panonav_agent::setup::make_renderer;
+use panonav_agent::setup::{make_renderer, RunOptions};
 use panonav_sim::render::{capture_panorama, ViewLayout};
-use panonav_sim::{Action, AgentState, Embodiment, Goal, Renderer, Simulator, SuccessCriterion};
+use panonav_sim::{
+    Action, AgentState, Embodiment, Goal, Renderer, Simulator, SuccessCriterion, SuccessProtocol,
+};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use std::path::PathBuf;
@@ -105,7 +107,7 @@ impl PySimulator {
 impl PySimulator {
     #[new]
     #[pyo3(signature = (scene=None, target=None, seed=0, start=None, yaw=None, *,
-        min_distance=0.0, success_distance=1.0, z_up=false, cell=0.05, embodiment=None))]
+        min_distance=0.0, success=None, success_distance=None, z_up=false, cell=0.05, embodiment=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -115,18 +117,23 @@ impl PySimulator {
         start: Option<&Bound<'_, PyAny>>,
         yaw: Option<f32>,
         min_distance: f32,
-        success_distance: f32,
+        success: Option<String>,
+        success_distance: Option<f32>,
         z_up: bool,
         cell: f32,
         embodiment: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         limits::named("cell", cell, limits::CELL.check(cell)).map_err(value_err)?;
-        limits::named(
-            "success_distance",
+        let protocol = RunOptions {
+            success: success
+                .as_deref()
+                .map(str::parse::<SuccessProtocol>)
+                .transpose()
+                .map_err(value_err)?,
             success_distance,
-            limits::SUCCESS_DISTANCE.check(success_distance),
-        )
-        .map_err(value_err)?;
+            ..Default::default()
+        };
+        protocol.validate().map_err(|e| value_err(e.to_string()))?;
         let e: Embodiment = match embodiment {
             Some(d) => serde_json::from_value(crate::convert::from_py(d.as_any())?)
                 .map_err(|e| value_err(format!("bad embodiment: {e}")))?,
@@ -142,9 +149,7 @@ impl PySimulator {
                 e.image_width, e.image_height
             )));
         }
-        let criterion = SuccessCriterion::Distance {
-            distance: success_distance,
-        };
+        let criterion = protocol.criterion(SuccessCriterion::default());
         let (sim, goal) = py.detach(|| -> PyResult<_> {
             let (scene, floor) = load_source(scene.as_deref(), z_up)?;
             let sim = Simulator::new(scene, e, cell, floor).map_err(nav_err)?;
@@ -324,9 +329,10 @@ impl PySimulator {
         Ok(self.sim.distance_to_target(&p))
     }
 
-    /// The episode's metrics so far: {"success", "spl", "distance_to_success",
-    /// "shortest_path", "path_length", "steps", "collisions", "called_stop"} (success needs a
-    /// "stop" within the success distance of a target).
+    /// The episode's metrics so far: {"success", "spl", "distance_to_goal" (geodesic to the
+    /// nearest view point), "distance_to_object", "shortest_path", "shortest_path_source",
+    /// "computed_shortest_path", "path_length", "steps", "collisions", "called_stop"} (success
+    /// needs a "stop" within the protocol's success distance of a view point).
     fn metrics(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         to_py(py, &self.sim.metrics())
     }

@@ -16,7 +16,7 @@ use panonav_sim::render::ViewLayout;
 use panonav_sim::scene::UpAxis;
 use panonav_sim::{
     load_scene, CameraIntrinsics, Embodiment, LoadOptions, Renderer, Scene, SceneError, Simulator,
-    SuccessCriterion,
+    SuccessCriterion, SuccessProtocol,
 };
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -36,9 +36,16 @@ pub struct RunOptions {
     /// Step budget; panorama turns count unless `rig_360`.
     pub max_steps: usize,
     pub rig_360: bool,
-    /// Success distance (m) to the target's bounding box; `None` keeps the episode's own
-    /// criterion (Habitat's view points when an episode set gives them).
+    /// The success protocol by name (habitat: 0.1 m, pixnav: 1.0 m geodesic to a view point);
+    /// `None` (and no `success_distance`): the episode set's default (habitat on Habitat
+    /// datasets, pixnav on native sets and for `run`).
+    pub success: Option<SuccessProtocol>,
+    /// A success distance (m), geodesic to a view point (the `custom` protocol); exclusive
+    /// with `success`.
     pub success_distance: Option<f32>,
+    /// Slide along obstacles on a blocked move (Habitat's `allow_sliding`, on in Habitat's
+    /// default config and in PixNav's evaluation); off: a blocked move stops at contact.
+    pub sliding: bool,
     /// Folder of prompt overrides.
     pub prompts: Option<PathBuf>,
 }
@@ -53,7 +60,9 @@ impl Default for RunOptions {
             one_step: false,
             max_steps: c.max_steps,
             rig_360: c.rig_360,
+            success: None,
             success_distance: None,
+            sliding: false,
             prompts: None,
         }
     }
@@ -79,11 +88,22 @@ impl RunOptions {
         }
     }
 
-    /// The success criterion: `success_distance` when set, else `fallback`.
+    /// The success criterion: `success_distance` (custom) or the named protocol when set,
+    /// else `fallback` (the episode set's default).
     pub fn criterion(&self, fallback: SuccessCriterion) -> SuccessCriterion {
-        match self.success_distance {
-            Some(distance) => SuccessCriterion::Distance { distance },
-            None => fallback,
+        match (self.success_distance, self.success) {
+            (Some(d), _) => SuccessCriterion::custom(d),
+            (None, Some(SuccessProtocol::Habitat)) => SuccessCriterion::habitat(),
+            (None, Some(SuccessProtocol::Pixnav)) => SuccessCriterion::pixnav(),
+            (None, Some(SuccessProtocol::Custom)) | (None, None) => fallback,
+        }
+    }
+
+    /// `base` with the options' motion settings (sliding).
+    pub fn embodiment(&self, base: Embodiment) -> Embodiment {
+        Embodiment {
+            allow_sliding: self.sliding,
+            ..base
         }
     }
 
@@ -114,6 +134,20 @@ impl RunOptions {
             self.max_steps,
             limits::MAX_STEPS.check(self.max_steps as u64).map(drop),
         ))?;
+        if self.success.is_some() && self.success_distance.is_some() {
+            return Err(AgentError::Config(
+                "both a success protocol and a success distance are given: use --success \
+                 habitat|pixnav or --success-distance D, not both"
+                    .into(),
+            ));
+        }
+        if self.success == Some(SuccessProtocol::Custom) {
+            return Err(AgentError::Config(
+                "success = custom needs a distance: give success_distance (--success-distance D) \
+                 instead"
+                    .into(),
+            ));
+        }
         if let Some(d) = self.success_distance {
             ok(named(
                 "success_distance",

@@ -11,7 +11,7 @@ use panonav_agent::setup::{Backends, RunOptions};
 use panonav_sim::episodes::generate::{generate_deadlock_set, generate_set, SetSpec};
 use panonav_sim::episodes::sample::HabitatSampling;
 use panonav_sim::episodes::{habitat, load_episode_set, native, EpisodeSet};
-use panonav_sim::{load_scene, LoadOptions};
+use panonav_sim::{load_scene, LoadOptions, SuccessCriterion, SuccessProtocol, ViewPointSource};
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
@@ -132,22 +132,43 @@ fn habitat_format_evaluates_with_the_same_numbers_as_the_native_file() {
             "boxes are not Habitat's"
         );
     }
-    let native_recs = run(&set, &options(&dir.path().join("res_native")));
-    let habitat_recs = run(&read, &options(&dir.path().join("res_habitat")));
-    let a: Vec<_> = native_recs.iter().map(outcome).collect();
-    let b: Vec<_> = habitat_recs.iter().map(outcome).collect();
-    assert_eq!(a, b);
-    // Habitat's strict criterion uses the view points, and the two formats agree there too
-    let strict = |set: &EpisodeSet, out: &str| {
+    // under each protocol, named, the two formats give the same numbers
+    let under = |set: &EpisodeSet, protocol: Option<SuccessProtocol>, out: &str| {
         let mut o = options(&dir.path().join(out));
-        o.habitat_success = true;
-        let s = set.clone();
-        run(&s, &o).iter().map(outcome).collect::<Vec<_>>()
+        o.run.success = protocol;
+        run(set, &o)
     };
-    assert_eq!(
-        strict(&set, "strict_native"),
-        strict(&read, "strict_habitat")
-    );
+    for p in [SuccessProtocol::Pixnav, SuccessProtocol::Habitat] {
+        let a: Vec<_> = under(&set, Some(p), &format!("native_{p:?}"))
+            .iter()
+            .map(outcome)
+            .collect();
+        let b: Vec<_> = under(&read, Some(p), &format!("habitat_{p:?}"))
+            .iter()
+            .map(outcome)
+            .collect();
+        assert_eq!(a, b, "{p:?}");
+    }
+    // unnamed, each set kind has its default, and every record says which
+    let native_default = under(&set, None, "native_default");
+    let habitat_default = under(&read, None, "habitat_default");
+    assert!(native_default
+        .iter()
+        .all(|r| r.protocol == Some(SuccessCriterion::pixnav())));
+    assert!(habitat_default
+        .iter()
+        .all(|r| r.protocol == Some(SuccessCriterion::habitat())));
+    // the stricter protocol never succeeds more often, and every record is a real run
+    let sr = |recs: &[EpisodeRecord]| recs.iter().filter(|r| r.success).count();
+    assert!(sr(&habitat_default) <= sr(&under(&read, Some(SuccessProtocol::Pixnav), "hp")));
+    assert!(habitat_default.iter().all(|r| r.error.is_none()));
+    assert!(habitat_default
+        .iter()
+        .all(|r| r.view_point_source == Some(ViewPointSource::Episode) && r.view_points > 0));
+    let s = summarize(&habitat_default);
+    assert!(s
+        .to_markdown()
+        .starts_with("Success protocol: habitat: Stop within 0.10 m"));
 }
 
 #[test]

@@ -5,11 +5,22 @@ use crate::scene::Scene;
 use crate::Embodiment;
 use nalgebra::{Isometry3, Point3, Translation3, Vector3};
 use parry3d::query::{Ray, RayCast};
-use parry3d::shape::{Cylinder, TriMesh, TriMeshFlags};
+use parry3d::shape::{Cylinder, FeatureId, TriMesh, TriMeshFlags};
 
 /// Collision geometry of a scene.
 pub struct CollisionWorld {
     mesh: TriMesh,
+    /// The instance id (0 = none) of the object each triangle of `mesh` belongs to.
+    triangle_object: Vec<u32>,
+}
+
+/// The first surface a ray meets.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RayHit {
+    /// Distance (m) along the ray.
+    pub distance: f32,
+    /// Instance id of the object whose triangle was hit (0: the building or an unnamed part).
+    pub instance: u32,
 }
 
 impl std::fmt::Debug for CollisionWorld {
@@ -26,7 +37,9 @@ impl CollisionWorld {
         let mut vertices: Vec<Point3<f32>> =
             Vec::with_capacity(scene.primitives.iter().map(|p| p.positions.len()).sum());
         let mut indices: Vec<[u32; 3]> = Vec::with_capacity(scene.triangle_count());
-        for p in &scene.primitives {
+        let mut triangle_object = Vec::with_capacity(scene.triangle_count());
+        for (k, p) in scene.primitives.iter().enumerate() {
+            let object = scene.primitive_object.get(k).copied().unwrap_or(0);
             let base = vertices.len() as u32;
             vertices.extend_from_slice(&p.positions);
             for t in p.indices.chunks_exact(3) {
@@ -37,6 +50,7 @@ impl CollisionWorld {
                 );
                 if (b - a).cross(&(c - a)).norm_squared() > 1e-14 {
                     indices.push([base + t[0], base + t[1], base + t[2]]);
+                    triangle_object.push(object);
                 }
             }
         }
@@ -49,10 +63,14 @@ impl CollisionWorld {
                 Point3::new(1e6, -1e6, 1e6 + 1.0),
             ]);
             indices.push([b, b + 1, b + 2]);
+            triangle_object.push(0);
         }
         let mesh = TriMesh::with_flags(vertices, indices, TriMeshFlags::empty())
             .expect("a non-empty triangle list always builds a TriMesh");
-        Self { mesh }
+        Self {
+            mesh,
+            triangle_object,
+        }
     }
 
     pub fn triangle_count(&self) -> usize {
@@ -79,6 +97,29 @@ impl CollisionWorld {
     pub fn ray_distance(&self, origin: Point3<f32>, dir: Vector3<f32>, max: f32) -> Option<f32> {
         let d = dir.try_normalize(1e-12)?;
         self.mesh.cast_local_ray(&Ray::new(origin, d), max, true)
+    }
+
+    /// The first surface along a ray within `max` metres, with the object it belongs to.
+    pub fn ray_hit(&self, origin: Point3<f32>, dir: Vector3<f32>, max: f32) -> Option<RayHit> {
+        let d = dir.try_normalize(1e-12)?;
+        let hit = self
+            .mesh
+            .cast_local_ray_and_get_normal(&Ray::new(origin, d), max, true)?;
+        // parry numbers back faces after the front ones
+        let instance = match hit.feature {
+            FeatureId::Face(f) => {
+                let n = self.triangle_object.len().max(1);
+                self.triangle_object
+                    .get(f as usize % n)
+                    .copied()
+                    .unwrap_or(0)
+            }
+            _ => 0,
+        };
+        Some(RayHit {
+            distance: hit.time_of_impact,
+            instance,
+        })
     }
 
     /// Whether the agent's body, standing on the floor at `foot`, touches no geometry.

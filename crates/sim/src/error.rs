@@ -49,8 +49,10 @@ pub enum EmbodimentError {
 pub enum NavError {
     #[error("the start position ({x:.2}, {y:.2}, {z:.2}) is not on a navigable floor cell: it is inside geometry, off the floor, or too close to a wall for an agent of radius {radius:.2} m. Pick another start (see `panonav scene info` for the bounds)")]
     StartNotNavigable { x: f32, y: f32, z: f32, radius: f32 },
-    #[error("no navigable cell lies within {distance:.2} m of any '{target}' from this start: the target is unreachable")]
-    Unreachable { target: String, distance: f32 },
+    #[error("no '{target}' has a view point (a navigable place within {radius:.1} m of it, on its storey, from which it is in line of sight): nothing to reach. Check that the object stands on this floor and is not walled in")]
+    NoViewPoints { target: String, radius: f32 },
+    #[error("none of the {view_points} view points of '{target}' can be reached from this start (they lie in another part of the navigable floor): the target is unreachable")]
+    Unreachable { target: String, view_points: usize },
     #[error("no navigable start could be sampled: {0}")]
     Sampling(String),
     #[error("the scene spans {x:.1} m x {z:.1} m horizontally and {detail}: a navigable grid over it needs {cells:.0} cells, more than the limit ({max_extent} m a side, {max_cells} cells). If the scene really is this large, pass --max-extent {needed:.0} (or a coarser --cell); otherwise remove the stray geometry", needed = x.max(*z).ceil())]

@@ -16,14 +16,16 @@ pub mod navgrid;
 pub mod render;
 pub mod scene;
 pub mod simulator;
+pub mod view_points;
 
 pub use collision::CollisionWorld;
 pub use embodiment::Embodiment;
 pub use error::{EmbodimentError, NavError, SceneError};
 pub use extent::{GridExtent, GridLimits};
-pub use metrics::{EpisodeMetrics, SuccessCriterion};
+pub use metrics::{EpisodeMetrics, ShortestPathSource, SuccessCriterion, SuccessProtocol};
 pub use motion::{parse_actions, Action, AgentState, StepOutcome};
 pub use navgrid::{DistanceField, NavGrid, NavGridOptions};
 pub use render::{CameraIntrinsics, RenderError, Renderer};
 pub use scene::{load_scene, Aabb, LoadOptions, ObjectInstance, Scene};
-pub use simulator::{Goal, Simulator};
+pub use simulator::{Goal, Simulator, ViewPointSource};
+pub use view_points::{GoalObject, VIEW_POINT_RADIUS};

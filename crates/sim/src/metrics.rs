@@ -1,34 +1,118 @@
-//! ObjectNav metrics: success, SPL, distance to success, path length.
+//! ObjectNav metrics, each defined once here with its source:
 //!
-//! SPL = S · ℓ / max(ρ, ℓ) with ℓ the geodesic shortest path from the start to the goal set and
-//! ρ the path the agent walked (Anderson et al. 2018, as the paper's equation).
+//! - success (Habitat): the agent called Stop within the protocol's success distance, geodesic,
+//!   of a view point of a goal object ([`SuccessCriterion`]);
+//! - SPL = S · ℓ / max(ρ, ℓ) (Anderson et al. 2018, the paper's equation), ℓ the episode's
+//!   `info.geodesic_distance` when the set gives one (Habitat's SPL), else the simulator's
+//!   geodesic from the start to the nearest view point, ρ the path walked;
+//! - distance to goal (Habitat's `distance_to_goal`, the DTS of the tables): geodesic distance
+//!   from where the episode ended to the nearest view point;
+//! - distance to object (the paper's DTS, "the distance between the robot's stopping position
+//!   and the object location"): straight-line horizontal distance to the nearest goal box.
 
-/// How success is judged.
+/// Which evaluation protocol judges success. Every protocol measures to the goal's view points
+/// (see [`crate::view_points`]); they differ in how close a Stop must be.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SuccessProtocol {
+    /// Habitat's ObjectNav (`success_distance: 0.1`, `distance_to: VIEW_POINTS`): Stop within
+    /// 0.1 m geodesic of a view point.
+    Habitat,
+    /// PixNav's evaluation (Habitat with `success_distance = 1.0`): Stop within 1.0 m geodesic
+    /// of a view point.
+    Pixnav,
+    /// A success distance given by the user (`--success-distance D`), geodesic to view points.
+    Custom,
+}
+
+/// How success is judged: Stop within `success_distance` metres, geodesic, of a view point.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
-pub enum SuccessCriterion {
-    /// Stop within `distance` metres (horizontal) of a target's bounding box: 1.0 m as PixNav
-    /// and WMNav use.
-    Distance { distance: f32 },
-    /// Habitat's strict setting: stop within `tolerance` (0.1 m) geodesic of a view point, view
-    /// points being navigable cells within `radius` (1.0 m) of a target's box.
-    ViewPoints { radius: f32, tolerance: f32 },
+pub struct SuccessCriterion {
+    pub protocol: SuccessProtocol,
+    /// Geodesic distance (m) from the stop position to the nearest view point.
+    pub success_distance: f32,
 }
 
 impl Default for SuccessCriterion {
+    /// PixNav's: the default of generated and native episode sets and of `panonav run`.
     fn default() -> Self {
-        SuccessCriterion::Distance { distance: 1.0 }
+        Self::pixnav()
     }
 }
 
 impl SuccessCriterion {
-    /// The radius around target boxes whose navigable cells form the goal set.
-    pub fn goal_radius(&self) -> f32 {
-        match *self {
-            SuccessCriterion::Distance { distance } => distance,
-            SuccessCriterion::ViewPoints { radius, .. } => radius,
+    /// Habitat's success distance (m).
+    pub const HABITAT_DISTANCE: f32 = 0.1;
+    /// PixNav's success distance (m).
+    pub const PIXNAV_DISTANCE: f32 = 1.0;
+
+    pub fn habitat() -> Self {
+        Self {
+            protocol: SuccessProtocol::Habitat,
+            success_distance: Self::HABITAT_DISTANCE,
         }
     }
+    pub fn pixnav() -> Self {
+        Self {
+            protocol: SuccessProtocol::Pixnav,
+            success_distance: Self::PIXNAV_DISTANCE,
+        }
+    }
+    /// `distance` metres geodesic to a view point.
+    pub fn custom(distance: f32) -> Self {
+        Self {
+            protocol: SuccessProtocol::Custom,
+            success_distance: distance,
+        }
+    }
+
+    /// The protocol's name: "habitat", "pixnav" or "custom".
+    pub fn name(&self) -> &'static str {
+        match self.protocol {
+            SuccessProtocol::Habitat => "habitat",
+            SuccessProtocol::Pixnav => "pixnav",
+            SuccessProtocol::Custom => "custom",
+        }
+    }
+
+    /// What the protocol means, for tables and reports: "habitat: Stop within 0.10 m geodesic
+    /// of a view point (Habitat ObjectNav)".
+    pub fn describe(&self) -> String {
+        let source = match self.protocol {
+            SuccessProtocol::Habitat => " (Habitat ObjectNav)",
+            SuccessProtocol::Pixnav => " (PixNav's evaluation)",
+            SuccessProtocol::Custom => "",
+        };
+        format!(
+            "{}: Stop within {:.2} m geodesic of a view point{source}",
+            self.name(),
+            self.success_distance
+        )
+    }
+}
+
+impl std::str::FromStr for SuccessProtocol {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "habitat" => Ok(Self::Habitat),
+            "pixnav" => Ok(Self::Pixnav),
+            other => Err(format!(
+                "unknown success protocol '{other}': use habitat (0.1 m) or pixnav (1.0 m), or \
+                 --success-distance D"
+            )),
+        }
+    }
+}
+
+/// Where SPL's shortest path came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ShortestPathSource {
+    /// The episode set's `info.geodesic_distance` (Habitat's SPL uses it).
+    Episode,
+    /// The simulator's geodesic from the start to the nearest view point.
+    Computed,
 }
 
 /// The outcome of one episode.
@@ -36,10 +120,17 @@ impl SuccessCriterion {
 pub struct EpisodeMetrics {
     pub success: bool,
     pub spl: f32,
-    /// Geodesic distance left to the goal set when the episode ended (0 on success).
-    pub distance_to_success: f32,
-    /// Geodesic shortest path from the start to the goal set.
+    /// Geodesic distance (m) from the end position to the nearest view point (Habitat's
+    /// `distance_to_goal`; not zeroed on success); infinite when unreachable.
+    pub distance_to_goal: f32,
+    /// Horizontal distance (m) from the end position to the nearest goal box (the paper's
+    /// "distance to the object").
+    pub distance_to_object: f32,
+    /// The shortest path SPL used (m).
     pub shortest_path: f32,
+    pub shortest_path_source: ShortestPathSource,
+    /// The simulator's geodesic from the start to the nearest view point (m).
+    pub computed_shortest_path: f32,
     /// Length of the path the agent walked.
     pub path_length: f32,
     pub steps: usize,

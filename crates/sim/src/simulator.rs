@@ -3,26 +3,46 @@
 
 use crate::collision::CollisionWorld;
 use crate::extent::{grid_extent, GridExtent, GridLimits};
-use crate::metrics::{spl, EpisodeMetrics, SuccessCriterion};
+use crate::metrics::{spl, EpisodeMetrics, ShortestPathSource, SuccessCriterion};
 use crate::motion::{apply_action, Action, AgentState, StepOutcome};
 use crate::navgrid::{DistanceField, NavGrid, NavGridOptions};
 use crate::scene::{canonical_category, Aabb, Scene};
+use crate::view_points::{view_point_cells, GoalObject, VIEW_POINT_RADIUS};
 use crate::{Embodiment, NavError, SceneError};
 use nalgebra::Point3;
 use rand::{Rng, SeedableRng};
 use std::sync::Arc;
 
-/// The goal of an episode: a target category, its instances and the distances to them.
+/// The goal of an episode: a target category, its objects and its view points (the goal region
+/// every metric measures to, see [`crate::view_points`]).
 #[derive(Debug, Clone)]
 pub struct Goal {
     pub category: String,
     /// Ids of the target instances in the scene (empty when an episode set gives the goal's
     /// boxes or view points without scene objects).
     pub instance_ids: Vec<u32>,
-    /// The target boxes that `SuccessCriterion::Distance` measures to.
+    /// The goal objects' boxes (the paper's distance to the object measures to them).
     pub boxes: Vec<Aabb>,
+    /// The goal region: the navigable cells of the view points (the episode's own, snapped to
+    /// the grid, or computed from the objects), as positions on the floor.
+    pub view_points: Vec<Point3<f32>>,
+    /// Where the view points came from.
+    pub view_point_source: ViewPointSource,
     pub criterion: SuccessCriterion,
+    /// The episode set's start-to-goal geodesic (Habitat's `info.geodesic_distance`): SPL's
+    /// shortest path when given.
+    pub episode_geodesic: Option<f32>,
     pub field: Arc<DistanceField>,
+}
+
+/// Where a goal's view points came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ViewPointSource {
+    /// The episode set's (a Habitat dataset's `view_points`, or a generated set's).
+    Episode,
+    /// Computed here from the objects' boxes and the scene (line of sight, same storey).
+    Computed,
 }
 
 /// A scene ready for navigation: collision world and navigable grid built once.
@@ -159,58 +179,70 @@ impl Simulator {
         self.steps
     }
 
-    /// The goal for a target word (synonyms and open vocabulary as [`Scene::find_target`]).
+    /// The goal for a target word (synonyms and open vocabulary as [`Scene::find_target`]):
+    /// every instance of it, with view points computed from the scene.
     pub fn make_goal(&self, target: &str, criterion: SuccessCriterion) -> Result<Goal, SceneError> {
-        let objects = self.scene.find_target(target)?;
-        let category = objects
+        let found = self.scene.find_target(target)?;
+        let category = found
             .first()
             .map(|o| o.category.clone())
             .unwrap_or_else(|| canonical_category(target));
-        let boxes: Vec<Aabb> = objects.iter().map(|o| o.bounds).collect();
-        let mut goal = self.goal_from(&category, &boxes, &[], criterion);
-        goal.instance_ids = objects.iter().map(|o| o.id).collect();
+        let objects: Vec<GoalObject> = found
+            .iter()
+            .map(|o| GoalObject {
+                bounds: o.bounds,
+                instance: Some(o.id),
+            })
+            .collect();
+        let mut goal = self.goal_from(&category, &objects, &[], criterion);
+        goal.instance_ids = found.iter().map(|o| o.id).collect();
         Ok(goal)
     }
 
-    /// A goal from explicit target boxes and view points (an episode set's goals). With the
-    /// view-point criterion and view points given, the goal set is the view points' navigable
-    /// cells (Habitat's semantics: geodesic distances and success measure to them); otherwise
-    /// it is the navigable cells within the criterion's radius of the boxes.
+    /// The view-point cells of one object (see [`crate::view_points`]).
+    pub fn view_point_cells(&self, object: &GoalObject) -> Vec<usize> {
+        view_point_cells(
+            &self.grid,
+            &self.world,
+            &self.embodiment,
+            object,
+            VIEW_POINT_RADIUS,
+        )
+    }
+
+    /// A goal from objects and, optionally, the view points an episode set gives. Given view
+    /// points are the goal region as they are (snapped to the navigable cell under each, on
+    /// its storey); without them the region is computed from the objects.
     pub fn goal_from(
         &self,
         category: &str,
-        boxes: &[Aabb],
+        objects: &[GoalObject],
         view_points: &[Point3<f32>],
         criterion: SuccessCriterion,
     ) -> Goal {
-        let mut cells = Vec::new();
-        let use_view_points =
-            matches!(criterion, SuccessCriterion::ViewPoints { .. }) && !view_points.is_empty();
-        if !use_view_points {
-            let r = criterion.goal_radius();
-            for c in 0..self.grid.free.len() {
-                if !self.grid.free[c] {
-                    continue;
-                }
-                let p = self.grid.cell_center(c);
-                if boxes.iter().any(|b| b.horizontal_distance(&p) <= r) {
-                    cells.push(c);
-                }
-            }
+        let (mut cells, source) = if view_points.is_empty() {
+            let cells: Vec<usize> = objects
+                .iter()
+                .flat_map(|o| self.view_point_cells(o))
+                .collect();
+            (cells, ViewPointSource::Computed)
         } else {
-            for v in view_points {
-                if let Some(c) = self.grid.nearest_free(v, 2.0 * self.grid.cell_size) {
-                    cells.push(c);
-                }
-            }
-            cells.sort_unstable();
-            cells.dedup();
-        }
+            let cells = view_points
+                .iter()
+                .filter_map(|v| self.grid.nearest_free(v, 2.0 * self.grid.cell_size))
+                .collect();
+            (cells, ViewPointSource::Episode)
+        };
+        cells.sort_unstable();
+        cells.dedup();
         Goal {
             category: canonical_category(category),
             instance_ids: Vec::new(),
-            boxes: boxes.to_vec(),
+            boxes: objects.iter().map(|o| o.bounds).collect(),
+            view_points: cells.iter().map(|&c| self.grid.cell_center(c)).collect(),
+            view_point_source: source,
             criterion,
+            episode_geodesic: None,
             field: Arc::new(DistanceField::new(&self.grid, &cells)),
         }
     }
@@ -249,9 +281,16 @@ impl Simulator {
                 let d = self.geodesic_with(g, &p);
                 if !d.is_finite() {
                     self.goal = goal.clone();
-                    return Err(NavError::Unreachable {
-                        target: g.category.clone(),
-                        distance: g.criterion.goal_radius(),
+                    return Err(if g.view_points.is_empty() {
+                        NavError::NoViewPoints {
+                            target: g.category.clone(),
+                            radius: VIEW_POINT_RADIUS,
+                        }
+                    } else {
+                        NavError::Unreachable {
+                            target: g.category.clone(),
+                            view_points: g.view_points.len(),
+                        }
                     });
                 }
                 d
@@ -304,7 +343,8 @@ impl Simulator {
         g.field.at(corner) + ((q.x - p.x).powi(2) + (q.z - p.z).powi(2)).sqrt()
     }
 
-    /// Horizontal distance from `p` to the nearest target box.
+    /// Horizontal distance from `p` to the nearest goal box (the paper's distance to the
+    /// object); infinite without boxes.
     pub fn distance_to_target(&self, p: &Point3<f32>) -> f32 {
         let Some(g) = &self.goal else {
             return f32::INFINITY;
@@ -315,30 +355,33 @@ impl Simulator {
             .fold(f32::INFINITY, f32::min)
     }
 
-    /// Whether stopping here would succeed.
+    /// Whether stopping here would succeed: within the protocol's success distance, geodesic,
+    /// of a view point.
     pub fn is_success_position(&self, p: &Point3<f32>) -> bool {
-        match self.goal.as_ref().map(|g| g.criterion) {
-            Some(SuccessCriterion::Distance { distance }) => self.distance_to_target(p) <= distance,
-            Some(SuccessCriterion::ViewPoints { tolerance, .. }) => {
-                self.geodesic_to_goal(p) <= tolerance
-            }
+        match &self.goal {
+            Some(g) => self.geodesic_with(g, p) <= g.criterion.success_distance,
             None => false,
         }
     }
 
-    /// Metrics of the episode so far (success needs a Stop at a success position).
+    /// Metrics of the episode so far (success needs a Stop at a success position); see
+    /// [`crate::metrics`] for their definitions.
     pub fn metrics(&self) -> EpisodeMetrics {
-        let success = self.called_stop && self.is_success_position(&self.state.position);
-        let dts = if success {
-            0.0
-        } else {
-            self.geodesic_to_goal(&self.state.position)
+        let p = &self.state.position;
+        let success = self.called_stop && self.is_success_position(p);
+        let episode = self.goal.as_ref().and_then(|g| g.episode_geodesic);
+        let (shortest, source) = match episode {
+            Some(d) if d.is_finite() && d >= 0.0 => (d, ShortestPathSource::Episode),
+            _ => (self.shortest, ShortestPathSource::Computed),
         };
         EpisodeMetrics {
             success,
-            spl: spl(success, self.shortest, self.path_length),
-            distance_to_success: dts,
-            shortest_path: self.shortest,
+            spl: spl(success, shortest, self.path_length),
+            distance_to_goal: self.geodesic_to_goal(p),
+            distance_to_object: self.distance_to_target(p),
+            shortest_path: shortest,
+            shortest_path_source: source,
+            computed_shortest_path: self.shortest,
             path_length: self.path_length,
             steps: self.steps,
             collisions: self.collisions,
@@ -347,12 +390,9 @@ impl Simulator {
     }
 
     /// Why no start at least `min_geodesic` from `g` exists: the actual cause, checked in
-    /// order (the goal's numbers, an empty goal set, no floor, then the distance itself).
+    /// order (the distance asked for, the goal's numbers, no view point, no floor, then the
+    /// distance itself).
     fn why_no_start(&self, g: &Goal, min_geodesic: f32) -> String {
-        let radius = g.criterion.goal_radius();
-        let goal_cells = (0..self.grid.free.len())
-            .filter(|&c| g.field.is_goal(c))
-            .count();
         let farthest = (0..self.grid.free.len())
             .map(|c| g.field.at(c))
             .filter(|d| d.is_finite())
@@ -363,29 +403,23 @@ impl Simulator {
             .any(|b| !(b.min.coords.iter().chain(b.max.coords.iter())).all(|c| c.is_finite()));
         if !min_geodesic.is_finite() || min_geodesic < 0.0 {
             format!("the minimum distance {min_geodesic} m is not a distance (give a number >= 0)")
-        } else if !(radius.is_finite() && radius > 0.0) {
-            format!(
-                "the success distance {radius} m leaves no navigable cell to stop at; give a \
-                 positive distance (1.0 m is the paper's)"
-            )
         } else if bad_box {
             format!(
                 "a '{}' box has non-finite coordinates (NaN or infinite geometry in the scene or \
                  the episode's goals)",
                 g.category
             )
-        } else if g.boxes.is_empty() && goal_cells == 0 {
+        } else if g.boxes.is_empty() && g.view_points.is_empty() {
             format!(
                 "no '{}' box or view point is known: nothing to reach",
                 g.category
             )
-        } else if goal_cells == 0 {
-            format!(
-                "no navigable floor cell lies within the success distance {radius:.2} m of any \
-                 '{}' (the floor around it is blocked or missing); raise --success-distance or \
-                 check the scene",
-                g.category
-            )
+        } else if g.view_points.is_empty() {
+            NavError::NoViewPoints {
+                target: g.category.clone(),
+                radius: VIEW_POINT_RADIUS,
+            }
+            .to_string()
         } else if self.grid.free.iter().all(|f| !f) {
             "the scene has no navigable floor for this agent".into()
         } else {

@@ -181,20 +181,19 @@ fn geodesic_distance_matches_the_hand_computed_value_in_a_bent_corridor() {
     let e = Embodiment::default();
     let sim_scene = Arc::new(l_corridor());
     let mut sim = Simulator::new(sim_scene, e.clone(), 0.05, Some(0.0)).expect("simulator");
-    let goal = sim
-        .make_goal("sofa", SuccessCriterion::Distance { distance: 0.3 })
-        .unwrap();
+    let goal = sim.make_goal("sofa", SuccessCriterion::habitat()).unwrap();
     let start = AgentState::new(Point3::new(0.5, 0.0, 0.5), 0.0);
     sim.reset(start, Some(goal)).unwrap();
     // Hand computation. The agent centre keeps r = 0.18 m from walls, so the free space of leg A
     // is z in [0.18, 0.82] and the inner corner it must round is at (4.0 - 0.18... ) — the corner
     // of the block [0,4]x[1,6] inflated by r: the centre passes the point (4.18, 0.82).
-    // The goal set is the cells within 0.3 m of the box [4.3,4.7]x[5.6,5.95]: its nearest edge
-    // z = 5.6 - 0.3 = 5.3 along the free column. Shortest path: start (0.5, 0.5) → corner
-    // (4.18, 0.82) → straight to the closest goal point (4.3 .. 4.7 free x, z = 5.3). From the
-    // corner the straight line to (4.3, 5.3) stays in the free column x in [4.18, 4.82].
+    // The goal set is the view points: cells within 1.0 m of the box [4.3,4.7]x[5.6,5.95] that
+    // see it (the whole end of the straight column does): its nearest edge z = 5.6 - 1.0 =
+    // 4.6. Shortest path: start (0.5, 0.5) → corner (4.18, 0.82) → straight to the closest goal
+    // point (4.3 .. 4.7 free x, z = 4.6). From the corner the straight line to (4.3, 4.6) stays
+    // in the free column x in [4.18, 4.82].
     let d1 = ((4.18f32 - 0.5).powi(2) + (0.82f32 - 0.5).powi(2)).sqrt();
-    let d2 = ((4.3f32 - 4.18).powi(2) + (5.3f32 - 0.82).powi(2)).sqrt();
+    let d2 = ((4.3f32 - 4.18).powi(2) + (4.6f32 - 0.82).powi(2)).sqrt();
     let hand = d1 + d2;
     let got = sim.geodesic_to_goal(&sim.state().position);
     assert!(
@@ -202,7 +201,7 @@ fn geodesic_distance_matches_the_hand_computed_value_in_a_bent_corridor() {
         "geodesic {got:.3} m vs hand-computed {hand:.3} m (cell 0.05 m)"
     );
     // and it really is longer than the straight line through the wall
-    assert!(got > 5.5);
+    assert!(got > 4.8);
 }
 
 #[test]
@@ -210,10 +209,9 @@ fn spl_is_one_for_the_shortest_path_and_lower_for_a_detour() {
     let e = Embodiment::default();
     let scene = Arc::new(l_corridor());
     let mut sim = Simulator::new(scene, e, 0.05, Some(0.0)).expect("simulator");
-    let goal = sim
-        .make_goal("sofa", SuccessCriterion::Distance { distance: 1.0 })
-        .unwrap();
-    // start in leg B facing the goal (+Z is yaw 180°), 2.5 m before the goal region
+    let goal = sim.make_goal("sofa", SuccessCriterion::habitat()).unwrap();
+    // start in leg B facing the goal (+Z is yaw 180°), 2.5 m before the goal region (the view
+    // points from z = 4.6 on)
     let start = AgentState::new(Point3::new(4.5, 0.0, 2.1), std::f32::consts::PI);
     sim.reset(start, Some(goal.clone())).unwrap();
     let shortest = sim.metrics().shortest_path;
@@ -345,20 +343,13 @@ fn a_failed_start_sampling_names_the_actual_cause() {
         e.contains("lower the minimum distance") && e.contains("the farthest is"),
         "{e}"
     );
-    // a zero success distance leaves no cell to stop at: say so, not "lower the distance"
-    let zero = sim
-        .make_goal("sofa", SuccessCriterion::Distance { distance: 0.0 })
-        .unwrap();
-    let e = sim
-        .sample_start(0, Some(&zero), 3.0)
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("success distance 0 m"), "{e}");
-    assert!(!e.contains("lower the minimum distance"), "{e}");
     // NaN geometry in the goal's boxes
-    let nan_box = panonav_sim::scene::Aabb {
-        min: Point3::new(f32::NAN, 0.0, f32::NAN),
-        max: Point3::new(f32::NAN, 1.0, f32::NAN),
+    let nan_box = panonav_sim::GoalObject {
+        bounds: panonav_sim::scene::Aabb {
+            min: Point3::new(f32::NAN, 0.0, f32::NAN),
+            max: Point3::new(f32::NAN, 1.0, f32::NAN),
+        },
+        instance: None,
     };
     let bad = sim.goal_from("sofa", &[nan_box], &[], SuccessCriterion::default());
     let e = sim

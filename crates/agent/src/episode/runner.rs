@@ -14,7 +14,7 @@ use panonav_panorama::categories::same_category;
 use panonav_panorama::parser::{CallRecord, ParsedPanorama, SceneParser};
 use panonav_panorama::DotGrid;
 use panonav_sim::render::{capture_panorama, Renderer, ViewLayout};
-use panonav_sim::{Action, AgentState, EpisodeMetrics, Simulator};
+use panonav_sim::{Action, AgentState, EpisodeMetrics, Simulator, SuccessCriterion};
 use serde_json::json;
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -66,6 +66,8 @@ impl Default for EpisodeConfig {
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct EpisodeReport {
     pub target: String,
+    /// The success protocol the metrics were measured under.
+    pub protocol: Option<SuccessCriterion>,
     pub metrics: EpisodeMetrics,
     pub decisions: usize,
     pub fallbacks: usize,
@@ -487,6 +489,7 @@ pub fn run_episode(
     let metrics = sim.metrics();
     let report = EpisodeReport {
         target: config.target.clone(),
+        protocol: sim.goal().map(|g| g.criterion),
         metrics,
         decisions,
         fallbacks,
@@ -527,9 +530,16 @@ pub fn run_episode(
         md.insert("success".into(), report.metrics.success.to_string());
         md.insert("spl".into(), format!("{:.4}", report.metrics.spl));
         md.insert(
-            "distance_to_success_m".into(),
-            format!("{:.3}", report.metrics.distance_to_success),
+            "distance_to_goal_m".into(),
+            format!("{:.3}", report.metrics.distance_to_goal),
         );
+        md.insert(
+            "distance_to_object_m".into(),
+            format!("{:.3}", report.metrics.distance_to_object),
+        );
+        if let Some(p) = &report.protocol {
+            md.insert("protocol".into(), p.describe());
+        }
         md.insert("steps".into(), report.metrics.steps.to_string());
         md.insert(
             "path_length_m".into(),

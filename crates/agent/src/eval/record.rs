@@ -1,6 +1,7 @@
 //! One result record per episode run, written as a line of JSONL the moment the episode ends
 //! (so that an interrupted evaluation loses nothing and resumes where it stopped).
 
+use panonav_sim::{ShortestPathSource, SuccessCriterion, ViewPointSource};
 use std::collections::BTreeMap;
 use std::io::{Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
@@ -197,6 +198,22 @@ pub(crate) fn file_stem(id: &str) -> String {
         .collect()
 }
 
+fn nan() -> f32 {
+    f32::NAN
+}
+
+/// How an episode's escape was decided (the paper: "an escape is unsuccessful if the robot
+/// stops near its starting point").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EscapeRule {
+    /// Rooms are annotated (generated houses, sidecar rooms): escaped = ended outside the room
+    /// it started in.
+    StartRoom,
+    /// No annotated room at the start: escaped = ended farther than the escape radius from it.
+    Radius,
+}
+
 /// The outcome of one run of one episode.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EpisodeRecord {
@@ -209,15 +226,36 @@ pub struct EpisodeRecord {
     pub category: String,
     #[serde(default)]
     pub tags: Vec<String>,
+    /// The success protocol the episode was judged by (`None` in files written before
+    /// protocols were recorded).
+    #[serde(default)]
+    pub protocol: Option<SuccessCriterion>,
     pub success: bool,
     #[serde(with = "float::scalar")]
     pub spl: f32,
-    /// Geodesic distance (m) from the stop position to success; `None` when unreachable.
-    #[serde(with = "float::option")]
-    pub distance_to_success: Option<f32>,
-    /// NaN when unknown (an episode that could not run).
+    /// Geodesic distance (m) from where the episode ended to the nearest view point (Habitat's
+    /// `distance_to_goal`, the tables' DTS); `None` when unreachable or the episode could not
+    /// run.
+    #[serde(with = "float::option", alias = "distance_to_success")]
+    pub distance_to_goal: Option<f32>,
+    /// Horizontal distance (m) from where the episode ended to the nearest goal box (the
+    /// paper's "distance to the object").
+    #[serde(default, with = "float::option")]
+    pub distance_to_object: Option<f32>,
+    /// The shortest path (m) SPL used; NaN when unknown (an episode that could not run).
     #[serde(with = "float::scalar")]
     pub shortest_path: f32,
+    /// Where `shortest_path` came from: the episode's `info.geodesic_distance`, or computed.
+    #[serde(default)]
+    pub shortest_path_source: Option<ShortestPathSource>,
+    /// The simulator's geodesic (m) from the start to the nearest view point.
+    #[serde(default = "nan", with = "float::scalar")]
+    pub computed_shortest_path: f32,
+    /// View points of the goal region, and where they came from.
+    #[serde(default)]
+    pub view_points: usize,
+    #[serde(default)]
+    pub view_point_source: Option<ViewPointSource>,
     #[serde(with = "float::scalar")]
     pub path_length: f32,
     pub steps: usize,
@@ -228,8 +266,15 @@ pub struct EpisodeRecord {
     /// Horizontal distance (m) from the start to where the agent ended.
     #[serde(with = "float::scalar")]
     pub distance_from_start: f32,
-    /// Whether the agent escaped: it ended farther than the escape radius from its start.
+    /// Whether the agent escaped (see `escape_rule`).
     pub escaped: bool,
+    /// How `escaped` was decided: ended outside the annotated room it started in, or (no
+    /// annotated room there) farther than `escape_radius` from the start.
+    #[serde(default)]
+    pub escape_rule: Option<EscapeRule>,
+    /// The annotated room the episode started in, when the scene has rooms.
+    #[serde(default)]
+    pub start_room: Option<String>,
     #[serde(with = "float::scalar")]
     pub escape_radius: f32,
     pub model_calls: usize,
@@ -440,10 +485,16 @@ mod tests {
             scene: "s.glb".into(),
             category: "sofa".into(),
             tags: Vec::new(),
+            protocol: Some(SuccessCriterion::pixnav()),
             success: false,
             spl: 0.0,
-            distance_to_success: Some(1.5),
+            distance_to_goal: Some(1.5),
+            distance_to_object: Some(2.0),
             shortest_path: 4.25,
+            shortest_path_source: Some(ShortestPathSource::Computed),
+            computed_shortest_path: 4.25,
+            view_points: 12,
+            view_point_source: Some(ViewPointSource::Computed),
             path_length: 2.0,
             steps: 10,
             decisions: 2,
@@ -452,6 +503,8 @@ mod tests {
             called_stop: false,
             distance_from_start: 1.0,
             escaped: false,
+            escape_rule: Some(EscapeRule::Radius),
+            start_room: None,
             escape_radius: 2.0,
             model_calls: 0,
             prompt_tokens: 0,
@@ -476,7 +529,7 @@ mod tests {
         r.shortest_path = f32::INFINITY;
         r.start = [f32::NAN, 0.0, f32::NEG_INFINITY];
         r.start_yaw_deg = f32::NAN;
-        r.distance_to_success = Some(f32::INFINITY);
+        r.distance_to_goal = Some(f32::INFINITY);
         r.wall_seconds = f64::NAN;
         r.trajectory = vec![[f32::NAN, 1.0]];
         r.error = Some("start_rotation is the zero quaternion".into());
@@ -491,7 +544,7 @@ mod tests {
         assert!(back.spl.is_nan() && back.start_yaw_deg.is_nan() && back.wall_seconds.is_nan());
         assert_eq!(back.shortest_path, f32::INFINITY);
         assert_eq!(back.start[2], f32::NEG_INFINITY);
-        assert_eq!(back.distance_to_success, Some(f32::INFINITY));
+        assert_eq!(back.distance_to_goal, Some(f32::INFINITY));
         assert!(back.trajectory[0][0].is_nan());
         // finite values are plain numbers, exactly as before (f32 stays short)
         let plain = serde_json::to_string(&record("e2")).unwrap();
@@ -507,7 +560,7 @@ mod tests {
         assert_eq!(
             serde_json::from_str::<EpisodeRecord>(&plain)
                 .unwrap()
-                .distance_to_success,
+                .distance_to_goal,
             Some(1.5)
         );
     }

@@ -4,7 +4,7 @@
 //! trajectory figure per episode (the plot of `panonav plot`, drawn from the records).
 
 use super::record::{dedup, file_stem, read_results, EpisodeRecord, ResultsError};
-use super::summary::{summarize, summarize_by};
+use super::summary::{protocol_of, summarize, summarize_by};
 use crate::plot::{draw_plot, PlotInput, PlotStyle};
 use panonav_sim::{load_scene, Embodiment, LoadOptions, Simulator};
 use std::collections::BTreeMap;
@@ -59,9 +59,14 @@ pub fn write_report(results: &Path, out_md: &Path) -> Result<ReportSummary, Repo
         variants.join(", "),
         backends_line(&records)
     );
-    md += "SR and SPL in %; DTS is the geodesic distance from the stop position to success (m), \
-           DTS (f) its mean over failures; ER is the escape rate: an escape is unsuccessful if \
-           the agent ends within the escape radius of its start";
+    let all: Vec<&EpisodeRecord> = records.iter().collect();
+    md += &format!("Success protocol: {}.\n\n", protocol_of(&all));
+    md += "SR and SPL in %; DTS is the distance to goal (Habitat's `distance_to_goal`: geodesic \
+           from where the episode ended to the nearest view point, m), DTS (f) its mean over \
+           failures, DTO (f) the paper's distance to the object (horizontal, to the nearest \
+           goal box) over failures; ER is the escape rate: an escape is unsuccessful if the \
+           agent ends in the annotated room it started in, or, where the start is in no \
+           annotated room, within the escape radius of its start";
     if let Some(r) = records.first() {
         md += &format!(" ({:.1} m here)", r.escape_radius);
     }
@@ -172,7 +177,7 @@ pub fn write_report(results: &Path, out_md: &Path) -> Result<ReportSummary, Repo
             if r.success { "success" } else { "failure" },
             r.spl,
             r.steps,
-            r.distance_to_success
+            r.distance_to_goal
                 .map(|d| format!("{d:.2} m"))
                 .unwrap_or_else(|| "–".into()),
             r.episode_id,

@@ -3,12 +3,15 @@
 //! to `results.jsonl` as it ends, episodes already there skipped on resume.
 
 use super::lock::{LockError, ResultsLock};
-use super::record::{file_stem, read_results, EpisodeRecord, ResultsError, ResultsWriter};
+use super::record::{
+    file_stem, read_results, EpisodeRecord, EscapeRule, ResultsError, ResultsWriter,
+};
 use crate::episode::{episode_metadata, run_episode};
 use crate::mcap_log::EpisodeLog;
 use crate::setup::{build_agent, load_scene_source, make_renderer, Backends, RunOptions};
 use crate::stop::StopSignal;
 use crate::AgentError;
+use nalgebra::Point3;
 use panonav_sim::episodes::{EpisodeSet, EpisodeSpec};
 use panonav_sim::render::Renderer;
 use panonav_sim::{Embodiment, GridLimits, Simulator, SuccessCriterion};
@@ -79,9 +82,8 @@ pub struct EvalOptions {
     pub write_logs: bool,
     /// Skip episodes whose record is already in `results.jsonl` (errored ones are rerun).
     pub resume: bool,
-    /// Use Habitat's strict success (0.1 m of a view point) instead of the episodes' default.
-    pub habitat_success: bool,
-    /// An escape is unsuccessful if the agent ends within this distance (m) of its start.
+    /// An escape is unsuccessful if the agent ends within this distance (m) of its start, where
+    /// the start is in no annotated room (with rooms: if it ends in the room it started in).
     pub escape_radius: f32,
     /// Navigable-grid cell size (m).
     pub cell: f32,
@@ -100,7 +102,6 @@ impl Default for EvalOptions {
             out_dir: PathBuf::from("eval-results"),
             write_logs: false,
             resume: true,
-            habitat_success: false,
             escape_radius: 2.0,
             cell: 0.05,
             grid_limits: GridLimits::default(),
@@ -174,9 +175,14 @@ struct Loaded {
     renderer: Renderer,
 }
 
-fn load_for(ep: &EpisodeSpec, cell: f32, limits: &GridLimits) -> Result<Loaded, String> {
+fn load_for(
+    ep: &EpisodeSpec,
+    cell: f32,
+    limits: &GridLimits,
+    run: &RunOptions,
+) -> Result<Loaded, String> {
     let (scene, _) = load_scene_source(Some(&ep.scene), ep.z_up).map_err(|e| e.to_string())?;
-    let e = Embodiment::default();
+    let e = run.embodiment(Embodiment::default());
     let renderer = make_renderer(&scene, &e).map_err(|e| e.to_string())?;
     let sim = Simulator::with_limits(scene, e, cell, None, limits).map_err(|e| e.to_string())?;
     Ok(Loaded {
@@ -189,6 +195,7 @@ fn load_for(ep: &EpisodeSpec, cell: f32, limits: &GridLimits) -> Result<Loaded, 
 /// Runs one job; scene, start and goal problems become a record with `error`.
 fn run_job(
     ep: &EpisodeSpec,
+    criterion: SuccessCriterion,
     repeat: usize,
     opts: &EvalOptions,
     backends: &Backends,
@@ -215,10 +222,16 @@ fn run_job(
         scene: ep.scene.display().to_string(),
         category: ep.object_category.clone(),
         tags: ep.tags.clone(),
+        protocol: Some(criterion),
         success: false,
         spl: 0.0,
-        distance_to_success: None,
+        distance_to_goal: None,
+        distance_to_object: None,
         shortest_path: ep.geodesic_distance.unwrap_or(f32::NAN),
+        shortest_path_source: None,
+        computed_shortest_path: f32::NAN,
+        view_points: 0,
+        view_point_source: None,
         path_length: 0.0,
         steps: 0,
         decisions: 0,
@@ -227,6 +240,8 @@ fn run_job(
         called_stop: false,
         distance_from_start: 0.0,
         escaped: false,
+        escape_rule: None,
+        start_room: None,
         escape_radius: opts.escape_radius,
         model_calls: 0,
         prompt_tokens: 0,
@@ -253,7 +268,7 @@ fn run_job(
     };
     if loaded.as_ref().is_none_or(|l| l.scene != ep.scene) {
         *loaded = None;
-        match load_for(ep, opts.cell, &opts.grid_limits) {
+        match load_for(ep, opts.cell, &opts.grid_limits, &opts.run) {
             Ok(l) => *loaded = Some(l),
             Err(e) => return fail(record, e),
         }
@@ -261,18 +276,12 @@ fn run_job(
     let Some(Loaded { sim, renderer, .. }) = loaded.as_mut() else {
         return fail(record, "the scene did not load".into());
     };
-    let criterion = match (opts.run.success_distance, opts.habitat_success) {
-        (Some(distance), _) => Some(SuccessCriterion::Distance { distance }),
-        (None, true) => Some(SuccessCriterion::ViewPoints {
-            radius: 1.0,
-            tolerance: 0.1,
-        }),
-        (None, false) => None,
-    };
     let goal = match ep.goal(sim, criterion) {
         Ok(g) => g,
         Err(e) => return fail(record, e.to_string()),
     };
+    record.view_points = goal.view_points.len();
+    record.view_point_source = Some(goal.view_point_source);
     if let Err(e) = sim.reset(start, Some(goal)) {
         return fail(record, e.to_string());
     }
@@ -319,23 +328,30 @@ fn run_job(
     }
     let m = &report.metrics;
     let end = report.trajectory.last().copied().unwrap_or(record.start);
-    let from_start =
-        ((end[0] - record.start[0]).powi(2) + (end[2] - record.start[2]).powi(2)).sqrt();
+    let escape = escape_of(
+        sim,
+        &sim.start_state().position,
+        &end.into(),
+        opts.escape_radius,
+    );
     record.success = m.success;
     record.spl = m.spl;
-    record.distance_to_success = m
-        .distance_to_success
-        .is_finite()
-        .then_some(m.distance_to_success);
+    let finite = |x: f32| x.is_finite().then_some(x);
+    record.distance_to_goal = finite(m.distance_to_goal);
+    record.distance_to_object = finite(m.distance_to_object);
     record.shortest_path = m.shortest_path;
+    record.shortest_path_source = Some(m.shortest_path_source);
+    record.computed_shortest_path = m.computed_shortest_path;
     record.path_length = m.path_length;
     record.steps = m.steps;
     record.decisions = report.decisions;
     record.collisions = m.collisions;
     record.fallbacks = report.fallbacks;
     record.called_stop = m.called_stop;
-    record.distance_from_start = from_start;
-    record.escaped = m.success || from_start > opts.escape_radius;
+    record.distance_from_start = escape.distance_from_start;
+    record.escaped = escape.escaped;
+    record.escape_rule = Some(escape.rule);
+    record.start_room = escape.start_room;
     record.model_calls = report.model_calls;
     record.prompt_tokens = report.prompt_tokens;
     record.completion_tokens = report.completion_tokens;
@@ -350,6 +366,33 @@ fn run_job(
         .collect();
     record.wall_seconds = t0.elapsed().as_secs_f64();
     Ok(Some(record))
+}
+
+/// Whether an episode that started at `start` and ended at `end` escaped, and by which rule.
+struct Escape {
+    escaped: bool,
+    rule: EscapeRule,
+    start_room: Option<String>,
+    distance_from_start: f32,
+}
+
+fn escape_of(sim: &Simulator, start: &Point3<f32>, end: &Point3<f32>, radius: f32) -> Escape {
+    let distance_from_start = ((end.x - start.x).powi(2) + (end.z - start.z).powi(2)).sqrt();
+    match sim.scene.room_at(start) {
+        Some(room) => Escape {
+            // rooms are boxes that may share walls: "left" means not inside it any more
+            escaped: sim.scene.room_at(end).is_none_or(|r| r != room),
+            rule: EscapeRule::StartRoom,
+            start_room: Some(room.name.clone()),
+            distance_from_start,
+        },
+        None => Escape {
+            escaped: distance_from_start > radius,
+            rule: EscapeRule::Radius,
+            start_room: None,
+            distance_from_start,
+        },
+    }
 }
 
 /// Runs the set's jobs of this shard that have no record yet, `workers` at a time, appending
@@ -438,7 +481,8 @@ pub fn run_eval_locked(
                     let k = next.fetch_add(1, Ordering::SeqCst);
                     let Some(job) = jobs.get(k) else { break };
                     let ep = &set.episodes[job.episode];
-                    match run_job(ep, job.repeat, opts, backends, &mut loaded, stop) {
+                    let criterion = opts.run.criterion(set.format.default_criterion());
+                    match run_job(ep, criterion, job.repeat, opts, backends, &mut loaded, stop) {
                         Ok(Some(rec)) => {
                             let write = writer.lock().map(|mut w| w.write(&rec));
                             if let Ok(Err(e)) = write {

@@ -17,13 +17,19 @@ pub struct SummaryRow {
     pub success_rate: f64,
     #[serde(with = "float::scalar")]
     pub spl: f64,
-    /// Mean distance to success (m) over all episodes with a finite one.
+    /// Mean distance to goal (m): geodesic to the nearest view point where the episode ended
+    /// (Habitat's `distance_to_goal`), over the episodes with a finite one.
     #[serde(with = "float::scalar")]
     pub dts: f64,
-    /// Mean distance to success (m) over the failures: the paper's DTS (f).
+    /// The same over the failures: DTS (f).
     #[serde(with = "float::scalar")]
     pub dts_failures: f64,
-    /// Share of episodes in which the agent ended beyond the escape radius (or succeeded).
+    /// Mean horizontal distance (m) to the nearest goal box over the failures: the paper's
+    /// DTS (f) ("the distance between the robot's stopping position and the object").
+    #[serde(default = "nan", with = "float::scalar")]
+    pub dto_failures: f64,
+    /// Share of episodes that escaped (each record says by which rule: left the start room,
+    /// or ended beyond the escape radius).
     #[serde(with = "float::scalar")]
     pub escape_rate: f64,
     #[serde(with = "float::scalar")]
@@ -36,12 +42,45 @@ pub struct SummaryRow {
     pub wall_seconds: f64,
 }
 
+fn nan() -> f64 {
+    f64::NAN
+}
+
 fn mean(v: impl Iterator<Item = f64>) -> f64 {
     let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
     if n == 0 {
         f64::NAN
     } else {
         s / n as f64
+    }
+}
+
+/// The finite values of `v`, as f64.
+fn finite(v: impl Iterator<Item = Option<f32>>) -> impl Iterator<Item = f64> {
+    v.flatten().filter(|x| x.is_finite()).map(f64::from)
+}
+
+/// The protocols of `records`, described: one line when they agree, each with its count when
+/// they do not (a table over mixed protocols says so).
+pub fn protocol_of(records: &[&EpisodeRecord]) -> String {
+    let mut seen: BTreeMap<String, usize> = BTreeMap::new();
+    for r in records {
+        let d = r
+            .protocol
+            .map(|p| p.describe())
+            .unwrap_or_else(|| "unknown (results written before protocols were recorded)".into());
+        *seen.entry(d).or_default() += 1;
+    }
+    match seen.len() {
+        0 => "none (no episodes)".into(),
+        1 => seen.into_keys().next().unwrap_or_default(),
+        _ => format!(
+            "MIXED: {}",
+            seen.iter()
+                .map(|(d, n)| format!("{n} episodes {d}"))
+                .collect::<Vec<_>>()
+                .join("; ")
+        ),
     }
 }
 
@@ -61,17 +100,19 @@ pub fn row(label: &str, records: &[&EpisodeRecord]) -> SummaryRow {
         errors: records.iter().filter(|r| r.error.is_some()).count(),
         success_rate: rate(&|r| r.success),
         spl: mean(records.iter().map(|r| r.spl as f64)),
-        dts: mean(
-            records
-                .iter()
-                .filter_map(|r| r.distance_to_success.map(f64::from)),
-        ),
-        dts_failures: mean(
+        dts: mean(finite(records.iter().map(|r| r.distance_to_goal))),
+        dts_failures: mean(finite(
             records
                 .iter()
                 .filter(|r| !r.success)
-                .filter_map(|r| r.distance_to_success.map(f64::from)),
-        ),
+                .map(|r| r.distance_to_goal),
+        )),
+        dto_failures: mean(finite(
+            records
+                .iter()
+                .filter(|r| !r.success)
+                .map(|r| r.distance_to_object),
+        )),
         escape_rate: rate(&|r| r.escaped),
         mean_steps: mean(records.iter().map(|r| r.steps as f64)),
         model_calls: records.iter().map(|r| r.model_calls).sum(),
@@ -84,6 +125,9 @@ pub fn row(label: &str, records: &[&EpisodeRecord]) -> SummaryRow {
 /// A results table: the overall row, then one row per group.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Summary {
+    /// The success protocol of the records ([`protocol_of`]).
+    #[serde(default)]
+    pub protocol: String,
     /// What the rows after the first are grouped by ("category", "variant").
     pub grouped_by: String,
     pub overall: SummaryRow,
@@ -103,6 +147,7 @@ pub fn summarize_by(
         groups.entry(key(r)).or_default().push(r);
     }
     Summary {
+        protocol: protocol_of(&all),
         grouped_by: grouped_by.to_string(),
         overall: row("all", &all),
         rows: groups.iter().map(|(k, v)| row(k, v)).collect(),
@@ -112,6 +157,11 @@ pub fn summarize_by(
 /// Overall and per category.
 pub fn summarize(records: &[EpisodeRecord]) -> Summary {
     summarize_by(records, "category", |r| r.category.clone())
+}
+
+/// A CSV field: quoted, quotes doubled (RFC 4180).
+fn csv_field(s: &str) -> String {
+    format!("\"{}\"", s.replace('"', "\"\""))
 }
 
 fn pct(x: f64) -> String {
@@ -136,15 +186,16 @@ impl Summary {
         std::iter::once(&self.overall).chain(&self.rows).collect()
     }
 
-    /// A Markdown table.
+    /// A Markdown table, the protocol above it. DTS is Habitat's distance to goal (geodesic to
+    /// the nearest view point), DTO the paper's distance to the object.
     pub fn to_markdown(&self) -> String {
         let mut s = format!(
-            "| {} | episodes | SR (%) | SPL (%) | DTS (m) | DTS (f) (m) | ER (%) | mean steps | model calls | tokens (prompt/completion) | wall (s) |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
-            self.grouped_by
+            "Success protocol: {}\n\n| {} | episodes | SR (%) | SPL (%) | DTS (m) | DTS (f) (m) | DTO (f) (m) | ER (%) | mean steps | model calls | tokens (prompt/completion) | wall (s) |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+            self.protocol, self.grouped_by
         );
         for r in self.all_rows() {
             s += &format!(
-                "| {}{} | {} | {} | {} | {} | {} | {} | {:.1} | {} | {}/{} | {:.1} |\n",
+                "| {}{} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {} | {}/{} | {:.1} |\n",
                 r.label,
                 if r.errors > 0 {
                     format!(" ({} errors)", r.errors)
@@ -156,6 +207,7 @@ impl Summary {
                 pct(r.spl),
                 metres(r.dts),
                 metres(r.dts_failures),
+                metres(r.dto_failures),
                 pct(r.escape_rate),
                 r.mean_steps,
                 r.model_calls,
@@ -169,23 +221,25 @@ impl Summary {
 
     /// CSV with a header line.
     pub fn to_csv(&self) -> String {
-        let mut s = format!("{},episodes,errors,success_rate,spl,dts,dts_failures,escape_rate,mean_steps,model_calls,prompt_tokens,completion_tokens,wall_seconds\n", self.grouped_by);
+        let mut s = format!("{},episodes,errors,success_rate,spl,dts,dts_failures,dto_failures,escape_rate,mean_steps,model_calls,prompt_tokens,completion_tokens,wall_seconds,protocol\n", self.grouped_by);
         for r in self.all_rows() {
             s += &format!(
-                "\"{}\",{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.2},{},{},{},{:.2}\n",
-                r.label.replace('"', "'"),
+                "{},{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.2},{},{},{},{:.2},{}\n",
+                csv_field(&r.label),
                 r.episodes,
                 r.errors,
                 r.success_rate,
                 r.spl,
                 r.dts,
                 r.dts_failures,
+                r.dto_failures,
                 r.escape_rate,
                 r.mean_steps,
                 r.model_calls,
                 r.prompt_tokens,
                 r.completion_tokens,
-                r.wall_seconds
+                r.wall_seconds,
+                csv_field(&self.protocol)
             );
         }
         s

@@ -13,6 +13,7 @@ use super::{yaw_to_quaternion, BoxSpec, EpisodeSet, EpisodeSetError, EpisodeSpec
 use crate::house::{generate_house, write_house, HouseSpec};
 use crate::scene::{load_scene, LoadOptions, ObjectInstance};
 use crate::simulator::Simulator;
+use crate::view_points::GoalObject;
 use crate::{Embodiment, SuccessCriterion};
 use rand::{Rng, SeedableRng};
 use std::path::{Path, PathBuf};
@@ -78,16 +79,24 @@ fn write_and_load(
     Ok((path, sim))
 }
 
-/// View points of one object: navigable cells within 1.0 m of its box, thinned to a 0.25 m
-/// lattice (Habitat's view points are likewise a sparse set of positions).
+/// Spacing (m) of the stored view points: a lattice this fine leaves every point of the goal
+/// region within 0.071 m of a stored one, inside Habitat's 0.1 m success distance, so that the
+/// stored region is the computed one under every protocol.
+const VIEW_POINT_SPACING: f32 = 0.1;
+
+/// View points of one object (see [`crate::view_points`]), thinned to a
+/// [`VIEW_POINT_SPACING`] lattice for the file.
 fn view_points(sim: &Simulator, o: &ObjectInstance) -> Vec<[f32; 3]> {
     let g = &sim.grid;
-    let step = ((0.25 / g.cell_size).round() as usize).max(1);
-    (0..g.free.len())
-        .filter(|&c| g.free[c] && (c % g.nx) % step == 0 && (c / g.nx) % step == 0)
-        .map(|c| g.cell_center(c))
-        .filter(|p| o.bounds.horizontal_distance(p) <= 1.0)
-        .map(|p| [p.x, p.y, p.z])
+    let step = ((VIEW_POINT_SPACING / g.cell_size).round() as usize).max(1);
+    let object = GoalObject {
+        bounds: o.bounds,
+        instance: Some(o.id),
+    };
+    sim.view_point_cells(&object)
+        .into_iter()
+        .filter(|&c| (c % g.nx) % step == 0 && (c / g.nx) % step == 0)
+        .map(|c| g.cell_center(c).into())
         .collect()
 }
 
@@ -233,6 +242,7 @@ pub fn generate_set(spec: &SetSpec, dir: &Path) -> Result<EpisodeSet, EpisodeSet
         episodes.extend(eps);
     }
     Ok(EpisodeSet {
+        format: super::SetFormat::Native,
         name: format!(
             "houses-seed{}-{}x{}{}",
             spec.seed,
@@ -425,6 +435,7 @@ pub fn generate_deadlock_set(
     }
     Ok(EpisodeSet {
         name: format!("deadlock-seed{seed}"),
+        format: super::SetFormat::Native,
         episodes,
     })
 }

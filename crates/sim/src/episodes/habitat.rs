@@ -258,6 +258,7 @@ pub fn load(
             .file_name()
             .map(|n| n.to_string_lossy().to_string())
             .unwrap_or_default(),
+        format: super::SetFormat::Habitat,
         episodes,
     })
 }

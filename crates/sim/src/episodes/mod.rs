@@ -18,6 +18,7 @@ pub mod sample;
 use crate::metrics::SuccessCriterion;
 use crate::scene::{canonical_category, Aabb};
 use crate::simulator::{Goal, Simulator};
+use crate::view_points::GoalObject;
 use crate::AgentState;
 use nalgebra::{Point3, UnitQuaternion, Vector3};
 use std::path::{Path, PathBuf};
@@ -53,10 +54,12 @@ pub struct GoalSpec {
     /// The object's centre.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub position: Option<[f32; 3]>,
-    /// The object's box, which the 1.0 m success distance measures to.
+    /// The object's box (view points are computed from it when the goal lists none; the
+    /// paper's distance to the object measures to it).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bbox: Option<BoxSpec>,
-    /// Navigable positions from which the object is in view (Habitat's strict success).
+    /// Navigable positions from which the object is in view: the goal region (Habitat's
+    /// `view_points[].agent_state.position`). Empty: computed from the box.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub view_points: Vec<[f32; 3]>,
 }
@@ -80,8 +83,9 @@ pub struct EpisodeSpec {
     /// The goal objects; empty means every object of the category in the scene.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub goals: Vec<GoalSpec>,
-    /// The geodesic start-to-goal distance the set was made with (informational; SPL uses the
-    /// simulator's own).
+    /// The geodesic start-to-goal distance the set was made with (Habitat's
+    /// `info.geodesic_distance`): SPL's shortest path when given (Habitat's SPL), the record
+    /// keeps the simulator's own beside it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub geodesic_distance: Option<f32>,
     /// Free labels: "deceptive-room", "boundary", a house name, ...
@@ -93,7 +97,32 @@ pub struct EpisodeSpec {
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct EpisodeSet {
     pub name: String,
+    /// The format it was read from, which picks the default success protocol.
+    pub format: SetFormat,
     pub episodes: Vec<EpisodeSpec>,
+}
+
+/// The format an episode set was read from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SetFormat {
+    /// PanoNav's own JSON (generated houses, hand-written sets).
+    #[default]
+    Native,
+    /// A Habitat ObjectNav dataset.
+    Habitat,
+}
+
+impl SetFormat {
+    /// The success protocol when the user names none: Habitat's own (0.1 m) on Habitat
+    /// datasets, so that numbers compare with Habitat ObjectNav results; PixNav's (1.0 m) on
+    /// native sets, the setting of the baseline the paper compares with.
+    pub fn default_criterion(self) -> SuccessCriterion {
+        match self {
+            SetFormat::Habitat => SuccessCriterion::habitat(),
+            SetFormat::Native => SuccessCriterion::pixnav(),
+        }
+    }
 }
 
 /// The quaternion (x, y, z, w) of a yaw about +Y.
@@ -154,28 +183,14 @@ impl EpisodeSpec {
         Ok(AgentState::new(Point3::new(p[0], p[1], p[2]), yaw))
     }
 
-    /// The success criterion when the caller gives none: the 1.0 m distance to the target's
-    /// box where boxes are known (the paper's setting), Habitat's 0.1 m to a view point where
-    /// only view points are.
-    pub fn default_criterion(&self, sim: &Simulator) -> SuccessCriterion {
-        if self.goal_boxes(sim).is_empty() && self.goals.iter().any(|g| !g.view_points.is_empty()) {
-            SuccessCriterion::ViewPoints {
-                radius: 1.0,
-                tolerance: 0.1,
-            }
-        } else {
-            SuccessCriterion::default()
-        }
-    }
-
-    /// The target boxes: the goals' boxes, else the scene instances the goals' object ids
-    /// name (when their category matches), else, with no goals listed, every instance of the
-    /// category.
-    pub fn goal_boxes(&self, sim: &Simulator) -> Vec<Aabb> {
+    /// The goal objects: the goals' boxes (with the scene instance they are, when the goal's
+    /// object id names one of the category), else the scene instances the goals' object ids
+    /// name, else, with no goals listed, every instance of the category.
+    pub fn goal_objects(&self, sim: &Simulator) -> Vec<GoalObject> {
         let cat = canonical_category(&self.object_category);
         // an object id names a scene instance only when the category matches and the goal's
         // centre (if given) lies in the instance's box: ids of other datasets do not collide
-        let instance = |g: &GoalSpec| -> Option<Aabb> {
+        let instance = |g: &GoalSpec| -> Option<&crate::scene::ObjectInstance> {
             let id: u32 = g.object_id.as_deref()?.parse().ok()?;
             let o = sim
                 .scene
@@ -186,67 +201,68 @@ impl EpisodeSpec {
                 let b = &o.bounds;
                 (0..3).all(|k| p[k] >= b.min[k] - 0.05 && p[k] <= b.max[k] + 0.05)
             });
-            inside.then_some(o.bounds)
+            inside.then_some(o)
         };
         if self.goals.is_empty() {
             return sim
                 .scene
                 .find_target(&self.object_category)
-                .map(|os| os.iter().map(|o| o.bounds).collect())
+                .map(|os| {
+                    os.iter()
+                        .map(|o| GoalObject {
+                            bounds: o.bounds,
+                            instance: Some(o.id),
+                        })
+                        .collect()
+                })
                 .unwrap_or_default();
         }
         self.goals
             .iter()
             .filter_map(|g| {
-                g.bbox
+                let scene_object = instance(g);
+                let bounds = g
+                    .bbox
                     .map(|b| Aabb::new(Point3::from(b.min), Point3::from(b.max)))
-                    .or_else(|| instance(g))
+                    .or(scene_object.map(|o| o.bounds))?;
+                // the instance's triangles are the object only when the box is the instance's
+                let instance = scene_object
+                    .filter(|o| o.bounds == bounds || g.bbox.is_none())
+                    .map(|o| o.id);
+                Some(GoalObject { bounds, instance })
             })
             .collect()
     }
 
-    /// The simulator goal of this episode under `criterion` (None: [`Self::default_criterion`]).
+    /// The simulator goal of this episode under `criterion`: the episode's view points when it
+    /// lists any, else view points computed from its goal objects; SPL's shortest path is the
+    /// episode's `geodesic_distance` when given.
     pub fn goal(
         &self,
         sim: &Simulator,
-        criterion: Option<SuccessCriterion>,
+        criterion: SuccessCriterion,
     ) -> Result<Goal, EpisodeSetError> {
-        let criterion = criterion.unwrap_or_else(|| self.default_criterion(sim));
-        let boxes = self.goal_boxes(sim);
+        let objects = self.goal_objects(sim);
         let view_points: Vec<Point3<f32>> = self
             .goals
             .iter()
             .flat_map(|g| g.view_points.iter().map(|v| Point3::from(*v)))
             .collect();
-        let err = |detail: String| EpisodeSetError::Episode {
-            episode: self.episode_id.clone(),
-            detail,
-        };
-        match criterion {
-            SuccessCriterion::Distance { .. } if boxes.is_empty() => {
-                return Err(err(format!(
-                    "the success distance needs the target's boxes, and no '{}' box is known \
-                     (give goals with a bbox, or run with the view-point criterion)",
+        if objects.is_empty() && view_points.is_empty() {
+            return Err(EpisodeSetError::Episode {
+                episode: self.episode_id.clone(),
+                detail: format!(
+                    "no '{}' goal: the episode lists neither view points nor boxes, and the \
+                     scene has no such object",
                     self.object_category
-                )))
-            }
-            SuccessCriterion::ViewPoints { .. } if boxes.is_empty() && view_points.is_empty() => {
-                return Err(err(format!(
-                    "no '{}' goal: neither boxes nor view points",
-                    self.object_category
-                )))
-            }
-            _ => {}
+                ),
+            });
         }
-        let mut goal = sim.goal_from(&self.object_category, &boxes, &view_points, criterion);
-        let cat = canonical_category(&self.object_category);
-        goal.instance_ids = sim
-            .scene
-            .objects
-            .iter()
-            .filter(|o| o.category == cat && boxes.iter().any(|b| *b == o.bounds))
-            .map(|o| o.id)
-            .collect();
+        let mut goal = sim.goal_from(&self.object_category, &objects, &view_points, criterion);
+        goal.instance_ids = objects.iter().filter_map(|o| o.instance).collect();
+        goal.episode_geodesic = self
+            .geodesic_distance
+            .filter(|d| d.is_finite() && *d >= 0.0);
         Ok(goal)
     }
 }

@@ -58,6 +58,7 @@ pub fn from_value(path: &Path, value: serde_json::Value) -> Result<EpisodeSet, E
     }
     Ok(EpisodeSet {
         name: file.name,
+        format: super::SetFormat::Native,
         episodes,
     })
 }

@@ -1,5 +1,6 @@
 //! Helpers shared by the simulator's integration tests.
 
+pub mod boxes;
 pub mod glb;
 
 use std::path::{Path, PathBuf};
