@@ -1,7 +1,7 @@
 //! The episode loop in the simulator: capture the panorama, parse it, decide with memory, move
 //! with the geometric controller, log everything, stop, measure.
 
-use super::controller::{turns_to, Turn};
+use super::controller::{capture_turns, turns_to, Turn};
 use super::decide::{Decider, DecisionMode, DecisionOutcome};
 use super::observation::panorama_input;
 use crate::client::request::encode_image;
@@ -70,6 +70,8 @@ pub struct EpisodeReport {
     pub protocol: Option<SuccessCriterion>,
     pub metrics: EpisodeMetrics,
     pub decisions: usize,
+    /// Steps spent turning to capture panoramas (0 with a 360° rig).
+    pub capture_turns: usize,
     pub fallbacks: usize,
     pub interrupted: bool,
     pub wall_seconds: f64,
@@ -191,6 +193,8 @@ pub fn run_episode(
     // itself forever (a 360° rig's panorama costs no steps, so a "found" on the last step, with
     // no room left to approach, came round again)
     let mut steps_at_last_decision = None;
+    // the turns spent capturing panoramas (the cost of the views, counted in the steps)
+    let mut capture_turn_count = 0;
     'episode: while sim.steps() < config.max_steps {
         if steps_at_last_decision == Some(sim.steps()) {
             break;
@@ -208,12 +212,15 @@ pub fn run_episode(
         }
         // 1. panorama (a single-camera robot turns a full circle for it)
         if !config.rig_360 {
-            let turns = (360.0 / e.turn_deg).round() as usize;
-            for _ in 0..turns {
+            for t in capture_turns(config.layout, e.turn_deg) {
                 if sim.steps() >= config.max_steps {
                     break 'episode; // the budget ran out while turning
                 }
-                sim.step(Action::TurnLeft);
+                sim.step(match t {
+                    Turn::Left => Action::TurnLeft,
+                    Turn::Right => Action::TurnRight,
+                });
+                capture_turn_count += 1;
             }
         }
         let pano = capture_panorama(renderer, sim.state(), &e, config.layout, needs_gt)
@@ -492,6 +499,7 @@ pub fn run_episode(
         protocol: sim.goal().map(|g| g.criterion),
         metrics,
         decisions,
+        capture_turns: capture_turn_count,
         fallbacks,
         interrupted,
         wall_seconds: t0.elapsed().as_secs_f64(),

@@ -32,11 +32,15 @@ pub fn variants(
         let mut o = base.clone();
         let (label, unavailable) = match a.trim() {
             "views" => {
+                // captures only its three views: 8 turns per panorama instead of 12
                 o.views = 3;
                 ("3 views (forward)".to_string(), None)
             }
             "decoupling" => {
+                // the paper's one-step row: the MLLM decides from the images, no parser, no
+                // memory (its prompt has none)
                 o.one_step = true;
+                o.memory_policy = MemoryPolicy::Never;
                 (
                     "one-step decision".to_string(),
                     backends.mllm.is_none().then(|| {

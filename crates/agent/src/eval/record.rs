@@ -259,6 +259,9 @@ pub struct EpisodeRecord {
     #[serde(with = "float::scalar")]
     pub path_length: f32,
     pub steps: usize,
+    /// Of the steps, the turns spent capturing panoramas.
+    #[serde(default)]
+    pub capture_turns: usize,
     pub decisions: usize,
     pub collisions: usize,
     pub fallbacks: usize,
@@ -497,6 +500,7 @@ mod tests {
             view_point_source: Some(ViewPointSource::Computed),
             path_length: 2.0,
             steps: 10,
+            capture_turns: 0,
             decisions: 2,
             collisions: 0,
             fallbacks: 0,

@@ -234,6 +234,7 @@ fn run_job(
         view_point_source: None,
         path_length: 0.0,
         steps: 0,
+        capture_turns: 0,
         decisions: 0,
         collisions: 0,
         fallbacks: 0,
@@ -345,6 +346,7 @@ fn run_job(
     record.path_length = m.path_length;
     record.steps = m.steps;
     record.decisions = report.decisions;
+    record.capture_turns = report.capture_turns;
     record.collisions = m.collisions;
     record.fallbacks = report.fallbacks;
     record.called_stop = m.called_stop;

@@ -34,6 +34,9 @@ pub struct SummaryRow {
     pub escape_rate: f64,
     #[serde(with = "float::scalar")]
     pub mean_steps: f64,
+    /// Of the mean steps, the turns spent capturing panoramas.
+    #[serde(default = "nan", with = "float::scalar")]
+    pub mean_capture_turns: f64,
     pub model_calls: usize,
     pub prompt_tokens: u64,
     pub completion_tokens: u64,
@@ -115,6 +118,7 @@ pub fn row(label: &str, records: &[&EpisodeRecord]) -> SummaryRow {
         )),
         escape_rate: rate(&|r| r.escaped),
         mean_steps: mean(records.iter().map(|r| r.steps as f64)),
+        mean_capture_turns: mean(records.iter().map(|r| r.capture_turns as f64)),
         model_calls: records.iter().map(|r| r.model_calls).sum(),
         prompt_tokens: records.iter().map(|r| r.prompt_tokens).sum(),
         completion_tokens: records.iter().map(|r| r.completion_tokens).sum(),
@@ -190,12 +194,12 @@ impl Summary {
     /// the nearest view point), DTO the paper's distance to the object.
     pub fn to_markdown(&self) -> String {
         let mut s = format!(
-            "Success protocol: {}\n\n| {} | episodes | SR (%) | SPL (%) | DTS (m) | DTS (f) (m) | DTO (f) (m) | ER (%) | mean steps | model calls | tokens (prompt/completion) | wall (s) |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+            "Success protocol: {}\n\n| {} | episodes | SR (%) | SPL (%) | DTS (m) | DTS (f) (m) | DTO (f) (m) | ER (%) | mean steps (capture turns) | model calls | tokens (prompt/completion) | wall (s) |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
             self.protocol, self.grouped_by
         );
         for r in self.all_rows() {
             s += &format!(
-                "| {}{} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {} | {}/{} | {:.1} |\n",
+                "| {}{} | {} | {} | {} | {} | {} | {} | {} | {:.1} ({:.1}) | {} | {}/{} | {:.1} |\n",
                 r.label,
                 if r.errors > 0 {
                     format!(" ({} errors)", r.errors)
@@ -210,6 +214,7 @@ impl Summary {
                 metres(r.dto_failures),
                 pct(r.escape_rate),
                 r.mean_steps,
+                r.mean_capture_turns,
                 r.model_calls,
                 r.prompt_tokens,
                 r.completion_tokens,
@@ -221,10 +226,10 @@ impl Summary {
 
     /// CSV with a header line.
     pub fn to_csv(&self) -> String {
-        let mut s = format!("{},episodes,errors,success_rate,spl,dts,dts_failures,dto_failures,escape_rate,mean_steps,model_calls,prompt_tokens,completion_tokens,wall_seconds,protocol\n", self.grouped_by);
+        let mut s = format!("{},episodes,errors,success_rate,spl,dts,dts_failures,dto_failures,escape_rate,mean_steps,mean_capture_turns,model_calls,prompt_tokens,completion_tokens,wall_seconds,protocol\n", self.grouped_by);
         for r in self.all_rows() {
             s += &format!(
-                "{},{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.2},{},{},{},{:.2},{}\n",
+                "{},{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.2},{:.2},{},{},{},{:.2},{}\n",
                 csv_field(&r.label),
                 r.episodes,
                 r.errors,
@@ -235,6 +240,7 @@ impl Summary {
                 r.dto_failures,
                 r.escape_rate,
                 r.mean_steps,
+                r.mean_capture_turns,
                 r.model_calls,
                 r.prompt_tokens,
                 r.completion_tokens,
