@@ -536,3 +536,100 @@ fn the_deadlock_test_respects_repeats() {
     // 5 deceptive episodes × 2 configurations (memory on, off) × 1 run
     assert_eq!(results_lines(&res).len(), 10);
 }
+
+#[test]
+fn an_eval_with_an_unusable_episode_writes_its_summary_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let set = dir.path().join("set");
+    let out = panonav()
+        .args([
+            "episodes",
+            "gen",
+            "--houses",
+            "1",
+            "--episodes-per-house",
+            "3",
+        ])
+        .args(["--habitat"])
+        .arg(dir.path().join("habitat"))
+        .arg("-o")
+        .arg(&set)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    // the first episode starts far off the house's navigable floor
+    let path = set.join("episodes.json");
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    v["episodes"][0]["start_position"] = serde_json::json!([100.0, 0.0, 100.0]);
+    std::fs::write(&path, v.to_string()).unwrap();
+    let res = dir.path().join("res");
+    let eval = |extra: &[&str]| {
+        panonav()
+            .arg("eval")
+            .arg(&path)
+            .arg("--out")
+            .arg(&res)
+            .args(["--max-steps", "40", "-q"])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let out = eval(&[]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    let table = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(
+        table.contains("Success protocol: pixnav: Stop within 1.00 m"),
+        "{table}"
+    );
+    assert!(table.contains("(1 errors)"), "{table}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(res.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["overall"]["episodes"], 3);
+    assert_eq!(summary["overall"]["errors"], 1);
+    let recs = results_lines(&res);
+    let bad = recs.iter().find(|r| !r["error"].is_null()).unwrap();
+    assert!(
+        bad["error"]
+            .as_str()
+            .unwrap()
+            .contains("not on a navigable floor cell"),
+        "{bad}"
+    );
+    assert_eq!(bad["success"], false);
+    // resume: only the error record runs again, and the summary still counts three episodes
+    let out = eval(&[]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(err.contains("1 episode runs in this invocation"), "{err}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(res.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["overall"]["episodes"], 3);
+    // the Habitat copy of the set runs under PixNav's protocol with no error record, and
+    // Habitat's own protocol (its default there) succeeds no more often
+    let split = dir.path().join("habitat").join("val.json.gz");
+    let run_split = |protocol: &str, out_dir: &str| {
+        let out = panonav()
+            .arg("eval")
+            .arg(&split)
+            .arg("--out")
+            .arg(dir.path().join(out_dir))
+            .arg("--scenes-dir")
+            .arg(&set)
+            .args(["--success", protocol, "--max-steps", "200", "-q"])
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+        results_lines(&dir.path().join(out_dir))
+    };
+    let pixnav = run_split("pixnav", "hab_pixnav");
+    let habitat = run_split("habitat", "hab_habitat");
+    assert_eq!(pixnav.len(), 3);
+    assert!(pixnav.iter().all(|r| r["error"].is_null()), "{pixnav:?}");
+    let wins = |rs: &[serde_json::Value]| rs.iter().filter(|r| r["success"] == true).count();
+    assert!(wins(&habitat) <= wins(&pixnav));
+    assert!(habitat
+        .iter()
+        .all(|r| r["protocol"]["protocol"] == "habitat" && r["view_point_source"] == "episode"));
+}
