@@ -95,7 +95,9 @@ def run_episode(
     one_step: bool = False,
     max_steps: int = 500,
     rig_360: bool = False,
+    success: Optional[Literal["habitat", "pixnav"]] = None,
     success_distance: Optional[float] = None,
+    sliding: bool = False,
     prompts: Optional[StrPath] = None,
 ) -> Dict[str, Any]:
     """Runs one navigation episode and returns its report as a dict."""
@@ -117,7 +119,6 @@ def evaluate(
     shard: Union[None, str, Tuple[int, int]] = None,
     write_logs: bool = False,
     resume: bool = True,
-    habitat_success: bool = False,
     escape_radius: float = 2.0,
     cell: float = 0.05,
     scenes_dir: Optional[StrPath] = None,
@@ -170,7 +171,8 @@ class Simulator:
         yaw: Optional[float] = None,
         *,
         min_distance: float = 0.0,
-        success_distance: float = 1.0,
+        success: Optional[Literal["habitat", "pixnav"]] = None,
+        success_distance: Optional[float] = None,
         z_up: bool = False,
         cell: float = 0.05,
         embodiment: Optional[Mapping[str, Any]] = None,
