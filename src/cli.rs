@@ -1,6 +1,7 @@
 //! Every command-line definition of `panonav`, in one place.
 
 use clap::{Args, Parser, Subcommand};
+use panonav_agent::episode::OnModelFailure;
 use panonav_agent::eval::Shard;
 use panonav_agent::limits;
 use panonav_panorama::DotGrid;
@@ -68,6 +69,9 @@ fn success_distance(s: &str) -> Result<f32, String> {
 }
 fn escape_radius(s: &str) -> Result<f32, String> {
     limits::ESCAPE_RADIUS.parse(s)
+}
+fn on_model_failure(s: &str) -> Result<OnModelFailure, String> {
+    s.parse()
 }
 fn shard(s: &str) -> Result<Shard, String> {
     s.parse()
@@ -374,6 +378,13 @@ pub struct AgentArgs {
     /// Folder of prompt overrides (files named as in crates/panorama/prompts).
     #[arg(long)]
     pub prompts: Option<PathBuf>,
+    /// What a failed model call (an error, or an answer unreadable after its repair retry)
+    /// does: skip (its part is left out: the view is unavailable, the step has no global
+    /// summary, or the decision is the fallback; counted and logged), retry:N (asked again up
+    /// to N more times, 1 to 10, then skip) or abort (the episode ends there: an error record in
+    /// eval, exit 3 in run).
+    #[arg(long, value_name = "skip|retry:N|abort", default_value = "skip", value_parser = on_model_failure)]
+    pub on_model_failure: OnModelFailure,
 }
 
 #[derive(Subcommand, Debug)]

@@ -25,6 +25,7 @@ use std::sync::Arc;
 /// Exit codes scripts can rely on.
 const EXIT_FAILURE: i32 = 1; // the episode ran but did not succeed
 const EXIT_INPUT: i32 = 2; // bad input: scene, target, options
+const EXIT_MODEL_FAILURE: i32 = 3; // --on-model-failure abort ended the episode at a failed call
 const EXIT_INTERRUPTED: i32 = 130; // SIGINT; SIGTERM gives 143, SIGHUP 129 (128 + the signal)
 
 fn main() {
@@ -382,6 +383,7 @@ fn run_options(a: &AgentArgs) -> Result<RunOptions> {
         rig_360: a.rig_360,
         success_distance: a.success_distance,
         prompts: a.prompts.clone(),
+        on_model_failure: a.on_model_failure,
     })
 }
 
@@ -430,8 +432,12 @@ fn run(args: RunArgs) -> Result<i32> {
                 ""
             }
         );
-        eprintln!("decider  {}", decider.name());
+        eprintln!(
+            "decider  {}",
+            panonav_agent::eval::backend_label(&decider.name())
+        );
         eprintln!("renderer {}", renderer.adapter_description());
+        eprintln!("on model failure {}", options.on_model_failure);
     }
     // from here a signal only stops the episode: the log is finished, the summary printed
     signals.protect();
@@ -486,6 +492,17 @@ fn run(args: RunArgs) -> Result<i32> {
             "steps                {} ({} decisions, {} fallbacks, {} collisions)",
             m.steps, report.decisions, report.fallbacks, m.collisions
         );
+        let f = &report.model_failures;
+        println!(
+            "model failures       {} failed calls ({} retried), {} repaired answers, {} parse fallbacks ({} views unavailable, {} without a global summary), {} decision fallbacks",
+            f.failed_calls,
+            f.retried_calls,
+            f.repaired_answers,
+            f.parse_fallbacks,
+            f.unavailable_views,
+            f.missing_summaries,
+            f.decision_fallbacks
+        );
         println!(
             "path length          {:.2} m (shortest {:.2} m)",
             m.path_length, m.shortest_path
@@ -496,7 +513,8 @@ fn run(args: RunArgs) -> Result<i32> {
         );
         println!(
             "backends             parser: {}; decider: {}",
-            report.parser, report.decider
+            panonav_agent::eval::backend_label(&report.parser),
+            panonav_agent::eval::backend_label(&report.decider)
         );
         if report.interrupted {
             println!("interrupted          yes (a signal): the figures are for the steps so far");
@@ -510,8 +528,16 @@ fn run(args: RunArgs) -> Result<i32> {
             s.bytes
         );
     }
+    if let Some(why) = &report.aborted {
+        eprintln!(
+            "error: --on-model-failure abort ended the episode: {why}; the figures are for the \
+             steps before it"
+        );
+    }
     Ok(if report.interrupted {
         signals.exit_code().unwrap_or(EXIT_INTERRUPTED)
+    } else if report.aborted.is_some() {
+        EXIT_MODEL_FAILURE
     } else if m.success {
         0
     } else {
@@ -696,6 +722,15 @@ fn eval_cmd(cmd: cli::EvalCommand) -> Result<i32> {
                 "backends offline default: GROUND-TRUTH parser + heuristic planner (not a model)"
             );
         }
+        eprintln!("on model failure {}", base.on_model_failure);
+    }
+    // a model decides from the simulator's ground truth: say so, whatever --quiet says
+    if backends.mllm.is_none() && backends.llm.is_some() {
+        eprintln!(
+            "warning: the parser is the simulator's GROUND TRUTH (no --mllm-url / [mllm]) while \
+             a model decides: these results measure the decision model on perfect scene \
+             descriptions, not PanoNav's perception"
+        );
     }
     let tty = std::io::stderr().is_terminal();
     let quiet = a.quiet;
@@ -727,8 +762,17 @@ fn eval_cmd(cmd: cli::EvalCommand) -> Result<i32> {
             if quiet {
                 return;
             }
+            let f = &p.last.model_failures;
+            let failures = if f.failed_calls + f.parse_fallbacks + f.decision_fallbacks > 0 {
+                format!(
+                    " ({} failed calls, {} parse / {} decision fallbacks)",
+                    f.failed_calls, f.parse_fallbacks, f.decision_fallbacks
+                )
+            } else {
+                String::new()
+            };
             let line = format!(
-                "[{label}] {}/{} ({:.0}%)  SR {:.1}%  SPL {:.1}%  elapsed {}  ETA {}  last {} {}",
+                "[{label}] {}/{} ({:.0}%)  SR {:.1}%  SPL {:.1}%  elapsed {}  ETA {}  last {} {}{failures}",
                 p.done,
                 p.total,
                 100.0 * p.done as f64 / p.total.max(1) as f64,

@@ -97,6 +97,7 @@ def run_episode(
     rig_360: bool = False,
     success_distance: Optional[float] = None,
     prompts: Optional[StrPath] = None,
+    on_model_failure: str = "skip",
 ) -> Dict[str, Any]:
     """Runs one navigation episode and returns its report as a dict."""
 
@@ -144,7 +145,9 @@ def read_results(path: StrPath) -> List[Dict[str, Any]]:
 def summarize(
     records: Sequence[Mapping[str, Any]], by: Literal["category", "variant"] = "category"
 ) -> Dict[str, Any]:
-    """Overall and per-group rows: SR, SPL, DTS, escape rate, steps, calls, tokens, time."""
+    """Overall and per-group rows: SR, SPL, DTS, escape rate, steps, calls, tokens, time,
+    model_failures (failed/repaired/retried calls, parse and decision fallbacks), parser,
+    decider and ground_truth (either leg is the simulator's ground truth)."""
 
 def generate_episodes(
     out_dir: StrPath,

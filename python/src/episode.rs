@@ -65,7 +65,10 @@ impl StartSpec {
 /// progress: None, or a callable receiving each progress line (str).
 /// options: the agent options of `panonav run`: views (6 or 3), memory (queue capacity),
 /// memory_policy ("when-full", "always", "never"), one_step, max_steps, rig_360,
-/// success_distance (m), prompts (a folder of prompt overrides).
+/// success_distance (m), prompts (a folder of prompt overrides), on_model_failure ("skip", the
+/// default: a failed model call's part is left out, counted in the report's model_failures;
+/// "retry:N": asked again up to N more times, 1 to 10; "abort": the episode ends there, the
+/// report's "aborted" names the call).
 ///
 /// An exception raised by a model callable (or Ctrl-C) ends the episode at its next step; the
 /// log is closed and the exception re-raised. Bad input raises ValueError (unknown target or
@@ -142,7 +145,8 @@ pub fn run_options(options: Option<&Bound<'_, PyDict>>) -> PyResult<RunOptions> 
             serde_json::from_value(v).map_err(|e| {
                 value_err(format!(
                     "bad agent option: {e}. The options are views, memory, memory_policy, \
-                     one_step, max_steps, rig_360, success_distance, prompts"
+                     one_step, max_steps, rig_360, success_distance, prompts, on_model_failure \
+                     (\"skip\", \"retry:N\" or \"abort\")"
                 ))
             })
         }

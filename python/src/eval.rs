@@ -90,7 +90,9 @@ fn records_from_py(records: &Bound<'_, PyAny>) -> PyResult<Vec<EpisodeRecord>> {
 /// progress: a callable receiving a dict after each episode (done, total, skipped,
 /// success_rate, spl, elapsed_seconds, eta_seconds, last). **options: the agent options of
 /// run_episode (views, memory, memory_policy, one_step, max_steps, rig_360, success_distance,
-/// prompts).
+/// prompts, on_model_failure: "skip", "retry:N" or "abort", where an aborted episode is an
+/// error record naming the failed call). Each record's model_failures counts failed, repaired
+/// and retried calls and parse and decision fallbacks.
 #[pyfunction]
 #[pyo3(signature = (episodes, out_dir, *, mllm=None, llm=None, variant="default", repeats=1,
     workers=1, shard=None, write_logs=false, resume=true, habitat_success=false,

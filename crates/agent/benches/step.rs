@@ -105,6 +105,7 @@ fn parallel_step(m: &Arc<dyn ChatModel>, input: &PanoramaInput) {
         prompts: PromptSet::builtin(),
         mode: DecisionMode::Decoupled,
         grid: DotGrid::default(),
+        retries: 0,
     };
     let memory = MemoryQueue::<GlobalSummary>::new(5).unwrap();
     let parsed = parser.parse(input).expect("the scripted answers parse");
@@ -136,7 +137,7 @@ fn sequential_step(m: &Arc<dyn ChatModel>, input: &PanoramaInput) -> Duration {
             &prompts,
             "sofa",
             &parsed.locals,
-            &parsed.global,
+            parsed.global.as_ref(),
             &memory,
             MemoryPolicy::WhenFull,
         )

@@ -121,6 +121,7 @@ fn run() -> Result<i32, BoxError> {
             prompts: PromptSet::builtin(),
             mode: DecisionMode::Decoupled,
             grid: DotGrid::default(),
+            retries: 0,
         }),
         None => Box::new(HeuristicPlanner::default()),
     };

@@ -129,6 +129,12 @@ pub const MAX_STEPS: IntLimit = IntLimit {
     min: 1,
     max: 100_000,
 };
+/// N of `--on-model-failure retry:N`: how many more times a failed model call is asked.
+pub const MODEL_FAILURE_RETRIES: IntLimit = IntLimit {
+    what: "N of retry:N (the re-asks of a failed model call)",
+    min: 1,
+    max: 10,
+};
 /// Runs of each episode in an evaluation.
 pub const REPEATS: IntLimit = IntLimit {
     what: "the runs per episode",

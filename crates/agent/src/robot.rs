@@ -255,8 +255,8 @@ impl RobotAgent {
             self.config.memory_policy,
         );
         calls.extend(outcome.calls.iter().cloned());
-        if let Some(p) = &parsed {
-            self.memory.push(p.global.clone());
+        if let Some(g) = parsed.as_ref().and_then(|p| p.global.as_ref()) {
+            self.memory.push(g.clone());
         }
         let d = outcome.decision;
         let angle = dirs
@@ -476,6 +476,7 @@ mod tests {
             prompts: PromptSet::builtin(),
             mode: DecisionMode::Decoupled,
             grid: DotGrid::default(),
+            retries: 0,
         };
         RobotAgent::new(Box::new(parser), Box::new(decider), config).unwrap()
     }

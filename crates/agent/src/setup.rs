@@ -3,7 +3,9 @@
 //! so the same options mean the same agent everywhere.
 
 use crate::client::{AgentModelsConfig, ModelConfig, OpenAiClient};
-use crate::episode::{Decider, DecisionMode, EpisodeConfig, HeuristicPlanner, LlmDecider};
+use crate::episode::{
+    Decider, DecisionMode, EpisodeConfig, HeuristicPlanner, LlmDecider, OnModelFailure,
+};
 use crate::stop::Cancel;
 use crate::AgentError;
 use nalgebra::Point3;
@@ -41,6 +43,10 @@ pub struct RunOptions {
     pub success_distance: Option<f32>,
     /// Folder of prompt overrides.
     pub prompts: Option<PathBuf>,
+    /// What a failed model call does: `skip` (the default: its part is left out, counted and
+    /// logged), `retry:N` (asked again up to N more times, then skipped) or `abort` (the
+    /// episode ends at the failure). Written as that string in JSON/TOML.
+    pub on_model_failure: OnModelFailure,
 }
 
 impl Default for RunOptions {
@@ -55,6 +61,7 @@ impl Default for RunOptions {
             rig_360: c.rig_360,
             success_distance: None,
             prompts: None,
+            on_model_failure: OnModelFailure::Skip,
         }
     }
 }
@@ -136,6 +143,7 @@ impl RunOptions {
             max_steps: self.max_steps,
             rig_360: self.rig_360,
             grid: DotGrid::default(),
+            on_model_failure: self.on_model_failure,
             ..Default::default()
         })
     }
@@ -224,7 +232,11 @@ pub fn build_agent(
     let config = options.episode_config(target)?;
     let prompts = options.prompt_set()?;
     let parser: Box<dyn SceneParser> = match &backends.mllm {
-        Some(m) => Box::new(MllmParser::new(m.clone()).with_prompts(prompts.clone())),
+        Some(m) => Box::new(
+            MllmParser::new(m.clone())
+                .with_prompts(prompts.clone())
+                .with_retries(options.on_model_failure.retries()),
+        ),
         None => Box::new(GroundTruthParser::default()),
     };
     let mode = options.mode();
@@ -234,6 +246,7 @@ pub fn build_agent(
             prompts: prompts.clone(),
             mode,
             grid: config.grid,
+            retries: options.on_model_failure.retries(),
         })
     };
     let decider = match (mode, &backends.llm, &backends.mllm) {

@@ -148,6 +148,7 @@ fn llm_decider(m: Arc<dyn ChatModel>) -> LlmDecider {
         prompts: PromptSet::builtin(),
         mode: DecisionMode::Decoupled,
         grid: DotGrid::default(),
+        retries: 0,
     }
 }
 
@@ -501,11 +502,9 @@ impl SceneParser for RecordingParser {
         for (k, l) in keys.iter().zip(&p.locals) {
             locals.insert(*k, l.clone());
         }
-        self.0
-            .globals
-            .lock()
-            .unwrap()
-            .insert(keys, p.global.clone());
+        if let Some(g) = &p.global {
+            self.0.globals.lock().unwrap().insert(keys, g.clone());
+        }
         Ok(p)
     }
 }

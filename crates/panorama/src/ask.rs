@@ -33,6 +33,134 @@ impl AskError {
             AskError::Prompt(_) => &[],
         }
     }
+
+    /// Moves the calls out (the error keeps none).
+    pub fn take_calls(&mut self) -> Vec<CallRecord> {
+        match self {
+            AskError::Model { calls, .. } | AskError::Answer { calls, .. } => std::mem::take(calls),
+            AskError::Prompt(_) => Vec::new(),
+        }
+    }
+
+    /// The call was cancelled ([`ModelError::Interrupted`]): a stop, not a model failure.
+    pub fn is_interrupted(&self) -> bool {
+        matches!(
+            self,
+            AskError::Model {
+                source: ModelError::Interrupted,
+                ..
+            }
+        )
+    }
+
+    /// The purpose of the call that failed ("local:3", "global", "decision", ...).
+    pub fn purpose(&self) -> Option<&str> {
+        match self {
+            AskError::Model { purpose, .. } | AskError::Answer { purpose, .. } => Some(purpose),
+            AskError::Prompt(_) => None,
+        }
+    }
+}
+
+/// What kind of failure a model call had.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FailureKind {
+    /// The model call itself failed (HTTP error, timeout, unreachable server, ...).
+    Model,
+    /// The answer could not be read even after the repair retry.
+    Answer,
+    /// The repair prompt could not be built.
+    Prompt,
+}
+
+/// One failed attempt of a model call: an error, or an answer unreadable after its repair
+/// retry. A cancelled call ([`ModelError::Interrupted`]) is never one.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CallFailure {
+    /// The call's purpose ("local:3", "global", "decision", "onestep").
+    pub purpose: String,
+    pub kind: FailureKind,
+    /// The error, as the log shows it.
+    pub error: String,
+    /// 0 for the first attempt, then 1, 2, ... for the re-asks of `--on-model-failure retry:N`.
+    pub attempt: u32,
+    /// The call was asked again after this failure (under `retry:N`).
+    pub retried: bool,
+}
+
+/// What [`ask_retrying`] got: the answer (or the last attempt's error, its calls moved into
+/// `calls`), every call of every attempt, and each failed attempt.
+#[derive(Debug)]
+pub struct Asked<T> {
+    pub answer: Result<T, AskError>,
+    pub calls: Vec<CallRecord>,
+    pub failures: Vec<CallFailure>,
+}
+
+/// [`ask`], asked again up to `retries` more times when it fails (a model error, or an answer
+/// unreadable after its repair retry). A cancelled call is not asked again and is not a
+/// failure.
+pub fn ask_retrying<T, M>(
+    model: &M,
+    prompts: &PromptSet,
+    request: &ChatRequest,
+    check: impl Fn(&T) -> Result<(), String>,
+    retries: u32,
+) -> Asked<T>
+where
+    T: Answer,
+    M: ChatModel + ?Sized,
+{
+    let mut calls = Vec::new();
+    let mut failures: Vec<CallFailure> = Vec::new();
+    let mut attempt = 0;
+    loop {
+        match ask::<T, M>(model, prompts, request, &check) {
+            Ok((t, c)) => {
+                calls.extend(c);
+                return Asked {
+                    answer: Ok(t),
+                    calls,
+                    failures,
+                };
+            }
+            Err(mut e) => {
+                calls.extend(e.take_calls());
+                if e.is_interrupted() {
+                    return Asked {
+                        answer: Err(e),
+                        calls,
+                        failures,
+                    };
+                }
+                let kind = match &e {
+                    AskError::Model { .. } => FailureKind::Model,
+                    AskError::Answer { .. } => FailureKind::Answer,
+                    AskError::Prompt(_) => FailureKind::Prompt,
+                };
+                let again = attempt < retries;
+                failures.push(CallFailure {
+                    purpose: e
+                        .purpose()
+                        .map(String::from)
+                        .unwrap_or_else(|| request.purpose.clone()),
+                    kind,
+                    error: e.to_string(),
+                    attempt,
+                    retried: again,
+                });
+                if !again {
+                    return Asked {
+                        answer: Err(e),
+                        calls,
+                        failures,
+                    };
+                }
+                attempt += 1;
+            }
+        }
+    }
 }
 
 /// Sends `request`, reads a `T` from the answer and applies `check` (e.g. a decision's

@@ -20,7 +20,7 @@ pub use answer::{
     parse_answer, parse_decision, Answer, AnswerError, Decision, Distance, Dot, GlobalSummary,
     LocalDescription, LocalObject, Relation,
 };
-pub use ask::{ask, AskError};
+pub use ask::{ask, ask_retrying, AskError, Asked, CallFailure, FailureKind};
 pub use categories::{canonical_category, same_category};
 pub use direction::{Direction, DirectionError, ViewSet};
 pub use dots::{

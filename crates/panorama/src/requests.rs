@@ -153,14 +153,18 @@ fn label_of(direction: u8) -> String {
         .unwrap_or_else(|_| format!("direction {direction}"))
 }
 
+/// What `{global_summary}` says when the step has no global summary (its model call failed).
+pub const NO_GLOBAL_SUMMARY: &str = "No summary of the current place is available (the model call that makes it failed); decide from the descriptions of the directions above.";
+
 /// The decision `r_t = F(ld_t, gs_t[, Q_t])` as a text-only request. The memory entries are in
-/// the prompt exactly when `policy.include(memory)`. The answer's direction is limited to the
-/// directions of `locals`. Purpose "decision".
+/// the prompt exactly when `policy.include(memory)`. Only the directions of `locals` are listed
+/// and allowed (a view whose description failed is left out); without a global summary the
+/// prompt says so ([`NO_GLOBAL_SUMMARY`]). Purpose "decision".
 pub fn decision_request<T: Display>(
     prompts: &PromptSet,
     target: &str,
     locals: &[LocalDescription],
-    global: &GlobalSummary,
+    global: Option<&GlobalSummary>,
     memory: &MemoryQueue<T>,
     policy: MemoryPolicy,
 ) -> Result<ChatRequest, PromptError> {
@@ -179,7 +183,7 @@ pub fn decision_request<T: Display>(
         .join("\n");
     let mem = memory_block(prompts, memory, policy)?;
     let n = locals.len().to_string();
-    let g = global.to_string();
+    let g = global.map_or_else(|| NO_GLOBAL_SUMMARY.to_string(), |g| g.to_string());
     let p = prompts.render(
         PromptKind::Decision,
         &[

@@ -38,7 +38,7 @@ fn prompt(memory: &MemoryQueue<String>, policy: MemoryPolicy) -> String {
         &PromptSet::builtin(),
         "toilet",
         &locals(ViewSet::Six),
-        &global(),
+        Some(&global()),
         memory,
         policy,
     )
@@ -122,7 +122,7 @@ fn schema_limits_the_direction_to_the_offered_views() {
         &PromptSet::builtin(),
         "bed",
         &locals(ViewSet::Three),
-        &global(),
+        Some(&global()),
         &q,
         MemoryPolicy::WhenFull,
     )
@@ -153,6 +153,46 @@ fn schema_limits_the_direction_to_the_offered_views() {
     )
     .unwrap_err();
     assert!(err.message.contains("6, 1, 2"), "{err}");
+}
+
+#[test]
+fn a_partial_parse_offers_only_the_available_directions_and_says_there_is_no_summary() {
+    let q = MemoryQueue::<String>::new(2).unwrap();
+    let five: Vec<LocalDescription> = locals(ViewSet::Six)
+        .into_iter()
+        .filter(|l| l.direction != 3)
+        .collect();
+    let req = decision_request(
+        &PromptSet::builtin(),
+        "bed",
+        &five,
+        None,
+        &q,
+        MemoryPolicy::WhenFull,
+    )
+    .unwrap();
+    let schema = &req.response_schema.as_ref().unwrap().schema;
+    assert_eq!(
+        schema["properties"]["direction"]["enum"],
+        serde_json::json!([1, 2, 4, 5, 6])
+    );
+    let text = req.messages[1].text();
+    assert!(text.contains("The robot sees 5 directions"), "{text}");
+    assert!(
+        !text.contains("direction 3") && !text.contains("room-3"),
+        "{text}"
+    );
+    assert!(text.contains("room-4"), "{text}");
+    assert!(
+        text.contains(panonav_panorama::requests::NO_GLOBAL_SUMMARY),
+        "{text}"
+    );
+    let err = parse_decision(
+        r#"{"direction": 3, "found": false, "reason": "x"}"#,
+        &[1, 2, 4, 5, 6],
+    )
+    .unwrap_err();
+    assert!(err.message.contains("1, 2, 4, 5, 6"), "{err}");
 }
 
 #[test]

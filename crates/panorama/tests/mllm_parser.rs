@@ -3,8 +3,9 @@
 
 use image::{Rgb, RgbImage};
 use panonav_panorama::{
-    draw_dot_matrix, ChatModel, ChatRequest, ChatResponse, Direction, DotGrid, MllmParser,
-    ModelError, PanoramaInput, ParserSource, Part, SceneParseError, SceneParser, ViewInput,
+    draw_dot_matrix, ChatModel, ChatRequest, ChatResponse, Direction, DotGrid, FailureKind,
+    MllmParser, ModelError, PanoramaInput, ParserSource, Part, SceneParseError, SceneParser,
+    ViewInput,
 };
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
@@ -199,7 +200,8 @@ fn locals_take_the_view_direction_and_dots_are_clamped() {
         Some((6, 1).into()),
         "dot (9,0) clamped onto the 6x6 grid"
     );
-    assert_eq!(out.global.room_type, "living room");
+    assert_eq!(out.global.as_ref().unwrap().room_type, "living room");
+    assert!(!out.is_partial() && out.unavailable.is_empty() && out.failures.is_empty());
     // Calls in view order, then the global one.
     let purposes: Vec<_> = out.calls.iter().map(|c| c.purpose.as_str()).collect();
     assert_eq!(
@@ -252,7 +254,7 @@ fn one_repair_retry_fixes_a_bad_answer() {
 }
 
 #[test]
-fn a_second_bad_answer_is_a_typed_error_with_the_raw_text() {
+fn a_second_bad_answer_leaves_that_view_unavailable_and_keeps_the_others() {
     let model = Arc::new(FakeModel::new(0, |req: &ChatRequest, nth| {
         if req.purpose == "local:4" {
             Ok(format!("still not json {nth}"))
@@ -260,24 +262,29 @@ fn a_second_bad_answer_is_a_typed_error_with_the_raw_text() {
             scripted(req, nth)
         }
     }));
-    let err = MllmParser::new(model).parse(&panorama()).unwrap_err();
-    match &err {
-        SceneParseError::Answer {
-            purpose,
-            source,
-            calls,
-        } => {
-            assert_eq!(purpose, "local:4");
-            assert_eq!(source.raw, "still not json 1");
-            assert_eq!(calls.len(), 8, "7 calls and the repair");
-        }
-        other => panic!("unexpected {other}"),
-    }
-    assert!(err.to_string().contains("repair"));
+    let out = MllmParser::new(model).parse(&panorama()).unwrap();
+    assert_eq!(out.available(), vec![1, 2, 3, 5, 6]);
+    assert_eq!(out.unavailable, vec![4]);
+    assert!(out.global.is_some() && out.is_partial());
+    assert_eq!(out.calls.len(), 8, "7 calls and the repair");
+    let l4: Vec<_> = out
+        .calls
+        .iter()
+        .filter(|c| c.purpose == "local:4")
+        .collect();
+    assert_eq!(
+        l4[1].raw_answer, "still not json 1",
+        "the raw answers are kept"
+    );
+    assert_eq!(out.failures.len(), 1);
+    let f = &out.failures[0];
+    assert_eq!(f.purpose, "local:4");
+    assert_eq!(f.kind, FailureKind::Answer);
+    assert!(!f.retried && f.error.contains("repair"), "{}", f.error);
 }
 
 #[test]
-fn a_model_failure_is_a_typed_error() {
+fn a_failed_global_summary_leaves_the_locals() {
     let model = Arc::new(FakeModel::new(0, |req: &ChatRequest, nth| {
         if req.purpose == "global" {
             Err(ModelError::Timeout {
@@ -288,15 +295,96 @@ fn a_model_failure_is_a_typed_error() {
             scripted(req, nth)
         }
     }));
-    let err = MllmParser::new(model).parse(&panorama()).unwrap_err();
-    assert!(
-        matches!(&err, SceneParseError::Model { purpose, .. } if purpose == "global"),
-        "{err}"
-    );
-    assert_eq!(err.calls().len(), 7);
-    assert!(err.calls().iter().any(
+    let out = MllmParser::new(model).parse(&panorama()).unwrap();
+    assert_eq!(out.global, None);
+    assert_eq!(out.locals.len(), 6);
+    assert!(out.unavailable.is_empty() && out.is_partial());
+    assert_eq!(out.calls.len(), 7);
+    assert!(out.calls.iter().any(
         |c| c.purpose == "global" && c.error.as_deref().is_some_and(|e| e.contains("timeout"))
     ));
+    assert_eq!(out.failures.len(), 1);
+    assert_eq!(out.failures[0].purpose, "global");
+    assert_eq!(out.failures[0].kind, FailureKind::Model);
+}
+
+#[test]
+fn every_call_failing_is_an_empty_parse_not_an_error() {
+    let model = Arc::new(FakeModel::new(0, |_: &ChatRequest, _| {
+        Err(ModelError::Unreachable {
+            url: "http://localhost:1".into(),
+            detail: "connection refused".into(),
+        })
+    }));
+    let out = MllmParser::new(model).parse(&panorama()).unwrap();
+    assert!(out.locals.is_empty() && out.global.is_none());
+    assert_eq!(out.unavailable, vec![1, 2, 3, 4, 5, 6]);
+    assert_eq!(out.failures.len(), 7);
+}
+
+#[test]
+fn retries_ask_a_failed_call_again_and_recover() {
+    // every call fails on its first attempt (an error) and its second (garbage twice: the
+    // answer and its repair), then answers
+    let model = Arc::new(FakeModel::new(0, |req: &ChatRequest, nth| match nth {
+        0 => Err(ModelError::Status {
+            url: "http://localhost:1".into(),
+            status: 500,
+            body: "overloaded".into(),
+        }),
+        _ => scripted(req, nth),
+    }));
+    let out = MllmParser::new(model.clone())
+        .with_retries(2)
+        .parse(&panorama())
+        .unwrap();
+    assert!(!out.is_partial(), "{:?}", out.unavailable);
+    assert_eq!(out.calls.len(), 14, "each of the 7 calls twice");
+    assert_eq!(out.failures.len(), 7);
+    assert!(out.failures.iter().all(|f| f.retried && f.attempt == 0));
+    // without retries the same server leaves every part unavailable
+    let model = Arc::new(FakeModel::new(0, |req: &ChatRequest, nth| match nth {
+        0 => Err(ModelError::Status {
+            url: "http://localhost:1".into(),
+            status: 500,
+            body: "overloaded".into(),
+        }),
+        _ => scripted(req, nth),
+    }));
+    let out = MllmParser::new(model).parse(&panorama()).unwrap();
+    assert_eq!(out.unavailable.len(), 6);
+    assert!(out.global.is_none());
+}
+
+#[test]
+fn a_cancelled_call_is_an_error_not_a_failure_and_is_not_retried() {
+    let model = Arc::new(FakeModel::new(0, |req: &ChatRequest, nth| {
+        if req.purpose == "local:2" {
+            Err(ModelError::Interrupted)
+        } else {
+            scripted(req, nth)
+        }
+    }));
+    let err = MllmParser::new(model.clone())
+        .with_retries(3)
+        .parse(&panorama())
+        .unwrap_err();
+    assert!(
+        matches!(
+            &err,
+            SceneParseError::Model {
+                source: ModelError::Interrupted,
+                ..
+            }
+        ),
+        "{err}"
+    );
+    let local2 = model
+        .requests()
+        .iter()
+        .filter(|r| r.purpose == "local:2")
+        .count();
+    assert_eq!(local2, 1, "a cancelled call is not asked again");
 }
 
 #[test]

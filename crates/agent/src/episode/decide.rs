@@ -7,6 +7,7 @@
 
 use panonav_memory::{MemoryPolicy, MemoryQueue};
 use panonav_panorama::answer::{Decision, Distance, GlobalSummary, LocalDescription};
+use panonav_panorama::ask::CallFailure;
 use panonav_panorama::parser::{CallRecord, PanoramaInput, ParsedPanorama};
 use panonav_panorama::prompts::PromptSet;
 use panonav_panorama::{
@@ -18,10 +19,14 @@ use std::sync::Arc;
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct DecisionOutcome {
     pub decision: Decision,
-    /// Set when the model's answers were unusable and a safe fallback was taken instead.
+    /// Set when the model's answers were unusable (or there was nothing to decide from: no
+    /// parse, no available view) and a safe fallback was taken instead.
     pub fallback: Option<String>,
     #[serde(skip)]
     pub calls: Vec<CallRecord>,
+    /// Every failed attempt of the decision call (a model error, or an answer unreadable after
+    /// its repair retry), re-asked ones included. Empty for a fallback without a model call.
+    pub failures: Vec<CallFailure>,
     /// Whether the memory entered the decision input (the policy's verdict this step).
     pub used_memory: bool,
 }
@@ -48,11 +53,20 @@ pub enum DecisionMode {
 }
 
 /// The memory-guided decision by a (multimodal, for one-step) language model.
+///
+/// Decoupled mode asks the text model with the parse's available directions only (a view whose
+/// local description failed is neither described nor allowed; a missing global summary is said
+/// to be missing). Without a parse, or with no available view, the decision is the logged
+/// fallback: a decoupled decider never sends the images (that is one-step mode, only when
+/// asked for).
 pub struct LlmDecider {
     pub model: Arc<dyn ChatModel>,
     pub prompts: PromptSet,
     pub mode: DecisionMode,
     pub grid: DotGrid,
+    /// A failed decision call is asked again up to this many more times before the fallback
+    /// (`--on-model-failure retry:N`; 0 otherwise).
+    pub retries: u32,
 }
 
 impl Decider for LlmDecider {
@@ -67,25 +81,49 @@ impl Decider for LlmDecider {
         memory: &MemoryQueue<GlobalSummary>,
         policy: MemoryPolicy,
     ) -> DecisionOutcome {
-        let allowed: Vec<u8> = input.views.iter().map(|v| v.direction).collect();
+        let all: Vec<u8> = input.views.iter().map(|v| v.direction).collect();
         let used_memory = policy.include(memory);
-        let request = match (self.mode, parsed) {
-            (DecisionMode::Decoupled, Some(p)) => requests::decision_request(
-                &self.prompts,
-                target,
-                &p.locals,
-                &p.global,
-                memory,
-                policy,
+        let (request, allowed) = match (self.mode, parsed) {
+            (DecisionMode::OneStep, _) => (
+                requests::onestep_request(
+                    &self.prompts,
+                    target,
+                    &input.views,
+                    self.grid,
+                    memory,
+                    policy,
+                ),
+                all,
             ),
-            _ => requests::onestep_request(
-                &self.prompts,
-                target,
-                &input.views,
-                self.grid,
-                memory,
-                policy,
+            (DecisionMode::Decoupled, Some(p)) if !p.locals.is_empty() => (
+                requests::decision_request(
+                    &self.prompts,
+                    target,
+                    &p.locals,
+                    p.global.as_ref(),
+                    memory,
+                    policy,
+                ),
+                p.available(),
             ),
+            (DecisionMode::Decoupled, Some(_)) => {
+                return fallback(
+                    parsed,
+                    &all,
+                    "no local description is available (every view's model call failed)".into(),
+                    vec![],
+                    used_memory,
+                )
+            }
+            (DecisionMode::Decoupled, None) => {
+                return fallback(
+                    None,
+                    &all,
+                    "the panorama has no parse (the decoupled decision needs one)".into(),
+                    vec![],
+                    used_memory,
+                )
+            }
         };
         let request = match request {
             Ok(r) => r,
@@ -99,26 +137,33 @@ impl Decider for LlmDecider {
                 )
             }
         };
-        match ask::ask::<Decision, _>(&*self.model, &self.prompts, &request, |d: &Decision| {
-            d.validate(&allowed)
-        }) {
-            Ok((decision, calls)) => DecisionOutcome {
+        let asked = ask::ask_retrying::<Decision, _>(
+            &*self.model,
+            &self.prompts,
+            &request,
+            |d: &Decision| d.validate(&allowed),
+            self.retries,
+        );
+        match asked.answer {
+            Ok(decision) => DecisionOutcome {
                 decision,
                 fallback: None,
-                calls,
+                calls: asked.calls,
+                failures: asked.failures,
                 used_memory,
             },
             Err(e) => {
-                let calls = e.calls().to_vec();
-                fallback(parsed, &allowed, e.to_string(), calls, used_memory)
+                let mut out = fallback(parsed, &allowed, e.to_string(), asked.calls, used_memory);
+                out.failures = asked.failures;
+                out
             }
         }
     }
 }
 
-/// The safe fallback: the most open explorable direction of the parse (or straight ahead),
-/// never "found".
-fn fallback(
+/// The safe fallback: the most informative explorable available direction of the parse (else
+/// straight ahead, else the first allowed direction), never "found".
+pub(crate) fn fallback(
     parsed: Option<&ParsedPanorama>,
     allowed: &[u8],
     why: String,
@@ -137,7 +182,13 @@ fn fallback(
                 })
                 .map(|l| l.direction)
         })
-        .unwrap_or_else(|| if allowed.contains(&1) { 1 } else { allowed[0] });
+        .unwrap_or_else(|| {
+            if allowed.contains(&1) || allowed.is_empty() {
+                1
+            } else {
+                allowed[0]
+            }
+        });
     DecisionOutcome {
         decision: Decision {
             direction,
@@ -146,6 +197,7 @@ fn fallback(
         },
         fallback: Some(why),
         calls,
+        failures: Vec::new(),
         used_memory,
     }
 }
@@ -240,17 +292,18 @@ impl Decider for HeuristicPlanner {
         memory: &MemoryQueue<GlobalSummary>,
         policy: MemoryPolicy,
     ) -> DecisionOutcome {
-        let allowed: Vec<u8> = input.views.iter().map(|v| v.direction).collect();
+        let all: Vec<u8> = input.views.iter().map(|v| v.direction).collect();
         let used_memory = policy.include(memory);
         let Some(parsed) = parsed else {
             return fallback(
                 None,
-                &allowed,
+                &all,
                 "the heuristic planner needs a parsed panorama (decoupled mode)".into(),
                 vec![],
                 used_memory,
             );
         };
+
         let remembered: Vec<&GlobalSummary> = if used_memory {
             memory.iter().collect()
         } else {
@@ -261,7 +314,7 @@ impl Decider for HeuristicPlanner {
         for l in &parsed.locals {
             let (mut s, found) = self.score(target, l, &remembered);
             // going straight back where the last move came from undoes it: discourage it
-            if l.direction == 4 && parsed.locals.len() == 6 {
+            if l.direction == 4 && input.views.len() == 6 {
                 s -= self.backtrack_penalty;
             }
             table.push(format!("{}:{s:.2}", l.direction));
@@ -272,7 +325,15 @@ impl Decider for HeuristicPlanner {
                 best = Some((s, l, found));
             }
         }
-        let (score, l, found) = best.expect("a panorama has at least one view");
+        let Some((score, l, found)) = best else {
+            return fallback(
+                Some(parsed),
+                &all,
+                "no local description is available (every view's model call failed)".into(),
+                vec![],
+                used_memory,
+            );
+        };
         DecisionOutcome {
             decision: Decision {
                 direction: l.direction,
@@ -297,6 +358,7 @@ impl Decider for HeuristicPlanner {
             },
             fallback: None,
             calls: vec![],
+            failures: Vec::new(),
             used_memory,
         }
     }

@@ -3,6 +3,7 @@
 
 use super::controller::{turns_to, Turn};
 use super::decide::{Decider, DecisionMode, DecisionOutcome};
+use super::failures::{ModelFailureCounts, OnModelFailure};
 use super::observation::panorama_input;
 use crate::client::request::encode_image;
 use crate::client::ImageFormat;
@@ -10,8 +11,9 @@ use crate::mcap_log::{EpisodeLog, LogError, PinholeCalibration};
 use crate::stop::StopSignal;
 use panonav_memory::{MemoryPolicy, MemoryQueue};
 use panonav_panorama::answer::{Distance, GlobalSummary, LocalDescription};
+use panonav_panorama::ask::CallFailure;
 use panonav_panorama::categories::same_category;
-use panonav_panorama::parser::{CallRecord, ParsedPanorama, SceneParser};
+use panonav_panorama::parser::{CallRecord, ParsedPanorama, SceneParseError, SceneParser};
 use panonav_panorama::DotGrid;
 use panonav_sim::render::{capture_panorama, Renderer, ViewLayout};
 use panonav_sim::{Action, AgentState, EpisodeMetrics, Simulator};
@@ -41,6 +43,9 @@ pub struct EpisodeConfig {
     pub log_image_format: ImageFormat,
     /// JPEG quality of the logged images when `log_image_format` is JPEG.
     pub jpeg_quality: u8,
+    /// What a failed model call does. The loop applies `Abort`; the re-asks of `Retry(N)` are
+    /// the parser's and decider's ([`crate::setup::build_agent`] gives them N).
+    pub on_model_failure: OnModelFailure,
 }
 
 impl Default for EpisodeConfig {
@@ -58,6 +63,7 @@ impl Default for EpisodeConfig {
             grid: DotGrid::default(),
             log_image_format: ImageFormat::Png,
             jpeg_quality: 80,
+            on_model_failure: OnModelFailure::Skip,
         }
     }
 }
@@ -68,7 +74,12 @@ pub struct EpisodeReport {
     pub target: String,
     pub metrics: EpisodeMetrics,
     pub decisions: usize,
+    /// Decisions that were the decider's fallback (= `model_failures.decision_fallbacks`).
     pub fallbacks: usize,
+    /// Failed, repaired and retried model calls, parse and decision fallbacks.
+    pub model_failures: ModelFailureCounts,
+    /// Set when `--on-model-failure abort` ended the episode: the failed call and its error.
+    pub aborted: Option<String>,
     pub interrupted: bool,
     pub wall_seconds: f64,
     pub model_seconds: f64,
@@ -142,8 +153,13 @@ pub fn run_episode(
         .map_err(|e| crate::AgentError::Config(e.to_string()))?;
     let mut trajectory = vec![pos3(sim.state())];
     let mut decision_points = Vec::new();
-    let (mut decisions, mut fallbacks) = (0, 0);
+    let mut decisions = 0;
     let mut usage = ModelUsage::default();
+    let mut tally = Tally {
+        policy: config.on_model_failure,
+        counts: ModelFailureCounts::default(),
+        aborted: None,
+    };
     let needs_gt = parser.needs_ground_truth();
     let e = sim.embodiment.clone();
     let ns = |t: &Instant| t.elapsed().as_nanos() as u64;
@@ -225,7 +241,8 @@ pub fn run_episode(
             interrupted = true;
             break;
         }
-        // 2-3. parse (decoupled mode)
+        // 2-3. parse (decoupled mode): a failed part is left out (a view unavailable, no
+        // global summary), counted and logged as a fallback event
         let wait = Instant::now();
         let parsed: Option<ParsedPanorama> = match config.mode {
             DecisionMode::Decoupled => match parser.parse(&input) {
@@ -237,20 +254,19 @@ pub fn run_episode(
                     break 'episode;
                 }
                 Err(err) => {
-                    progress(&format!("parse failed, deciding without it: {err}"));
+                    progress(&format!(
+                        "parse failed, the decision is the fallback: {err}"
+                    ));
                     // the failed parse's calls (prompts, raw answers, errors) count and are logged
                     usage.add(err.calls());
+                    tally.counts.parse_fallbacks += 1;
+                    let model_failure = parse_error_failure(&err);
+                    if model_failure.is_some() {
+                        tally.counts.failed_calls += 1;
+                    }
                     if let Some(l) = log.as_deref_mut() {
                         let t = ns(&t0);
-                        for c in err.calls() {
-                            l.log_json(
-                                "/panonav/model_call",
-                                t,
-                                "panonav.CallRecord",
-                                &call_schema(),
-                                c,
-                            )?;
-                        }
+                        log_calls(l, t, err.calls())?;
                         l.log_json(
                             "/panonav/error",
                             t,
@@ -259,12 +275,59 @@ pub fn run_episode(
                                 "step": {"type": "integer"}, "error": {"type": "string"}}}),
                             &json!({"step": sim.steps(), "error": err.to_string()}),
                         )?;
+                        log_fallback(
+                            l,
+                            t,
+                            &fallback_event(
+                                sim.steps(),
+                                "no_parse",
+                                model_failure.as_ref().map(|f| f.purpose.as_str()),
+                                None,
+                                &err.to_string(),
+                                tally.policy,
+                            ),
+                        )?;
+                    }
+                    if let Some(f) = model_failure.and_then(|f| tally.abort_on(&[f])) {
+                        if let Some(l) = log.as_deref_mut() {
+                            log_fallback(l, ns(&t0), &abort_event(sim.steps(), &f))?;
+                        }
+                        progress(&format!(
+                            "--on-model-failure abort: the model call {} failed: {}",
+                            f.purpose, f.error
+                        ));
+                        break 'episode;
                     }
                     None
                 }
             },
             DecisionMode::OneStep => None,
         };
+        if let Some(p) = &parsed {
+            let events = tally.parse(sim.steps(), p, false);
+            if p.is_partial() {
+                progress(&partial_parse_line(p));
+            }
+            if let Some(l) = log.as_deref_mut() {
+                let t = ns(&t0);
+                for e in &events {
+                    log_fallback(l, t, e)?;
+                }
+            }
+            if let Some(f) = tally.abort_on(&p.failures) {
+                usage.add(p.calls.iter());
+                if let Some(l) = log.as_deref_mut() {
+                    let t = ns(&t0);
+                    log_calls(l, t, &p.calls)?;
+                    log_fallback(l, t, &abort_event(sim.steps(), &f))?;
+                }
+                progress(&format!(
+                    "--on-model-failure abort: the model call {} failed: {}",
+                    f.purpose, f.error
+                ));
+                break 'episode;
+            }
+        }
         // 4-5. decide
         let outcome: DecisionOutcome = decider.decide(
             &config.target,
@@ -282,9 +345,7 @@ pub fn run_episode(
             break;
         }
         decisions += 1;
-        if outcome.fallback.is_some() {
-            fallbacks += 1;
-        }
+        let events = tally.decision(sim.steps(), &outcome);
         let all_calls = parsed
             .iter()
             .flat_map(|p| p.calls.iter())
@@ -292,9 +353,10 @@ pub fn run_episode(
         usage.add(all_calls);
         decision_points.push(pos3(sim.state()));
         if let Some(l) = log.as_deref_mut() {
+            let t = ns(&t0);
             log_step(
                 l,
-                ns(&t0),
+                t,
                 sim,
                 &input,
                 parsed.as_ref(),
@@ -302,10 +364,23 @@ pub fn run_episode(
                 &memory,
                 config,
             )?;
+            for e in &events {
+                log_fallback(l, t, e)?;
+            }
         }
-        // 6. memory
-        if let Some(p) = &parsed {
-            memory.push(p.global.clone());
+        if let Some(f) = tally.abort_on(&outcome.failures) {
+            if let Some(l) = log.as_deref_mut() {
+                log_fallback(l, ns(&t0), &abort_event(sim.steps(), &f))?;
+            }
+            progress(&format!(
+                "--on-model-failure abort: the model call {} failed: {}",
+                f.purpose, f.error
+            ));
+            break;
+        }
+        // 6. memory (a step without a global summary adds nothing)
+        if let Some(g) = parsed.as_ref().and_then(|p| p.global.as_ref()) {
+            memory.push(g.clone());
         }
         let d = outcome.decision.direction;
         let angle = input
@@ -363,6 +438,55 @@ pub fn run_episode(
                     .map(|r| r.name.clone());
                 let one = panorama_input(&sim.scene, &ahead, &config.target, config.grid, room);
                 let wait = Instant::now();
+                if config.mode == DecisionMode::OneStep {
+                    // one-step mode never uses the decoupled parser: the one-step decider is
+                    // asked about the forward view; ahead while it still sees the target, Stop
+                    // when it does and the way ahead is blocked (it is right in front)
+                    let out =
+                        decider.decide(&config.target, &one, None, &memory, config.memory_policy);
+                    waits = model_parser || wait.elapsed() > SLOW_WAIT;
+                    usage.add(out.calls.iter());
+                    if stop.stop_now() {
+                        interrupted = true;
+                        break 'episode;
+                    }
+                    let events = tally.decision(sim.steps(), &out);
+                    if let Some(l) = log.as_deref_mut() {
+                        let t = ns(&t0);
+                        log_calls(l, t, &out.calls)?;
+                        l.log_json(
+                            "/panonav/approach",
+                            t,
+                            "panonav.Approach",
+                            &approach_schema(),
+                            &json!({"step": sim.steps(), "local": null, "error": out.fallback,
+                                "found": out.decision.found, "reason": out.decision.reason}),
+                        )?;
+                        for e in &events {
+                            log_fallback(l, t, e)?;
+                        }
+                    }
+                    if let Some(f) = tally.abort_on(&out.failures) {
+                        if let Some(l) = log.as_deref_mut() {
+                            log_fallback(l, ns(&t0), &abort_event(sim.steps(), &f))?;
+                        }
+                        break 'episode;
+                    }
+                    if !out.decision.found {
+                        lost += 1;
+                        if lost > 2 {
+                            break; // lost it: back to exploring
+                        }
+                        act(sim, Action::TurnLeft, &mut log, &mut trajectory)?;
+                        continue;
+                    }
+                    lost = 0;
+                    if act(sim, Action::MoveAhead, &mut log, &mut trajectory)? {
+                        act(sim, Action::Stop, &mut log, &mut trajectory)?;
+                        break 'episode;
+                    }
+                    continue;
+                }
                 let parsed_one = parser.parse(&one);
                 waits = model_parser || wait.elapsed() > SLOW_WAIT;
                 let one_calls = match &parsed_one {
@@ -374,19 +498,39 @@ pub fn run_episode(
                     interrupted = true;
                     break 'episode;
                 }
+                let (events, failed) = match &parsed_one {
+                    Ok(p) => (
+                        tally.parse(sim.steps(), p, true),
+                        tally.abort_on(&p.failures),
+                    ),
+                    Err(e) => {
+                        tally.counts.parse_fallbacks += 1;
+                        let f = parse_error_failure(e);
+                        if f.is_some() {
+                            tally.counts.failed_calls += 1;
+                        }
+                        let event = fallback_event(
+                            sim.steps(),
+                            "no_parse",
+                            f.as_ref().map(|f| f.purpose.as_str()),
+                            None,
+                            &e.to_string(),
+                            tally.policy,
+                        );
+                        (vec![event], f.and_then(|f| tally.abort_on(&[f])))
+                    }
+                };
                 if let Some(l) = log.as_deref_mut() {
                     let t = ns(&t0);
-                    for c in one_calls {
-                        l.log_json(
-                            "/panonav/model_call",
-                            t,
-                            "panonav.CallRecord",
-                            &call_schema(),
-                            c,
-                        )?;
-                    }
+                    log_calls(l, t, one_calls)?;
                     let (local, error) = match &parsed_one {
-                        Ok(p) => (p.locals.first(), None),
+                        Ok(p) => (
+                            p.locals.first(),
+                            p.failures
+                                .iter()
+                                .find(|f| f.purpose.starts_with("local:") && !f.retried)
+                                .map(|f| f.error.clone()),
+                        ),
                         Err(e) => (None, Some(e.to_string())),
                     };
                     l.log_json(
@@ -396,6 +540,15 @@ pub fn run_episode(
                         &approach_schema(),
                         &json!({"step": sim.steps(), "local": local, "error": error}),
                     )?;
+                    for e in &events {
+                        log_fallback(l, t, e)?;
+                    }
+                    if let Some(f) = &failed {
+                        log_fallback(l, t, &abort_event(sim.steps(), f))?;
+                    }
+                }
+                if failed.is_some() {
+                    break 'episode;
                 }
                 let local = parsed_one.ok().and_then(|p| p.locals.into_iter().next());
                 let seen = local.as_ref().and_then(|l| {
@@ -489,7 +642,13 @@ pub fn run_episode(
         target: config.target.clone(),
         metrics,
         decisions,
-        fallbacks,
+        fallbacks: tally.counts.decision_fallbacks,
+        model_failures: {
+            let mut c = tally.counts.clone();
+            c.repaired_answers = usage.repaired;
+            c
+        },
+        aborted: tally.aborted.clone(),
         interrupted,
         wall_seconds: t0.elapsed().as_secs_f64(),
         model_seconds: usage.seconds,
@@ -536,6 +695,13 @@ pub fn run_episode(
             format!("{:.3}", report.metrics.path_length),
         );
         md.insert("interrupted".into(), report.interrupted.to_string());
+        md.insert(
+            "model_failures".into(),
+            serde_json::to_string(&report.model_failures).unwrap_or_default(),
+        );
+        if let Some(a) = &report.aborted {
+            md.insert("aborted".into(), a.clone());
+        }
         l.write_metadata("result", md)?;
     }
     Ok(report)
@@ -631,8 +797,12 @@ fn parse_schema() -> serde_json::Value {
     json!({"type": "object", "properties": {
         "step": {"type": "integer"},
         "source": {"type": "object"},
-        "locals": {"type": "array", "items": LocalDescription::json_schema()},
-        "global": GlobalSummary::json_schema()}})
+        "locals": {"type": "array", "items": LocalDescription::json_schema(),
+            "description": "the available views' local descriptions"},
+        "global": {"anyOf": [GlobalSummary::json_schema(), {"type": "null"}],
+            "description": "null when the global summary's model call failed"},
+        "unavailable": {"type": "array", "items": {"type": "integer"},
+            "description": "directions whose local description failed"}}})
 }
 
 fn call_schema() -> serde_json::Value {
@@ -645,11 +815,226 @@ fn call_schema() -> serde_json::Value {
 }
 
 fn approach_schema() -> serde_json::Value {
-    json!({"type": "object", "description": "the forward view parsed while approaching the target",
+    json!({"type": "object", "description": "the forward view parsed (decoupled mode) or asked about (one-step mode: found, reason) while approaching the target",
         "properties": {
         "step": {"type": "integer"},
         "local": {"anyOf": [LocalDescription::json_schema(), {"type": "null"}]},
-        "error": {"type": ["string", "null"]}}})
+        "error": {"type": ["string", "null"]},
+        "found": {"type": "boolean"},
+        "reason": {"type": "string"}}})
+}
+
+fn fallback_schema() -> serde_json::Value {
+    json!({"type": "object",
+        "description": "a model failure and what was done instead (--on-model-failure)",
+        "properties": {
+        "step": {"type": "integer"},
+        "event": {"type": "string", "enum": ["retry", "view_unavailable", "no_global_summary",
+            "no_parse", "decision_fallback", "abort"]},
+        "purpose": {"type": ["string", "null"],
+            "description": "the failed call: local:<direction>, global, decision, onestep"},
+        "direction": {"type": ["integer", "null"],
+            "description": "the unavailable view, or the fallback decision's direction"},
+        "error": {"type": "string"},
+        "policy": {"type": "string", "description": "skip, retry:N or abort"}}})
+}
+
+fn fallback_event(
+    step: usize,
+    event: &str,
+    purpose: Option<&str>,
+    direction: Option<u8>,
+    error: &str,
+    policy: OnModelFailure,
+) -> serde_json::Value {
+    json!({"step": step, "event": event, "purpose": purpose, "direction": direction,
+        "error": error, "policy": policy.to_string()})
+}
+
+fn abort_event(step: usize, f: &CallFailure) -> serde_json::Value {
+    fallback_event(
+        step,
+        "abort",
+        Some(&f.purpose),
+        None,
+        &f.error,
+        OnModelFailure::Abort,
+    )
+}
+
+fn log_fallback(
+    l: &mut EpisodeLog,
+    t: u64,
+    event: &serde_json::Value,
+) -> Result<(), crate::AgentError> {
+    l.log_json(
+        "/panonav/fallback",
+        t,
+        "panonav.Fallback",
+        &fallback_schema(),
+        event,
+    )?;
+    Ok(())
+}
+
+fn log_calls(l: &mut EpisodeLog, t: u64, calls: &[CallRecord]) -> Result<(), crate::AgentError> {
+    for c in calls {
+        l.log_json(
+            "/panonav/model_call",
+            t,
+            "panonav.CallRecord",
+            &call_schema(),
+            c,
+        )?;
+    }
+    Ok(())
+}
+
+/// A parse error that is a model failure (a custom parser's model or answer error), as the
+/// failure it is; `None` for the others (no views, no ground truth, a prompt error).
+fn parse_error_failure(e: &SceneParseError) -> Option<CallFailure> {
+    use panonav_panorama::ask::FailureKind;
+    let (purpose, kind) = match e {
+        SceneParseError::Model { purpose, .. } => (purpose, FailureKind::Model),
+        SceneParseError::Answer { purpose, .. } => (purpose, FailureKind::Answer),
+        _ => return None,
+    };
+    Some(CallFailure {
+        purpose: purpose.clone(),
+        kind,
+        error: e.to_string(),
+        attempt: 0,
+        retried: false,
+    })
+}
+
+/// The progress line of a partial parse.
+fn partial_parse_line(p: &ParsedPanorama) -> String {
+    let mut parts = Vec::new();
+    let why = |purpose: &str| {
+        p.failures
+            .iter()
+            .rev()
+            .find(|f| f.purpose == purpose)
+            .map(|f| f.error.clone())
+            .unwrap_or_default()
+    };
+    for d in &p.unavailable {
+        parts.push(format!(
+            "direction {d} unavailable ({})",
+            why(&format!("local:{d}"))
+        ));
+    }
+    if p.global.is_none() {
+        parts.push(format!(
+            "no global summary ({}; memory not updated)",
+            why("global")
+        ));
+    }
+    format!(
+        "parse partial: {}; deciding from {} of {} directions",
+        parts.join("; "),
+        p.locals.len(),
+        p.locals.len() + p.unavailable.len()
+    )
+}
+
+/// The episode's failure counts and the `--on-model-failure` verdicts.
+struct Tally {
+    policy: OnModelFailure,
+    counts: ModelFailureCounts,
+    aborted: Option<String>,
+}
+
+impl Tally {
+    fn failures(&mut self, failures: &[CallFailure]) {
+        self.counts.failed_calls += failures.len();
+        self.counts.retried_calls += failures.iter().filter(|f| f.retried).count();
+    }
+
+    fn retry_events(&self, step: usize, failures: &[CallFailure]) -> Vec<serde_json::Value> {
+        failures
+            .iter()
+            .filter(|f| f.retried)
+            .map(|f| fallback_event(step, "retry", Some(&f.purpose), None, &f.error, self.policy))
+            .collect()
+    }
+
+    /// Counts a parse; its fallback events. `approach`: the forward view's parse while
+    /// approaching, where only the view counts (its global summary is not used).
+    fn parse(&mut self, step: usize, p: &ParsedPanorama, approach: bool) -> Vec<serde_json::Value> {
+        self.failures(&p.failures);
+        let mut events = self.retry_events(step, &p.failures);
+        let last = |purpose: &str| {
+            p.failures
+                .iter()
+                .rev()
+                .find(|f| f.purpose == purpose)
+                .map(|f| f.error.clone())
+                .unwrap_or_default()
+        };
+        for &d in &p.unavailable {
+            let purpose = format!("local:{d}");
+            events.push(fallback_event(
+                step,
+                "view_unavailable",
+                Some(&purpose),
+                Some(d),
+                &last(&purpose),
+                self.policy,
+            ));
+        }
+        self.counts.unavailable_views += p.unavailable.len();
+        if !approach && p.global.is_none() {
+            self.counts.missing_summaries += 1;
+            events.push(fallback_event(
+                step,
+                "no_global_summary",
+                Some("global"),
+                None,
+                &last("global"),
+                self.policy,
+            ));
+        }
+        if !p.unavailable.is_empty() || (!approach && p.global.is_none()) {
+            self.counts.parse_fallbacks += 1;
+        }
+        events
+    }
+
+    /// Counts a decision; its fallback events.
+    fn decision(&mut self, step: usize, o: &DecisionOutcome) -> Vec<serde_json::Value> {
+        self.failures(&o.failures);
+        let mut events = self.retry_events(step, &o.failures);
+        if let Some(why) = &o.fallback {
+            self.counts.decision_fallbacks += 1;
+            events.push(fallback_event(
+                step,
+                "decision_fallback",
+                o.failures.last().map(|f| f.purpose.as_str()),
+                Some(o.decision.direction),
+                why,
+                self.policy,
+            ));
+        }
+        events
+    }
+
+    /// Under `abort`, the first failure among `failures` ends the episode: it is returned
+    /// (and kept as the reason).
+    fn abort_on(&mut self, failures: &[CallFailure]) -> Option<CallFailure> {
+        if self.policy != OnModelFailure::Abort {
+            return None;
+        }
+        let f = failures.first()?.clone();
+        self.abort(&f);
+        Some(f)
+    }
+
+    fn abort(&mut self, f: &CallFailure) {
+        self.aborted
+            .get_or_insert_with(|| format!("the model call {} failed: {}", f.purpose, f.error));
+    }
 }
 
 fn memory_schema() -> serde_json::Value {
@@ -715,7 +1100,8 @@ fn log_step(
             "panonav.ParsedPanorama",
             &parse_schema(),
             &json!({
-            "step": sim.steps(), "source": p.source, "locals": p.locals, "global": p.global}),
+            "step": sim.steps(), "source": p.source, "locals": p.locals, "global": p.global,
+            "unavailable": p.unavailable}),
         )?;
     }
     for c in parsed
@@ -760,6 +1146,8 @@ fn log_step(
 #[derive(Debug, Default)]
 struct ModelUsage {
     calls: usize,
+    /// Repair calls whose answer was read.
+    repaired: usize,
     seconds: f64,
     prompt_tokens: u64,
     completion_tokens: u64,
@@ -769,6 +1157,9 @@ impl ModelUsage {
     fn add<'a>(&mut self, calls: impl IntoIterator<Item = &'a CallRecord>) {
         for c in calls {
             self.calls += 1;
+            if c.repaired && c.error.is_none() {
+                self.repaired += 1;
+            }
             self.seconds += c.seconds;
             self.prompt_tokens += c.prompt_tokens.unwrap_or(0);
             self.completion_tokens += c.completion_tokens.unwrap_or(0);

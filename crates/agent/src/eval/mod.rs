@@ -18,7 +18,9 @@ pub use record::{
 };
 pub use report::{write_report, ReportError, ReportSummary};
 pub use run::{run_eval, run_eval_locked, EvalError, EvalOptions, EvalProgress, Shard};
-pub use summary::{summarize, summarize_by, Summary, SummaryRow};
+pub use summary::{
+    backend_label, is_ground_truth, is_heuristic, summarize, summarize_by, Summary, SummaryRow,
+};
 
 /// Merges the records of several results files or folders (shards) into one list, the last
 /// record of each (configuration, episode, repeat) winning. Every input must exist and hold a

@@ -1,6 +1,7 @@
 //! One result record per episode run, written as a line of JSONL the moment the episode ends
 //! (so that an interrupted evaluation loses nothing and resumes where it stopped).
 
+use crate::episode::ModelFailureCounts;
 use std::collections::BTreeMap;
 use std::io::{Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
@@ -223,7 +224,12 @@ pub struct EpisodeRecord {
     pub steps: usize,
     pub decisions: usize,
     pub collisions: usize,
+    /// Decisions that were the decider's fallback (= `model_failures.decision_fallbacks`).
     pub fallbacks: usize,
+    /// Failed, repaired and retried model calls; parse and decision fallbacks (all 0 in records
+    /// written before they were counted).
+    #[serde(default)]
+    pub model_failures: ModelFailureCounts,
     pub called_stop: bool,
     /// Horizontal distance (m) from the start to where the agent ended.
     #[serde(with = "float::scalar")]
@@ -253,7 +259,8 @@ pub struct EpisodeRecord {
     pub decision_points: Vec<[f32; 2]>,
     /// The episode's MCAP log, when logs were written.
     pub log: Option<String>,
-    /// Why the episode could not run (scene, start, goal); it counts as a failure.
+    /// Why the episode could not run (scene, start, goal) or was ended (`--on-model-failure
+    /// abort`: the failed call); it counts as a failure.
     pub error: Option<String>,
 }
 
@@ -449,6 +456,7 @@ mod tests {
             decisions: 2,
             collisions: 0,
             fallbacks: 0,
+            model_failures: Default::default(),
             called_stop: false,
             distance_from_start: 1.0,
             escaped: false,

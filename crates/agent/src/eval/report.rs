@@ -4,7 +4,7 @@
 //! trajectory figure per episode (the plot of `panonav plot`, drawn from the records).
 
 use super::record::{dedup, file_stem, read_results, EpisodeRecord, ResultsError};
-use super::summary::{summarize, summarize_by};
+use super::summary::{backend_label, is_ground_truth, is_heuristic, summarize, summarize_by};
 use crate::plot::{draw_plot, PlotInput, PlotStyle};
 use panonav_sim::{load_scene, Embodiment, LoadOptions, Simulator};
 use std::collections::BTreeMap;
@@ -66,9 +66,37 @@ pub fn write_report(results: &Path, out_md: &Path) -> Result<ReportSummary, Repo
         md += &format!(" ({:.1} m here)", r.escape_radius);
     }
     md += ".\n\n";
-    if records.iter().any(|r| r.parser.contains("ground-truth")) {
-        md += "**The parser is the simulator's ground truth** (the offline default): these \
-               figures measure the navigation loop, not a model.\n\n";
+    if records
+        .iter()
+        .any(|r| is_ground_truth(&r.parser) || is_ground_truth(&r.decider))
+    {
+        md += "**GROUND TRUTH: the parser is the simulator's ground truth** (the offline \
+               default's, or chosen): it reads the simulator's annotations, not the images, so \
+               these figures measure the navigation loop, not a model";
+        if records
+            .iter()
+            .any(|r| is_ground_truth(&r.parser) && !is_heuristic(&r.decider))
+        {
+            md += ", even where a model decides";
+        }
+        md += ".\n\n";
+    }
+    let failures = summarize(&records).overall;
+    let f = &failures.model_failures;
+    if failures.model_calls > 0 || f.decision_fallbacks > 0 || f.parse_fallbacks > 0 {
+        md += &format!(
+            "Model failures: {} failed calls of {} ({} retried), {} repaired answers; {} parse \
+             fallbacks ({} views unavailable, {} steps without a global summary), {} decision \
+             fallbacks.\n\n",
+            f.failed_calls,
+            failures.model_calls,
+            f.retried_calls,
+            f.repaired_answers,
+            f.parse_fallbacks,
+            f.unavailable_views,
+            f.missing_summaries,
+            f.decision_fallbacks
+        );
     }
     if variants.len() > 1 {
         md += "## Configurations (ablation)\n\n";
@@ -190,7 +218,11 @@ pub fn write_report(results: &Path, out_md: &Path) -> Result<ReportSummary, Repo
 fn backends_line(records: &[EpisodeRecord]) -> String {
     let mut seen: Vec<String> = Vec::new();
     for r in records {
-        let s = format!("parser {}, decider {}", r.parser, r.decider);
+        let s = format!(
+            "parser {}, decider {}",
+            backend_label(&r.parser),
+            backend_label(&r.decider)
+        );
         if !r.parser.is_empty() && !seen.contains(&s) {
             seen.push(s);
         }

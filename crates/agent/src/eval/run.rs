@@ -224,6 +224,7 @@ fn run_job(
         decisions: 0,
         collisions: 0,
         fallbacks: 0,
+        model_failures: Default::default(),
         called_stop: false,
         distance_from_start: 0.0,
         escaped: false,
@@ -333,6 +334,7 @@ fn run_job(
     record.decisions = report.decisions;
     record.collisions = m.collisions;
     record.fallbacks = report.fallbacks;
+    record.model_failures = report.model_failures.clone();
     record.called_stop = m.called_stop;
     record.distance_from_start = from_start;
     record.escaped = m.success || from_start > opts.escape_radius;
@@ -349,6 +351,11 @@ fn run_job(
         .map(|p| [p[0], p[2]])
         .collect();
     record.wall_seconds = t0.elapsed().as_secs_f64();
+    if let Some(why) = &report.aborted {
+        // --on-model-failure abort: the episode is a failure, its record says which call failed
+        record.success = false;
+        record.error = Some(format!("--on-model-failure abort: {why}"));
+    }
     Ok(Some(record))
 }
 

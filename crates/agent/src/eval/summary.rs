@@ -3,7 +3,44 @@
 //! Markdown, written as JSON and CSV.
 
 use super::record::{dedup, float, EpisodeRecord};
+use crate::episode::ModelFailureCounts;
 use std::collections::BTreeMap;
+
+/// Whether a parser or decider name is the simulator's ground truth (the offline default's
+/// parser, `ground-truth`).
+pub fn is_ground_truth(backend: &str) -> bool {
+    backend.starts_with("ground-truth")
+}
+
+/// Whether a decider name is the hand-written heuristic planner (not a model).
+pub fn is_heuristic(backend: &str) -> bool {
+    backend.starts_with("heuristic")
+}
+
+/// A backend as tables print it: ground truth marked GROUND TRUTH, the heuristic planner
+/// named as the hand-written planner it is, models by name.
+pub fn backend_label(backend: &str) -> String {
+    if backend.is_empty() {
+        "–".into()
+    } else if is_ground_truth(backend) {
+        format!("{backend} (GROUND TRUTH)")
+    } else if is_heuristic(backend) {
+        "heuristic (hand-written planner, not a model)".into()
+    } else {
+        backend.to_string()
+    }
+}
+
+/// The distinct non-empty values of `names`, in first-seen order, joined with " + ".
+fn distinct<'a>(names: impl Iterator<Item = &'a str>) -> String {
+    let mut seen: Vec<&str> = Vec::new();
+    for n in names {
+        if !n.is_empty() && !seen.contains(&n) {
+            seen.push(n);
+        }
+    }
+    seen.join(" + ")
+}
 
 /// One row of a results table. Rates and means of no episodes are NaN, written as "NaN" (see
 /// [`float`]) so that the JSON reads back.
@@ -34,6 +71,19 @@ pub struct SummaryRow {
     /// Sum of the episodes' wall times (s).
     #[serde(with = "float::scalar")]
     pub wall_seconds: f64,
+    /// The parser backends of the row's records ("ground-truth", "mllm:<model>"), " + "
+    /// between several.
+    #[serde(default)]
+    pub parser: String,
+    /// The decider backends ("heuristic (...)", the hand-written planner; "llm:<model>").
+    #[serde(default)]
+    pub decider: String,
+    /// Some record's parser or decider is the simulator's ground truth (GROUND TRUTH).
+    #[serde(default)]
+    pub ground_truth: bool,
+    /// The records' model failure counts, summed.
+    #[serde(default)]
+    pub model_failures: ModelFailureCounts,
 }
 
 fn mean(v: impl Iterator<Item = f64>) -> f64 {
@@ -78,6 +128,17 @@ pub fn row(label: &str, records: &[&EpisodeRecord]) -> SummaryRow {
         prompt_tokens: records.iter().map(|r| r.prompt_tokens).sum(),
         completion_tokens: records.iter().map(|r| r.completion_tokens).sum(),
         wall_seconds: records.iter().map(|r| r.wall_seconds).sum(),
+        parser: distinct(records.iter().map(|r| r.parser.as_str())),
+        decider: distinct(records.iter().map(|r| r.decider.as_str())),
+        ground_truth: records
+            .iter()
+            .any(|r| is_ground_truth(&r.parser) || is_ground_truth(&r.decider)),
+        model_failures: records
+            .iter()
+            .fold(ModelFailureCounts::default(), |mut c, r| {
+                c.add(&r.model_failures);
+                c
+            }),
     }
 }
 
@@ -122,6 +183,19 @@ fn pct(x: f64) -> String {
     }
 }
 
+/// Each of the " + "-joined backends of a row as [`backend_label`] prints it.
+fn labels(backends: &str) -> String {
+    if backends.is_empty() {
+        return "–".into();
+    }
+    backends
+        .split(" + ")
+        .map(backend_label)
+        .collect::<Vec<_>>()
+        .join(" + ")
+        .replace('|', "/")
+}
+
 fn metres(x: f64) -> String {
     if x.is_nan() {
         "–".into()
@@ -136,15 +210,16 @@ impl Summary {
         std::iter::once(&self.overall).chain(&self.rows).collect()
     }
 
-    /// A Markdown table.
+    /// A Markdown table, then a line marking GROUND TRUTH when a row has it.
     pub fn to_markdown(&self) -> String {
         let mut s = format!(
-            "| {} | episodes | SR (%) | SPL (%) | DTS (m) | DTS (f) (m) | ER (%) | mean steps | model calls | tokens (prompt/completion) | wall (s) |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+            "| {} | episodes | SR (%) | SPL (%) | DTS (m) | DTS (f) (m) | ER (%) | mean steps | model calls | failed calls | repaired answers | parse fallbacks | decision fallbacks | tokens (prompt/completion) | wall (s) | parser | decider |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---|\n",
             self.grouped_by
         );
         for r in self.all_rows() {
+            let f = &r.model_failures;
             s += &format!(
-                "| {}{} | {} | {} | {} | {} | {} | {} | {:.1} | {} | {}/{} | {:.1} |\n",
+                "| {}{} | {} | {} | {} | {} | {} | {} | {:.1} | {} | {} | {} | {} | {} | {}/{} | {:.1} | {} | {} |\n",
                 r.label,
                 if r.errors > 0 {
                     format!(" ({} errors)", r.errors)
@@ -159,20 +234,32 @@ impl Summary {
                 pct(r.escape_rate),
                 r.mean_steps,
                 r.model_calls,
+                f.failed_calls,
+                f.repaired_answers,
+                f.parse_fallbacks,
+                f.decision_fallbacks,
                 r.prompt_tokens,
                 r.completion_tokens,
-                r.wall_seconds
+                r.wall_seconds,
+                labels(&r.parser),
+                labels(&r.decider),
             );
+        }
+        if self.all_rows().iter().any(|r| r.ground_truth) {
+            s += "\nGROUND TRUTH: the parser reads the simulator's annotations (visible objects, \
+                  depths, rooms), not the images; these figures measure the navigation loop, \
+                  not a model.\n";
         }
         s
     }
 
     /// CSV with a header line.
     pub fn to_csv(&self) -> String {
-        let mut s = format!("{},episodes,errors,success_rate,spl,dts,dts_failures,escape_rate,mean_steps,model_calls,prompt_tokens,completion_tokens,wall_seconds\n", self.grouped_by);
+        let mut s = format!("{},episodes,errors,success_rate,spl,dts,dts_failures,escape_rate,mean_steps,model_calls,prompt_tokens,completion_tokens,wall_seconds,failed_calls,repaired_answers,retried_calls,parse_fallbacks,unavailable_views,missing_summaries,decision_fallbacks,parser,decider,ground_truth\n", self.grouped_by);
         for r in self.all_rows() {
+            let f = &r.model_failures;
             s += &format!(
-                "\"{}\",{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.2},{},{},{},{:.2}\n",
+                "\"{}\",{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.2},{},{},{},{:.2},{},{},{},{},{},{},{},\"{}\",\"{}\",{}\n",
                 r.label.replace('"', "'"),
                 r.episodes,
                 r.errors,
@@ -185,7 +272,17 @@ impl Summary {
                 r.model_calls,
                 r.prompt_tokens,
                 r.completion_tokens,
-                r.wall_seconds
+                r.wall_seconds,
+                f.failed_calls,
+                f.repaired_answers,
+                f.retried_calls,
+                f.parse_fallbacks,
+                f.unavailable_views,
+                f.missing_summaries,
+                f.decision_fallbacks,
+                r.parser.replace('"', "'"),
+                r.decider.replace('"', "'"),
+                r.ground_truth,
             );
         }
         s

@@ -237,9 +237,11 @@ impl SceneParser for GroundTruthParser {
         let global = self.global(&locals);
         Ok(ParsedPanorama {
             locals,
-            global,
+            global: Some(global),
+            unavailable: Vec::new(),
             source: ParserSource::GroundTruth,
             calls: Vec::new(),
+            failures: Vec::new(),
         })
     }
 }
@@ -411,10 +413,13 @@ mod tests {
             out.locals.iter().map(|l| l.direction).collect::<Vec<_>>(),
             vec![1, 2, 3, 4]
         );
-        assert_eq!(out.global.objects, vec!["sofa", "tv", "bed"]);
-        assert_eq!(out.global.room_type, "living room");
         assert_eq!(
-            out.global.description,
+            out.global.as_ref().unwrap().objects,
+            vec!["sofa", "tv", "bed"]
+        );
+        assert_eq!(out.global.as_ref().unwrap().room_type, "living room");
+        assert_eq!(
+            out.global.as_ref().unwrap().description,
             "living room with sofa, tv, bed (ground truth)"
         );
         assert!(out.calls.is_empty());

@@ -3,14 +3,14 @@
 //! Per view one Local Directional Parsing request (system + user text, the RGB image, the
 //! dot-matrix image) and one Global Panoramic Summary request with all RGB images. All requests
 //! of a step run concurrently, one thread each, so a step costs about one call's latency. An
-//! unreadable answer gets one repair retry; after that the step fails with a typed error that
-//! keeps the raw answers.
+//! unreadable answer gets one repair retry, and a failed call is asked again up to
+//! [`MllmParser::with_retries`] times; after that its part is missing from the parse (the
+//! view in `unavailable`, or no global summary), the failure recorded in `failures`, and the
+//! step goes on with the rest. Only a cancelled call ends the parse with an error.
 
-use super::{
-    CallRecord, PanoramaInput, ParsedPanorama, ParserSource, SceneParseError, SceneParser,
-};
+use super::{PanoramaInput, ParsedPanorama, ParserSource, SceneParseError, SceneParser};
 use crate::answer::{GlobalSummary, LocalDescription};
-use crate::ask::{ask, AskError};
+use crate::ask::{ask_retrying, AskError, Asked};
 use crate::dots::DotGrid;
 use crate::model::ChatModel;
 use crate::prompts::PromptSet;
@@ -21,6 +21,7 @@ pub struct MllmParser<M: ChatModel> {
     model: M,
     prompts: PromptSet,
     grid: DotGrid,
+    retries: u32,
 }
 
 impl<M: ChatModel> MllmParser<M> {
@@ -30,6 +31,7 @@ impl<M: ChatModel> MllmParser<M> {
             model,
             prompts: PromptSet::builtin(),
             grid: DotGrid::default(),
+            retries: 0,
         }
     }
 
@@ -45,6 +47,14 @@ impl<M: ChatModel> MllmParser<M> {
         self
     }
 
+    /// Asks a failed call (a model error, or an answer unreadable after its repair retry)
+    /// again up to `retries` more times before its part is unavailable (`--on-model-failure
+    /// retry:N`). 0 (the default) gives up at once.
+    pub fn with_retries(mut self, retries: u32) -> Self {
+        self.retries = retries;
+        self
+    }
+
     pub fn model(&self) -> &M {
         &self.model
     }
@@ -54,8 +64,8 @@ impl<M: ChatModel> MllmParser<M> {
     }
 }
 
-type LocalResult = Result<(LocalDescription, Vec<CallRecord>), AskError>;
-type GlobalResult = Result<(GlobalSummary, Vec<CallRecord>), AskError>;
+type LocalResult = Asked<LocalDescription>;
+type GlobalResult = Asked<GlobalSummary>;
 
 impl<M: ChatModel> SceneParser for MllmParser<M> {
     fn name(&self) -> String {
@@ -73,6 +83,7 @@ impl<M: ChatModel> SceneParser for MllmParser<M> {
             .map(|v| local_request(&self.prompts, &input.target, v, self.grid))
             .collect::<Result<Vec<_>, _>>()?;
         let global_req = global_request(&self.prompts, &input.target, &input.views)?;
+        let retries = self.retries;
 
         let (local_results, global_result): (Vec<LocalResult>, GlobalResult) =
             std::thread::scope(|s| {
@@ -80,12 +91,24 @@ impl<M: ChatModel> SceneParser for MllmParser<M> {
                     .iter()
                     .map(|req| {
                         s.spawn(move || {
-                            ask::<LocalDescription, M>(&self.model, &self.prompts, req, |_| Ok(()))
+                            ask_retrying::<LocalDescription, M>(
+                                &self.model,
+                                &self.prompts,
+                                req,
+                                |_| Ok(()),
+                                retries,
+                            )
                         })
                     })
                     .collect();
                 let global = s.spawn(|| {
-                    ask::<GlobalSummary, M>(&self.model, &self.prompts, &global_req, |_| Ok(()))
+                    ask_retrying::<GlobalSummary, M>(
+                        &self.model,
+                        &self.prompts,
+                        &global_req,
+                        |_| Ok(()),
+                        retries,
+                    )
                 });
                 let locals = locals
                     .into_iter()
@@ -99,62 +122,54 @@ impl<M: ChatModel> SceneParser for MllmParser<M> {
                 )
             });
 
-        // Log every call (also of the failed ones) in view order, then the global one.
+        // Log every call (also of the failed ones) in view order, then the global one. A
+        // failed part is left out (its view unavailable, or no global summary); a cancelled
+        // call ends the parse with its error (a stop, not a model failure).
         let mut calls = Vec::new();
-        let mut first_err: Option<AskError> = None;
+        let mut failures = Vec::new();
+        let mut interrupted: Option<AskError> = None;
         let mut locals = Vec::with_capacity(input.views.len());
+        let mut unavailable = Vec::new();
         for (view, r) in input.views.iter().zip(local_results) {
-            match r {
-                Ok((mut l, c)) => {
+            calls.extend(r.calls);
+            failures.extend(r.failures);
+            match r.answer {
+                Ok(mut l) => {
                     l.direction = view.direction;
                     l.sanitise(self.grid);
-                    calls.extend(c);
                     locals.push(l);
                 }
                 Err(e) => {
-                    calls.extend(e.calls().iter().cloned());
-                    first_err.get_or_insert(e);
+                    if e.is_interrupted() {
+                        interrupted.get_or_insert(e);
+                    }
+                    unavailable.push(view.direction);
                 }
             }
         }
-        let global = match global_result {
-            Ok((g, c)) => {
-                calls.extend(c);
-                Some(g)
-            }
+        calls.extend(global_result.calls);
+        failures.extend(global_result.failures);
+        let global = match global_result.answer {
+            Ok(g) => Some(g),
             Err(e) => {
-                calls.extend(e.calls().iter().cloned());
-                first_err.get_or_insert(e);
+                if e.is_interrupted() {
+                    interrupted.get_or_insert(e);
+                }
                 None
             }
         };
-        if let Some(e) = first_err {
-            let e = match e {
-                AskError::Model {
-                    purpose, source, ..
-                } => AskError::Model {
-                    purpose,
-                    source,
-                    calls: Vec::new(),
-                },
-                AskError::Answer {
-                    purpose, source, ..
-                } => AskError::Answer {
-                    purpose,
-                    source,
-                    calls: Vec::new(),
-                },
-                p @ AskError::Prompt(_) => p,
-            };
+        if let Some(e) = interrupted {
             return Err(SceneParseError::from_ask(e, calls));
         }
         Ok(ParsedPanorama {
             locals,
-            global: global.expect("no error means the global summary is there"),
+            global,
+            unavailable,
             source: ParserSource::Mllm {
                 model: self.model.name(),
             },
             calls,
+            failures,
         })
     }
 }
