@@ -775,7 +775,7 @@ fn closed_port_url() -> String {
 }
 
 #[test]
-fn a_dead_server_fails_the_parse_and_the_episode_ends_cleanly() {
+fn a_dead_server_leaves_every_view_unavailable_and_the_episode_ends_cleanly() {
     let parser = MllmParser::new(model(&closed_port_url(), |c| c.retries = 1));
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("dead.mcap");
@@ -793,20 +793,39 @@ fn a_dead_server_fails_the_parse_and_the_episode_ends_cleanly() {
     assert!(report.decisions >= 2, "{report:?}");
     assert_eq!(report.fallbacks, report.decisions);
     assert!(!report.metrics.success);
-    assert!(lines[0].starts_with("parse failed, deciding without it"));
+    let f = &report.model_failures;
+    assert_eq!(f.decision_fallbacks, report.decisions);
+    assert_eq!(f.parse_fallbacks, report.decisions);
+    assert_eq!(f.failed_calls, 7 * report.decisions);
+    assert_eq!(f.unavailable_views, 6 * report.decisions);
+    assert_eq!(f.missing_summaries, report.decisions);
+    assert!(lines[0].starts_with("parse partial:"), "{}", lines[0]);
     assert!(
         lines[0].contains("cannot reach the model server"),
         "{}",
         lines[0]
     );
     let log = read_log(&path).unwrap();
-    let errors = json_of(&log, "/panonav/error");
-    assert_eq!(errors.len(), report.decisions);
-    assert!(errors[0]["error"]
+    let events = json_of(&log, "/panonav/fallback");
+    // per decision: six views unavailable, no global summary, the decision's fallback
+    assert_eq!(events.len(), 8 * report.decisions);
+    assert!(events[0]["error"]
         .as_str()
         .unwrap()
         .contains("cannot reach the model server"));
-    assert_eq!(log.counts().get("/panonav/parse"), None);
+    assert_eq!(
+        events
+            .iter()
+            .filter(|e| e["event"] == "decision_fallback")
+            .count(),
+        report.decisions
+    );
+    let parses = json_of(&log, "/panonav/parse");
+    assert_eq!(
+        parses[0]["unavailable"],
+        serde_json::json!([1, 2, 3, 4, 5, 6])
+    );
+    assert!(parses[0]["global"].is_null());
     // the failed calls are logged with their error
     let calls = json_of(&log, "/panonav/model_call");
     assert!(!calls.is_empty());
@@ -841,10 +860,10 @@ fn a_slow_server_times_out_and_the_log_stays_readable() {
         "{}",
         lines[0]
     );
+    assert_eq!(report.model_failures.failed_calls, 7 * report.decisions);
     let log = read_log(&path).unwrap();
-    let errors = json_of(&log, "/panonav/error");
-    assert_eq!(errors.len(), report.decisions);
-    assert!(errors[0]["error"]
+    let events = json_of(&log, "/panonav/fallback");
+    assert!(events[0]["error"]
         .as_str()
         .unwrap()
         .contains("did not answer within"));
@@ -880,6 +899,11 @@ fn server_errors_then_success_work_inside_an_episode() {
     assert_eq!(report.fallbacks, 0, "{report:?}");
     assert_eq!(report.model_calls, 7 * report.decisions);
     assert_eq!(server.request_count(), report.model_calls + 4, "4 retried");
+    assert_eq!(
+        report.model_failures,
+        Default::default(),
+        "the client's own retries hid nothing: no call failed"
+    );
     let log = read_log(&path).unwrap();
     assert_eq!(log.counts().get("/panonav/error"), None);
     let parses = json_of(&log, "/panonav/parse");
