@@ -536,3 +536,162 @@ fn the_deadlock_test_respects_repeats() {
     // 5 deceptive episodes × 2 configurations (memory on, off) × 1 run
     assert_eq!(results_lines(&res).len(), 10);
 }
+
+/// What a scripted model answers: each call by its structured-output schema's name.
+fn scripted_kind(r: &panonav_agent::testing::RecordedRequest) -> String {
+    r.json().unwrap_or_default()["response_format"]["json_schema"]["name"]
+        .as_str()
+        .unwrap_or("")
+        .to_string()
+}
+
+fn one_generated_episode(dir: &std::path::Path) -> PathBuf {
+    let set = dir.join("set");
+    let out = panonav()
+        .args([
+            "episodes",
+            "gen",
+            "--seed",
+            "3",
+            "--houses",
+            "1",
+            "--episodes-per-house",
+            "1",
+            "-o",
+        ])
+        .arg(&set)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    set.join("episodes.json")
+}
+
+#[test]
+fn eval_labels_ground_truth_everywhere_and_warns_when_a_model_decides_on_it() {
+    use panonav_agent::testing::{ScriptedReply, ScriptedServer};
+    let server = ScriptedServer::start(|_| {
+        ScriptedReply::chat(r#"{"direction": 1, "found": false, "reason": "ahead"}"#)
+    });
+    let dir = tempfile::tempdir().unwrap();
+    let episodes = one_generated_episode(dir.path());
+    let res = dir.path().join("res");
+    let out = panonav()
+        .arg("eval")
+        .arg(&episodes)
+        .arg("--out")
+        .arg(&res)
+        .args(["--llm-url", &server.url(), "--llm-model", "scripted-llm"])
+        .args([
+            "--max-steps",
+            "12",
+            "--rig-360",
+            "--on-model-failure",
+            "retry:2",
+        ])
+        .output()
+        .unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(
+        err.contains("warning: the parser is the simulator's GROUND TRUTH"),
+        "{err}"
+    );
+    assert!(err.contains("on model failure retry:2"), "{err}");
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(table.contains("ground-truth (GROUND TRUTH)"), "{table}");
+    assert!(table.contains("llm:"), "{table}");
+    assert!(
+        table.contains("| parse fallbacks | decision fallbacks |"),
+        "{table}"
+    );
+    assert!(table.contains("GROUND TRUTH: the parser reads"), "{table}");
+    let csv = std::fs::read_to_string(res.join("summary.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    assert!(
+        header.ends_with("decision_fallbacks,parser,decider,ground_truth"),
+        "{header}"
+    );
+    assert!(csv.lines().nth(1).unwrap().ends_with(",true"), "{csv}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(res.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["overall"]["parser"], "ground-truth");
+    assert_eq!(summary["overall"]["ground_truth"], true);
+    assert!(summary["overall"]["decider"]
+        .as_str()
+        .unwrap()
+        .starts_with("llm:"));
+    assert_eq!(summary["overall"]["model_failures"]["failed_calls"], 0);
+    let rec = &results_lines(&res)[0];
+    assert!(rec["model_failures"].is_object(), "{rec}");
+    // the report says it too
+    let report = dir.path().join("report.md");
+    let out = panonav()
+        .args(["eval", "report"])
+        .arg(&res)
+        .arg("-o")
+        .arg(&report)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let md = std::fs::read_to_string(&report).unwrap();
+    assert!(md.contains("GROUND TRUTH"), "{md}");
+    assert!(md.contains("even where a model decides"), "{md}");
+    assert!(md.contains("ground-truth (GROUND TRUTH)"), "{md}");
+}
+
+#[test]
+fn run_with_abort_exits_3_naming_the_failed_call_after_finishing_the_log() {
+    use panonav_agent::testing::{ScriptedReply, ScriptedServer};
+    let server = ScriptedServer::start(|r| {
+        let body = r.body_text();
+        match scripted_kind(r).as_str() {
+            "local_description" if body.contains(r#"Set \"direction\" to 3."#) => {
+                ScriptedReply::new(400, "bad image")
+            }
+            "local_description" => ScriptedReply::chat(
+                r#"{"objects": [], "relations": [], "room_type": "hallway", "target_likelihood": 0.1, "information_richness": 0.5, "explorable": true}"#,
+            ),
+            _ => ScriptedReply::chat(
+                r#"{"objects": [], "room_type": "hallway", "description": "a hallway"}"#,
+            ),
+        }
+    });
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("abort.mcap");
+    let out = panonav()
+        .args([
+            "run",
+            "--mllm-url",
+            &server.url(),
+            "--mllm-model",
+            "scripted",
+        ])
+        .args([
+            "--on-model-failure",
+            "abort",
+            "--rig-360",
+            "--max-steps",
+            "20",
+            "-q",
+        ])
+        .arg("--log")
+        .arg(&log)
+        .output()
+        .unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(
+        err.contains("--on-model-failure abort ended the episode"),
+        "{err}"
+    );
+    assert!(err.contains("local:3"), "{err}");
+    let read = panonav_agent::mcap_log::read_log(&log).unwrap();
+    assert!(read.truncated.is_none(), "the log was finished");
+    assert!(read.metadata["result"]["aborted"].contains("local:3"));
+    // a bad value is refused with the choices and N's range
+    refused(&["run", "--on-model-failure", "retry:0"], &["from 1 to 10"]);
+    refused(
+        &["eval", "x.json", "--on-model-failure", "sometimes"],
+        &["skip", "retry:N", "abort"],
+    );
+}
