@@ -117,7 +117,8 @@ pub struct RobotDecision {
     pub actions: Vec<RobotAction>,
     /// Set when the decision is the safe fallback (unusable answers, failed parse).
     pub fallback: Option<String>,
-    /// Why the parse failed, when it did (the decision was then made without it).
+    /// Why the parse failed, or which of its calls failed when it is partial (the decision was
+    /// then made from the available views, or is the fallback).
     pub parse_error: Option<String>,
     pub parsed: Option<ParsedPanorama>,
     /// Every model call of the step (parse, decision), with prompts and raw answers.
@@ -240,7 +241,16 @@ impl RobotAgent {
         let (parsed, parse_error) = match self.parser.parse(&input) {
             Ok(p) => {
                 calls.extend(p.calls.iter().cloned());
-                (Some(p), None)
+                // a partial parse: the failed calls that left a part out
+                let error = p.is_partial().then(|| {
+                    p.failures
+                        .iter()
+                        .filter(|f| !f.retried)
+                        .map(|f| format!("{}: {}", f.purpose, f.error))
+                        .collect::<Vec<_>>()
+                        .join("; ")
+                });
+                (Some(p), error)
             }
             Err(e) => {
                 calls.extend(e.calls().iter().cloned());

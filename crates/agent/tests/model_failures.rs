@@ -49,7 +49,7 @@ fn one_episode(dir: &Path) -> EpisodeSet {
 
 /// An HTTP client of `server` that does not retry by itself (each failure reaches the agent).
 fn client(server: &ScriptedServer) -> Arc<dyn ChatModel> {
-    let mut c = ModelConfig::new(&server.url(), "scripted");
+    let mut c = ModelConfig::new(server.url(), "scripted");
     c.retries = 0;
     c.connect_timeout_s = 2.0;
     c.timeout_s = 20.0;
