@@ -67,7 +67,10 @@ impl StartSpec {
 /// memory_policy ("when-full", "always", "never"), one_step, max_steps, rig_360, success
 /// ("habitat": 0.1 m, "pixnav": 1.0 m geodesic to a view point; default pixnav),
 /// success_distance (m, instead of success), sliding (Habitat's allow_sliding), prompts (a
-/// folder of prompt overrides).
+/// folder of prompt overrides), on_model_failure ("skip", the default: a failed model call's
+/// part is left out, counted in the report's model_failures; "retry:N": asked again up to N
+/// more times, 1 to 10; "abort": the episode ends there, the report's "aborted" names the
+/// call).
 ///
 /// An exception raised by a model callable (or Ctrl-C) ends the episode at its next step; the
 /// log is closed and the exception re-raised. Bad input raises ValueError (unknown target or
@@ -144,7 +147,8 @@ pub fn run_options(options: Option<&Bound<'_, PyDict>>) -> PyResult<RunOptions> 
             serde_json::from_value(v).map_err(|e| {
                 value_err(format!(
                     "bad agent option: {e}. The options are views, memory, memory_policy, \
-                     one_step, max_steps, rig_360, success, success_distance, sliding, prompts"
+                     one_step, max_steps, rig_360, success, success_distance, sliding, prompts, \
+                     on_model_failure (\"skip\", \"retry:N\" or \"abort\")"
                 ))
             })
         }
