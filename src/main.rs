@@ -698,6 +698,9 @@ fn eval_cmd(cmd: cli::EvalCommand) -> Result<i32> {
         group_by_scene: !a.habitat_file_order,
     };
     let set = load_episode_set(&episodes, a.scenes_dir.as_deref(), &sampling)?;
+    for w in &set.warnings {
+        eprintln!("warning: {w}");
+    }
     if set.episodes.is_empty() {
         bail!("{} has no episodes", episodes.display());
     }

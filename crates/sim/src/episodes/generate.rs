@@ -243,6 +243,7 @@ pub fn generate_set(spec: &SetSpec, dir: &Path) -> Result<EpisodeSet, EpisodeSet
     }
     Ok(EpisodeSet {
         format: super::SetFormat::Native,
+        warnings: Vec::new(),
         name: format!(
             "houses-seed{}-{}x{}{}",
             spec.seed,
@@ -437,5 +438,6 @@ pub fn generate_deadlock_set(
         name: format!("deadlock-seed{seed}"),
         format: super::SetFormat::Native,
         episodes,
+        warnings: Vec::new(),
     })
 }

@@ -260,6 +260,7 @@ pub fn load(
             .unwrap_or_default(),
         format: super::SetFormat::Habitat,
         episodes,
+        warnings: Vec::new(),
     })
 }
 

@@ -1,7 +1,7 @@
 //! Episode sets: which scene, where the agent starts, what it looks for and where the goals
 //! are. Two formats are read:
 //!
-//! - the project's own JSON ([`native`]): `{"format": "panonav-episodes", "version": 1,
+//! - the project's own JSON ([`native`]): `{"format": "panonav-episodes", "version": 2,
 //!   "episodes": [...]}`, scene paths relative to the file;
 //! - Habitat's ObjectNav datasets ([`habitat`], `objectnav_hm3d_v1/v2`): a split file or
 //!   folder with `content/*.json.gz`, `goals_by_category`, view points, `start_rotation`
@@ -100,6 +100,9 @@ pub struct EpisodeSet {
     /// The format it was read from, which picks the default success protocol.
     pub format: SetFormat,
     pub episodes: Vec<EpisodeSpec>,
+    /// What reading the set changed (an older version's view points recomputed, ...): shown
+    /// to the user.
+    pub warnings: Vec<String>,
 }
 
 /// The format an episode set was read from.

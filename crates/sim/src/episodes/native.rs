@@ -1,7 +1,7 @@
 //! The project's episode-set JSON:
 //!
 //! ```json
-//! {"format": "panonav-episodes", "version": 1, "name": "houses-5x10",
+//! {"format": "panonav-episodes", "version": 2, "name": "houses-5x10",
 //!  "episodes": [{"episode_id": "house_00:0", "scene": "scenes/house_00.glb",
 //!                "start_position": [1.2, 0.0, 3.4], "start_rotation": [0, 0.38, 0, 0.92],
 //!                "object_category": "sofa",
@@ -17,8 +17,10 @@ use std::path::{Path, PathBuf};
 
 /// The `format` value that marks a native set.
 pub const FORMAT: &str = "panonav-episodes";
-/// The version this code writes and reads.
-pub const VERSION: u64 = 1;
+/// The version this code writes. Version 2's view points are Habitat's (line of sight, same
+/// storey) and its `geodesic_distance` measures to them; version 1 (read too) stored every
+/// navigable cell within 1.0 m of the box, walls or not.
+pub const VERSION: u64 = 2;
 
 #[derive(serde::Serialize, serde::Deserialize)]
 struct File {
@@ -36,15 +38,40 @@ pub fn from_value(path: &Path, value: serde_json::Value) -> Result<EpisodeSet, E
         detail,
     };
     let file: File = serde_json::from_value(value).map_err(|e| invalid(e.to_string()))?;
-    if file.version != VERSION {
+    if !(1..=VERSION).contains(&file.version) {
         return Err(invalid(format!(
-            "version {} is not supported (this build reads version {VERSION})",
+            "version {} is not supported (this build reads versions 1 to {VERSION})",
             file.version
         )));
     }
+    let mut episodes = file.episodes;
+    let mut warnings = Vec::new();
+    if file.version == 1 {
+        // version 1's view points leak through walls: recompute them from the boxes
+        let mut dropped = 0;
+        for e in &mut episodes {
+            let mut changed = false;
+            for g in e.goals.iter_mut().filter(|g| g.bbox.is_some()) {
+                changed |= !g.view_points.is_empty();
+                g.view_points.clear();
+            }
+            if changed {
+                e.geodesic_distance = None;
+                dropped += 1;
+            }
+        }
+        if dropped > 0 {
+            warnings.push(format!(
+                "{}: a version-1 set, whose view points were every navigable cell within 1.0 m \
+                 of a goal's box (through walls too): the view points of {dropped} episodes are \
+                 recomputed (line of sight, same storey) and their stored geodesic distances \
+                 ignored (SPL uses the computed ones). Regenerate the set to store them",
+                path.display()
+            ));
+        }
+    }
     let base = path.parent().unwrap_or(Path::new("."));
     let mut seen = std::collections::HashSet::new();
-    let mut episodes = file.episodes;
     for e in &mut episodes {
         if !seen.insert(e.episode_id.clone()) {
             return Err(invalid(format!(
@@ -60,6 +87,7 @@ pub fn from_value(path: &Path, value: serde_json::Value) -> Result<EpisodeSet, E
         name: file.name,
         format: super::SetFormat::Native,
         episodes,
+        warnings,
     })
 }
 
@@ -101,4 +129,31 @@ pub(crate) fn relative_to(p: &Path, base: &Path) -> PathBuf {
     p.strip_prefix(base)
         .map(Path::to_path_buf)
         .unwrap_or_else(|_| p.to_path_buf())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_version_1_set_reads_with_its_view_points_recomputed_and_says_so() {
+        let v1 = serde_json::json!({
+            "format": FORMAT, "version": 1,
+            "episodes": [{
+                "episode_id": "e1", "scene": "s.glb", "start_position": [0.0, 0.0, 0.0],
+                "start_rotation": [0.0, 0.0, 0.0, 1.0], "object_category": "tv",
+                "goals": [{"bbox": {"min": [1.0, 0.0, 1.0], "max": [2.0, 1.0, 2.0]},
+                           "view_points": [[3.5, 0.0, 1.5]]}],
+                "geodesic_distance": 4.0}]});
+        let set = from_value(Path::new("/sets/old.json"), v1).unwrap();
+        let e = &set.episodes[0];
+        assert!(e.goals[0].view_points.is_empty());
+        assert_eq!(e.geodesic_distance, None);
+        assert_eq!(set.warnings.len(), 1);
+        assert!(set.warnings[0].contains("recomputed"), "{}", set.warnings[0]);
+        // a version this build does not know is refused, naming the versions it reads
+        let v9 = serde_json::json!({"format": FORMAT, "version": 9, "episodes": []});
+        let e = from_value(Path::new("x.json"), v9).unwrap_err().to_string();
+        assert!(e.contains("versions 1 to 2"), "{e}");
+    }
 }
