@@ -509,17 +509,7 @@ fn run(args: RunArgs) -> Result<i32> {
             "steps                {} ({} decisions, {} fallbacks, {} collisions)",
             m.steps, report.decisions, report.fallbacks, m.collisions
         );
-        let f = &report.model_failures;
-        println!(
-            "model failures       {} failed calls ({} retried), {} repaired answers, {} parse fallbacks ({} views unavailable, {} without a global summary), {} decision fallbacks",
-            f.failed_calls,
-            f.retried_calls,
-            f.repaired_answers,
-            f.parse_fallbacks,
-            f.unavailable_views,
-            f.missing_summaries,
-            f.decision_fallbacks
-        );
+        println!("model failures       {}", report.model_failures);
         println!(
             "path length          {:.2} m (shortest {:.2} m)",
             m.path_length, m.shortest_path

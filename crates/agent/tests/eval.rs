@@ -3,6 +3,8 @@
 //! sampling, deceptive episodes, summaries and the report; a stop-now with workers waiting on
 //! a hanging model ends every episode at once and finishes every log.
 
+mod common;
+use common::xdg;
 use panonav_agent::eval::{
     merge_results, read_results, run_eval, summarize, summarize_by, write_report, EpisodeRecord,
     EvalOptions, Shard,
@@ -14,19 +16,6 @@ use panonav_sim::episodes::{habitat, load_episode_set, native, EpisodeSet};
 use panonav_sim::{load_scene, LoadOptions, SuccessCriterion, SuccessProtocol, ViewPointSource};
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
-
-fn xdg() {
-    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
-        let d = std::env::temp_dir().join("panonav-test-xdg");
-        let _ = std::fs::create_dir_all(&d);
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            let _ = std::fs::set_permissions(&d, std::fs::Permissions::from_mode(0o700));
-        }
-        std::env::set_var("XDG_RUNTIME_DIR", &d);
-    }
-}
 
 /// A small set: 2 houses × 2 episodes, written into `dir`.
 fn small_set(dir: &Path) -> EpisodeSet {

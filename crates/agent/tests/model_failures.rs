@@ -4,6 +4,8 @@
 //! left (never a one-step image request to the text model). `--on-model-failure abort` makes
 //! an error record; `retry:N` recovers; one-step mode never parses.
 
+mod common;
+use common::xdg;
 use panonav_agent::client::{ModelConfig, OpenAiClient};
 use panonav_agent::episode::OnModelFailure;
 use panonav_agent::eval::{run_eval, summarize, EpisodeRecord, EvalOptions};
@@ -19,19 +21,6 @@ use std::hash::{Hash, Hasher};
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, Mutex};
-
-fn xdg() {
-    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
-        let d = std::env::temp_dir().join("panonav-test-xdg");
-        let _ = std::fs::create_dir_all(&d);
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            let _ = std::fs::set_permissions(&d, std::fs::Permissions::from_mode(0o700));
-        }
-        std::env::set_var("XDG_RUNTIME_DIR", &d);
-    }
-}
 
 /// One generated episode.
 fn one_episode(dir: &Path) -> EpisodeSet {

@@ -103,6 +103,24 @@ pub struct ModelFailureCounts {
     pub decision_fallbacks: usize,
 }
 
+impl std::fmt::Display for ModelFailureCounts {
+    /// One line for summaries: "2 failed calls (1 retried), 0 repaired answers, ...".
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} failed calls ({} retried), {} repaired answers, {} parse fallbacks ({} views \
+             unavailable, {} steps without a global summary), {} decision fallbacks",
+            self.failed_calls,
+            self.retried_calls,
+            self.repaired_answers,
+            self.parse_fallbacks,
+            self.unavailable_views,
+            self.missing_summaries,
+            self.decision_fallbacks
+        )
+    }
+}
+
 impl ModelFailureCounts {
     /// Adds `other` field by field.
     pub fn add(&mut self, other: &ModelFailureCounts) {

@@ -92,17 +92,8 @@ pub fn write_report(results: &Path, out_md: &Path) -> Result<ReportSummary, Repo
     let f = &failures.model_failures;
     if failures.model_calls > 0 || f.decision_fallbacks > 0 || f.parse_fallbacks > 0 {
         md += &format!(
-            "Model failures: {} failed calls of {} ({} retried), {} repaired answers; {} parse \
-             fallbacks ({} views unavailable, {} steps without a global summary), {} decision \
-             fallbacks.\n\n",
-            f.failed_calls,
-            failures.model_calls,
-            f.retried_calls,
-            f.repaired_answers,
-            f.parse_fallbacks,
-            f.unavailable_views,
-            f.missing_summaries,
-            f.decision_fallbacks
+            "Model failures in {} model calls: {f}.\n\n",
+            failures.model_calls
         );
     }
     if variants.len() > 1 {

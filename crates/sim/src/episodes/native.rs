@@ -150,7 +150,11 @@ mod tests {
         assert!(e.goals[0].view_points.is_empty());
         assert_eq!(e.geodesic_distance, None);
         assert_eq!(set.warnings.len(), 1);
-        assert!(set.warnings[0].contains("recomputed"), "{}", set.warnings[0]);
+        assert!(
+            set.warnings[0].contains("recomputed"),
+            "{}",
+            set.warnings[0]
+        );
         // a version this build does not know is refused, naming the versions it reads
         let v9 = serde_json::json!({"format": FORMAT, "version": 9, "episodes": []});
         let e = from_value(Path::new("x.json"), v9).unwrap_err().to_string();
