@@ -608,10 +608,13 @@ fn eval_labels_ground_truth_everywhere_and_warns_when_a_model_decides_on_it() {
     let csv = std::fs::read_to_string(res.join("summary.csv")).unwrap();
     let header = csv.lines().next().unwrap();
     assert!(
-        header.ends_with("decision_fallbacks,parser,decider,ground_truth"),
+        header.ends_with("decision_fallbacks,parser,decider,ground_truth,protocol"),
         "{header}"
     );
-    assert!(csv.lines().nth(1).unwrap().ends_with(",true"), "{csv}");
+    assert!(
+        csv.lines().nth(1).unwrap().contains(",true,\"pixnav: Stop within"),
+        "{csv}"
+    );
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(res.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["overall"]["parser"], "ground-truth");
