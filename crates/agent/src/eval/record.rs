@@ -229,7 +229,7 @@ pub struct EpisodeRecord {
     pub tags: Vec<String>,
     /// The success protocol the episode was judged by (`None` in files written before
     /// protocols were recorded).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub protocol: Option<SuccessCriterion>,
     pub success: bool,
     #[serde(with = "float::scalar")]
@@ -247,7 +247,7 @@ pub struct EpisodeRecord {
     #[serde(with = "float::scalar")]
     pub shortest_path: f32,
     /// Where `shortest_path` came from: the episode's `info.geodesic_distance`, or computed.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shortest_path_source: Option<ShortestPathSource>,
     /// The simulator's geodesic (m) from the start to the nearest view point.
     #[serde(default = "nan", with = "float::scalar")]
@@ -255,7 +255,7 @@ pub struct EpisodeRecord {
     /// View points of the goal region, and where they came from.
     #[serde(default)]
     pub view_points: usize,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub view_point_source: Option<ViewPointSource>,
     #[serde(with = "float::scalar")]
     pub path_length: f32,
@@ -279,10 +279,10 @@ pub struct EpisodeRecord {
     pub escaped: bool,
     /// How `escaped` was decided: ended outside the annotated room it started in, or (no
     /// annotated room there) farther than `escape_radius` from the start.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub escape_rule: Option<EscapeRule>,
     /// The annotated room the episode started in, when the scene has rooms.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub start_room: Option<String>,
     #[serde(with = "float::scalar")]
     pub escape_radius: f32,
