@@ -139,7 +139,8 @@ def test_dot_matrix_on_a_rendered_view(sim):
 def test_geodesic_distance_and_metrics(sim):
     sim.reset(start=SOFA_VIEWPOINT, yaw=FACING_WEST)
     d = sim.geodesic_distance()
-    # the goal set is the navigable floor within 1 m of the sofa box (x <= 1.97)
+    # the goal set is the sofa's view points: navigable floor within 1 m of its box that sees it
+    # (in the open living room: x <= 1.97)
     assert d == pytest.approx(2.5 - 1.97, abs=0.1)
     assert sim.geodesic_distance((SOFA_VIEWPOINT[0] + 1.0, SOFA_VIEWPOINT[1])) == pytest.approx(
         d + 1.0, abs=0.1
