@@ -4,8 +4,10 @@ use clap::{Args, Parser, Subcommand};
 use panonav_agent::episode::OnModelFailure;
 use panonav_agent::eval::Shard;
 use panonav_agent::limits;
+use panonav_agent::plot::PlotFormat;
 use panonav_panorama::DotGrid;
 use panonav_sim::{GridLimits, SuccessProtocol};
+use std::net::SocketAddr;
 use std::path::PathBuf;
 
 // Every numeric flag is read by one of these parsers: a value out of range is refused by clap
@@ -80,6 +82,15 @@ fn on_model_failure(s: &str) -> Result<OnModelFailure, String> {
 fn shard(s: &str) -> Result<Shard, String> {
     s.parse()
 }
+fn live_addr(s: &str) -> Result<SocketAddr, String> {
+    panonav_agent::live::parse_addr(s)
+}
+fn live_wait(s: &str) -> Result<f32, String> {
+    limits::LIVE_WAIT_SECS.parse(s)
+}
+fn plot_format(s: &str) -> Result<PlotFormat, String> {
+    s.parse()
+}
 fn dot_grid(s: &str) -> Result<DotGrid, String> {
     s.parse()
         .map_err(|e: panonav_panorama::DotGridError| e.to_string())
@@ -133,13 +144,24 @@ pub enum Command {
     Render(RenderArgs),
     /// Draw the SCAFFOLD dot matrix over an image.
     Dots(DotsArgs),
-    /// Top-down map of an episode log: navigable area, path, start, target, decision points.
+    /// Top-down figure of an episode log (PNG or SVG): navigable area, objects with labels,
+    /// the target and its goal region, path, start and end, numbered decisions, legend.
     Plot(PlotArgs),
     /// Make episode sets on generated houses, or convert a set to Habitat's format.
     #[command(subcommand)]
     Episodes(EpisodesCommand),
     /// Evaluate an episode set: `panonav eval EPISODES [options]`, or `eval merge`, `eval report`.
     Eval(EvalCommand),
+    /// Print the Foxglove/Lichtblick layout for episode logs and the live view (JSON): the six
+    /// views, dot matrices, top-down map, decision, memory and parse records, distance plot.
+    Layout(LayoutArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct LayoutArgs {
+    /// Write it to this file instead of stdout (import it in the viewer: Layouts, Import).
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
 }
 
 #[derive(Subcommand, Debug)]
@@ -276,11 +298,17 @@ pub struct EvalRunArgs {
 
 #[derive(Args, Debug)]
 pub struct PlotArgs {
-    /// An episode log written by `panonav run --log`.
+    /// An episode log written by `panonav run --log` (or `eval --logs`).
     pub log: PathBuf,
-    /// The PNG to write.
+    /// The figure to write: PNG, or SVG when the name ends in .svg (see --format).
     #[arg(short, long)]
     pub output: PathBuf,
+    /// png or svg [default: from the output's extension, .svg is SVG, else PNG].
+    #[arg(long, value_name = "png|svg", value_parser = plot_format)]
+    pub format: Option<PlotFormat>,
+    /// Leave out the scene's other objects (their boxes and category labels).
+    #[arg(long)]
+    pub no_objects: bool,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -329,6 +357,23 @@ pub struct RunArgs {
     /// Print the summary as JSON on stdout.
     #[arg(long)]
     pub json: bool,
+    /// Serve the episode live while it runs, over the Foxglove WebSocket protocol: open
+    /// ws://ADDR in Foxglove or Lichtblick (the same channels as --log; `panonav layout`
+    /// prints a layout for them). ADDR is HOST:PORT or PORT [default: 127.0.0.1:8765, this
+    /// machine only]. A slow or stalled viewer never slows the episode: its oldest messages
+    /// are dropped, and counted in the summary.
+    #[arg(
+        long,
+        value_name = "ADDR",
+        num_args = 0..=1,
+        default_missing_value = panonav_agent::live::DEFAULT_ADDR,
+        value_parser = live_addr
+    )]
+    pub live: Option<SocketAddr>,
+    /// With --live: wait up to SECS (0 to 3600) for a viewer to connect before the episode
+    /// starts.
+    #[arg(long, value_name = "SECS", requires = "live", value_parser = live_wait, allow_negative_numbers = true)]
+    pub live_wait: Option<f32>,
     #[command(flatten)]
     pub agent: AgentArgs,
     /// No progress lines on stderr.

@@ -9,6 +9,7 @@ use cli::{AgentArgs, Cli, Command, EvalSub, RunArgs, SceneCommand, SceneSource};
 use nalgebra::Point3;
 use panonav_agent::client::{AgentModelsConfig, ModelConfig};
 use panonav_agent::episode::run_episode;
+use panonav_agent::live::{LiveOptions, LiveServer};
 use panonav_agent::mcap_log::EpisodeLog;
 use panonav_agent::setup::{
     build_agent, floor_at, load_scene_source, make_renderer, AgentParts, Backends, RunOptions,
@@ -82,7 +83,15 @@ fn dispatch(cli: Cli) -> Result<i32> {
         Command::Sim(args) => sim_cmd(args),
         Command::Render(args) => render_cmd(args),
         Command::Plot(args) => {
-            let info = panonav_agent::plot::plot_episode(&args.log, &args.output)?;
+            use panonav_agent::plot::{plot_episode_with, PlotFormat, PlotStyle};
+            let format = args
+                .format
+                .unwrap_or_else(|| PlotFormat::from_path(&args.output));
+            let style = PlotStyle {
+                objects: !args.no_objects,
+                ..Default::default()
+            };
+            let info = plot_episode_with(&args.log, &args.output, &style, format)?;
             if let Some(why) = &info.truncated {
                 eprintln!("warning: the log was truncated: {why}");
             }
@@ -91,6 +100,18 @@ fn dispatch(cli: Cli) -> Result<i32> {
         }
         Command::Episodes(cmd) => episodes_cmd(cmd),
         Command::Eval(cmd) => eval_cmd(cmd),
+        Command::Layout(args) => {
+            let json = panonav_agent::live::LAYOUT_JSON;
+            match &args.output {
+                Some(p) => {
+                    std::fs::write(p, json)
+                        .with_context(|| format!("cannot write {}", p.display()))?;
+                    eprintln!("wrote {}", p.display());
+                }
+                None => print!("{json}"),
+            }
+            Ok(0)
+        }
         Command::Dots(args) => {
             let grid: DotGrid = args.grid;
             let img = image::open(&args.input)
@@ -446,11 +467,41 @@ fn run(args: RunArgs) -> Result<i32> {
         eprintln!("renderer {}", renderer.adapter_description());
         eprintln!("on model failure {}", options.on_model_failure);
     }
+    // the live view: bound before the episode so that a bad or busy address is an error now
+    let live = match args.live {
+        Some(addr) => {
+            let server = LiveServer::start(LiveOptions::new(addr))?;
+            let a = server.addr();
+            // printed even with --quiet: the viewer needs it
+            eprintln!(
+                "live     ws://{a}  (Foxglove or Lichtblick: Open connection, Foxglove WebSocket)"
+            );
+            if !a.ip().is_loopback() {
+                eprintln!(
+                    "warning: the live view on {a} is reachable from other machines, without \
+                     authentication: it shows the episode's images, prompts and answers"
+                );
+            }
+            if let Some(secs) = args.live_wait {
+                if !args.quiet {
+                    eprintln!("live     waiting up to {secs} s for a viewer");
+                }
+                if !server.wait_for_client(std::time::Duration::from_secs_f32(secs)) {
+                    eprintln!("live     no viewer connected within {secs} s; starting anyway");
+                }
+            }
+            Some(server)
+        }
+        None => None,
+    };
     // from here a signal only stops the episode: the log is finished, the summary printed
     signals.protect();
     let mut log = match &args.log {
         Some(p) => {
             let mut l = EpisodeLog::create(p)?;
+            if let Some(server) = &live {
+                l = l.with_live(server.tap());
+            }
             let mut md = panonav_agent::episode::episode_metadata(
                 &sim,
                 &config,
@@ -464,7 +515,9 @@ fn run(args: RunArgs) -> Result<i32> {
             l.write_metadata("episode", md)?;
             Some(l)
         }
-        None => None,
+        None => live
+            .as_ref()
+            .map(|server| EpisodeLog::live_only(server.tap())),
     };
     let quiet = args.quiet;
     let mut progress = |s: &str| {
@@ -527,7 +580,10 @@ fn run(args: RunArgs) -> Result<i32> {
             println!("interrupted          yes (a signal): the figures are for the steps so far");
         }
     }
-    if let Some(s) = log_summary {
+    if let Some(server) = live {
+        eprintln!("live     {}", server.shutdown());
+    }
+    if let Some(s) = log_summary.filter(|_| args.log.is_some()) {
         eprintln!(
             "log      {} ({} messages, {} bytes)",
             s.path.display(),

@@ -792,3 +792,176 @@ fn an_eval_with_an_unusable_episode_writes_its_summary_and_resumes() {
         .iter()
         .all(|r| r["protocol"]["protocol"] == "habitat" && r["view_point_source"] == "episode"));
 }
+
+#[test]
+fn plot_writes_a_png_and_an_svg_figure_of_a_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("episode.mcap");
+    let out = panonav()
+        .args(["run", "--target", "sofa", "--seed", "2", "--quiet", "--log"])
+        .arg(&log)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let png = dir.path().join("fig.png");
+    let out = panonav()
+        .arg("plot")
+        .arg(&log)
+        .arg("-o")
+        .arg(&png)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let img = image::open(&png).unwrap().to_rgb8();
+    let style = panonav_agent::plot::PlotStyle::default();
+    for c in [
+        style.view_point,
+        style.target,
+        style.object,
+        style.end,
+        style.start,
+    ] {
+        assert!(img.pixels().any(|p| *p == c), "{c:?} drawn");
+    }
+    // SVG by the name, and by --format whatever the name
+    for (name, format) in [("fig.svg", None), ("fig.out", Some("svg"))] {
+        let svg = dir.path().join(name);
+        let mut cmd = panonav();
+        cmd.arg("plot").arg(&log).arg("-o").arg(&svg);
+        if let Some(f) = format {
+            cmd.args(["--format", f]);
+        }
+        let out = cmd.output().unwrap();
+        assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+        let text = std::fs::read_to_string(&svg).unwrap();
+        assert!(text.starts_with("<?xml") && text.trim_end().ends_with("</svg>"));
+        assert!(text.contains(">sofa</text>"));
+    }
+    refused(
+        &[
+            "plot",
+            log.to_str().unwrap(),
+            "-o",
+            "x.pdf",
+            "--format",
+            "pdf",
+        ],
+        &["png or svg"],
+    );
+}
+
+/// Reads `child`'s stderr on a thread; the lines so far.
+fn stderr_lines(child: &mut std::process::Child) -> std::sync::Arc<std::sync::Mutex<Vec<String>>> {
+    use std::io::BufRead;
+    let lines = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let err = child.stderr.take().unwrap();
+    let l = lines.clone();
+    std::thread::spawn(move || {
+        for line in std::io::BufReader::new(err).lines().map_while(Result::ok) {
+            l.lock().unwrap().push(line);
+        }
+    });
+    lines
+}
+
+#[test]
+fn run_live_serves_a_viewer_the_views_and_decisions_during_the_episode() {
+    use panonav_agent::mcap_log::foxglove::CompressedImage;
+    use panonav_agent::testing::LiveClient;
+    use std::time::Duration;
+    let mut child = panonav()
+        .args([
+            "run",
+            "--target",
+            "sofa",
+            "--seed",
+            "2",
+            "--quiet",
+            "--live",
+            "127.0.0.1:0",
+            "--live-wait",
+            "60",
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let lines = stderr_lines(&mut child);
+    let addr = |l: &Vec<String>| {
+        l.iter().find_map(|s| {
+            let rest = s.strip_prefix("live     ws://")?;
+            rest.split_whitespace()
+                .next()?
+                .parse::<std::net::SocketAddr>()
+                .ok()
+        })
+    };
+    wait_until(
+        &mut child,
+        Duration::from_secs(60),
+        "the live address",
+        || addr(&lines.lock().unwrap()).is_some(),
+    );
+    let a = addr(&lines.lock().unwrap()).unwrap();
+    assert!(a.ip().is_loopback());
+    let mut client = LiveClient::connect(a, "foxglove.websocket.v1").unwrap();
+    let (mut image, mut decision) = (None, None);
+    let t0 = std::time::Instant::now();
+    while (image.is_none() || decision.is_none()) && t0.elapsed() < Duration::from_secs(120) {
+        let Some(m) = client
+            .next_message(Duration::from_millis(200), true)
+            .unwrap()
+        else {
+            continue;
+        };
+        // received while the episode still runs
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "panonav exited already"
+        );
+        if m.topic == "/camera/2/image" && image.is_none() {
+            image = Some(m.decode::<CompressedImage>().unwrap());
+        } else if m.topic == "/panonav/decision" && decision.is_none() {
+            decision = Some(m.json().unwrap());
+        }
+    }
+    let image = image.expect("a CompressedImage during the episode");
+    assert_eq!(image.frame_id, "camera_2");
+    assert!(image::load_from_memory(&image.data).is_ok());
+    let decision = decision.expect("a decision during the episode");
+    assert!(decision["direction"].as_u64().is_some(), "{decision}");
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(0));
+    std::thread::sleep(Duration::from_millis(200));
+    let l = lines.lock().unwrap();
+    assert!(
+        l.iter()
+            .any(|s| s.starts_with("live     ") && s.contains("sent to 1 client")),
+        "{l:?}"
+    );
+}
+
+#[test]
+fn live_refuses_a_bad_or_busy_address_clearly() {
+    refused(
+        &["run", "--live", "nowhere", "--target", "sofa"],
+        &["not an address", "HOST:PORT"],
+    );
+    refused(&["run", "--live-wait", "5"], &["--live"]);
+    refused(&["run", "--live", "--live-wait", "-1"], &["from 0 to 3600"]);
+    let busy = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = busy.local_addr().unwrap().port();
+    let out = panonav()
+        .args(["run", "--target", "sofa", "--quiet", "--live"])
+        .arg(format!("127.0.0.1:{port}"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    let e = stderr(&out);
+    assert!(
+        e.contains(&format!("cannot serve the live view on 127.0.0.1:{port}"))
+            && e.contains("--live HOST:PORT")
+            && !e.contains("panicked"),
+        "{e}"
+    );
+}

@@ -6,6 +6,7 @@ pub mod episode;
 mod error;
 pub mod eval;
 pub mod limits;
+pub mod live;
 pub mod mcap_log;
 pub mod plot;
 pub mod robot;

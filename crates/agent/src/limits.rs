@@ -253,6 +253,14 @@ pub const ESCAPE_RADIUS: FloatLimit = FloatLimit {
     max: 1000.0,
     unit: " m",
 };
+/// How long (s) `--live-wait` waits for a viewer before the episode starts.
+pub const LIVE_WAIT_SECS: FloatLimit = FloatLimit {
+    what: "the live view's wait for a viewer",
+    min: 0.0,
+    min_open: false,
+    max: 3600.0,
+    unit: " s",
+};
 
 /// Views of the agent's panorama: 6 (the paper) or 3 (left, ahead, right: the ablation).
 pub fn agent_views(v: u64) -> Result<u8, String> {

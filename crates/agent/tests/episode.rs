@@ -475,6 +475,163 @@ fn the_plot_shows_start_path_and_target() {
     assert!(img.pixels().filter(|p| **p == style.blocked).count() > 1000);
 }
 
+#[test]
+fn the_figure_shows_objects_goal_region_markers_numbers_and_legend() {
+    use panonav_agent::mcap_log::read_log;
+    use panonav_agent::plot::{plot_episode, PlotGoal, PlotStyle};
+    let run = offline_run();
+    let png = run.log.with_file_name("figure.png");
+    let info = plot_episode(&run.log, &png).unwrap();
+    let img = image::open(&png).unwrap().to_rgb8();
+    let style = PlotStyle::default();
+    let near = |(px, py): (u32, u32), colour: image::Rgb<u8>, r: i64| -> bool {
+        (-r..=r).any(|dy| {
+            (-r..=r).any(|dx| {
+                let (x, y) = (px as i64 + dx, py as i64 + dy);
+                x >= 0
+                    && y >= 0
+                    && (x as u32) < img.width()
+                    && (y as u32) < img.height()
+                    && *img.get_pixel(x as u32, y as u32) == colour
+            })
+        })
+    };
+    let in_box = |[x0, y0, x1, y1]: [u32; 4], colour: image::Rgb<u8>| -> usize {
+        (y0..=y1.min(img.height() - 1))
+            .flat_map(|y| (x0..=x1.min(img.width() - 1)).map(move |x| (x, y)))
+            .filter(|&(x, y)| *img.get_pixel(x, y) == colour)
+            .count()
+    };
+    // the goal region: the log carries the episode's view points, and they are drawn cyan
+    let log = read_log(&run.log).unwrap();
+    let goal: PlotGoal =
+        serde_json::from_str(&log.metadata["episode"]["goal"]).expect("goal metadata");
+    assert!(goal.view_points.len() > 10, "{}", goal.view_points.len());
+    assert_eq!(info.view_points, goal.view_points.len());
+    let hit = goal
+        .view_points
+        .iter()
+        .filter(|p| near(info.pixel_of(p[0], p[1]), style.view_point, 1))
+        .count();
+    assert!(
+        hit * 2 > goal.view_points.len(),
+        "{hit} of {} view points visible",
+        goal.view_points.len()
+    );
+    // the target's boxes are red, with the category written in red above the first
+    assert_eq!(info.target_boxes_px.len(), goal.boxes.len());
+    let [x0, y0, x1, _] = info.target_boxes_px[0];
+    assert!(near((x0, y0), style.target, 1));
+    let label = [
+        x0,
+        y0.saturating_sub(20),
+        x1.max(x0 + 60),
+        y0.saturating_sub(2),
+    ];
+    assert!(in_box(label, style.target) > 15, "the target's label");
+    // the other objects: brown boxes, each labelled
+    assert!(
+        info.object_boxes_px.len() >= 3,
+        "{:?}",
+        info.object_boxes_px
+    );
+    for (b, name) in &info.object_boxes_px {
+        assert!(!name.is_empty());
+        assert!(in_box(*b, style.object) > 0, "{name}'s box at {b:?}");
+    }
+    // start (green) and end (purple X) markers
+    let s = run.report.start.position;
+    assert!(near(info.pixel_of(s.x, s.z), style.start, 2));
+    let end = run.report.trajectory.last().unwrap();
+    assert_eq!(info.end_px, info.pixel_of(end[0], end[2]));
+    assert!(near(info.end_px, style.end, 2));
+    // the decisions, numbered 1.. in blue next to their points
+    assert_eq!(info.decision_labels_px.len(), run.report.decisions);
+    for (i, (text, (x, y))) in info.decision_labels_px.iter().enumerate() {
+        assert_eq!(text, &(i + 1).to_string());
+        let w = 12 * text.len() as u32;
+        assert!(
+            in_box([*x, *y, x + w, y + 14], style.decision) > 5,
+            "decision {text}'s number at ({x}, {y})"
+        );
+    }
+    // the legend under the map names each element and shows its colour
+    for entry in [
+        "path",
+        "start",
+        "end",
+        "decision points, in order",
+        "target: sofa",
+        "other objects",
+    ] {
+        assert!(
+            info.legend.iter().any(|e| e == entry),
+            "{entry}: {:?}",
+            info.legend
+        );
+    }
+    assert!(info.legend.iter().any(|e| e.starts_with("goal region (")));
+    let strip = info.legend_px.expect("a legend");
+    assert!(strip[1] >= info.map_height);
+    for c in [
+        style.path,
+        style.start,
+        style.end,
+        style.decision,
+        style.target,
+        style.view_point,
+        style.object,
+        style.ink,
+    ] {
+        assert!(in_box(strip, c) > 0, "{c:?} in the legend");
+    }
+}
+
+#[test]
+fn the_svg_figure_is_well_formed_xml_with_every_element() {
+    use panonav_agent::plot::plot_episode;
+    let run = offline_run();
+    let svg_path = run.log.with_file_name("figure.svg");
+    let info = plot_episode(&run.log, &svg_path).unwrap();
+    let svg = std::fs::read_to_string(&svg_path).unwrap();
+    let mut reader = quick_xml::Reader::from_str(&svg);
+    let (mut texts, mut circles, mut rects, mut images) = (Vec::new(), 0, 0, 0);
+    let mut in_text = false;
+    loop {
+        match reader.read_event() {
+            Ok(quick_xml::events::Event::Eof) => break,
+            Ok(quick_xml::events::Event::Start(e)) | Ok(quick_xml::events::Event::Empty(e)) => {
+                match e.name().as_ref() {
+                    b"text" => in_text = true,
+                    b"circle" => circles += 1,
+                    b"rect" => rects += 1,
+                    b"image" => images += 1,
+                    _ => {}
+                }
+            }
+            Ok(quick_xml::events::Event::Text(t)) if in_text => {
+                texts.push(t.decode().unwrap().into_owned());
+                in_text = false;
+            }
+            Ok(_) => {}
+            Err(e) => panic!("not well-formed XML at {}: {e}", reader.buffer_position()),
+        }
+    }
+    assert_eq!(images, 1, "the floor raster");
+    assert!(circles >= info.view_points + info.decision_points + 1);
+    assert!(rects >= info.target_boxes_px.len() + info.object_boxes_px.len());
+    assert!(texts.iter().any(|t| t == "sofa"), "{texts:?}");
+    for i in 1..=info.decision_points {
+        assert!(texts.contains(&i.to_string()), "decision {i}");
+    }
+    for entry in ["path", "start", "end", "target: sofa"] {
+        assert!(
+            texts.iter().any(|t| t == entry),
+            "legend entry {entry}: {texts:?}"
+        );
+    }
+}
+
 // ---- (b): the MLLM leg over HTTP -----------------------------------------------------------
 
 /// The ground-truth parser and planner, remembering their answers keyed by the image they saw,

@@ -337,7 +337,29 @@ fn report_has_the_tables_and_one_figure_per_episode() {
         assert!(md.contains(&rec.episode_id));
     }
     let pngs = walk_pngs(&dir.path().join("report").join("trajectories"));
-    assert_eq!(pngs, 8);
+    assert_eq!(
+        pngs,
+        8 + 2,
+        "a figure per episode and a grid per configuration"
+    );
+    // the grid of each configuration: its 4 episodes side by side, each with the goal region
+    // (cyan view points), the target (red) and a caption (green success / red failure)
+    let style = panonav_agent::plot::PlotStyle::default();
+    for (v, stem) in [("default", "default"), ("w/o memory", "w_o_memory")] {
+        assert!(md.contains(&format!("### Figure grid: {v}")), "{md}");
+        let grid_path = dir
+            .path()
+            .join("report/trajectories")
+            .join(stem)
+            .join("grid.png");
+        assert!(md.contains(&format!("trajectories/{stem}/grid.png")));
+        let g = image::open(&grid_path).unwrap().to_rgb8();
+        assert_eq!(g.width(), 8 + 4 * (360 + 8), "4 cells in a row");
+        let count = |c: image::Rgb<u8>| g.pixels().filter(|p| **p == c).count();
+        assert!(count(style.view_point) > 20, "view points in {v}'s grid");
+        assert!(count(style.target) > 20);
+        assert!(count(image::Rgb([0, 130, 0])) + count(image::Rgb([200, 0, 0])) > 20);
+    }
 }
 
 fn walk_pngs(dir: &Path) -> usize {

@@ -106,7 +106,8 @@ pub type Progress<'a> = &'a mut dyn FnMut(&str);
 
 /// The `episode` metadata record of a log: scene source, target, parser, decider, the config,
 /// start and embodiment as JSON, and the navigable grid's cell size and floor height (what
-/// [`crate::plot::plot_episode`] needs to rebuild the map). Call after `reset`.
+/// [`crate::plot::plot_episode`] needs to rebuild the map), and the goal's boxes and view
+/// points (`goal`, a [`crate::plot::PlotGoal`]). Call after `reset`.
 pub fn episode_metadata(
     sim: &Simulator,
     config: &EpisodeConfig,
@@ -131,6 +132,13 @@ pub fn episode_metadata(
     );
     md.insert("cell_size".into(), sim.grid.cell_size.to_string());
     md.insert("floor_y".into(), sim.start_state().position.y.to_string());
+    // the goal's boxes and view points, for figures (`panonav plot`, `eval report`)
+    if let Some(goal) = sim.goal() {
+        md.insert(
+            "goal".into(),
+            json(serde_json::to_string(&crate::plot::PlotGoal::of(goal))),
+        );
+    }
     md
 }
 
@@ -373,6 +381,7 @@ pub fn run_episode(
                 &memory,
                 config,
             )?;
+            log_progress(l, t, sim, config, &trajectory, &decision_points)?;
             for e in &events {
                 log_fallback(l, t, e)?;
             }
@@ -1072,6 +1081,32 @@ fn decision_schema() -> serde_json::Value {
             "description": "agent position (x, y, z) in the world frame, metres"},
         "yaw_rad": {"type": "number"},
         "geodesic_to_goal_m": {"type": ["number", "null"]}}})
+}
+
+/// At each decision: the path so far (`/agent/path`, for the 3D panel) and the top-down map
+/// with it (`/map/topdown`, the figure of `panonav plot`), so that a viewer watching live or
+/// replaying the log sees where the agent has been.
+fn log_progress(
+    l: &mut EpisodeLog,
+    t: u64,
+    sim: &Simulator,
+    config: &EpisodeConfig,
+    trajectory: &[[f32; 3]],
+    decision_points: &[[f32; 3]],
+) -> Result<(), crate::AgentError> {
+    let poses: Vec<([f64; 3], [f64; 4])> = trajectory
+        .iter()
+        .map(|p| {
+            (
+                [p[0] as f64, p[1] as f64, p[2] as f64],
+                [0.0, 0.0, 0.0, 1.0],
+            )
+        })
+        .collect();
+    l.log_poses_in_frame("/agent/path", t, "world", &poses)?;
+    let map = crate::plot::progress_map(sim, &config.target, trajectory, decision_points);
+    l.log_rgb_image("/map/topdown", t, "map", &map, None)?;
+    Ok(())
 }
 
 #[allow(clippy::too_many_arguments)]

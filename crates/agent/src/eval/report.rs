@@ -1,14 +1,19 @@
 //! `panonav eval report`: a Markdown report of a results folder: the overall and per-category
 //! table of each configuration, the ablation table (configurations side by side), the
 //! Deadlock Avoidance Test table when deceptive episodes are present, and a top-down
-//! trajectory figure per episode (the plot of `panonav plot`, drawn from the records).
+//! trajectory figure per episode (the plot of `panonav plot`, drawn from the records: path,
+//! numbered decision points, start and end, the target's boxes and goal region, the other
+//! objects) and a grid of those figures per configuration (`trajectories/<config>/grid.png`).
 
 use super::record::{dedup, file_stem, read_results, EpisodeRecord, ResultsError};
 use super::summary::{
     backend_label, is_ground_truth, is_heuristic, protocol_of, summarize, summarize_by,
 };
-use crate::plot::{draw_plot, PlotInput, PlotStyle};
-use panonav_sim::{load_scene, Embodiment, LoadOptions, Simulator};
+use crate::mcap_log::read_log;
+use crate::plot::{
+    draw_plot, figure_grid, scene_objects, scene_of, GridCell, PlotGoal, PlotInput, PlotStyle,
+};
+use panonav_sim::{Embodiment, Simulator};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -23,6 +28,10 @@ pub enum ReportError {
     #[error("cannot write {path}: {detail}")]
     Write { path: PathBuf, detail: String },
 }
+
+/// Columns of a configuration's figure grid, and the side (px) of each cell.
+pub const GRID_COLUMNS: usize = 4;
+pub const GRID_CELL: u32 = 360;
 
 /// Tags of the Deadlock Avoidance Test's episodes.
 pub const DEADLOCK_TAGS: &[&str] = &["deceptive-room", "boundary"];
@@ -126,14 +135,24 @@ pub fn write_report(results: &Path, out_md: &Path) -> Result<ReportSummary, Repo
         md += &summarize(&recs).to_markdown();
         md += "\n";
     }
-    // figures: one per episode and configuration (the first repeat)
-    md += "## Trajectories\n\nOrange: path; green: start; blue: decision points; red: target boxes.\n\n";
+    // figures: one per episode and configuration (the first repeat), and a grid of them per
+    // configuration
+    md += "## Trajectories\n\n";
+    md += "Each figure: the navigable floor (light) and obstacles (dark); orange: path; green \
+           disk: start; purple X: end; blue: decision points, numbered in order; red boxes: \
+           the target's objects; cyan: the goal region (its view points); brown boxes: the \
+           scene's other objects with their categories. A figure's view points are the \
+           episode's own when its log was written (`--logs`), else computed again from the \
+           scene (the caption says so).\n\n";
     let mut sims: BTreeMap<String, Option<Simulator>> = BTreeMap::new();
+    let mut goals: BTreeMap<(String, String), Option<PlotGoal>> = BTreeMap::new();
     let mut figures = 0;
     let dir = base.join("trajectories");
+    let mut cells: BTreeMap<String, Vec<GridCell>> = BTreeMap::new();
+    let mut details = String::new();
     for r in records.iter().filter(|r| r.repeat == 0) {
         if let Some(e) = &r.error {
-            md += &format!(
+            details += &format!(
                 "- {} ({}): could not run, no figure: {}\n",
                 r.episode_id,
                 r.variant,
@@ -142,21 +161,36 @@ pub fn write_report(results: &Path, out_md: &Path) -> Result<ReportSummary, Repo
             continue;
         }
         let sim = sims.entry(r.scene.clone()).or_insert_with(|| {
-            let scene = load_scene(Path::new(&r.scene), &LoadOptions::default()).ok()?;
+            let scene = scene_of(&r.scene, false).ok()?;
             Simulator::new(Arc::new(scene), Embodiment::default(), 0.05, None).ok()
         });
         let Some(sim) = sim.as_ref() else {
-            md += &format!(
+            details += &format!(
                 "- {} ({}): scene {} not readable, no figure\n",
                 r.episode_id, r.variant, r.scene
             );
             continue;
         };
-        let targets: Vec<_> = sim
-            .scene
-            .find_target(&r.category)
-            .map(|v| v.into_iter().map(|o| o.bounds).collect())
-            .unwrap_or_default();
+        // the episode's own goal from its log, else the category's computed again
+        let logged = r
+            .log
+            .as_ref()
+            .and_then(|l| read_log(Path::new(l)).ok())
+            .and_then(|log| {
+                let j = log.metadata.get("episode")?.get("goal")?.clone();
+                serde_json::from_str::<PlotGoal>(&j).ok()
+            });
+        let goal = match logged {
+            Some(g) => Some(g),
+            None => goals
+                .entry((r.scene.clone(), r.category.clone()))
+                .or_insert_with(|| PlotGoal::recompute(sim, &r.category))
+                .clone(),
+        }
+        .unwrap_or_default();
+        let targets = goal.aabbs();
+        let view_points: Vec<(f32, f32)> = goal.view_points.iter().map(|p| (p[0], p[1])).collect();
+        let objects = scene_objects(&sim.scene, &goal.category);
         let path: Vec<(f32, f32)> = r.trajectory.iter().map(|p| (p[0], p[1])).collect();
         let path = if path.is_empty() {
             vec![(r.start[0], r.start[2])]
@@ -167,7 +201,9 @@ pub fn write_report(results: &Path, out_md: &Path) -> Result<ReportSummary, Repo
         let (img, _) = draw_plot(
             &PlotInput {
                 grid: &sim.grid,
+                objects: &objects,
                 targets: &targets,
+                view_points: &view_points,
                 path: &path,
                 start: (r.start[0], r.start[2]),
                 decisions: &decisions,
@@ -185,13 +221,27 @@ pub fn write_report(results: &Path, out_md: &Path) -> Result<ReportSummary, Repo
         img.save_with_format(&png, image::ImageFormat::Png)
             .map_err(|e| werr(&png, &e))?;
         figures += 1;
+        cells.entry(r.variant.clone()).or_default().push(GridCell {
+            image: img,
+            caption: format!(
+                "{} {} SPL {:.2}",
+                r.episode_id,
+                if r.success { "S" } else { "F" },
+                r.spl
+            ),
+            colour: if r.success {
+                image::Rgb([0, 130, 0])
+            } else {
+                image::Rgb([200, 0, 0])
+            },
+        });
         let rel = png
             .strip_prefix(&base)
             .unwrap_or(&png)
             .display()
             .to_string();
-        md += &format!(
-            "### {} — {} ({})\n\n{} · SPL {:.2} · {} steps · DTS {}\n\n![{}]({})\n\n",
+        details += &format!(
+            "### {} — {} ({})\n\n{} · SPL {:.2} · {} steps · DTS {} · {} view points{}\n\n![{}]({})\n\n",
             r.episode_id,
             r.category,
             r.variant,
@@ -201,10 +251,35 @@ pub fn write_report(results: &Path, out_md: &Path) -> Result<ReportSummary, Repo
             r.distance_to_goal
                 .map(|d| format!("{d:.2} m"))
                 .unwrap_or_else(|| "–".into()),
+            goal.view_points.len(),
+            if goal.view_point_source == "recomputed" {
+                " (computed again from the scene)"
+            } else {
+                ""
+            },
             r.episode_id,
             rel
         );
     }
+    for v in &variants {
+        let Some(cs) = cells.get(v) else { continue };
+        let grid = figure_grid(cs, GRID_COLUMNS, GRID_CELL, GRID_CELL);
+        let vdir = dir.join(file_stem(v));
+        let png = vdir.join("grid.png");
+        grid.save_with_format(&png, image::ImageFormat::Png)
+            .map_err(|e| werr(&png, &e))?;
+        let rel = png
+            .strip_prefix(&base)
+            .unwrap_or(&png)
+            .display()
+            .to_string();
+        md += &format!(
+            "### Figure grid: {v}\n\n{} episodes (first repeat); caption: episode, S(uccess) or \
+             F(ailure), SPL.\n\n![figure grid, {v}]({rel})\n\n",
+            cs.len()
+        );
+    }
+    md += &details;
     std::fs::write(out_md, &md).map_err(|e| werr(out_md, &e))?;
     Ok(ReportSummary {
         records: records.len(),

@@ -65,13 +65,20 @@ struct Channel {
     id: u16,
     schema: String,
     sequence: u32,
+    /// The live view's channel, when a tap is attached.
+    live: Option<u32>,
 }
 
 /// An episode's MCAP log. Each topic gets one channel and schema on its first message.
 /// `Send`, not `Sync`: it belongs to the episode loop's thread.
 pub struct EpisodeLog {
     path: PathBuf,
+    /// `None` once finished, or from the start for a log that only feeds the live view.
     writer: Option<mcap::Writer<BufWriter<File>>>,
+    /// Whether there is a file (false: [`EpisodeLog::live_only`]).
+    file: bool,
+    /// Every message written is also published here (the live view).
+    live: Option<crate::live::LiveTap>,
     /// (schema name, encoding) → id and the schema data it was registered with.
     schemas: HashMap<(String, &'static str), (u16, Vec<u8>)>,
     channels: HashMap<String, Channel>,
@@ -108,12 +115,42 @@ impl EpisodeLog {
         Ok(Self {
             path,
             writer: Some(writer),
+            file: true,
+            live: None,
             schemas: HashMap::new(),
             channels: HashMap::new(),
             counts: BTreeMap::new(),
             last_flush: Instant::now(),
             flush_interval: Self::FLUSH_INTERVAL,
         })
+    }
+
+    /// A log with no file that only publishes to the live view (`panonav run --live` without
+    /// `--log`): the same channels and messages, nothing written; metadata is dropped.
+    pub fn live_only(tap: crate::live::LiveTap) -> Self {
+        Self {
+            path: PathBuf::new(),
+            writer: None,
+            file: false,
+            live: Some(tap),
+            schemas: HashMap::new(),
+            channels: HashMap::new(),
+            counts: BTreeMap::new(),
+            last_flush: Instant::now(),
+            flush_interval: Self::FLUSH_INTERVAL,
+        }
+    }
+
+    /// Also publishes every message to the live view (from the next channel on: attach it
+    /// before the first message).
+    pub fn with_live(mut self, tap: crate::live::LiveTap) -> Self {
+        self.live = Some(tap);
+        self
+    }
+
+    /// Whether the log writes a file.
+    pub fn has_file(&self) -> bool {
+        self.file
     }
 
     /// Changes the flush interval ([`Self::FLUSH_INTERVAL`] by default; `Duration::ZERO`
@@ -127,9 +164,10 @@ impl EpisodeLog {
     /// everything written so far survives the process being killed.
     pub fn flush(&mut self) -> Result<(), LogError> {
         let path = self.path.clone();
-        self.writer_mut()
-            .flush()
-            .map_err(|source| LogError::Mcap { path, source })?;
+        if let Some(w) = self.writer.as_mut() {
+            w.flush()
+                .map_err(|source| LogError::Mcap { path, source })?;
+        }
         self.last_flush = Instant::now();
         Ok(())
     }
@@ -331,24 +369,30 @@ impl EpisodeLog {
         metadata: BTreeMap<String, String>,
     ) -> Result<(), LogError> {
         let path = self.path.clone();
-        self.writer_mut()
-            .write_metadata(&mcap::records::Metadata {
-                name: name.into(),
-                metadata,
-            })
-            .map_err(|source| LogError::Mcap { path, source })?;
+        let Some(w) = self.writer.as_mut() else {
+            return Ok(()); // a live-only log keeps no metadata
+        };
+        w.write_metadata(&mcap::records::Metadata {
+            name: name.into(),
+            metadata,
+        })
+        .map_err(|source| LogError::Mcap { path, source })?;
         self.flush()
     }
 
     /// Writes the summary and footer and closes the file.
     pub fn finish(mut self) -> Result<LogSummary, LogError> {
         self.finish_inner()?;
-        let bytes = std::fs::metadata(&self.path)
-            .map(|m| m.len())
-            .map_err(|source| LogError::Read {
-                path: self.path.clone(),
-                source,
-            })?;
+        let bytes = if self.file {
+            std::fs::metadata(&self.path)
+                .map(|m| m.len())
+                .map_err(|source| LogError::Read {
+                    path: self.path.clone(),
+                    source,
+                })?
+        } else {
+            0
+        };
         Ok(LogSummary {
             path: self.path.clone(),
             total_messages: self.counts.values().sum(),
@@ -375,12 +419,6 @@ impl EpisodeLog {
             path: self.path.clone(),
             source: mcap::McapError::Io(e),
         })
-    }
-
-    fn writer_mut(&mut self) -> &mut mcap::Writer<BufWriter<File>> {
-        self.writer
-            .as_mut()
-            .expect("the writer is only taken by finish, which consumes the log")
     }
 
     fn write_protobuf(
@@ -444,27 +482,37 @@ impl EpisodeLog {
             }
             None => {
                 let data = schema_data();
-                let id = self
-                    .writer_mut()
-                    .add_schema(schema_name, schema_encoding, &data)
-                    .map_err(|source| LogError::Mcap {
-                        path: path.clone(),
-                        source,
-                    })?;
-                self.schemas.insert(key, (id, data));
+                let id = match self.writer.as_mut() {
+                    Some(w) => {
+                        w.add_schema(schema_name, schema_encoding, &data)
+                            .map_err(|source| LogError::Mcap {
+                                path: path.clone(),
+                                source,
+                            })?
+                    }
+                    None => self.schemas.len() as u16 + 1,
+                };
+                self.schemas.insert(key.clone(), (id, data));
                 id
             }
         };
-        let id = self
-            .writer_mut()
-            .add_channel(schema_id, topic, message_encoding, &BTreeMap::new())
-            .map_err(|source| LogError::Mcap { path, source })?;
+        let id = match self.writer.as_mut() {
+            Some(w) => w
+                .add_channel(schema_id, topic, message_encoding, &BTreeMap::new())
+                .map_err(|source| LogError::Mcap { path, source })?,
+            None => self.channels.len() as u16 + 1,
+        };
+        let live = self.live.as_ref().map(|tap| {
+            let (_, data) = &self.schemas[&key];
+            tap.advertise(topic, schema_name, schema_encoding, data, message_encoding)
+        });
         self.channels.insert(
             topic.into(),
             Channel {
                 id,
                 schema: schema_name.into(),
                 sequence: 0,
+                live,
             },
         );
         Ok(id)
@@ -488,10 +536,14 @@ impl EpisodeLog {
             log_time: t_ns,
             publish_time: t_ns,
         };
+        if let (Some(tap), Some(live)) = (&self.live, ch.live) {
+            tap.publish(live, t_ns, data);
+        }
         let path = self.path.clone();
-        self.writer_mut()
-            .write_to_known_channel(&header, data)
-            .map_err(|source| LogError::Mcap { path, source })?;
+        if let Some(w) = self.writer.as_mut() {
+            w.write_to_known_channel(&header, data)
+                .map_err(|source| LogError::Mcap { path, source })?;
+        }
         *self.counts.entry(topic.to_string()).or_insert(0) += 1;
         if self.last_flush.elapsed() >= self.flush_interval {
             self.flush()?;
@@ -515,6 +567,7 @@ impl std::fmt::Debug for EpisodeLog {
         f.debug_struct("EpisodeLog")
             .field("path", &self.path)
             .field("open", &self.writer.is_some())
+            .field("live", &self.live.is_some())
             .field("counts", &self.counts)
             .finish()
     }

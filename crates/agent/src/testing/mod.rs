@@ -1,6 +1,9 @@
 //! Test support shared by this crate's tests, the episode-loop tests and the benchmarks:
-//! an in-process scripted OpenAI-compatible server. Not used by the agent itself.
+//! an in-process scripted OpenAI-compatible server and a Foxglove WebSocket client for the
+//! live view. Not used by the agent itself.
 
+pub mod live_client;
 pub mod scripted_server;
 
+pub use live_client::{LiveClient, LiveClientError, Received};
 pub use scripted_server::{chat_completion_json, RecordedRequest, ScriptedReply, ScriptedServer};

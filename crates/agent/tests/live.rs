@@ -1,0 +1,362 @@
+//! The live view as a viewer sees it: a Foxglove WebSocket client connected while an episode
+//! runs receives the views, dot images, transforms, poses, parses, decisions and memory; a
+//! viewer that connects late gets the latched calibrations and transforms; a viewer that never
+//! reads does not slow the episode (measured).
+
+mod common;
+
+use common::xdg;
+use panonav_agent::episode::{run_episode, EpisodeConfig, EpisodeReport, HeuristicPlanner};
+use panonav_agent::live::{LiveOptions, LiveServer};
+use panonav_agent::mcap_log::foxglove::{CameraCalibration, CompressedImage, FrameTransform};
+use panonav_agent::mcap_log::EpisodeLog;
+use panonav_agent::testing::{LiveClient, Received};
+use panonav_panorama::parser::GroundTruthParser;
+use panonav_sim::house::{generate_house, HouseSpec};
+use panonav_sim::render::{CameraIntrinsics, Renderer};
+use panonav_sim::{AgentState, Embodiment, Goal, Simulator, SuccessCriterion};
+use std::collections::BTreeSet;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+struct World {
+    sim: Simulator,
+    renderer: Renderer,
+    start: AgentState,
+    goal: Goal,
+}
+
+/// The offline episode of the episode tests: house seed 1 with 3 rooms, six decisions.
+fn world() -> World {
+    xdg();
+    let scene = Arc::new(
+        generate_house(&HouseSpec {
+            seed: 1,
+            rooms: 3,
+            furniture_dir: None,
+            relocate: None,
+        })
+        .unwrap(),
+    );
+    let e = Embodiment::default();
+    let sim = Simulator::new(scene.clone(), e.clone(), 0.05, Some(0.0)).unwrap();
+    let goal = sim.make_goal("sofa", SuccessCriterion::default()).unwrap();
+    let start = sim.sample_start(0, Some(&goal), 2.0).unwrap();
+    let renderer = Renderer::new(
+        &scene,
+        CameraIntrinsics {
+            width: e.image_width,
+            height: e.image_height,
+            hfov_deg: e.hfov_deg,
+        },
+    )
+    .expect("a renderer (Mesa lavapipe)");
+    World {
+        sim,
+        renderer,
+        start,
+        goal,
+    }
+}
+
+/// Runs the episode from its start, publishing through `log`; its report and wall time.
+fn episode(w: &mut World, log: Option<&mut EpisodeLog>) -> (EpisodeReport, Duration) {
+    w.sim.reset(w.start, Some(w.goal.clone())).unwrap();
+    let config = EpisodeConfig {
+        max_steps: 200,
+        rig_360: true,
+        ..Default::default()
+    };
+    let t0 = Instant::now();
+    let r = run_episode(
+        &mut w.sim,
+        &mut w.renderer,
+        &GroundTruthParser::default(),
+        &HeuristicPlanner::default(),
+        &config,
+        log,
+        &AtomicBool::new(false),
+        &mut |_| {},
+    )
+    .unwrap();
+    (r, t0.elapsed())
+}
+
+fn server() -> LiveServer {
+    LiveServer::start(LiveOptions::new("127.0.0.1:0".parse().unwrap())).unwrap()
+}
+
+#[test]
+fn a_viewer_receives_views_dots_poses_decisions_and_memory_while_the_episode_runs() {
+    let mut w = world();
+    let server = server();
+    // Lichtblick's and the npm ws-protocol client's subprotocol
+    let mut client = LiveClient::connect(server.addr(), "foxglove.websocket.v1").unwrap();
+    assert_eq!(client.subprotocol, "foxglove.websocket.v1");
+    assert!(server.wait_for_client(Duration::from_secs(5)));
+    let done = AtomicBool::new(false);
+    let tap = server.tap();
+    let mut during: Vec<Received> = Vec::new();
+    let report = std::thread::scope(|s| {
+        let h = s.spawn(|| {
+            let mut log = EpisodeLog::live_only(tap);
+            let (r, _) = episode(&mut w, Some(&mut log));
+            log.finish().unwrap();
+            done.store(true, Ordering::SeqCst);
+            r
+        });
+        while !done.load(Ordering::SeqCst) {
+            if let Some(m) = client
+                .next_message(Duration::from_millis(50), true)
+                .unwrap()
+            {
+                // only what came while the episode was still running counts
+                if !done.load(Ordering::SeqCst) {
+                    during.push(m);
+                }
+            }
+        }
+        h.join().unwrap()
+    });
+    assert_eq!(
+        client.server_info.as_ref().unwrap()["name"],
+        "panonav",
+        "serverInfo first"
+    );
+    let topics: BTreeSet<&str> = during.iter().map(|m| m.topic.as_str()).collect();
+    for t in [
+        "/camera/1/image",
+        "/camera/6/dots",
+        "/tf",
+        "/agent/pose",
+        "/panonav/parse",
+        "/panonav/decision",
+        "/panonav/memory",
+        "/panonav/action",
+        "/map/topdown",
+        "/agent/path",
+    ] {
+        assert!(
+            topics.contains(t),
+            "{t} not received during the episode: {topics:?}"
+        );
+    }
+    // a real image, in Foxglove's CompressedImage, in the view's frame
+    let img = during
+        .iter()
+        .find(|m| m.topic == "/camera/1/image")
+        .unwrap();
+    assert_eq!(img.schema_name, "foxglove.CompressedImage");
+    let img: CompressedImage = img.decode().unwrap();
+    assert_eq!(img.frame_id, "camera_1");
+    assert!(
+        img.format == "png" || img.format == "jpeg",
+        "{}",
+        img.format
+    );
+    let decoded = image::load_from_memory(&img.data).unwrap();
+    let e = Embodiment::default();
+    assert_eq!(
+        (decoded.width(), decoded.height()),
+        (e.image_width, e.image_height)
+    );
+    // decisions as the log has them: direction 1..6, position
+    let decisions: Vec<serde_json::Value> = during
+        .iter()
+        .filter(|m| m.topic == "/panonav/decision")
+        .map(|m| m.json().unwrap())
+        .collect();
+    assert!(!decisions.is_empty());
+    let d = decisions[0]["direction"].as_u64().unwrap();
+    assert!((1..=6).contains(&d), "{d}");
+    assert_eq!(decisions[0]["position"].as_array().unwrap().len(), 3);
+    // the image channel's schema is the Protobuf descriptor set, base64, as the protocol wants
+    let ch = client
+        .channels
+        .values()
+        .find(|c| c.topic == "/camera/1/image")
+        .unwrap();
+    assert_eq!(
+        (ch.encoding.as_str(), ch.schema_encoding.as_str()),
+        ("protobuf", "protobuf")
+    );
+    use base64::Engine as _;
+    let fds = base64::engine::general_purpose::STANDARD
+        .decode(&ch.schema)
+        .expect("base64 schema");
+    assert!(fds.windows(15).any(|w| w == b"CompressedImage"));
+    assert!(report.decisions >= 2);
+    let stats = server.shutdown();
+    assert_eq!(stats.clients, 1);
+    assert!(stats.sent > 0 && stats.published >= stats.sent, "{stats:?}");
+}
+
+#[test]
+fn a_late_viewer_gets_the_calibrations_static_transforms_and_last_views() {
+    let mut w = world();
+    let server = server();
+    let mut log = EpisodeLog::live_only(server.tap());
+    let (report, _) = episode(&mut w, Some(&mut log));
+    log.finish().unwrap();
+    // the episode is over; a viewer connects now and subscribes to everything
+    let mut client = LiveClient::connect(server.addr(), "foxglove.sdk.v1").unwrap();
+    let mut got: Vec<Received> = Vec::new();
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_secs(3) {
+        if let Some(m) = client
+            .next_message(Duration::from_millis(200), true)
+            .unwrap()
+        {
+            got.push(m);
+        }
+    }
+    let cal = got
+        .iter()
+        .find(|m| m.topic == "/camera/3/calibration")
+        .expect("the calibration, latched");
+    let cal: CameraCalibration = cal.decode().unwrap();
+    assert_eq!(cal.frame_id, "camera_3");
+    let frames: BTreeSet<String> = got
+        .iter()
+        .filter(|m| m.topic == "/tf")
+        .map(|m| m.decode::<FrameTransform>().unwrap().child_frame_id)
+        .collect();
+    for f in ["base_link", "camera", "camera_1", "camera_6"] {
+        assert!(frames.contains(f), "/tf to {f}: {frames:?}");
+    }
+    // the last decision, not the first
+    let last: Vec<serde_json::Value> = got
+        .iter()
+        .filter(|m| m.topic == "/panonav/decision")
+        .map(|m| m.json().unwrap())
+        .collect();
+    assert_eq!(last.len(), 1, "one latched decision");
+    assert_eq!(
+        last[0]["position"][0].as_f64().unwrap() as f32,
+        report.decision_points.last().unwrap()[0]
+    );
+    assert!(got.iter().any(|m| m.topic == "/camera/1/image"));
+    // the shipped layout shows only topics an episode publishes, and every view and dot image
+    let advertised: BTreeSet<String> = client.channels.values().map(|c| c.topic.clone()).collect();
+    let layout: serde_json::Value =
+        serde_json::from_str(panonav_agent::live::LAYOUT_JSON).expect("the layout is JSON");
+    let mut named = BTreeSet::new();
+    fn walk(v: &serde_json::Value, out: &mut BTreeSet<String>) {
+        match v {
+            serde_json::Value::String(s) if s.starts_with('/') => {
+                // a message path: the topic, then .field
+                out.insert(s.split('.').next().unwrap().to_string());
+            }
+            serde_json::Value::Array(a) => a.iter().for_each(|x| walk(x, out)),
+            serde_json::Value::Object(o) => o.values().for_each(|x| walk(x, out)),
+            _ => {}
+        }
+    }
+    walk(&layout["configById"], &mut named);
+    for t in &named {
+        assert!(
+            advertised.contains(t),
+            "the layout names {t}, which no episode publishes"
+        );
+    }
+    for d in 1..=6 {
+        for k in ["image", "dots"] {
+            assert!(
+                named.contains(&format!("/camera/{d}/{k}")),
+                "/camera/{d}/{k}"
+            );
+        }
+    }
+    for t in ["/map/topdown", "/panonav/decision", "/panonav/memory"] {
+        assert!(named.contains(t), "{t}");
+    }
+    // every panel of the layout tree has a config
+    let ids: Vec<String> = {
+        let mut v = BTreeSet::new();
+        fn panels(x: &serde_json::Value, out: &mut BTreeSet<String>) {
+            match x {
+                serde_json::Value::String(s) if s.contains('!') => {
+                    out.insert(s.clone());
+                }
+                serde_json::Value::Object(o) => o.values().for_each(|y| panels(y, out)),
+                serde_json::Value::Array(a) => a.iter().for_each(|y| panels(y, out)),
+                _ => {}
+            }
+        }
+        panels(&layout["layout"], &mut v);
+        for tab in layout["configById"].as_object().unwrap().values() {
+            if let Some(tabs) = tab.get("tabs") {
+                panels(tabs, &mut v);
+            }
+        }
+        v.into_iter().collect()
+    };
+    assert!(ids.len() > 15, "{ids:?}");
+    for id in ids {
+        assert!(
+            layout["configById"].get(&id).is_some(),
+            "no config for {id}"
+        );
+    }
+}
+
+#[test]
+fn a_viewer_that_never_reads_does_not_slow_the_episode() {
+    let mut w = world();
+    // a small backlog, so that the kernel's socket buffers alone cannot hide the stall
+    let server = LiveServer::start(LiveOptions {
+        client_backlog: 8,
+        client_bytes: 2 << 20,
+        ..LiveOptions::new("127.0.0.1:0".parse().unwrap())
+    })
+    .unwrap();
+    let tap = server.tap();
+    // warm up: every channel exists, caches are warm
+    let mut log = EpisodeLog::live_only(tap.clone());
+    episode(&mut w, Some(&mut log));
+    log.finish().unwrap();
+    let (mut alone, mut stalled) = (Vec::new(), Vec::new());
+    let mut dropped = Vec::new();
+    for _ in 0..5 {
+        // without a viewer
+        let mut log = EpisodeLog::live_only(tap.clone());
+        alone.push(episode(&mut w, Some(&mut log)).1);
+        log.finish().unwrap();
+        // with a viewer subscribed to everything that then never reads again
+        let mut client = LiveClient::connect(server.addr(), "foxglove.websocket.v1").unwrap();
+        let t0 = Instant::now();
+        while client.channels.is_empty() && t0.elapsed() < Duration::from_secs(5) {
+            client
+                .next_message(Duration::from_millis(50), false)
+                .unwrap();
+        }
+        client.subscribe_all().unwrap();
+        assert!(client.channels.len() >= 20, "{}", client.channels.len());
+        let before = server.stats().dropped;
+        let mut log = EpisodeLog::live_only(tap.clone());
+        stalled.push(episode(&mut w, Some(&mut log)).1);
+        log.finish().unwrap();
+        dropped.push(server.stats().dropped - before);
+        drop(client);
+    }
+    let med = |v: &mut Vec<Duration>| {
+        v.sort();
+        v[v.len() / 2]
+    };
+    let (a_min, s_min) = (*alone.iter().min().unwrap(), *stalled.iter().min().unwrap());
+    let (a_med, s_med) = (med(&mut alone), med(&mut stalled));
+    eprintln!(
+        "episode wall time, 5 interleaved runs each: without a viewer min {a_min:?} median \
+         {a_med:?}; with a viewer that never reads min {s_min:?} median {s_med:?} \
+         (min ratio {:.3}, median ratio {:.3}); messages dropped for it per run: {dropped:?}",
+        s_min.as_secs_f64() / a_min.as_secs_f64(),
+        s_med.as_secs_f64() / a_med.as_secs_f64()
+    );
+    // it was really stalled: its backlog overflowed and was dropped, not queued without bound
+    assert!(dropped.iter().all(|&d| d > 0), "{dropped:?}");
+    assert!(
+        s_min.as_secs_f64() <= a_min.as_secs_f64() * 1.05,
+        "a stalled viewer slowed the episode: best {s_min:?} vs {a_min:?}"
+    );
+}
