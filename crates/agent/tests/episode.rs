@@ -618,7 +618,7 @@ fn the_svg_figure_is_well_formed_xml_with_every_element() {
         }
     }
     assert_eq!(images, 1, "the floor raster");
-    assert!(circles >= info.view_points + info.decision_points + 1);
+    assert!(circles > info.view_points + info.decision_points);
     assert!(rects >= info.target_boxes_px.len() + info.object_boxes_px.len());
     assert!(texts.iter().any(|t| t == "sofa"), "{texts:?}");
     for i in 1..=info.decision_points {

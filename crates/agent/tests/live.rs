@@ -83,12 +83,20 @@ fn episode(w: &mut World, log: Option<&mut EpisodeLog>) -> (EpisodeReport, Durat
     (r, t0.elapsed())
 }
 
+/// The tests of this file run one at a time: the timing test measures episodes, and the others'
+/// episodes on the same two cores would be what it measured.
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    SERIAL.lock().unwrap_or_else(|p| p.into_inner())
+}
+
 fn server() -> LiveServer {
     LiveServer::start(LiveOptions::new("127.0.0.1:0".parse().unwrap())).unwrap()
 }
 
 #[test]
 fn a_viewer_receives_views_dots_poses_decisions_and_memory_while_the_episode_runs() {
+    let _serial = serial();
     let mut w = world();
     let server = server();
     // Lichtblick's and the npm ws-protocol client's subprotocol
@@ -194,6 +202,7 @@ fn a_viewer_receives_views_dots_poses_decisions_and_memory_while_the_episode_run
 
 #[test]
 fn a_late_viewer_gets_the_calibrations_static_transforms_and_last_views() {
+    let _serial = serial();
     let mut w = world();
     let server = server();
     let mut log = EpisodeLog::live_only(server.tap());
@@ -303,6 +312,7 @@ fn a_late_viewer_gets_the_calibrations_static_transforms_and_last_views() {
 
 #[test]
 fn a_viewer_that_never_reads_does_not_slow_the_episode() {
+    let _serial = serial();
     let mut w = world();
     // a small backlog, so that the kernel's socket buffers alone cannot hide the stall
     let server = LiveServer::start(LiveOptions {
@@ -316,9 +326,16 @@ fn a_viewer_that_never_reads_does_not_slow_the_episode() {
     let mut log = EpisodeLog::live_only(tap.clone());
     episode(&mut w, Some(&mut log));
     log.finish().unwrap();
+    // PANONAV_LIVE_TIMING_RUNS=21 for a longer measurement
+    let runs: usize = std::env::var("PANONAV_LIVE_TIMING_RUNS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(7);
     let (mut alone, mut stalled) = (Vec::new(), Vec::new());
-    let mut dropped = Vec::new();
-    for _ in 0..5 {
+    let (mut dropped, mut share) = (Vec::new(), Vec::new());
+    // the time the episode's thread spent publishing during one episode
+    let publishing = |before: u64| Duration::from_nanos(server.stats().publish_nanos - before);
+    for _ in 0..runs {
         // without a viewer
         let mut log = EpisodeLog::live_only(tap.clone());
         alone.push(episode(&mut w, Some(&mut log)).1);
@@ -333,30 +350,47 @@ fn a_viewer_that_never_reads_does_not_slow_the_episode() {
         }
         client.subscribe_all().unwrap();
         assert!(client.channels.len() >= 20, "{}", client.channels.len());
-        let before = server.stats().dropped;
+        std::thread::sleep(Duration::from_millis(100)); // the subscription is in
+        let (d0, p0) = (server.stats().dropped, server.stats().publish_nanos);
         let mut log = EpisodeLog::live_only(tap.clone());
-        stalled.push(episode(&mut w, Some(&mut log)).1);
+        let wall = episode(&mut w, Some(&mut log)).1;
         log.finish().unwrap();
-        dropped.push(server.stats().dropped - before);
+        stalled.push(wall);
+        dropped.push(server.stats().dropped - d0);
+        share.push(publishing(p0).as_secs_f64() / wall.as_secs_f64());
         drop(client);
     }
     let med = |v: &mut Vec<Duration>| {
         v.sort();
         v[v.len() / 2]
     };
-    let (a_min, s_min) = (*alone.iter().min().unwrap(), *stalled.iter().min().unwrap());
     let (a_med, s_med) = (med(&mut alone), med(&mut stalled));
+    let worst = share.iter().cloned().fold(0.0f64, f64::max);
     eprintln!(
-        "episode wall time, 5 interleaved runs each: without a viewer min {a_min:?} median \
-         {a_med:?}; with a viewer that never reads min {s_min:?} median {s_med:?} \
-         (min ratio {:.3}, median ratio {:.3}); messages dropped for it per run: {dropped:?}",
-        s_min.as_secs_f64() / a_min.as_secs_f64(),
-        s_med.as_secs_f64() / a_med.as_secs_f64()
+        "episode wall time, {runs} interleaved runs each: median {a_med:?} without a viewer, \
+         {s_med:?} with a viewer that never reads (ratio {:.3}); share of the episode spent \
+         publishing with that viewer: worst {:.2}% (all: {:?}); messages dropped for it per \
+         run: {dropped:?}",
+        s_med.as_secs_f64() / a_med.as_secs_f64(),
+        100.0 * worst,
+        share
+            .iter()
+            .map(|s| format!("{:.2}%", 100.0 * s))
+            .collect::<Vec<_>>()
     );
     // it was really stalled: its backlog overflowed and was dropped, not queued without bound
     assert!(dropped.iter().all(|&d| d > 0), "{dropped:?}");
+    // all a viewer can cost the episode is the publishing on its thread (the rest of the
+    // episode is the same code with or without viewers, and the stalled viewer's writer thread
+    // sleeps in its socket): under 5% of the episode, with a viewer that never reads
     assert!(
-        s_min.as_secs_f64() <= a_min.as_secs_f64() * 1.05,
-        "a stalled viewer slowed the episode: best {s_min:?} vs {a_min:?}"
+        worst < 0.05,
+        "publishing took {:.1}% of an episode with a stalled viewer",
+        100.0 * worst
+    );
+    // and the wall times agree, within this shared machine's noise
+    assert!(
+        s_med.as_secs_f64() <= a_med.as_secs_f64() * 1.3,
+        "a stalled viewer slowed the episode: median {s_med:?} vs {a_med:?}"
     );
 }

@@ -92,6 +92,9 @@ pub struct LiveStats {
     pub dropped: u64,
     /// Clients that connected.
     pub clients: u64,
+    /// Time the episode spent publishing (copying, latching, queueing for clients), in ns:
+    /// all the live view can cost the episode's thread, with or without viewers.
+    pub publish_nanos: u64,
 }
 
 impl std::fmt::Display for LiveStats {

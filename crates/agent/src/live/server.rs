@@ -70,6 +70,9 @@ struct ClientHandle {
     stream: TcpStream,
 }
 
+/// One channel's latched messages: key (empty, or a `/tf` child frame) → (time, bytes).
+type Latched = BTreeMap<String, (u64, Arc<[u8]>)>;
+
 #[derive(Default)]
 struct Registry {
     channels: Vec<ChannelInfo>,
@@ -77,7 +80,7 @@ struct Registry {
     by_topic: HashMap<(String, String), u32>,
     /// channel id → the latched messages (key → (time, bytes)): the last of the topic, or of
     /// each `/tf` child frame
-    latched: HashMap<u32, BTreeMap<String, (u64, Arc<[u8]>)>>,
+    latched: HashMap<u32, Latched>,
     clients: Vec<Arc<ClientHandle>>,
 }
 
@@ -89,6 +92,7 @@ struct Shared {
     sent: AtomicU64,
     dropped: AtomicU64,
     clients_seen: AtomicU64,
+    publish_nanos: AtomicU64,
     session: String,
 }
 
@@ -144,6 +148,7 @@ impl LiveServer {
             sent: AtomicU64::new(0),
             dropped: AtomicU64::new(0),
             clients_seen: AtomicU64::new(0),
+            publish_nanos: AtomicU64::new(0),
             session: std::time::SystemTime::now()
                 .duration_since(std::time::UNIX_EPOCH)
                 .map(|d| d.as_millis())
@@ -249,6 +254,7 @@ impl Shared {
             sent: self.sent.load(Ordering::Relaxed),
             dropped: self.dropped.load(Ordering::Relaxed),
             clients: self.clients_seen.load(Ordering::Relaxed),
+            publish_nanos: self.publish_nanos.load(Ordering::Relaxed),
         }
     }
 
@@ -328,6 +334,14 @@ impl LiveTap {
     /// client subscribed to it (a full backlog drops its oldest message). Never blocks on a
     /// client.
     pub fn publish(&self, channel: u32, t_ns: u64, data: &[u8]) {
+        let t0 = Instant::now();
+        self.publish_inner(channel, t_ns, data);
+        self.shared
+            .publish_nanos
+            .fetch_add(t0.elapsed().as_nanos() as u64, Ordering::Relaxed);
+    }
+
+    fn publish_inner(&self, channel: u32, t_ns: u64, data: &[u8]) {
         self.shared.published.fetch_add(1, Ordering::Relaxed);
         let payload: Arc<[u8]> = Arc::from(data);
         let mut reg = lock(&self.shared.registry);
