@@ -101,8 +101,13 @@ impl std::fmt::Display for LiveStats {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "{} messages published, {} sent to {} client(s), {} dropped for slow clients",
-            self.published, self.sent, self.clients, self.dropped
+            "{} messages published ({:.1} ms), {} sent to {} client(s), {} dropped for slow \
+             clients",
+            self.published,
+            self.publish_nanos as f64 / 1e6,
+            self.sent,
+            self.clients,
+            self.dropped
         )
     }
 }

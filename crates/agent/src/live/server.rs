@@ -207,14 +207,45 @@ impl LiveServer {
         self.shared.stats()
     }
 
-    /// Stops serving: disconnects every client and joins the threads; the final counts.
+    /// Stops serving: gives the clients up to `LiveServer::DRAIN` to receive what waits for
+    /// them (the end of the episode: its trajectory and result), then disconnects them and
+    /// joins the threads; the final counts.
     pub fn shutdown(mut self) -> LiveStats {
+        let t0 = Instant::now();
+        while t0.elapsed() < Self::DRAIN && self.backlog() > 0 {
+            std::thread::sleep(Duration::from_millis(10));
+        }
         self.stop_inner();
         self.stats()
     }
 
+    /// How long [`LiveServer::shutdown`] waits for clients to take what is queued for them.
+    pub const DRAIN: Duration = Duration::from_secs(1);
+
+    /// Messages queued for clients and not yet written.
+    fn backlog(&self) -> usize {
+        lock(&self.shared.registry)
+            .clients
+            .iter()
+            .map(|c| {
+                let q = lock(&c.outbox.queue);
+                q.data.len() + q.control.len()
+            })
+            .sum()
+    }
+
     fn stop_inner(&mut self) {
         self.shared.stop.store(true, Ordering::Relaxed);
+        // ask each client's thread to end (it finishes the write in progress and sends a
+        // close frame); those still blocked on a stalled socket after a moment are cut off
+        let clients: Vec<Arc<ClientHandle>> = lock(&self.shared.registry).clients.clone();
+        for c in &clients {
+            mark_closed(c);
+        }
+        let t0 = Instant::now();
+        while t0.elapsed() < Duration::from_millis(300) && self.clients() > 0 {
+            std::thread::sleep(Duration::from_millis(10));
+        }
         for c in lock(&self.shared.registry).clients.drain(..) {
             close(&c);
         }
@@ -234,11 +265,17 @@ impl Drop for LiveServer {
     }
 }
 
-fn close(c: &ClientHandle) {
+/// Tells a client's thread to end once its current write is done.
+fn mark_closed(c: &ClientHandle) {
     let mut q = lock(&c.outbox.queue);
     q.closed = true;
     drop(q);
     c.outbox.ready.notify_all();
+}
+
+/// Ends a client now: its socket is shut, which also ends a write blocked on it.
+fn close(c: &ClientHandle) {
+    mark_closed(c);
     let _ = c.stream.shutdown(std::net::Shutdown::Both);
 }
 
