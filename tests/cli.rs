@@ -823,6 +823,20 @@ fn plot_writes_a_png_and_an_svg_figure_of_a_run() {
     ] {
         assert!(img.pixels().any(|p| *p == c), "{c:?} drawn");
     }
+    // --no-objects leaves out the other objects' boxes, labels and legend entry
+    let bare = dir.path().join("bare.png");
+    let out = panonav()
+        .arg("plot")
+        .arg(&log)
+        .arg("-o")
+        .arg(&bare)
+        .arg("--no-objects")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let bare = image::open(&bare).unwrap().to_rgb8();
+    assert!(!bare.pixels().any(|p| *p == style.object));
+    assert!(bare.pixels().any(|p| *p == style.target));
     // SVG by the name, and by --format whatever the name
     for (name, format) in [("fig.svg", None), ("fig.out", Some("svg"))] {
         let svg = dir.path().join(name);
