@@ -291,6 +291,8 @@ pub struct EvalRunArgs {
     pub cell: f32,
     #[command(flatten)]
     pub agent: AgentArgs,
+    #[command(flatten)]
+    pub live: LiveArgs,
     /// No progress line.
     #[arg(long, short)]
     pub quiet: bool,
@@ -332,6 +334,29 @@ pub struct SceneSource {
     pub cell: f32,
 }
 
+/// The live view of `run` and `eval`.
+#[derive(Args, Debug, Clone)]
+pub struct LiveArgs {
+    /// Serve the episode live while it runs, over the Foxglove WebSocket protocol: open
+    /// ws://ADDR in Foxglove or Lichtblick (the same channels as --log; `panonav layout`
+    /// prints a layout for them); `eval` streams the episodes of its first worker, one after
+    /// the other. ADDR is HOST:PORT or PORT [default: 127.0.0.1:8765, this machine only]. A
+    /// slow or stalled viewer never slows the episode: its oldest messages are dropped, and
+    /// counted in the summary.
+    #[arg(
+        long,
+        value_name = "ADDR",
+        num_args = 0..=1,
+        default_missing_value = panonav_agent::live::DEFAULT_ADDR,
+        value_parser = live_addr
+    )]
+    pub live: Option<SocketAddr>,
+    /// With --live: wait up to SECS (0 to 3600) for a viewer to connect before the first
+    /// episode starts.
+    #[arg(long, value_name = "SECS", requires = "live", value_parser = live_wait, allow_negative_numbers = true)]
+    pub live_wait: Option<f32>,
+}
+
 #[derive(Args, Debug)]
 pub struct RunArgs {
     #[command(flatten)]
@@ -357,23 +382,8 @@ pub struct RunArgs {
     /// Print the summary as JSON on stdout.
     #[arg(long)]
     pub json: bool,
-    /// Serve the episode live while it runs, over the Foxglove WebSocket protocol: open
-    /// ws://ADDR in Foxglove or Lichtblick (the same channels as --log; `panonav layout`
-    /// prints a layout for them). ADDR is HOST:PORT or PORT [default: 127.0.0.1:8765, this
-    /// machine only]. A slow or stalled viewer never slows the episode: its oldest messages
-    /// are dropped, and counted in the summary.
-    #[arg(
-        long,
-        value_name = "ADDR",
-        num_args = 0..=1,
-        default_missing_value = panonav_agent::live::DEFAULT_ADDR,
-        value_parser = live_addr
-    )]
-    pub live: Option<SocketAddr>,
-    /// With --live: wait up to SECS (0 to 3600) for a viewer to connect before the episode
-    /// starts.
-    #[arg(long, value_name = "SECS", requires = "live", value_parser = live_wait, allow_negative_numbers = true)]
-    pub live_wait: Option<f32>,
+    #[command(flatten)]
+    pub live: LiveArgs,
     #[command(flatten)]
     pub agent: AgentArgs,
     /// No progress lines on stderr.

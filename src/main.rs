@@ -410,6 +410,33 @@ fn run_options(a: &AgentArgs) -> Result<RunOptions> {
     })
 }
 
+/// The live view of `--live`, bound now (a bad or busy address is an error before any work),
+/// after waiting `--live-wait` for a viewer.
+fn start_live(a: &cli::LiveArgs, quiet: bool) -> Result<Option<LiveServer>> {
+    let Some(addr) = a.live else {
+        return Ok(None);
+    };
+    let server = LiveServer::start(LiveOptions::new(addr))?;
+    let a_ = server.addr();
+    // printed even with --quiet: the viewer needs it
+    eprintln!("live     ws://{a_}  (Foxglove or Lichtblick: Open connection, Foxglove WebSocket)");
+    if !a_.ip().is_loopback() {
+        eprintln!(
+            "warning: the live view on {a_} is reachable from other machines, without \
+             authentication: it shows the episode's images, prompts and answers"
+        );
+    }
+    if let Some(secs) = a.live_wait {
+        if !quiet {
+            eprintln!("live     waiting up to {secs} s for a viewer");
+        }
+        if !server.wait_for_client(std::time::Duration::from_secs_f32(secs)) {
+            eprintln!("live     no viewer connected within {secs} s; starting anyway");
+        }
+    }
+    Ok(Some(server))
+}
+
 fn run(args: RunArgs) -> Result<i32> {
     let stop = Stop::new();
     let signals = signals::install(stop.clone(), "The summary follows.");
@@ -468,32 +495,7 @@ fn run(args: RunArgs) -> Result<i32> {
         eprintln!("on model failure {}", options.on_model_failure);
     }
     // the live view: bound before the episode so that a bad or busy address is an error now
-    let live = match args.live {
-        Some(addr) => {
-            let server = LiveServer::start(LiveOptions::new(addr))?;
-            let a = server.addr();
-            // printed even with --quiet: the viewer needs it
-            eprintln!(
-                "live     ws://{a}  (Foxglove or Lichtblick: Open connection, Foxglove WebSocket)"
-            );
-            if !a.ip().is_loopback() {
-                eprintln!(
-                    "warning: the live view on {a} is reachable from other machines, without \
-                     authentication: it shows the episode's images, prompts and answers"
-                );
-            }
-            if let Some(secs) = args.live_wait {
-                if !args.quiet {
-                    eprintln!("live     waiting up to {secs} s for a viewer");
-                }
-                if !server.wait_for_client(std::time::Duration::from_secs_f32(secs)) {
-                    eprintln!("live     no viewer connected within {secs} s; starting anyway");
-                }
-            }
-            Some(server)
-        }
-        None => None,
-    };
+    let live = start_live(&args.live, args.quiet)?;
     // from here a signal only stops the episode: the log is finished, the summary printed
     signals.protect();
     let mut log = match &args.log {
@@ -798,6 +800,8 @@ fn eval_cmd(cmd: cli::EvalCommand) -> Result<i32> {
              descriptions, not PanoNav's perception"
         );
     }
+    // bound before any episode: a bad or busy address is an error now
+    let live = start_live(&a.live, a.quiet)?;
     let tty = std::io::stderr().is_terminal();
     let quiet = a.quiet;
     let mut all = Vec::new();
@@ -821,6 +825,7 @@ fn eval_cmd(cmd: cli::EvalCommand) -> Result<i32> {
             escape_radius: a.escape_radius,
             cell: a.cell,
             grid_limits: GridLimits::with_max_extent(a.max_extent),
+            live: live.as_ref().map(LiveServer::tap),
         };
         let label = v.label.clone();
         let progress = move |p: &EvalProgress| {
@@ -878,6 +883,9 @@ fn eval_cmd(cmd: cli::EvalCommand) -> Result<i32> {
         println!("{}", by_variant.to_markdown());
     }
     println!("{}", summary.to_markdown());
+    if let Some(server) = live {
+        eprintln!("live     {}", server.shutdown());
+    }
     let hours = t0.elapsed().as_secs_f64() / 3600.0;
     eprintln!(
         "{} episode runs in this invocation in {} ({:.0} episodes/hour); {} records in {}; summary.json/.csv written",

@@ -612,7 +612,10 @@ fn eval_labels_ground_truth_everywhere_and_warns_when_a_model_decides_on_it() {
         "{header}"
     );
     assert!(
-        csv.lines().nth(1).unwrap().contains(",true,\"pixnav: Stop within"),
+        csv.lines()
+            .nth(1)
+            .unwrap()
+            .contains(",true,\"pixnav: Stop within"),
         "{csv}"
     );
     let summary: serde_json::Value =
@@ -881,6 +884,98 @@ fn stderr_lines(child: &mut std::process::Child) -> std::sync::Arc<std::sync::Mu
     lines
 }
 
+/// The address a `--live` child prints on stderr ("live     ws://ADDR ...").
+fn live_address(
+    child: &mut std::process::Child,
+    lines: &std::sync::Mutex<Vec<String>>,
+) -> std::net::SocketAddr {
+    let addr = |l: &Vec<String>| {
+        l.iter().find_map(|s| {
+            let rest = s.strip_prefix("live     ws://")?;
+            rest.split_whitespace()
+                .next()?
+                .parse::<std::net::SocketAddr>()
+                .ok()
+        })
+    };
+    wait_until(
+        child,
+        std::time::Duration::from_secs(60),
+        "the live address",
+        || addr(&lines.lock().unwrap()).is_some(),
+    );
+    let a = addr(&lines.lock().unwrap()).unwrap();
+    a
+}
+
+#[test]
+fn eval_live_streams_the_first_workers_episodes_while_they_run() {
+    use panonav_agent::testing::LiveClient;
+    use std::time::Duration;
+    let dir = tempfile::tempdir().unwrap();
+    let set = dir.path().join("set");
+    let out = panonav()
+        .args([
+            "episodes",
+            "gen",
+            "--houses",
+            "1",
+            "--episodes-per-house",
+            "3",
+            "-o",
+        ])
+        .arg(&set)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let res = dir.path().join("res");
+    let mut child = panonav()
+        .arg("eval")
+        .arg(set.join("episodes.json"))
+        .arg("--out")
+        .arg(&res)
+        .args(["--workers", "2", "--max-steps", "60", "-q"])
+        .args(["--live", "127.0.0.1:0", "--live-wait", "60"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let lines = stderr_lines(&mut child);
+    let a = live_address(&mut child, &lines);
+    let mut client = LiveClient::connect(a, "foxglove.websocket.v1").unwrap();
+    let (mut images, mut decisions) = (0, 0);
+    let t0 = std::time::Instant::now();
+    while (images == 0 || decisions == 0) && t0.elapsed() < Duration::from_secs(120) {
+        let Some(m) = client
+            .next_message(Duration::from_millis(200), true)
+            .unwrap()
+        else {
+            continue;
+        };
+        assert!(child.try_wait().unwrap().is_none(), "eval exited already");
+        match m.topic.as_str() {
+            "/camera/1/image" => images += 1,
+            "/panonav/decision" => decisions += 1,
+            _ => {}
+        }
+    }
+    assert!(
+        images > 0 && decisions > 0,
+        "{images} images, {decisions} decisions"
+    );
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(0));
+    // every episode has its record: streaming took nothing from the evaluation
+    assert_eq!(results_lines(&res).len(), 3);
+    std::thread::sleep(Duration::from_millis(200));
+    let l = lines.lock().unwrap();
+    assert!(
+        l.iter()
+            .any(|s| s.starts_with("live     ") && s.contains("sent to 1 client")),
+        "{l:?}"
+    );
+}
+
 #[test]
 fn run_live_serves_a_viewer_the_views_and_decisions_during_the_episode() {
     use panonav_agent::mcap_log::foxglove::CompressedImage;
@@ -904,22 +999,7 @@ fn run_live_serves_a_viewer_the_views_and_decisions_during_the_episode() {
         .spawn()
         .unwrap();
     let lines = stderr_lines(&mut child);
-    let addr = |l: &Vec<String>| {
-        l.iter().find_map(|s| {
-            let rest = s.strip_prefix("live     ws://")?;
-            rest.split_whitespace()
-                .next()?
-                .parse::<std::net::SocketAddr>()
-                .ok()
-        })
-    };
-    wait_until(
-        &mut child,
-        Duration::from_secs(60),
-        "the live address",
-        || addr(&lines.lock().unwrap()).is_some(),
-    );
-    let a = addr(&lines.lock().unwrap()).unwrap();
+    let a = live_address(&mut child, &lines);
     assert!(a.ip().is_loopback());
     let mut client = LiveClient::connect(a, "foxglove.websocket.v1").unwrap();
     let (mut image, mut decision) = (None, None);

@@ -7,6 +7,7 @@ use super::record::{
     file_stem, read_results, EpisodeRecord, EscapeRule, ResultsError, ResultsWriter,
 };
 use crate::episode::{episode_metadata, run_episode};
+use crate::live::LiveTap;
 use crate::mcap_log::EpisodeLog;
 use crate::setup::{build_agent, load_scene_source, make_renderer, Backends, RunOptions};
 use crate::stop::StopSignal;
@@ -89,6 +90,9 @@ pub struct EvalOptions {
     pub cell: f32,
     /// Bounds of each scene's navigable grid.
     pub grid_limits: GridLimits,
+    /// The live view (`eval --live`): the first worker publishes its episodes to it, one
+    /// after the other (one stream, so that episodes do not mix on its channels).
+    pub live: Option<LiveTap>,
 }
 
 impl Default for EvalOptions {
@@ -105,6 +109,7 @@ impl Default for EvalOptions {
             escape_radius: 2.0,
             cell: 0.05,
             grid_limits: GridLimits::default(),
+            live: None,
         }
     }
 }
@@ -193,6 +198,7 @@ fn load_for(
 }
 
 /// Runs one job; scene, start and goal problems become a record with `error`.
+#[allow(clippy::too_many_arguments)]
 fn run_job(
     ep: &EpisodeSpec,
     criterion: SuccessCriterion,
@@ -201,6 +207,7 @@ fn run_job(
     backends: &Backends,
     loaded: &mut Option<Loaded>,
     stop: &dyn StopSignal,
+    live: Option<&LiveTap>,
 ) -> Result<Option<EpisodeRecord>, EvalError> {
     let t0 = Instant::now();
     // an unusable start (zero or non-finite quaternion, non-finite position) is this episode's
@@ -306,9 +313,14 @@ fn run_job(
         if ep.z_up {
             md.insert("z_up".into(), "true".into());
         }
+        if let Some(tap) = live {
+            l = l.with_live(tap.clone());
+        }
         l.write_metadata("episode", md).map_err(AgentError::from)?;
         record.log = Some(path.display().to_string());
         log = Some(l);
+    } else if let Some(tap) = live {
+        log = Some(EpisodeLog::live_only(tap.clone()));
     }
     let mut quiet = |_: &str| {};
     let result = run_episode(
@@ -480,8 +492,11 @@ pub fn run_eval_locked(
     let t0 = Instant::now();
     let total = jobs.len();
     std::thread::scope(|scope| {
-        for _ in 0..opts.workers.min(total.max(1)) {
-            scope.spawn(|| {
+        for w in 0..opts.workers.min(total.max(1)) {
+            let live = if w == 0 { opts.live.as_ref() } else { None };
+            let (next, writer, results, first_error, failed, jobs) =
+                (&next, &writer, &results, &first_error, &failed, &jobs);
+            scope.spawn(move || {
                 let mut loaded: Option<Loaded> = None;
                 loop {
                     if stop.stop_requested() || failed.load(Ordering::SeqCst) {
@@ -491,7 +506,16 @@ pub fn run_eval_locked(
                     let Some(job) = jobs.get(k) else { break };
                     let ep = &set.episodes[job.episode];
                     let criterion = opts.run.criterion(set.format.default_criterion());
-                    match run_job(ep, criterion, job.repeat, opts, backends, &mut loaded, stop) {
+                    match run_job(
+                        ep,
+                        criterion,
+                        job.repeat,
+                        opts,
+                        backends,
+                        &mut loaded,
+                        stop,
+                        live,
+                    ) {
                         Ok(Some(rec)) => {
                             let write = writer.lock().map(|mut w| w.write(&rec));
                             if let Ok(Err(e)) = write {
