@@ -546,24 +546,23 @@ fn scripted_kind(r: &panonav_agent::testing::RecordedRequest) -> String {
 }
 
 fn one_generated_episode(dir: &std::path::Path) -> PathBuf {
+    generated_set(dir, "3", "1", &[]).join("episodes.json")
+}
+
+/// `episodes gen --seed SEED --houses 1 --episodes-per-house N [extra] -o DIR/set`: the set's
+/// folder.
+fn generated_set(dir: &std::path::Path, seed: &str, episodes: &str, extra: &[&str]) -> PathBuf {
     let set = dir.join("set");
     let out = panonav()
-        .args([
-            "episodes",
-            "gen",
-            "--seed",
-            "3",
-            "--houses",
-            "1",
-            "--episodes-per-house",
-            "1",
-            "-o",
-        ])
+        .args(["episodes", "gen", "--seed", seed, "--houses", "1"])
+        .args(["--episodes-per-house", episodes])
+        .args(extra)
+        .arg("-o")
         .arg(&set)
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", stderr(&out));
-    set.join("episodes.json")
+    set
 }
 
 #[test]
@@ -705,23 +704,9 @@ fn run_with_abort_exits_3_naming_the_failed_call_after_finishing_the_log() {
 #[test]
 fn an_eval_with_an_unusable_episode_writes_its_summary_and_resumes() {
     let dir = tempfile::tempdir().unwrap();
-    let set = dir.path().join("set");
-    let out = panonav()
-        .args([
-            "episodes",
-            "gen",
-            "--houses",
-            "1",
-            "--episodes-per-house",
-            "3",
-        ])
-        .args(["--habitat"])
-        .arg(dir.path().join("habitat"))
-        .arg("-o")
-        .arg(&set)
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", stderr(&out));
+    let habitat = dir.path().join("habitat");
+    let habitat = habitat.to_str().unwrap();
+    let set = generated_set(dir.path(), "0", "3", &["--habitat", habitat]);
     // the first episode starts far off the house's navigable floor
     let path = set.join("episodes.json");
     let mut v: serde_json::Value =
@@ -913,21 +898,7 @@ fn eval_live_streams_the_first_workers_episodes_while_they_run() {
     use panonav_agent::testing::LiveClient;
     use std::time::Duration;
     let dir = tempfile::tempdir().unwrap();
-    let set = dir.path().join("set");
-    let out = panonav()
-        .args([
-            "episodes",
-            "gen",
-            "--houses",
-            "1",
-            "--episodes-per-house",
-            "3",
-            "-o",
-        ])
-        .arg(&set)
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", stderr(&out));
+    let set = generated_set(dir.path(), "0", "3", &[]);
     let res = dir.path().join("res");
     let mut child = panonav()
         .arg("eval")
