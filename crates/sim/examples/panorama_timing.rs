@@ -29,7 +29,7 @@ fn main() {
             times.push(t.elapsed().as_secs_f64() * 1e3);
             assert_eq!(p.views.len(), 6);
         }
-        times.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        times.sort_by(|a, b| a.total_cmp(b));
         println!(
             "{}  ground truth {gt}: median {:.1} ms, min {:.1} ms",
             r.adapter_description(),

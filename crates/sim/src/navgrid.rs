@@ -2,9 +2,9 @@
 //! can climb, and geodesic distances over it.
 //!
 //! A cell is navigable when a vertical ray finds floor under its centre and the body stands
-//! clear there. Distances come from a multi-source Dijkstra over 16 neighbours (error against
-//! the true shortest path under 3 % in open space); point queries then pull the path taut with
-//! line-of-sight checks, which makes them exact up to the cell size.
+//! clear there. Distances come from a multi-source Lazy Theta* over the 8 neighbours
+//! ([`DistanceField`]): each cell keeps a parent towards the goal set that it sees in a straight
+//! line, so distances are any-angle, exact up to the cell size.
 
 use crate::collision::CollisionWorld;
 use crate::scene::Aabb;
@@ -298,9 +298,7 @@ impl PartialOrd for Entry {
 }
 impl Ord for Entry {
     fn cmp(&self, o: &Self) -> Ordering {
-        o.0.partial_cmp(&self.0)
-            .unwrap_or(Ordering::Equal)
-            .then(o.1.cmp(&self.1))
+        o.0.total_cmp(&self.0).then(o.1.cmp(&self.1))
     }
 }
 

@@ -133,7 +133,7 @@ pub fn densified(scene: &Scene, target: usize) -> Scene {
 /// Median of a sample (sorted copy).
 pub fn median(v: &[f64]) -> f64 {
     let mut s = v.to_vec();
-    s.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    s.sort_by(|a, b| a.total_cmp(b));
     if s.is_empty() {
         return f64::NAN;
     }
@@ -142,7 +142,7 @@ pub fn median(v: &[f64]) -> f64 {
 
 pub fn percentile(v: &[f64], q: f64) -> f64 {
     let mut s = v.to_vec();
-    s.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    s.sort_by(|a, b| a.total_cmp(b));
     if s.is_empty() {
         return f64::NAN;
     }
