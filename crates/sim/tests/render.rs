@@ -203,3 +203,52 @@ fn views_are_deterministic_and_six_views_cover_the_circle() {
         "30° clockwise is to the right in direction 1"
     );
 }
+
+#[test]
+fn a_floor_pixel_projects_where_the_rendered_depth_puts_it() {
+    use panonav_sim::render::floor_point;
+    let (scene, mut r) = setup();
+    let e = Embodiment::default();
+    let sim = Simulator::new(scene.clone(), e.clone(), 0.05, Some(0.0)).unwrap();
+    let k = CameraIntrinsics {
+        width: e.image_width,
+        height: e.image_height,
+        hfov_deg: e.hfov_deg,
+    };
+    let start = sim.sample_start(3, None, 0.0).unwrap();
+    let mut checked = 0;
+    for pitch_deg in [0.0f32, -30.0] {
+        for k_yaw in 0..6 {
+            let mut s = start;
+            s.yaw += k_yaw as f32 * std::f32::consts::FRAC_PI_3;
+            s.pitch = pitch_deg.to_radians();
+            let cam = s.world_from_camera(e.camera_height, 0.0);
+            let v = r.render(&[cam], true).unwrap().remove(0);
+            let depth = v.depth.unwrap();
+            for row in (0..k.height).step_by(12) {
+                for col in (0..k.width).step_by(12) {
+                    let d = depth[(row * k.width + col) as usize];
+                    if d <= 0.0 {
+                        continue;
+                    }
+                    // where the renderer's depth puts the pixel's surface
+                    let (x, y) = (col as f32 + 0.5, row as f32 + 0.5);
+                    let surface = cam * Point3::from(k.ray_through(x, y) * d);
+                    if surface.y.abs() > 0.005 {
+                        continue; // not the floor
+                    }
+                    let p = floor_point(&cam, &k, (x, y), 0.0)
+                        .expect("a floor pixel's ray meets the floor");
+                    let err = (p - surface).norm();
+                    assert!(
+                        err < 0.01 * (1.0 + d),
+                        "pixel ({col}, {row}) pitch {pitch_deg}: floor point {p:?}, rendered \
+                         surface {surface:?} ({err:.3} m apart)"
+                    );
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(checked > 200, "only {checked} floor pixels checked");
+}

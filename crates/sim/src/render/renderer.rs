@@ -57,6 +57,18 @@ impl CameraIntrinsics {
         );
         to_wgpu * gl
     }
+    /// The direction (camera frame: x right, y up, -z forward; z = -1) of the ray through an
+    /// image point (x right, y down, in pixels; pixel (u, v)'s centre is (u + 0.5, v + 0.5)):
+    /// the inverse of [`CameraIntrinsics::project`].
+    pub fn ray_through(&self, x: f32, y: f32) -> Vector3<f32> {
+        let fx = self.width as f32 * 0.5 / (self.hfov_deg.to_radians() * 0.5).tan();
+        Vector3::new(
+            (x - self.width as f32 * 0.5) / fx,
+            -(y - self.height as f32 * 0.5) / fx,
+            -1.0,
+        )
+    }
+
     /// Pixel of a camera-frame point (x right, y up, -z forward), if in front of the camera.
     pub fn project(&self, point_in_camera: &Point3<f32>) -> Option<(f32, f32)> {
         if point_in_camera.z >= -1e-6 {
