@@ -231,8 +231,10 @@ fn scene_info(source: &SceneSource, json: bool) -> Result<i32> {
 
 fn sim_cmd(args: cli::SimArgs) -> Result<i32> {
     let scene = load(&args.source)?;
-    let mut e = Embodiment::default();
-    e.allow_sliding = args.sliding;
+    let e = Embodiment {
+        allow_sliding: args.sliding,
+        ..Default::default()
+    };
     let mut sim = simulator(&args.source, scene, e)?;
     let actions = parse_actions(&args.actions).map_err(|e| anyhow!(e))?;
     let goal = match &args.target {

@@ -109,7 +109,11 @@ fn assert_finished_interrupted(log: &Path) {
         assert_eq!(v["metadata"]["result"]["interrupted"], "true", "{v}");
         assert!(v["metadata"]["episode"]["scene"].is_string(), "{v}");
         assert_eq!(v["topics"]["/panonav/result"], 1, "{v}");
-        assert!(v["topics"]["/camera/1/image"].as_u64() >= Some(1), "{v}");
+        // an episode stopped before its first panorama (a worker that had just begun its next
+        // episode) has a finished log without images; any other has its views
+        if v["metadata"]["result"]["steps"] != "0" {
+            assert!(v["topics"]["/camera/1/image"].as_u64() >= Some(1), "{v}");
+        }
     }
 }
 

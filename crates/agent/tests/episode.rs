@@ -1399,7 +1399,7 @@ fn while_a_model_call_hangs_the_steps_before_it_are_on_disk() {
     let c = seen.counts();
     assert_eq!(c.get("/panonav/decision"), Some(&1), "{c:?}");
     assert_eq!(c.get("/panonav/model_call"), Some(&7), "{c:?}");
-    assert!(c.get("/camera/1/image").is_some(), "{c:?}");
+    assert!(c.contains_key("/camera/1/image"), "{c:?}");
     // and the first step's moves, logged after the decision, before the next wait
     assert!(c.get("/panonav/action").is_some_and(|n| *n >= 1), "{c:?}");
     let done = read_log(&path).unwrap();

@@ -571,7 +571,7 @@ fn unusable_starts_are_error_records_that_read_back_summarise_merge_and_report()
     assert_eq!(s2.overall.errors, 3);
     let again = run(&set2, &options(&out));
     assert_eq!(again.len(), 3);
-    let merged = merge_results(&[out.clone()]).unwrap();
+    let merged = merge_results(std::slice::from_ref(&out)).unwrap();
     assert_eq!(merged.len(), 4);
     let md = dir.path().join("report.md");
     let r = write_report(&out, &md).unwrap();

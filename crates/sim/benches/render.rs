@@ -332,8 +332,8 @@ fn main() {
 
     println!();
     println!(
-        "{:<44} {:>12} {:>12} {:>12}  {:<24} {}",
-        "panorama (6 x 640x480)", "median ms", "p90 ms", "tris", "goal", "verdict"
+        "{:<44} {:>12} {:>12} {:>12}  {:<24} verdict",
+        "panorama (6 x 640x480)", "median ms", "p90 ms", "tris", "goal"
     );
     println!("{}", "-".repeat(118));
     let mut panonav: Vec<(String, String, f64, f64)> = Vec::new(); // backend, scene, rgb, gt

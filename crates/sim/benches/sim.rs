@@ -357,10 +357,7 @@ fn main() {
     }
 
     println!();
-    println!(
-        "{:<62} {:>30}  {:<16} {}",
-        "measure", "figure", "goal", "verdict"
-    );
+    println!("{:<62} {:>30}  {:<16} verdict", "measure", "figure", "goal");
     println!("{}", "-".repeat(118));
     for r in &rows {
         println!(

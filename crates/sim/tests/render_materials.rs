@@ -248,9 +248,9 @@ fn mipmaps_turn_a_minified_checkerboard_into_its_mean() {
     );
 }
 
-/// The documented lighting (shader.wgsl): 0.42 ambient + 0.38 headlight along the optical axis
-/// + 0.25 directional light along (-0.35, -0.8, -0.45), on the side of the face that the camera
-/// sees; the lit colour is encoded to sRGB.
+/// The documented lighting (shader.wgsl): 0.42 ambient, plus 0.38 headlight along the optical
+/// axis, plus 0.25 directional light along (-0.35, -0.8, -0.45), on the side of the face that
+/// the camera sees; the lit colour is encoded to sRGB.
 fn expected_lit(grey: f32, normal: Vector3<f32>) -> u8 {
     let forward = -Vector3::z();
     let sun = -Vector3::new(-0.35f32, -0.8, -0.45).normalize();

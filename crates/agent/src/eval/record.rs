@@ -591,7 +591,7 @@ mod tests {
             .append(true)
             .open(&path)
             .unwrap();
-        f.write_all(third[..third.len() / 2].as_bytes()).unwrap();
+        f.write_all(&third.as_bytes()[..third.len() / 2]).unwrap();
         drop(f);
         let (recs, skipped) = read_results_checked(&path).unwrap();
         assert_eq!(recs.len(), 2);

@@ -95,7 +95,7 @@ fn view_points(sim: &Simulator, o: &ObjectInstance) -> Vec<[f32; 3]> {
     };
     sim.view_point_cells(&object)
         .into_iter()
-        .filter(|&c| (c % g.nx) % step == 0 && (c / g.nx) % step == 0)
+        .filter(|&c| (c % g.nx).is_multiple_of(step) && (c / g.nx).is_multiple_of(step))
         .map(|c| g.cell_center(c).into())
         .collect()
 }

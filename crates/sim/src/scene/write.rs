@@ -17,7 +17,7 @@ struct Bin {
 
 impl Bin {
     fn push_view(&mut self, bytes: &[u8], target: Option<u32>) -> usize {
-        while self.data.len() % 4 != 0 {
+        while !self.data.len().is_multiple_of(4) {
             self.data.push(0);
         }
         let offset = self.data.len();
@@ -172,7 +172,7 @@ pub fn write_glb(scene: &Scene, path: &Path) -> Result<(), SceneError> {
         meshes.push(json!({"name": name, "primitives": gl_prims}));
         nodes.push(json!({"name": name, "mesh": meshes.len() - 1}));
     }
-    while bin.data.len() % 4 != 0 {
+    while !bin.data.len().is_multiple_of(4) {
         bin.data.push(0);
     }
     let mut doc = json!({

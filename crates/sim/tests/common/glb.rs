@@ -24,7 +24,7 @@ pub struct Glb {
 impl Glb {
     /// Appends `bytes` (4-aligned) to the BIN chunk as a buffer view of buffer 0.
     pub fn view(&mut self, bytes: &[u8], stride: Option<usize>) -> usize {
-        while self.bin.len() % 4 != 0 {
+        while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
         let mut v = json!({"buffer": 0, "byteOffset": self.bin.len(), "byteLength": bytes.len()});
@@ -37,7 +37,7 @@ impl Glb {
     }
     /// Appends raw bytes to the BIN chunk without a view; returns their offset.
     pub fn raw(&mut self, bytes: &[u8]) -> usize {
-        while self.bin.len() % 4 != 0 {
+        while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
         let o = self.bin.len();
@@ -100,11 +100,11 @@ impl Glb {
 /// The GLB container: header, JSON chunk (space-padded), BIN chunk (zero-padded).
 pub fn glb_bytes(doc: &Value, bin: &[u8]) -> Vec<u8> {
     let mut json = serde_json::to_vec(doc).unwrap();
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
     let mut bin = bin.to_vec();
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let total = 12 + 8 + json.len() + if bin.is_empty() { 0 } else { 8 + bin.len() };
