@@ -684,17 +684,12 @@ pub fn run_episode(
     };
     if let Some(l) = log {
         let t = ns(&t0);
-        let poses: Vec<([f64; 3], [f64; 4])> = report
-            .trajectory
-            .iter()
-            .map(|p| {
-                (
-                    [p[0] as f64, p[1] as f64, p[2] as f64],
-                    [0.0, 0.0, 0.0, 1.0],
-                )
-            })
-            .collect();
-        l.log_poses_in_frame("/agent/trajectory", t, "world", &poses)?;
+        l.log_poses_in_frame(
+            "/agent/trajectory",
+            t,
+            "world",
+            &path_poses(&report.trajectory),
+        )?;
         l.log_json(
             "/panonav/result",
             t,
@@ -1086,6 +1081,19 @@ fn decision_schema() -> serde_json::Value {
 /// At each decision: the path so far (`/agent/path`, for the 3D panel) and the top-down map
 /// with it (`/map/topdown`, the figure of `panonav plot`), so that a viewer watching live or
 /// replaying the log sees where the agent has been.
+/// A walked path as poses for `PosesInFrame` (positions; identity orientations).
+fn path_poses(trajectory: &[[f32; 3]]) -> Vec<([f64; 3], [f64; 4])> {
+    trajectory
+        .iter()
+        .map(|p| {
+            (
+                [p[0] as f64, p[1] as f64, p[2] as f64],
+                [0.0, 0.0, 0.0, 1.0],
+            )
+        })
+        .collect()
+}
+
 fn log_progress(
     l: &mut EpisodeLog,
     t: u64,
@@ -1094,16 +1102,7 @@ fn log_progress(
     trajectory: &[[f32; 3]],
     decision_points: &[[f32; 3]],
 ) -> Result<(), crate::AgentError> {
-    let poses: Vec<([f64; 3], [f64; 4])> = trajectory
-        .iter()
-        .map(|p| {
-            (
-                [p[0] as f64, p[1] as f64, p[2] as f64],
-                [0.0, 0.0, 0.0, 1.0],
-            )
-        })
-        .collect();
-    l.log_poses_in_frame("/agent/path", t, "world", &poses)?;
+    l.log_poses_in_frame("/agent/path", t, "world", &path_poses(trajectory))?;
     let map = crate::plot::progress_map(sim, &config.target, trajectory, decision_points);
     l.log_rgb_image("/map/topdown", t, "map", &map, None)?;
     Ok(())

@@ -121,7 +121,7 @@ fn goals_of(sim: &Simulator, category: &str) -> Vec<GoalSpec> {
 fn episode(
     id: String,
     scene: &Path,
-    sim: &Simulator,
+    goals: Vec<GoalSpec>,
     category: &str,
     start: &crate::AgentState,
     geodesic: f32,
@@ -134,7 +134,7 @@ fn episode(
         start_position: start.position.into(),
         start_rotation: yaw_to_quaternion(start.yaw),
         object_category: category.to_string(),
-        goals: goals_of(sim, category),
+        goals,
         geodesic_distance: Some(geodesic),
         tags,
     }
@@ -164,12 +164,23 @@ fn house_episodes(
     }
     let mut out = Vec::new();
     let mut attempt = 0u64;
+    // a category's goal (view points, distance field) and its stored goals, made once per house
+    let mut goals: std::collections::HashMap<&str, (crate::Goal, Vec<GoalSpec>)> =
+        std::collections::HashMap::new();
     while out.len() < n && attempt < 20 * n as u64 {
         let cat = cats[(attempt as usize) % cats.len()];
         attempt += 1;
-        let goal = sim
-            .make_goal(cat, SuccessCriterion::default())
-            .map_err(|e| gen_err(e.to_string()))?;
+        let (goal, specs) = match goals.get(cat) {
+            Some(g) => g.clone(),
+            None => {
+                let goal = sim
+                    .make_goal(cat, SuccessCriterion::default())
+                    .map_err(|e| gen_err(e.to_string()))?;
+                let g = (goal, goals_of(sim, cat));
+                goals.insert(cat, g.clone());
+                g
+            }
+        };
         let Ok(start) = sim.sample_start(rng.random(), Some(&goal), min_distance) else {
             continue; // no start that far from this category: try the next one
         };
@@ -181,7 +192,7 @@ fn house_episodes(
         out.push(episode(
             id,
             path,
-            sim,
+            specs,
             cat,
             &start,
             d,
@@ -278,7 +289,7 @@ fn start_at(
     Ok(episode(
         format!("{name}:0"),
         path,
-        sim,
+        goals_of(sim, category),
         category,
         &start,
         d,
