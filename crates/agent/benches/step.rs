@@ -10,7 +10,7 @@
 use panonav_agent::client::{ModelConfig, OpenAiClient};
 use panonav_agent::episode::observation::panorama_input;
 use panonav_agent::episode::{
-    episode_metadata, run_episode, Decider, DecisionMode, EpisodeConfig, HeuristicPlanner,
+    episode_metadata, run_episode, Decider, DecisionInput, DecisionMode, EpisodeConfig, HeuristicPlanner,
     LlmDecider,
 };
 use panonav_agent::mcap_log::EpisodeLog;
@@ -109,13 +109,14 @@ fn parallel_step(m: &Arc<dyn ChatModel>, input: &PanoramaInput) {
     };
     let memory = MemoryQueue::<GlobalSummary>::new(5).unwrap();
     let parsed = parser.parse(input).expect("the scripted answers parse");
-    let out = decider.decide(
-        "sofa",
+    let out = decider.decide(&DecisionInput {
+        target: "sofa",
         input,
-        Some(&parsed),
-        &memory,
-        MemoryPolicy::WhenFull,
-    );
+        parsed: Some(&parsed),
+        memory: &memory,
+        policy: MemoryPolicy::WhenFull,
+        feedback: None,
+    });
     assert!(out.fallback.is_none());
 }
 
@@ -245,13 +246,14 @@ fn main() {
     let memory = MemoryQueue::<GlobalSummary>::new(5).unwrap();
     let parse_decide = time(reps, || {
         let p = gt.parse(&input_gt).unwrap();
-        HeuristicPlanner::default().decide(
-            "sofa",
-            &input_gt,
-            Some(&p),
-            &memory,
-            MemoryPolicy::WhenFull,
-        )
+        HeuristicPlanner::default().decide(&DecisionInput {
+            target: "sofa",
+            input: &input_gt,
+            parsed: Some(&p),
+            memory: &memory,
+            policy: MemoryPolicy::WhenFull,
+            feedback: None,
+        })
     });
     println!(
         "  render 6 views (RGB only, MLLM path)      {:6.1} ms",

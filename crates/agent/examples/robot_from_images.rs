@@ -1,7 +1,9 @@
 //! One PanoNav decision for a robot from six photos: reads `view_1.png` .. `view_6.png` from a
 //! folder (direction 1 along the heading, then 60° steps clockwise), parses them with a
 //! multimodal model, decides (with a language model, or the offline heuristic planner on the
-//! model's descriptions) and prints the motions the robot would carry out.
+//! model's descriptions) and prints what the closed-loop controller would have the robot do
+//! for that decision: its floor goal, every motion (none blocked: there is no robot), and each
+//! look at the forward view (`view_1.png` again: the photos do not change).
 //!
 //!     cargo run -p panonav-agent --example robot_from_images -- DIR \
 //!         --mllm-url http://127.0.0.1:8080/v1 [--mllm-model NAME] \
@@ -13,7 +15,7 @@
 use panonav_agent::client::{ModelConfig, OpenAiClient};
 use panonav_agent::episode::{Decider, DecisionMode, HeuristicPlanner, LlmDecider};
 use panonav_agent::robot::{
-    BoxError, MotionExecutor, PanoramaSource, RobotAction, RobotAgent, RobotConfig,
+    BoxError, MotionExecutor, PanoramaSource, RobotAction, RobotAgent, RobotCommand, RobotConfig,
 };
 use panonav_panorama::prompts::PromptSet;
 use panonav_panorama::{ChatModel, DotGrid, MllmParser};
@@ -134,21 +136,56 @@ fn run() -> Result<i32, BoxError> {
             ..Default::default()
         },
     )?;
-    let views = Folder(dir).capture()?;
+    let views = Folder(dir.clone()).capture()?;
     let d = agent.step(views)?;
     if let Some(e) = &d.parse_error {
         println!("parse failed (decided without it): {e}");
     }
     println!(
-        "decision: direction {} ({:.0}° clockwise), found {}, near {}: {}",
-        d.direction, d.angle_deg_clockwise, d.found, d.near, d.reason
+        "decision: direction {} ({:.0}° clockwise), found {}: {}",
+        d.direction, d.angle_deg_clockwise, d.found, d.reason
     );
     if let Some(f) = &d.fallback {
         println!("fallback: {f}");
     }
+    println!(
+        "goal: {:?} at [{:.2} m right, {:.2} m ahead]{}",
+        d.goal.kind,
+        d.goal.offset[0],
+        d.goal.offset[1],
+        d.goal
+            .pixel
+            .map(|p| format!(" (pixel {:.0}, {:.0})", p[0], p[1]))
+            .unwrap_or_default()
+    );
     println!("{} model calls; the robot would now:", d.calls.len());
-    for a in &d.actions {
-        Print.execute(a)?;
+    let mut folder = Folder(dir);
+    for _ in 0..200 {
+        match agent.next() {
+            RobotCommand::Move(a) => {
+                let blocked = Print.execute(&a)?;
+                agent.moved(&a, blocked);
+            }
+            RobotCommand::LookAhead => {
+                let ahead = folder.capture()?.swap_remove(0);
+                let (seen, _) = agent.look(ahead)?;
+                println!("  look ahead: {}", match seen.first() {
+                    Some(s) => format!("{target} at {:.0}° (near: {})", s.bearing_deg, s.near),
+                    None => format!("no {target}"),
+                });
+            }
+            RobotCommand::Stop => {
+                Print.execute(&RobotAction::Stop)?;
+                break;
+            }
+            RobotCommand::Decide(r) => {
+                println!(
+                    "  decision over ({:?}: {:.2} m walked, {} bumps): capture the next panorama",
+                    r.end, r.walked_m, r.bumps
+                );
+                break;
+            }
+        }
     }
     Ok(0)
 }

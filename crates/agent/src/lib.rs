@@ -2,6 +2,7 @@
 //! robot-facing API, and test support.
 
 pub mod client;
+pub mod controller;
 pub mod episode;
 mod error;
 pub mod eval;

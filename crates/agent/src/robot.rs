@@ -1,21 +1,29 @@
-//! The agent on a real robot: the views of one panorama in, a decision and the motions that
-//! carry it out back, with no simulator. The robot supplies the images ([`PanoramaSource`]:
-//! six cameras, or one camera it turns) and moves ([`MotionExecutor`]); [`RobotAgent`] parses,
-//! remembers, decides and plans with the same controller rule as the simulator loop: turn to
-//! the chosen direction the shorter way in steps of the turn angle, then walk up to
-//! `forward_steps` steps, sidestepping once when the first step is blocked; when the target is
-//! found and near, a few approach steps and Stop.
+//! The agent on a real robot: the views of one panorama in, a decision, then the same
+//! closed-loop controller as the simulator loop ([`crate::controller::Controller`]) carrying it
+//! out through the robot's motions, with no simulator. The robot supplies the images
+//! ([`PanoramaSource`]: six cameras, or one camera it turns; and the forward view while
+//! approaching) and moves ([`MotionExecutor`], whose bump signal the controller uses).
+//!
+//! Per decision: the goal pixel of the chosen view (the target's floor point when found, else
+//! the walkable dot) projected onto the floor with [`RobotConfig::camera`]; walking there with
+//! dead reckoning, around what it bumps into; when found, an approach that re-parses the
+//! forward view after each step and stops only with the target in view. [`RobotAgent::run`]
+//! does it all; [`RobotAgent::step`], [`RobotAgent::next`], [`RobotAgent::moved`] and
+//! [`RobotAgent::look`] are the same loop for a caller that drives its own robot.
 //!
 //! Without simulator ground truth the parser must be a model ([`panonav_panorama::MllmParser`]);
 //! the decider may be [`crate::episode::LlmDecider`] or the offline
 //! [`crate::episode::HeuristicPlanner`].
 
-use crate::episode::controller::{turns_to, Turn};
-use crate::episode::Decider;
+use crate::controller::{
+    sightings, CameraModel, Command, Controller, ControllerConfig, GoalPlan, Motion,
+    MotionFeedback, MoveReport, Sighting,
+};
+use crate::episode::{Decider, DecisionFeedback, DecisionInput};
 use image::RgbImage;
 use panonav_memory::{MemoryPolicy, MemoryQueue};
 use panonav_panorama::parser::{CallRecord, PanoramaInput, ParsedPanorama, SceneParser, ViewInput};
-use panonav_panorama::{draw_dot_matrix, same_category, Distance, DotGrid, GlobalSummary, ViewSet};
+use panonav_panorama::{draw_dot_matrix, DotGrid, GlobalSummary, ViewSet};
 use std::sync::Arc;
 
 /// An error from the robot's own code (camera, motors).
@@ -35,9 +43,15 @@ pub enum RobotAction {
 /// clockwise in steps of 360° / n (six views: 0°, 60°, ... 300°; three views: 300°, 0°, 60°).
 pub trait PanoramaSource {
     fn capture(&mut self) -> Result<Vec<RgbImage>, BoxError>;
+    /// The forward view alone, for the approach's looks; `None` (the default): the agent
+    /// captures the panorama and takes its view straight ahead.
+    fn capture_ahead(&mut self) -> Result<Option<RgbImage>, BoxError> {
+        Ok(None)
+    }
 }
 
-/// Carries out one motion; returns whether it was blocked (a MoveAhead that could not move).
+/// Carries out one motion; returns whether it was blocked (a MoveAhead that could not move:
+/// the bump signal).
 pub trait MotionExecutor {
     fn execute(&mut self, action: &RobotAction) -> Result<bool, BoxError>;
 }
@@ -82,10 +96,11 @@ pub struct RobotConfig {
     pub turn_deg: f32,
     /// One forward step, metres.
     pub step_m: f32,
-    /// Forward steps per decision while exploring.
-    pub forward_steps: usize,
-    /// Forward steps before Stop once the target is found and near.
-    pub approach_steps: usize,
+    /// The cameras' height, pitch and field of view: what projects a goal pixel onto the
+    /// floor. The default is the simulator's (HM3D ObjectNav) camera.
+    pub camera: CameraModel,
+    /// The controller's budgets and stop distance.
+    pub controller: ControllerConfig,
 }
 
 impl Default for RobotConfig {
@@ -93,28 +108,28 @@ impl Default for RobotConfig {
         Self {
             target: "sofa".into(),
             views: ViewSet::Six,
-            memory_capacity: 5,
+            memory_capacity: panonav_memory::DEFAULT_CAPACITY,
             memory_policy: MemoryPolicy::WhenFull,
             grid: DotGrid::default(),
             turn_deg: 30.0,
             step_m: 0.25,
-            forward_steps: 6,
-            approach_steps: 3,
+            camera: CameraModel::of(&panonav_sim::Embodiment::default()),
+            controller: ControllerConfig::default(),
         }
     }
 }
 
-/// One decision and its plan.
+/// One decision and the goal it gave the controller.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct RobotDecision {
     pub direction: u8,
     pub angle_deg_clockwise: f32,
     pub found: bool,
-    /// The parse saw the target near in the chosen direction.
-    pub near: bool,
     pub reason: String,
-    /// Turns, then forward steps, then Stop when found and near.
-    pub actions: Vec<RobotAction>,
+    /// The floor goal: its kind (approach, target, walkable, ahead), pixel and position.
+    pub goal: GoalPlan,
+    /// What the controller told this decision of the last motion (a dead end, no progress).
+    pub feedback: Option<DecisionFeedback>,
     /// Set when the decision is the safe fallback (unusable answers, failed parse).
     pub fallback: Option<String>,
     /// Why the parse failed, or which of its calls failed when it is partial (the decision was
@@ -125,22 +140,44 @@ pub struct RobotDecision {
     pub calls: Vec<CallRecord>,
 }
 
+/// What the robot does next (see [`RobotAgent::next`]).
+#[derive(Debug, Clone, PartialEq)]
+pub enum RobotCommand {
+    /// Carry out the motion and report it with [`RobotAgent::moved`].
+    Move(RobotAction),
+    /// Capture the forward view and give it to [`RobotAgent::look`].
+    LookAhead,
+    /// The target is reached: carry out Stop.
+    Stop,
+    /// The decision's motion is over: capture a panorama for [`RobotAgent::step`].
+    Decide(MoveReport),
+}
+
 /// What [`RobotAgent::run`] did.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct RobotRun {
     pub decisions: Vec<RobotDecision>,
+    /// What each decision's motion did.
+    pub reports: Vec<MoveReport>,
     /// Every motion sent to the executor, with whether it was blocked.
     pub executed: Vec<(RobotAction, bool)>,
+    /// Forward views parsed while approaching.
+    pub looks: usize,
     /// The agent called Stop (target reached) rather than running out of decisions.
     pub stopped: bool,
 }
 
-/// The PanoNav agent for a robot: parser, decider and the memory of past panoramas.
+/// The PanoNav agent for a robot: parser, decider, the memory of past panoramas and the
+/// controller.
 pub struct RobotAgent {
     parser: Box<dyn SceneParser>,
     decider: Box<dyn Decider>,
     config: RobotConfig,
     memory: MemoryQueue<GlobalSummary>,
+    controller: Controller,
+    feedback: Option<MotionFeedback>,
+    /// The size of the last panorama's views (the forward view must match it).
+    view_size: (u32, u32),
 }
 
 impl RobotAgent {
@@ -161,13 +198,32 @@ impl RobotAgent {
                 config.step_m
             )));
         }
+        let c = &config.camera;
+        if !(c.height_m.is_finite() && c.height_m > 0.0)
+            || !(c.hfov_deg.is_finite() && c.hfov_deg > 0.0 && c.hfov_deg < 180.0)
+            || !c.pitch_deg.is_finite()
+        {
+            return Err(RobotError::Config(format!(
+                "camera {c:?}: the height must be positive and the field of view in (0, 180) degrees"
+            )));
+        }
         let memory = MemoryQueue::new(config.memory_capacity)
             .map_err(|e| RobotError::Config(e.to_string()))?;
+        let controller = Controller::new(
+            config.controller.clone(),
+            config.camera,
+            config.grid,
+            config.turn_deg,
+            config.step_m,
+        );
         Ok(Self {
             parser,
             decider,
             config,
             memory,
+            controller,
+            feedback: None,
+            view_size: (0, 0),
         })
     }
 
@@ -180,9 +236,17 @@ impl RobotAgent {
         &self.memory
     }
 
-    /// Forgets the past panoramas (a new search).
+    /// Forgets the past panoramas and the odometry (a new search).
     pub fn reset(&mut self) {
         self.memory.clear();
+        self.feedback = None;
+        self.controller = Controller::new(
+            self.config.controller.clone(),
+            self.config.camera,
+            self.config.grid,
+            self.config.turn_deg,
+            self.config.step_m,
+        );
     }
 
     /// (direction, clockwise angle) of each expected view, in input order.
@@ -195,7 +259,29 @@ impl RobotAgent {
             .collect()
     }
 
-    /// One decision from the views of one panorama (see [`PanoramaSource`] for their order).
+    fn input(&self, views: Vec<RgbImage>, dirs: &[(u8, f32)]) -> PanoramaInput {
+        let grid = self.config.grid;
+        PanoramaInput {
+            views: views
+                .into_iter()
+                .zip(dirs)
+                .map(|(rgb, &(direction, angle_deg))| {
+                    let dots = Arc::new(draw_dot_matrix(&rgb, grid));
+                    ViewInput {
+                        direction,
+                        angle_deg,
+                        rgb: Arc::new(rgb),
+                        dots,
+                        ground_truth: None,
+                    }
+                })
+                .collect(),
+            target: self.config.target.clone(),
+        }
+    }
+
+    /// One decision from the views of one panorama (see [`PanoramaSource`] for their order);
+    /// the controller then has its goal: drive it with [`next`](Self::next).
     pub fn step(&mut self, views: Vec<RgbImage>) -> Result<RobotDecision, RobotError> {
         let dirs = self.directions();
         if views.len() != dirs.len() {
@@ -219,24 +305,8 @@ impl RobotAgent {
                 });
             }
         }
-        let grid = self.config.grid;
-        let input = PanoramaInput {
-            views: views
-                .into_iter()
-                .zip(&dirs)
-                .map(|(rgb, &(direction, angle_deg))| {
-                    let dots = Arc::new(draw_dot_matrix(&rgb, grid));
-                    ViewInput {
-                        direction,
-                        angle_deg,
-                        rgb: Arc::new(rgb),
-                        dots,
-                        ground_truth: None,
-                    }
-                })
-                .collect(),
-            target: self.config.target.clone(),
-        };
+        self.view_size = (w1, h1);
+        let input = self.input(views, &dirs);
         let mut calls = Vec::new();
         let (parsed, parse_error) = match self.parser.parse(&input) {
             Ok(p) => {
@@ -257,13 +327,19 @@ impl RobotAgent {
                 (None, Some(e.to_string()))
             }
         };
-        let outcome = self.decider.decide(
-            &self.config.target,
-            &input,
-            parsed.as_ref(),
-            &self.memory,
-            self.config.memory_policy,
-        );
+        let pose = self.controller.pose();
+        let feedback = self.feedback.take().map(|f| DecisionFeedback {
+            avoid: f.avoid_direction(&pose, &dirs),
+            text: f.text,
+        });
+        let outcome = self.decider.decide(&DecisionInput {
+            target: &self.config.target,
+            input: &input,
+            parsed: parsed.as_ref(),
+            memory: &self.memory,
+            policy: self.config.memory_policy,
+            feedback: feedback.as_ref(),
+        });
         calls.extend(outcome.calls.iter().cloned());
         if let Some(g) = parsed.as_ref().and_then(|p| p.global.as_ref()) {
             self.memory.push(g.clone());
@@ -274,25 +350,19 @@ impl RobotAgent {
             .find(|(dir, _)| *dir == d.direction)
             .map(|(_, a)| *a)
             .unwrap_or(0.0);
-        let near = d.found
-            && parsed.as_ref().is_some_and(|p| {
-                p.locals
-                    .iter()
-                    .filter(|l| l.direction == d.direction)
-                    .flat_map(|l| &l.objects)
-                    .any(|o| {
-                        same_category(&o.name, &self.config.target)
-                            && o.distance == Some(Distance::Near)
-                    })
-            });
-        let actions = self.plan(angle, d.found && near);
+        let local = parsed
+            .as_ref()
+            .and_then(|p| p.locals.iter().find(|l| l.direction == d.direction));
+        let goal = self
+            .controller
+            .begin(&d, local, &self.config.target, angle, (w1, h1));
         Ok(RobotDecision {
             direction: d.direction,
             angle_deg_clockwise: angle,
             found: d.found,
-            near,
             reason: d.reason,
-            actions,
+            goal,
+            feedback,
             fallback: outcome.fallback,
             parse_error,
             parsed,
@@ -300,32 +370,73 @@ impl RobotAgent {
         })
     }
 
-    /// The controller rule: turns, then forward steps; approach steps and Stop when `arrive`.
-    pub fn plan(&self, angle_deg_clockwise: f32, arrive: bool) -> Vec<RobotAction> {
-        let c = &self.config;
-        let (turn, k) = turns_to(angle_deg_clockwise, c.turn_deg);
-        let mut out = vec![
-            match turn {
-                Turn::Right => RobotAction::TurnRight(c.turn_deg),
-                Turn::Left => RobotAction::TurnLeft(c.turn_deg),
-            };
-            k
-        ];
-        let n = if arrive {
-            c.approach_steps
-        } else {
-            c.forward_steps
-        };
-        out.extend(std::iter::repeat_n(RobotAction::MoveAhead(c.step_m), n));
-        if arrive {
-            out.push(RobotAction::Stop);
+    /// The controller's next command for the current decision.
+    pub fn next(&mut self) -> RobotCommand {
+        let (turn, step) = (self.config.turn_deg, self.config.step_m);
+        match self.controller.next() {
+            Command::Move(m) => RobotCommand::Move(match m {
+                Motion::TurnLeft => RobotAction::TurnLeft(turn),
+                Motion::TurnRight => RobotAction::TurnRight(turn),
+                Motion::Forward => RobotAction::MoveAhead(step),
+                Motion::Stop => RobotAction::Stop,
+            }),
+            Command::Look => RobotCommand::LookAhead,
+            Command::Stop => RobotCommand::Stop,
+            Command::Decide(report) => {
+                self.feedback = self.controller.feedback();
+                if let Some(f) = &self.feedback {
+                    if let Some(m) = self.memory.newest_mut() {
+                        if !m.description.contains(&f.text) {
+                            m.description = format!("{} (Note: {})", m.description.trim(), f.text);
+                        }
+                    }
+                }
+                RobotCommand::Decide(report)
+            }
         }
-        out
     }
 
-    /// Captures, decides and moves up to `max_decisions` times, until Stop. A blocked first
-    /// step sidesteps (one turn right and a step, else two turns left and a step); any blocked
-    /// step ends the plan's walking (an arriving plan still stops).
+    /// Reports a [`RobotCommand::Move`]: `blocked` is the bump signal.
+    pub fn moved(&mut self, action: &RobotAction, blocked: bool) {
+        let m = match action {
+            RobotAction::TurnLeft(_) => Motion::TurnLeft,
+            RobotAction::TurnRight(_) => Motion::TurnRight,
+            RobotAction::MoveAhead(_) => Motion::Forward,
+            RobotAction::Stop => Motion::Stop,
+        };
+        self.controller.moved(m, blocked);
+    }
+
+    /// Answers a [`RobotCommand::LookAhead`]: parses the forward view and gives the controller
+    /// the objects of the target's category seen there. Returns them and the parse's calls.
+    pub fn look(
+        &mut self,
+        view: RgbImage,
+    ) -> Result<(Vec<Sighting>, Vec<CallRecord>), RobotError> {
+        if view.width() == 0 || view.height() == 0 {
+            return Err(RobotError::EmptyView(1));
+        }
+        let size = view.dimensions();
+        let input = self.input(vec![view], &[(1, 0.0)]);
+        let (local, calls) = match self.parser.parse(&input) {
+            Ok(p) => (p.locals.into_iter().next(), p.calls),
+            Err(e) => (None, e.calls().to_vec()),
+        };
+        let seen = local.map_or_else(Vec::new, |l| {
+            sightings(
+                &l,
+                &self.config.target,
+                0.0,
+                size,
+                &self.config.camera,
+                self.config.grid,
+            )
+        });
+        self.controller.looked(&seen);
+        Ok((seen, calls))
+    }
+
+    /// Captures, decides and moves up to `max_decisions` times, until Stop.
     pub fn run(
         &mut self,
         source: &mut dyn PanoramaSource,
@@ -334,53 +445,60 @@ impl RobotAgent {
     ) -> Result<RobotRun, RobotError> {
         let mut run = RobotRun {
             decisions: Vec::new(),
+            reports: Vec::new(),
             executed: Vec::new(),
+            looks: 0,
             stopped: false,
         };
-        let turn = self.config.turn_deg;
-        let step = self.config.step_m;
-        for _ in 0..max_decisions {
+        'decisions: for _ in 0..max_decisions {
             let views = source.capture().map_err(RobotError::Capture)?;
             let decision = self.step(views)?;
-            let mut exec = |a: RobotAction, run: &mut RobotRun| -> Result<bool, RobotError> {
-                let blocked = executor
-                    .execute(&a)
-                    .map_err(|source| RobotError::Motion { action: a, source })?;
-                run.executed.push((a, blocked));
-                Ok(blocked)
-            };
-            let mut walked = 0;
-            let mut walking = true;
-            for &a in &decision.actions {
-                match a {
-                    RobotAction::MoveAhead(_) if !walking => {}
-                    RobotAction::MoveAhead(_) => {
-                        if exec(a, &mut run)? {
-                            walking = false;
-                            if walked == 0 && !decision.near {
-                                // blocked at once: 30° right and a step, else 30° left of it
-                                exec(RobotAction::TurnRight(turn), &mut run)?;
-                                if exec(RobotAction::MoveAhead(step), &mut run)? {
-                                    exec(RobotAction::TurnLeft(turn), &mut run)?;
-                                    exec(RobotAction::TurnLeft(turn), &mut run)?;
-                                    exec(RobotAction::MoveAhead(step), &mut run)?;
+            run.decisions.push(decision);
+            loop {
+                match self.next() {
+                    RobotCommand::Move(a) => {
+                        let blocked = executor
+                            .execute(&a)
+                            .map_err(|source| RobotError::Motion { action: a, source })?;
+                        run.executed.push((a, blocked));
+                        self.moved(&a, blocked);
+                    }
+                    RobotCommand::LookAhead => {
+                        let view = match source.capture_ahead().map_err(RobotError::Capture)? {
+                            Some(v) => v,
+                            None => {
+                                let ahead = self
+                                    .directions()
+                                    .iter()
+                                    .position(|&(_, a)| a == 0.0)
+                                    .unwrap_or(0);
+                                let mut all = source.capture().map_err(RobotError::Capture)?;
+                                if ahead >= all.len() {
+                                    return Err(RobotError::ViewCount {
+                                        expected: self.directions().len(),
+                                        got: all.len(),
+                                    });
                                 }
+                                all.swap_remove(ahead)
                             }
-                        }
-                        walked += 1;
+                        };
+                        self.look(view)?;
+                        run.looks += 1;
                     }
-                    RobotAction::Stop => {
-                        exec(a, &mut run)?;
+                    RobotCommand::Stop => {
+                        let a = RobotAction::Stop;
+                        executor
+                            .execute(&a)
+                            .map_err(|source| RobotError::Motion { action: a, source })?;
+                        run.executed.push((a, false));
                         run.stopped = true;
+                        break 'decisions;
                     }
-                    _ => {
-                        exec(a, &mut run)?;
+                    RobotCommand::Decide(report) => {
+                        run.reports.push(report);
+                        break;
                     }
                 }
-            }
-            run.decisions.push(decision);
-            if run.stopped {
-                break;
             }
         }
         Ok(run)
@@ -390,7 +508,9 @@ impl RobotAgent {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::controller::{GoalKind, MoveEnd};
     use crate::episode::{DecisionMode, HeuristicPlanner, LlmDecider};
+    use panonav_panorama::Dot;
     use panonav_panorama::prompts::PromptSet;
     use panonav_panorama::{ChatModel, ChatRequest, ChatResponse, MllmParser, ModelError};
     use std::sync::Mutex;
@@ -450,31 +570,31 @@ mod tests {
         }
     }
 
-    fn local(objects: &str) -> String {
+    fn local(objects: &str, walkable: &str) -> String {
         format!(
             r#"```json
 {{"objects": [{objects}], "relations": [], "room_type": "living room",
-  "target_likelihood": 0.4, "information_richness": 0.6, "explorable": true}}
+  "target_likelihood": 0.4, "information_richness": 0.6, "explorable": true,
+  "walkable": {walkable}}}
 ```"#
         )
     }
 
     const GLOBAL: &str = r#"{"objects": ["sofa", "tv"], "room_type": "living room", "description": "a living room"}"#;
+    const LAMP: &str = r#"{"name": "lamp", "dot": [2, 2], "distance": "far"}"#;
+    const SOFA_NEAR: &str = r#"{"name": "sofa", "dot": [4, 4], "distance": "near"}"#;
 
-    /// Direction `sofa_at` shows a sofa at `distance`; decisions come from `decide(n)`.
+    /// Every view shows `objects(n)` (n: decision calls so far) and no walkable dot; decisions
+    /// come from `decide(n)`.
     fn scene_model(
-        sofa_at: u8,
-        distance: &'static str,
+        objects: impl Fn(usize) -> &'static str + Send + Sync + 'static,
         decide: impl Fn(usize) -> String + Send + Sync + 'static,
     ) -> Arc<Fake> {
         Fake::new(move |r, n| {
             Ok(match r.purpose.as_str() {
                 "global" => GLOBAL.into(),
                 "decision" => decide(n),
-                p if p == format!("local:{sofa_at}") => local(&format!(
-                    r#"{{"name": "sofa", "dot": [4, 3], "distance": "{distance}"}}"#
-                )),
-                _ => local(r#"{"name": "lamp", "dot": [2, 2], "distance": "far"}"#),
+                _ => local(objects(n), "null"),
             })
         })
     }
@@ -497,18 +617,40 @@ mod tests {
             .collect()
     }
 
+    /// Drives the agent's commands for one decision with nothing ever blocked and no looks;
+    /// the motions and how it ended.
+    fn drive_open(a: &mut RobotAgent) -> (Vec<RobotAction>, RobotCommand) {
+        let mut out = Vec::new();
+        loop {
+            match a.next() {
+                RobotCommand::Move(m) => {
+                    a.moved(&m, false);
+                    out.push(m);
+                }
+                other => return (out, other),
+            }
+        }
+    }
+
     #[test]
-    fn a_decision_turns_to_its_direction_then_walks() {
-        let m = scene_model(1, "far", |_| {
-            r#"{"direction": 3, "found": false, "reason": "the hallway"}"#.into()
-        });
+    fn a_decision_without_a_floor_goal_turns_to_its_direction_then_walks() {
+        let m = scene_model(
+            |_| LAMP,
+            |_| r#"{"direction": 3, "found": false, "reason": "the hallway"}"#.into(),
+        );
         let mut a = agent(m.clone(), RobotConfig::default());
         let d = a.step(views(6)).unwrap();
         assert_eq!((d.direction, d.angle_deg_clockwise), (3, 120.0));
         assert!(!d.found && d.fallback.is_none() && d.parse_error.is_none());
+        assert_eq!(d.goal.kind, GoalKind::Ahead);
+        let (moves, end) = drive_open(&mut a);
         let mut want = vec![RobotAction::TurnRight(30.0); 4];
         want.extend([RobotAction::MoveAhead(0.25); 6]);
-        assert_eq!(d.actions, want);
+        assert_eq!(moves, want);
+        assert!(
+            matches!(&end, RobotCommand::Decide(r) if r.end == MoveEnd::Arrived),
+            "{end:?}"
+        );
         assert_eq!(d.reason, "the hallway");
         // six local parses with two images each, a summary of six, a text-only decision
         let log = m.log.lock().unwrap().clone();
@@ -526,39 +668,30 @@ mod tests {
     }
 
     #[test]
-    fn found_and_near_approaches_and_stops() {
-        let m = scene_model(5, "near", |_| {
-            r#"{"direction": 5, "found": true, "reason": "the sofa is right there"}"#.into()
+    fn the_walkable_dot_is_the_goal_projected_onto_the_floor() {
+        let m = Fake::new(|r, _| {
+            Ok(match r.purpose.as_str() {
+                "global" => GLOBAL.into(),
+                "decision" => r#"{"direction": 1, "found": false, "reason": "open floor"}"#.into(),
+                _ => local(LAMP, "[5, 4]"),
+            })
         });
         let mut a = agent(m, RobotConfig::default());
         let d = a.step(views(6)).unwrap();
-        assert!(d.found && d.near);
-        assert_eq!(d.angle_deg_clockwise, 240.0, "120° to the left");
-        assert_eq!(
-            d.actions,
-            [
-                RobotAction::TurnLeft(30.0),
-                RobotAction::TurnLeft(30.0),
-                RobotAction::TurnLeft(30.0),
-                RobotAction::TurnLeft(30.0),
-                RobotAction::MoveAhead(0.25),
-                RobotAction::MoveAhead(0.25),
-                RobotAction::MoveAhead(0.25),
-                RobotAction::Stop
-            ]
-        );
-    }
-
-    #[test]
-    fn found_but_far_walks_on_without_stopping() {
-        let m = scene_model(2, "far", |_| {
-            r#"{"direction": 2, "found": true, "reason": "a sofa far away"}"#.into()
-        });
-        let mut a = agent(m, RobotConfig::default());
-        let d = a.step(views(6)).unwrap();
-        assert!(d.found && !d.near);
-        assert!(!d.actions.contains(&RobotAction::Stop));
-        assert_eq!(d.actions.len(), 2 + 6);
+        assert_eq!(d.goal.kind, GoalKind::Walkable);
+        assert_eq!(d.goal.dot, Some(Dot { row: 5, col: 4 }));
+        // dot (5, 4) of a 64 x 48 view: x = 4 * 64 / 7, y = 5 * 48 / 7
+        let cam = RobotConfig::default().camera;
+        let want = cam
+            .floor_offset((64, 48), 0.0, [4.0 * 64.0 / 7.0, 5.0 * 48.0 / 7.0])
+            .unwrap();
+        assert!((d.goal.offset[0] - want[0]).abs() < 1e-4 && (d.goal.offset[1] - want[1]).abs() < 1e-4);
+        assert!(want[1] > 2.0 && want[1] < 5.0, "{want:?}");
+        let (moves, _) = drive_open(&mut a);
+        let forwards = moves.iter().filter(|m| matches!(m, RobotAction::MoveAhead(_))).count();
+        let walked = forwards as f32 * 0.25;
+        let dist = want[0].hypot(want[1]);
+        assert!((walked - dist).abs() <= 0.5, "walked {walked} m to a goal {dist} m away");
     }
 
     #[derive(Default)]
@@ -566,12 +699,15 @@ mod tests {
         done: Vec<RobotAction>,
         /// Indices (over all actions) at which a MoveAhead is blocked.
         block: Vec<usize>,
+        /// Every MoveAhead from this index on is blocked.
+        block_from: Option<usize>,
     }
 
     impl MotionExecutor for Recorder {
         fn execute(&mut self, a: &RobotAction) -> Result<bool, BoxError> {
-            let blocked =
-                matches!(a, RobotAction::MoveAhead(_)) && self.block.contains(&self.done.len());
+            let i = self.done.len();
+            let blocked = matches!(a, RobotAction::MoveAhead(_))
+                && (self.block.contains(&i) || self.block_from.is_some_and(|f| i >= f));
             self.done.push(*a);
             Ok(blocked)
         }
@@ -587,65 +723,99 @@ mod tests {
     }
 
     #[test]
-    fn run_executes_each_plan_until_stop() {
-        // explore ahead twice, then the sofa in direction 2 is found near
-        let m = scene_model(2, "near", |n| {
-            if n < 3 {
-                r#"{"direction": 1, "found": false, "reason": "onwards"}"#.into()
-            } else {
-                r#"{"direction": 2, "found": true, "reason": "sofa"}"#.into()
-            }
-        });
-        let mut a = agent(m, RobotConfig::default());
-        let (mut cams, mut rec) = (Cameras(0), Recorder::default());
-        let run = a.run(&mut cams, &mut rec, 10).unwrap();
-        assert!(run.stopped);
-        assert_eq!(run.decisions.len(), 3);
-        assert_eq!(cams.0, 3);
-        let planned: Vec<RobotAction> = run
-            .decisions
-            .iter()
-            .flat_map(|d| d.actions.iter().copied())
-            .collect();
-        assert_eq!(rec.done, planned, "nothing blocked: the plans, in order");
-        assert_eq!(rec.done.last(), Some(&RobotAction::Stop));
-        assert_eq!(a.memory().len(), 3);
-        assert!(run.executed.iter().all(|(_, blocked)| !blocked));
-    }
-
-    #[test]
-    fn a_blocked_first_step_sidesteps_and_a_later_block_ends_the_walk() {
-        let m = scene_model(1, "far", |_| {
-            r#"{"direction": 1, "found": false, "reason": "ahead"}"#.into()
-        });
-        let mut a = agent(m, RobotConfig::default());
-        // decision 1: the first step is blocked, and so is the step after turning right
-        let mut rec = Recorder {
-            block: vec![0, 2],
-            ..Default::default()
-        };
-        a.run(&mut Cameras(0), &mut rec, 1).unwrap();
-        use RobotAction::*;
-        assert_eq!(
-            rec.done,
-            [
-                MoveAhead(0.25),
-                TurnRight(30.0),
-                MoveAhead(0.25),
-                TurnLeft(30.0),
-                TurnLeft(30.0),
-                MoveAhead(0.25)
-            ]
+    fn a_found_target_is_approached_with_looks_and_stopped_at_when_blocked_near_it() {
+        let m = scene_model(
+            |_| SOFA_NEAR,
+            |_| r#"{"direction": 1, "found": true, "reason": "the sofa is right there"}"#.into(),
         );
-        // a block on the third step: two steps, then the plan's walking ends
+        let mut a = agent(m, RobotConfig::default());
         let mut rec = Recorder {
-            block: vec![2],
+            block_from: Some(2),
             ..Default::default()
         };
         let run = a.run(&mut Cameras(0), &mut rec, 1).unwrap();
-        assert_eq!(rec.done, [MoveAhead(0.25); 3]);
-        assert_eq!(run.executed[2], (MoveAhead(0.25), true));
+        assert!(run.stopped);
+        assert_eq!(run.decisions[0].goal.kind, GoalKind::Approach);
+        use RobotAction::*;
+        assert_eq!(rec.done, [MoveAhead(0.25), MoveAhead(0.25), MoveAhead(0.25), Stop]);
+        assert_eq!(run.looks, 3, "a look before the walk and after each step that moved");
+    }
+
+    #[test]
+    fn no_stop_without_the_target_in_view() {
+        // "found", but the forward view never shows the sofa: the approach gives up
+        let m = Fake::new(|r, n| {
+            Ok(match r.purpose.as_str() {
+                "global" => GLOBAL.into(),
+                "decision" => r#"{"direction": 1, "found": true, "reason": "sofa?"}"#.into(),
+                // the panorama (before the decision) shows it, the looks do not
+                _ if n == 0 => local(SOFA_NEAR, "null"),
+                _ => local(LAMP, "null"),
+            })
+        });
+        let mut a = agent(m, RobotConfig::default());
+        let mut rec = Recorder {
+            block_from: Some(0),
+            ..Default::default()
+        };
+        let run = a.run(&mut Cameras(0), &mut rec, 1).unwrap();
         assert!(!run.stopped);
+        assert!(!rec.done.contains(&RobotAction::Stop), "{:?}", rec.done);
+        assert_eq!(run.reports[0].end, MoveEnd::Lost);
+    }
+
+    #[test]
+    fn run_explores_until_the_target_is_found_then_stops_by_it() {
+        // explore ahead twice (nothing there), then the sofa near, in every view
+        let m = scene_model(
+            |n| if n < 2 { LAMP } else { SOFA_NEAR },
+            |n| {
+                if n < 3 {
+                    r#"{"direction": 1, "found": false, "reason": "onwards"}"#.into()
+                } else {
+                    r#"{"direction": 2, "found": true, "reason": "sofa"}"#.into()
+                }
+            },
+        );
+        let mut a = agent(m, RobotConfig::default());
+        // the two walks of six steps and the approach's first step move; then blocked
+        let (mut cams, mut rec) = (
+            Cameras(0),
+            Recorder {
+                block_from: Some(12 + 2 + 1),
+                ..Default::default()
+            },
+        );
+        let run = a.run(&mut cams, &mut rec, 10).unwrap();
+        assert!(run.stopped);
+        assert_eq!(run.decisions.len(), 3);
+        use RobotAction::*;
+        let mut want = vec![MoveAhead(0.25); 12];
+        want.extend([TurnRight(30.0), TurnRight(30.0), MoveAhead(0.25), MoveAhead(0.25), Stop]);
+        assert_eq!(rec.done, want);
+        assert_eq!(a.memory().len(), 3);
+        assert_eq!(cams.0, 3 + run.looks, "the forward view comes from the panorama");
+    }
+
+    #[test]
+    fn a_blocked_step_goes_around_instead_of_giving_up() {
+        let m = scene_model(
+            |_| LAMP,
+            |_| r#"{"direction": 1, "found": false, "reason": "ahead"}"#.into(),
+        );
+        let mut a = agent(m, RobotConfig::default());
+        // blocked at once: the controller turns away and walks on
+        let mut rec = Recorder {
+            block: vec![0],
+            ..Default::default()
+        };
+        let run = a.run(&mut Cameras(0), &mut rec, 1).unwrap();
+        use RobotAction::*;
+        assert_eq!(rec.done[0], MoveAhead(0.25));
+        assert!(matches!(rec.done[1], TurnLeft(_) | TurnRight(_)), "{:?}", rec.done);
+        assert_eq!(rec.done[2], MoveAhead(0.25));
+        assert_eq!(run.reports[0].bumps, 1);
+        assert!(run.reports[0].walked_m >= 1.0, "{:?}", run.reports[0]);
     }
 
     #[test]
@@ -672,14 +842,15 @@ mod tests {
         assert!(d.fallback.is_some());
         assert!(!d.found);
         assert_eq!(d.direction, 1);
-        assert_eq!(d.actions, [RobotAction::MoveAhead(0.25); 6]);
+        assert_eq!(d.goal.kind, GoalKind::Ahead);
+        assert_eq!(drive_open(&mut a).0, [RobotAction::MoveAhead(0.25); 6]);
         assert_eq!(a.memory().len(), 0, "nothing to remember");
         assert_eq!(m.purposes().iter().filter(|p| *p == "decision").count(), 0);
     }
 
     #[test]
     fn wrong_views_are_refused_before_any_model_call() {
-        let m = scene_model(1, "far", |_| String::new());
+        let m = scene_model(|_| LAMP, |_| String::new());
         let mut a = agent(m.clone(), RobotConfig::default());
         assert!(matches!(
             a.step(views(5)),
@@ -697,9 +868,10 @@ mod tests {
 
     #[test]
     fn three_views_are_left_ahead_right() {
-        let m = scene_model(6, "far", |_| {
-            r#"{"direction": 6, "found": false, "reason": "left"}"#.into()
-        });
+        let m = scene_model(
+            |_| LAMP,
+            |_| r#"{"direction": 6, "found": false, "reason": "left"}"#.into(),
+        );
         let config = RobotConfig {
             views: ViewSet::Three,
             ..Default::default()
@@ -707,7 +879,7 @@ mod tests {
         let mut a = agent(m.clone(), config);
         let d = a.step(views(3)).unwrap();
         assert_eq!(d.angle_deg_clockwise, 300.0);
-        assert_eq!(&d.actions[..2], [RobotAction::TurnLeft(30.0); 2]);
+        assert_eq!(&drive_open(&mut a).0[..2], [RobotAction::TurnLeft(30.0); 2]);
         assert_eq!(
             m.purposes(),
             ["decision", "global", "local:1", "local:2", "local:6"]
@@ -723,9 +895,10 @@ mod tests {
 
     #[test]
     fn camera_and_motor_errors_surface() {
-        let m = scene_model(1, "far", |_| {
-            r#"{"direction": 1, "found": false, "reason": "ahead"}"#.into()
-        });
+        let m = scene_model(
+            |_| LAMP,
+            |_| r#"{"direction": 1, "found": false, "reason": "ahead"}"#.into(),
+        );
         let mut a = agent(m, RobotConfig::default());
         let e = a.run(&mut Broken, &mut Recorder::default(), 3).unwrap_err();
         assert!(e.to_string().contains("camera 4 disconnected"), "{e}");
@@ -748,7 +921,7 @@ mod tests {
 
     #[test]
     fn bad_configs_are_refused() {
-        let m = scene_model(1, "far", |_| String::new());
+        let m = scene_model(|_| LAMP, |_| String::new());
         let bad = |c: RobotConfig| {
             RobotAgent::new(
                 Box::new(MllmParser::new(m.clone())),

@@ -6,13 +6,12 @@
 use base64::Engine as _;
 use panonav_agent::client::{ModelConfig, OpenAiClient};
 use panonav_agent::episode::{
-    episode_metadata, run_episode, Decider, DecisionMode, DecisionOutcome, EpisodeConfig,
+    episode_metadata, run_episode, Decider, DecisionInput, DecisionMode, DecisionOutcome, EpisodeConfig,
     EpisodeReport, HeuristicPlanner, LlmDecider,
 };
 use panonav_agent::mcap_log::{read_log, EpisodeLog, ReadLog};
 use panonav_agent::testing::{RecordedRequest, ScriptedReply, ScriptedServer};
 use panonav_agent::{Stop, StopSignal};
-use panonav_memory::{MemoryPolicy, MemoryQueue};
 use panonav_panorama::parser::{
     GroundTruthParser, MllmParser, PanoramaInput, ParsedPanorama, SceneParseError, SceneParser,
 };
@@ -672,15 +671,8 @@ impl Decider for RecordingDecider {
     fn name(&self) -> String {
         "heuristic (recorded)".into()
     }
-    fn decide(
-        &self,
-        target: &str,
-        input: &PanoramaInput,
-        parsed: Option<&ParsedPanorama>,
-        memory: &MemoryQueue<GlobalSummary>,
-        policy: MemoryPolicy,
-    ) -> DecisionOutcome {
-        let o = HeuristicPlanner::default().decide(target, input, parsed, memory, policy);
+    fn decide(&self, d: &DecisionInput) -> DecisionOutcome {
+        let o = HeuristicPlanner::default().decide(d);
         self.0.decisions.lock().unwrap().push(o.decision.clone());
         o
     }

@@ -9,3 +9,6 @@ mod queue;
 pub use error::MemoryError;
 pub use policy::MemoryPolicy;
 pub use queue::MemoryQueue;
+
+/// The paper's memory capacity n (its ablation finds 5 best).
+pub const DEFAULT_CAPACITY: usize = 5;

@@ -64,6 +64,11 @@ impl<T> MemoryQueue<T> {
         self.entries.back()
     }
 
+    /// The newest entry, to amend it (e.g. with what happened after it was remembered).
+    pub fn newest_mut(&mut self) -> Option<&mut T> {
+        self.entries.back_mut()
+    }
+
     /// The oldest entry, if any.
     pub fn oldest(&self) -> Option<&T> {
         self.entries.front()

@@ -20,6 +20,7 @@ fn locals(set: ViewSet) -> Vec<LocalDescription> {
             target_likelihood: 0.1,
             information_richness: 0.5,
             explorable: true,
+            walkable: None,
             notes: None,
         })
         .collect()

@@ -31,17 +31,32 @@ pub struct DecisionOutcome {
     pub used_memory: bool,
 }
 
+/// What the controller reports of the last decision's motion when it went nowhere (blocked,
+/// or no progress over the last decisions): see [`crate::controller::ProgressMonitor`].
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct DecisionFeedback {
+    /// A sentence for the decision prompt ("the last move from here was blocked ...").
+    pub text: String,
+    /// The direction of this panorama that leads where the failed walk went.
+    pub avoid: Option<u8>,
+}
+
+/// Everything one decision is made from.
+#[derive(Clone, Copy)]
+pub struct DecisionInput<'a> {
+    pub target: &'a str,
+    pub input: &'a PanoramaInput,
+    /// The parse (decoupled mode); `None` in one-step mode or when the parse failed.
+    pub parsed: Option<&'a ParsedPanorama>,
+    pub memory: &'a MemoryQueue<GlobalSummary>,
+    pub policy: MemoryPolicy,
+    pub feedback: Option<&'a DecisionFeedback>,
+}
+
 /// Chooses a direction from one step's parse and the memory.
 pub trait Decider: Send + Sync {
     fn name(&self) -> String;
-    fn decide(
-        &self,
-        target: &str,
-        input: &PanoramaInput,
-        parsed: Option<&ParsedPanorama>,
-        memory: &MemoryQueue<GlobalSummary>,
-        policy: MemoryPolicy,
-    ) -> DecisionOutcome;
+    fn decide(&self, d: &DecisionInput) -> DecisionOutcome;
 }
 
 /// Decoupled (the paper) or one-step (the MLLM decides from the images) decisions.
@@ -73,16 +88,25 @@ impl Decider for LlmDecider {
     fn name(&self) -> String {
         format!("llm:{}", self.model.name())
     }
-    fn decide(
-        &self,
-        target: &str,
-        input: &PanoramaInput,
-        parsed: Option<&ParsedPanorama>,
-        memory: &MemoryQueue<GlobalSummary>,
-        policy: MemoryPolicy,
-    ) -> DecisionOutcome {
+    fn decide(&self, d: &DecisionInput) -> DecisionOutcome {
+        let DecisionInput {
+            target,
+            input,
+            parsed,
+            memory,
+            policy,
+            feedback,
+        } = *d;
         let all: Vec<u8> = input.views.iter().map(|v| v.direction).collect();
         let used_memory = policy.include(memory);
+        // the controller's report of a dead end goes with the global summary
+        let global = parsed.and_then(|p| p.global.as_ref()).map(|g| match feedback {
+            Some(f) => GlobalSummary {
+                description: format!("{} (Note: {})", g.description.trim(), f.text),
+                ..g.clone()
+            },
+            None => g.clone(),
+        });
         let (request, allowed) = match (self.mode, parsed) {
             (DecisionMode::OneStep, _) => (
                 requests::onestep_request(
@@ -100,7 +124,7 @@ impl Decider for LlmDecider {
                     &self.prompts,
                     target,
                     &p.locals,
-                    p.global.as_ref(),
+                    global.as_ref(),
                     memory,
                     policy,
                 ),
@@ -209,6 +233,8 @@ pub struct HeuristicPlanner {
     pub memory_weight: f32,
     /// Penalty for direction 4 (straight back, where the last move came from).
     pub backtrack_penalty: f32,
+    /// Penalty for the direction the controller reports as a dead end.
+    pub dead_end_penalty: f32,
 }
 
 impl Default for HeuristicPlanner {
@@ -216,6 +242,7 @@ impl Default for HeuristicPlanner {
         Self {
             memory_weight: 0.6,
             backtrack_penalty: 0.8,
+            dead_end_penalty: 2.5,
         }
     }
 }
@@ -284,16 +311,18 @@ impl Decider for HeuristicPlanner {
     fn name(&self) -> String {
         "heuristic (co-occurrence priors, openness, memory penalty)".into()
     }
-    fn decide(
-        &self,
-        target: &str,
-        input: &PanoramaInput,
-        parsed: Option<&ParsedPanorama>,
-        memory: &MemoryQueue<GlobalSummary>,
-        policy: MemoryPolicy,
-    ) -> DecisionOutcome {
+    fn decide(&self, d: &DecisionInput) -> DecisionOutcome {
+        let DecisionInput {
+            target,
+            input,
+            parsed,
+            memory,
+            policy,
+            feedback,
+        } = *d;
         let all: Vec<u8> = input.views.iter().map(|v| v.direction).collect();
         let used_memory = policy.include(memory);
+        let avoid = feedback.and_then(|f| f.avoid);
         let Some(parsed) = parsed else {
             return fallback(
                 None,
@@ -316,6 +345,10 @@ impl Decider for HeuristicPlanner {
             // going straight back where the last move came from undoes it: discourage it
             if l.direction == 4 && input.views.len() == 6 {
                 s -= self.backtrack_penalty;
+            }
+            // the controller found that way blocked (the target in view is still worth it)
+            if avoid == Some(l.direction) && !found {
+                s -= self.dead_end_penalty;
             }
             table.push(format!("{}:{s:.2}", l.direction));
             // ties go to the smaller turn (direction 1, then 2/6, ...)

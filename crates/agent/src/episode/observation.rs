@@ -1,10 +1,15 @@
 //! From the simulator's rendered panorama to the parser's input: dot-matrix images, and the
-//! ground truth (visible objects, depths, room) drawn from the instance and depth passes.
+//! ground truth (visible objects, depths, room, the dots that see free floor) drawn from the
+//! instance and depth passes.
 
-use panonav_panorama::parser::{GroundTruthView, PanoramaInput, ViewInput, VisibleObject};
-use panonav_panorama::{draw_dot_matrix, DotGrid};
-use panonav_sim::render::Panorama;
-use panonav_sim::Scene;
+use nalgebra::Isometry3;
+use panonav_panorama::answer::Dot;
+use panonav_panorama::parser::{
+    FloorDot, GroundTruthView, PanoramaInput, ViewInput, VisibleObject,
+};
+use panonav_panorama::{dot_pixel, draw_dot_matrix, DotGrid};
+use panonav_sim::render::{floor_point, Panorama};
+use panonav_sim::{CameraIntrinsics, Scene};
 use std::collections::HashMap;
 use std::sync::Arc;
 
@@ -13,6 +18,82 @@ const FAR_M: f32 = 10.0;
 
 /// Objects smaller than this many pixels are not reported (a sliver at the image edge).
 pub const MIN_OBJECT_PIXELS: u32 = 60;
+
+/// A floor point counts as seen when the depth pass agrees with the floor plane's depth along
+/// the dot's ray within this share (and [`FLOOR_DEPTH_SLACK_M`]).
+const FLOOR_DEPTH_TOLERANCE: f32 = 0.03;
+const FLOOR_DEPTH_SLACK_M: f32 = 0.02;
+
+/// The camera of one view and the floor under it: what [`free_floor_dots`] needs.
+pub struct ViewGeometry<'a> {
+    pub world_from_camera: &'a Isometry3<f32>,
+    pub intrinsics: &'a CameraIntrinsics,
+    pub floor_y: f32,
+    pub grid: DotGrid,
+}
+
+/// Whether pixel `(x, y)` sees free floor: no object, and the depth of the floor plane along
+/// its ray.
+fn sees_floor(
+    g: &ViewGeometry,
+    camera_from_world: &Isometry3<f32>,
+    ids: &[u32],
+    depth: &[f32],
+    (w, h): (u32, u32),
+    (x, y): (u32, u32),
+) -> Option<nalgebra::Point3<f32>> {
+    let i = (y.min(h - 1) * w + x.min(w - 1)) as usize;
+    if ids.get(i).copied().unwrap_or(1) != 0 {
+        return None;
+    }
+    let seen = depth.get(i).copied().filter(|d| *d > 0.0)?;
+    let p = floor_point(
+        g.world_from_camera,
+        g.intrinsics,
+        (x as f32 + 0.5, y as f32 + 0.5),
+        g.floor_y,
+    )?;
+    let expected = -(camera_from_world * p).z;
+    ((seen - expected).abs() <= expected * FLOOR_DEPTH_TOLERANCE + FLOOR_DEPTH_SLACK_M).then_some(p)
+}
+
+/// The floor under each object: down its box's centre column from below the box to the first
+/// pixel that sees free floor (the image height when none does).
+pub fn object_floor_points(
+    g: &ViewGeometry,
+    objects: &mut [VisibleObject],
+    ids: &[u32],
+    depth: &[f32],
+    w: u32,
+    h: u32,
+) {
+    let camera_from_world = g.world_from_camera.inverse();
+    for o in objects {
+        let x = (o.bbox_px[0] + o.bbox_px[2]) / 2;
+        let found = ((o.bbox_px[3] + 1)..h)
+            .find(|&y| sees_floor(g, &camera_from_world, ids, depth, (w, h), (x, y)).is_some());
+        o.floor_px = Some((x as f32 + 0.5, found.map_or(h as f32, |y| y as f32 + 0.5)));
+    }
+}
+
+/// The dots whose pixel sees free floor: no object there (instance 0) and a depth equal to
+/// the floor plane's along the dot's ray (a wall, a step or anything standing there is nearer).
+pub fn free_floor_dots(g: &ViewGeometry, ids: &[u32], depth: &[f32], w: u32, h: u32) -> Vec<FloorDot> {
+    let camera_from_world = g.world_from_camera.inverse();
+    let eye = g.world_from_camera.translation.vector;
+    g.grid
+        .dots()
+        .filter_map(|(row, col)| {
+            let (x, y) = dot_pixel(g.grid, (row, col), w, h);
+            let p = sees_floor(g, &camera_from_world, ids, depth, (w, h), (x, y))?;
+            let distance_m = ((p.x - eye.x).powi(2) + (p.z - eye.z).powi(2)).sqrt();
+            Some(FloorDot {
+                dot: Dot { row, col },
+                distance_m,
+            })
+        })
+        .collect()
+}
 
 /// Builds the ground truth of one view from its instance and depth images.
 pub fn ground_truth_view(
@@ -71,6 +152,7 @@ pub fn ground_truth_view(
                 bbox_px: a.bbox,
                 min_depth_m: a.depths[0],
                 median_depth_m: a.depths[a.depths.len() / 2],
+                floor_px: None,
             }
         })
         .collect();
@@ -91,6 +173,7 @@ pub fn ground_truth_view(
         image_height: h,
         room,
         open_depth_m,
+        free_floor: Vec::new(),
     }
 }
 
@@ -112,6 +195,14 @@ pub fn panorama_input(
             let ground_truth = match (&v.view.instance, &v.view.depth) {
                 (Some(ids), Some(d)) => {
                     let mut gt = ground_truth_view(scene, ids, d, w, h, room.clone());
+                    let geometry = ViewGeometry {
+                        world_from_camera: &v.world_from_camera,
+                        intrinsics: &pano.intrinsics,
+                        floor_y: pano.floor_y,
+                        grid,
+                    };
+                    gt.free_floor = free_floor_dots(&geometry, ids, d, w, h);
+                    object_floor_points(&geometry, &mut gt.objects, ids, d, w, h);
                     // the room a direction shows is the annotated room of its largest object
                     // (seen through a door it differs from the agent's own room)
                     if let Some(big) = gt.objects.iter().max_by_key(|o| o.pixel_count) {

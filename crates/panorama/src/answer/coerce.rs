@@ -334,6 +334,7 @@ fn object(v: &Value, default_name: Option<&str>) -> Option<LocalObject> {
                 dot,
                 distance,
                 confidence,
+                floor_px: None,
             })
         }
         _ => None,
@@ -381,6 +382,7 @@ fn object_from_text(s: &str) -> Option<LocalObject> {
         dot: found_dot,
         distance: dist,
         confidence: None,
+        floor_px: None,
     })
 }
 
@@ -399,6 +401,7 @@ pub(crate) fn objects(v: &Value) -> Result<Vec<LocalObject>, String> {
                     dot: dot(other),
                     distance: distance(other),
                     confidence: None,
+                    floor_px: None,
                 }),
             })
             .collect()),
@@ -638,7 +641,8 @@ mod tests {
                 name: "chair".into(),
                 dot: Some(Dot { row: 3, col: 2 }),
                 distance: Some(Distance::Near),
-                confidence: None
+                confidence: None,
+                floor_px: None
             }
         );
         assert_eq!(
@@ -647,7 +651,8 @@ mod tests {
                 name: "table".into(),
                 dot: Some(Dot { row: 4, col: 4 }),
                 distance: Some(Distance::Far),
-                confidence: None
+                confidence: None,
+                floor_px: None
             }
         );
         let o = objects(&json!("sofa, tv and plant")).unwrap();

@@ -286,6 +286,14 @@ const EXPLORABLE: &[&str] = &[
     "passable",
     "explorable_open",
 ];
+const WALKABLE: &[&str] = &[
+    "walkable",
+    "walkable_dot",
+    "free_floor",
+    "floor_dot",
+    "farthest_floor",
+    "farthest_free_floor",
+];
 const NOTES: &[&str] = &["notes", "note", "comment", "comments", "remarks"];
 const DESCRIPTION: &[&str] = &[
     "description",
@@ -402,6 +410,9 @@ impl Answer for LocalDescription {
         let notes = field(obj, NOTES)
             .and_then(coerce::text)
             .filter(|s| !s.is_empty());
+        // optional: a missing or unreadable dot is no walkable point (the controller then
+        // walks straight that way)
+        let walkable = field(obj, WALKABLE).and_then(coerce::dot);
         Ok(LocalDescription {
             direction,
             objects,
@@ -410,6 +421,7 @@ impl Answer for LocalDescription {
             target_likelihood,
             information_richness,
             explorable,
+            walkable,
             notes,
         })
     }

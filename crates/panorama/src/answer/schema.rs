@@ -46,6 +46,9 @@ impl LocalDescription {
                 "information_richness": {"type": "number", "minimum": 0, "maximum": 1,
                     "description": "how much there is to discover this way"},
                 "explorable": {"type": "boolean", "description": "the way is open to walk into"},
+                "walkable": {"type": ["array", "null"], "items": {"type": "integer", "minimum": 1},
+                    "minItems": 2, "maxItems": 2,
+                    "description": "the dot on free floor farthest from the camera as [row, col], or null when no floor is visible"},
                 "notes": {"type": "string"}
             },
             "required": ["direction", "objects", "relations", "room_type", "target_likelihood",

@@ -76,6 +76,12 @@ pub struct LocalObject {
     pub distance: Option<Distance>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub confidence: Option<f32>,
+    /// The image point (pixels, x right, y down) where the object meets the floor: the bottom
+    /// centre of its image box. Only a parser that grounds objects to pixels fills it (the
+    /// ground truth, from the instance pass); a dot-only answer leaves it out and the
+    /// controller falls back to the dot and the distance class.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub floor_px: Option<[f32; 2]>,
 }
 
 /// A spatial relation "subject relation object", e.g. "chair" "left of" "table". The relation
@@ -104,6 +110,10 @@ pub struct LocalDescription {
     pub information_richness: f32,
     /// Whether the direction is open and can be explored.
     pub explorable: bool,
+    /// The dot on free floor farthest from the camera: where walking this way leads (the
+    /// controller projects it onto the floor). `None` when no free floor is visible.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub walkable: Option<Dot>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub notes: Option<String>,
 }
@@ -121,7 +131,9 @@ impl LocalDescription {
         for o in &mut self.objects {
             o.dot = o.dot.map(|d| d.clamped(grid));
             o.confidence = o.confidence.map(unit);
+            o.floor_px = o.floor_px.filter(|p| p.iter().all(|v| v.is_finite()));
         }
+        self.walkable = self.walkable.map(|d| d.clamped(grid));
     }
 
     /// A compact text form for the decision prompt, one view per paragraph.
@@ -175,6 +187,9 @@ impl LocalDescription {
             self.information_richness,
             if self.explorable { "yes" } else { "no" }
         ));
+        if let Some(w) = self.walkable {
+            out.push_str(&format!(" Free floor reaches dot {w}."));
+        }
         if let Some(n) = self.notes.as_deref().filter(|n| !n.trim().is_empty()) {
             out.push_str(&format!(" Notes: {}", n.trim()));
         }

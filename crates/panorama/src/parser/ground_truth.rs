@@ -7,7 +7,9 @@
 //! from relative dot positions; the target likelihood is 1 when the target is visible and
 //! otherwise a co-occurrence prior (`priors.rs`); the information richness grows with the
 //! number of distinct objects and the openness; a view is explorable when its central band is
-//! more than [`EXPLORABLE_MIN_M`] deep.
+//! more than [`EXPLORABLE_MIN_M`] deep; its walkable dot is the free-floor dot (depth pass) of
+//! the largest distance, at least [`WALKABLE_MIN_M`] away; an object's floor point is the floor
+//! seen under it (the simulator's), else the bottom centre of its image box.
 
 use super::{
     GroundTruthView, PanoramaInput, ParsedPanorama, ParserSource, SceneParseError, SceneParser,
@@ -24,6 +26,8 @@ pub const NEAR_MAX_M: f32 = 1.5;
 pub const MID_MAX_M: f32 = 3.5;
 /// A view whose central band is deeper than this (metres) is explorable.
 pub const EXPLORABLE_MIN_M: f32 = 1.0;
+/// Free floor nearer than this (metres) is no walkable goal (the agent is standing on it).
+pub const WALKABLE_MIN_M: f32 = 0.5;
 /// Depth (metres) at which a view counts as fully open for the information richness.
 const OPEN_FULL_M: f32 = 5.0;
 /// A prior from a nearby object counts this much relative to the room prior.
@@ -111,6 +115,11 @@ impl GroundTruthParser {
                     dot: Some(Dot { row: r, col: c }),
                     distance: Some(distance_of(o.median_depth_m)),
                     confidence: Some(1.0),
+                    // the floor under it, else the bottom centre of its image box
+                    floor_px: Some(o.floor_px.map(|(x, y)| [x, y]).unwrap_or([
+                        (o.bbox_px[0] + o.bbox_px[2] + 1) as f32 * 0.5,
+                        o.bbox_px[3] as f32 + 1.0,
+                    ])),
                 }
             })
             .collect();
@@ -164,6 +173,12 @@ impl GroundTruthParser {
             target_likelihood,
             information_richness,
             explorable: gt.open_depth_m > EXPLORABLE_MIN_M,
+            walkable: gt
+                .free_floor
+                .iter()
+                .filter(|f| f.distance_m >= WALKABLE_MIN_M && f.distance_m.is_finite())
+                .max_by(|a, b| a.distance_m.total_cmp(&b.distance_m))
+                .map(|f| f.dot),
             notes: Some(format!(
                 "ground truth from the simulator (instance segmentation and depth); open depth {:.1} m{}",
                 gt.open_depth_m,
@@ -262,6 +277,7 @@ mod tests {
             bbox_px: [0, 0, 10, 10],
             min_depth_m: depth * 0.9,
             median_depth_m: depth,
+            floor_px: None,
         }
     }
 
@@ -272,6 +288,7 @@ mod tests {
             image_height: 480,
             room: room.map(String::from),
             open_depth_m: open,
+            free_floor: vec![],
         }
     }
 

@@ -1,6 +1,7 @@
 //! What a scene parser gets: the views of one panorama (RGB, dot matrix, and optionally
 //! simulator ground truth) and the target.
 
+use crate::answer::Dot;
 use crate::direction::Direction;
 use image::RgbImage;
 use std::sync::Arc;
@@ -18,6 +19,19 @@ pub struct VisibleObject {
     pub bbox_px: [u32; 4],
     pub min_depth_m: f32,
     pub median_depth_m: f32,
+    /// The image point of the floor under the object: the first pixel below its image box,
+    /// in the box's centre column, that sees free floor (under a wall-mounted tv, in front of
+    /// whatever stands before it); `y` = the image height when that floor is below the image.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub floor_px: Option<(f32, f32)>,
+}
+
+/// A dot of the view's dot matrix whose pixel sees free floor (no object), from the depth pass.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FloorDot {
+    pub dot: Dot,
+    /// Horizontal distance from the camera to the floor point the dot sees (m).
+    pub distance_m: f32,
 }
 
 /// Ground truth of one view, filled by the simulator.
@@ -30,6 +44,9 @@ pub struct GroundTruthView {
     pub room: Option<String>,
     /// Median depth of the central band of the view: how open the direction is.
     pub open_depth_m: f32,
+    /// The dots that see free floor, with their distances.
+    #[serde(default)]
+    pub free_floor: Vec<FloorDot>,
 }
 
 /// One view of the panorama.

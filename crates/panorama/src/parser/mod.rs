@@ -12,7 +12,7 @@ mod output;
 
 pub use error::SceneParseError;
 pub use ground_truth::{GroundTruthParser, MID_MAX_M, NEAR_MAX_M};
-pub use input::{GroundTruthView, PanoramaInput, ViewInput, VisibleObject};
+pub use input::{FloorDot, GroundTruthView, PanoramaInput, ViewInput, VisibleObject};
 pub use mllm::MllmParser;
 pub use output::{CallRecord, ParsedPanorama, ParserSource};
 

@@ -1,7 +1,8 @@
 //! Panoramic capture: N views at equal yaw steps from the agent's heading (direction 1 ahead,
 //! the next ones stepping clockwise), and the forward-facing 3-view set (-60°, 0°, +60°).
 
-use super::renderer::{RenderError, RenderedView, Renderer};
+use super::renderer::{CameraIntrinsics, RenderError, RenderedView, Renderer};
+use nalgebra::Isometry3;
 use crate::motion::AgentState;
 use crate::Embodiment;
 
@@ -12,6 +13,8 @@ pub struct PanoramaView {
     pub direction: u8,
     /// Clockwise angle from the heading in degrees (0, 60, ... 300).
     pub angle_deg: f32,
+    /// The pose of the view's camera (camera frame: x right, y up, looking along -z).
+    pub world_from_camera: Isometry3<f32>,
     pub view: RenderedView,
 }
 
@@ -19,6 +22,10 @@ pub struct PanoramaView {
 #[derive(Debug, Clone)]
 pub struct Panorama {
     pub views: Vec<PanoramaView>,
+    /// The camera model every view was rendered with.
+    pub intrinsics: CameraIntrinsics,
+    /// The height of the floor under the agent (world y).
+    pub floor_y: f32,
 }
 
 /// Which views a panorama has.
@@ -63,12 +70,16 @@ pub fn capture_panorama(
     Ok(Panorama {
         views: dirs
             .into_iter()
+            .zip(cams)
             .zip(views)
-            .map(|((direction, angle_deg), view)| PanoramaView {
+            .map(|(((direction, angle_deg), world_from_camera), view)| PanoramaView {
                 direction,
                 angle_deg,
+                world_from_camera,
                 view,
             })
             .collect(),
+        intrinsics: renderer.intrinsics(),
+        floor_y: state.position.y,
     })
 }

@@ -1,5 +1,4 @@
-//! The geometric controller's rule, shared by the simulator loop and the robot API: turn to the
-//! chosen direction the shorter way in steps of the turn angle, then walk ahead; and the turns
+//! Discrete turns: facing a direction the shorter way in steps of the turn angle, and the turns
 //! that capture a panorama with one camera.
 
 use panonav_sim::render::ViewLayout;

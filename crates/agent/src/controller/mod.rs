@@ -1,0 +1,252 @@
+//! The motion controller, in PixNav's role: after each decision, a goal pixel in the chosen
+//! view (the target's, when found; else the walkable dot farthest on free floor), projected
+//! onto the floor with the camera model (no depth), then closed-loop walking to it with dead
+//! reckoning and the bump signal, going around obstacles, re-parsing the forward view while
+//! approaching a found target, and stopping only with the target in view.
+//!
+//! One controller for every caller: the simulator loop ([`crate::episode::run_episode`]), the
+//! evaluation, the wheel and [`crate::robot::RobotAgent`] drive the same [`Controller`] through
+//! its commands ([`Command`]): carry out a motion and report the bump, look ahead and report
+//! the forward view's parse, stop, or take the next decision with a [`MoveReport`] (which also
+//! says when the walk was blocked or made no progress, for the next decision and the memory).
+//!
+//! Stages of one decision's motion: [`plan`] (decision → floor goal), [`walker`] (go to a floor
+//! point around obstacles), [`approach`] (walk to a found target with looks), [`progress`]
+//! (deadlock detection); [`odometry`] and [`camera`] are the geometry; [`turns`] the discrete
+//! turns of panorama capture.
+
+pub mod approach;
+pub mod camera;
+pub mod odometry;
+pub mod plan;
+pub mod progress;
+pub mod turns;
+pub mod walker;
+
+pub use approach::{Approach, ApproachEnd, ApproachStep, Sighting};
+pub use camera::CameraModel;
+pub use odometry::{Motion, Odometry, Pose2};
+pub use plan::{sightings, GoalKind, GoalPlan};
+pub use progress::{MotionFeedback, MoveEnd, MoveReport, ProgressMonitor};
+pub use turns::{capture_turns, turns_to, Turn};
+pub use walker::{WalkEnd, Walker};
+
+use panonav_panorama::{Decision, DotGrid, LocalDescription};
+
+/// The controller's budgets and distances. Defaults: [`ControllerConfig::default`].
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ControllerConfig {
+    /// Motions (turns, steps, bumps) per exploration goal before the decision is given back.
+    pub goal_steps: usize,
+    /// Motions of an approach to a found target.
+    pub approach_steps: usize,
+    /// Forward steps towards a view that shows no free floor (no walkable dot).
+    pub forward_steps: usize,
+    /// Stop this near the target's floor point (m).
+    pub stop_distance_m: f32,
+    /// An exploration goal is reached this near (m); just over half a step, so that walking
+    /// straight at it always comes this near.
+    pub arrive_m: f32,
+    /// A walk to a target seen far away ends this near its floor point (m): the next
+    /// panorama then sees it near and the approach takes over.
+    pub target_reach_m: f32,
+}
+
+/// PixNav's policy runs a pixel goal for at most 64 steps (its history length); the same
+/// budget per goal here.
+pub const DEFAULT_GOAL_STEPS: usize = 64;
+pub const DEFAULT_APPROACH_STEPS: usize = 64;
+pub const DEFAULT_FORWARD_STEPS: usize = 6;
+/// 0.6 m from the front of the object: inside Habitat's 1.0 m view-point radius with room for
+/// the estimate's error.
+pub const DEFAULT_STOP_DISTANCE_M: f32 = 0.6;
+
+impl Default for ControllerConfig {
+    fn default() -> Self {
+        Self {
+            goal_steps: DEFAULT_GOAL_STEPS,
+            approach_steps: DEFAULT_APPROACH_STEPS,
+            forward_steps: DEFAULT_FORWARD_STEPS,
+            stop_distance_m: DEFAULT_STOP_DISTANCE_M,
+            arrive_m: 0.13,
+            target_reach_m: 1.5,
+        }
+    }
+}
+
+/// What the caller does next.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Command {
+    /// Carry out the motion and report it with [`Controller::moved`].
+    Move(Motion),
+    /// Parse the forward view and report it with [`Controller::looked`].
+    Look,
+    /// The target is reached: carry out Stop; the episode ends.
+    Stop,
+    /// This decision's motion is over: capture the next panorama and decide.
+    Decide(MoveReport),
+}
+
+enum Active {
+    Walk(Walker, GoalPlan),
+    Approach(Approach, GoalPlan),
+}
+
+/// The controller of one agent: odometry over the whole episode, one decision's motion at a
+/// time.
+pub struct Controller {
+    pub config: ControllerConfig,
+    pub camera: CameraModel,
+    pub grid: DotGrid,
+    pub odometry: Odometry,
+    pub monitor: ProgressMonitor,
+    active: Option<Active>,
+    start_pose: Pose2,
+    start_walked: f32,
+}
+
+impl Controller {
+    pub fn new(
+        config: ControllerConfig,
+        camera: CameraModel,
+        grid: DotGrid,
+        turn_deg: f32,
+        step_m: f32,
+    ) -> Self {
+        Self {
+            config,
+            camera,
+            grid,
+            odometry: Odometry::new(turn_deg, step_m),
+            monitor: ProgressMonitor::default(),
+            active: None,
+            start_pose: Pose2::default(),
+            start_walked: 0.0,
+        }
+    }
+
+    pub fn pose(&self) -> Pose2 {
+        self.odometry.pose
+    }
+
+    /// Starts the motion of `decision`. `local` is the parse of the chosen view (if any),
+    /// `view_angle_cw_deg` its angle and `size` its image size. Returns the plan (for logs).
+    pub fn begin(
+        &mut self,
+        decision: &Decision,
+        local: Option<&LocalDescription>,
+        target: &str,
+        view_angle_cw_deg: f32,
+        size: (u32, u32),
+    ) -> GoalPlan {
+        let plan = plan::plan(
+            decision,
+            local,
+            target,
+            view_angle_cw_deg,
+            size,
+            &self.camera,
+            self.grid,
+            &self.config,
+            self.odometry.step_m,
+            &self.odometry.pose,
+        );
+        let turn = self.odometry.turn_deg;
+        self.start_pose = self.odometry.pose;
+        self.start_walked = self.odometry.walked_m;
+        self.active = Some(match plan.kind {
+            GoalKind::Approach => Active::Approach(
+                Approach::new(
+                    plan.goal,
+                    self.config.stop_distance_m,
+                    self.config.approach_steps,
+                    turn,
+                ),
+                plan.clone(),
+            ),
+            kind => Active::Walk(
+                Walker::new(
+                    plan.goal,
+                    if kind == GoalKind::Target {
+                        self.config.target_reach_m
+                    } else {
+                        self.config.arrive_m
+                    },
+                    self.config.goal_steps,
+                    turn,
+                ),
+                plan.clone(),
+            ),
+        });
+        plan
+    }
+
+    /// The next command. Without a decision begun it is [`Command::Decide`] at once.
+    pub fn next(&mut self) -> Command {
+        let pose = self.odometry.pose;
+        let step = match &mut self.active {
+            None => return Command::Decide(self.report(MoveEnd::NoGoal, 0, 0, None)),
+            Some(Active::Walk(w, _)) => match w.next(&pose) {
+                Ok(m) => return Command::Move(m),
+                Err(end) => MoveEnd::from(end),
+            },
+            Some(Active::Approach(a, _)) => match a.next(&pose) {
+                ApproachStep::Move(m) => return Command::Move(m),
+                ApproachStep::Look => return Command::Look,
+                ApproachStep::Stop => {
+                    self.active = None;
+                    return Command::Stop;
+                }
+                ApproachStep::GiveUp(end) => MoveEnd::from(end),
+            },
+        };
+        let (used, bumps, plan) = match self.active.take() {
+            Some(Active::Walk(w, p)) => (w.used, w.bumps, Some(p)),
+            Some(Active::Approach(a, p)) => (a.walker.used, a.walker.bumps, Some(p)),
+            None => (0, 0, None),
+        };
+        Command::Decide(self.report(step, used, bumps, plan))
+    }
+
+    fn report(&mut self, end: MoveEnd, motions: usize, bumps: usize, plan: Option<GoalPlan>) -> MoveReport {
+        let pose = self.odometry.pose;
+        let report = MoveReport {
+            end,
+            motions,
+            bumps,
+            walked_m: self.odometry.walked_m - self.start_walked,
+            net_m: pose.distance_to([self.start_pose.x, self.start_pose.y]),
+            plan,
+            heading_deg: self.start_pose.heading_deg,
+        };
+        self.monitor.record(&report, &pose);
+        report
+    }
+
+    /// Reports what a [`Command::Move`] did.
+    pub fn moved(&mut self, m: Motion, bumped: bool) {
+        self.odometry.apply(m, bumped);
+        let pose = self.odometry.pose;
+        match &mut self.active {
+            Some(Active::Walk(w, _)) => w.outcome(m, bumped, &pose),
+            Some(Active::Approach(a, _)) => a.outcome(m, bumped, &pose),
+            None => {}
+        }
+    }
+
+    /// Reports what a [`Command::Look`] saw: the objects of the target's category in the
+    /// forward view ([`sightings`] of its parse; empty when none).
+    pub fn looked(&mut self, seen: &[Sighting]) {
+        let pose = self.odometry.pose;
+        if let Some(Active::Approach(a, _)) = &mut self.active {
+            a.sighted(seen, &pose);
+        }
+    }
+
+    /// The feedback for the next decision: set when the last motion was blocked or the agent
+    /// made no progress over the last decisions.
+    pub fn feedback(&self) -> Option<MotionFeedback> {
+        self.monitor.feedback(&self.odometry.pose)
+    }
+}
