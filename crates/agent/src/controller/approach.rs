@@ -2,8 +2,9 @@
 //! every step that moved (and once facing it) the forward view is parsed again and the target's
 //! floor point re-estimated (the bottom of its image box on the floor; when that is below the
 //! image, its bearing with the dead-reckoned distance). Stop only with the target in the latest
-//! view and either within the stop distance of it, or blocked right in front of it while the
-//! parse calls it near. A target lost for a few looks gives the decision back.
+//! view and either within the stop distance of it, or blocked in front of it while the parse
+//! calls it near or the estimate puts it within the bump stop distance (whatever stands before
+//! it is then part of it or too close to pass). A target lost for a few looks gives the decision back.
 
 use super::odometry::{Motion, Pose2};
 use super::walker::{WalkEnd, Walker};
@@ -47,6 +48,7 @@ pub enum ApproachStep {
 pub struct Approach {
     pub walker: Walker,
     pub stop_m: f32,
+    pub bump_stop_m: f32,
     /// Looks in a row without the target; more than `max_lost` ends the approach.
     pub lost: usize,
     pub max_lost: usize,
@@ -59,11 +61,12 @@ pub struct Approach {
 
 impl Approach {
     /// An approach to `goal` (odometry frame), the target's floor point as the decision saw it.
-    pub fn new(goal: [f32; 2], stop_m: f32, budget: usize, turn_deg: f32) -> Self {
+    pub fn new(goal: [f32; 2], stop_m: f32, bump_stop_m: f32, budget: usize, turn_deg: f32) -> Self {
         Self {
             // the walker never "arrives": stopping is the approach's decision
             walker: Walker::new(goal, 0.0, budget, turn_deg),
             stop_m,
+            bump_stop_m,
             lost: 0,
             max_lost: 2,
             looks: 0,
@@ -87,8 +90,8 @@ impl Approach {
             return ApproachStep::Look;
         }
         if let Some(s) = self.last {
-            let close = pose.distance_to(self.walker.goal) <= self.stop_m;
-            if close || (self.bumped && s.near) {
+            let d = pose.distance_to(self.walker.goal);
+            if d <= self.stop_m || (self.bumped && s.near && d <= self.bump_stop_m) {
                 return ApproachStep::Stop;
             }
         }
@@ -100,7 +103,7 @@ impl Approach {
             Ok(m) => ApproachStep::Move(m),
             // at the estimate without the target in view: look around once more
             Err(WalkEnd::Arrived) => ApproachStep::Move(Motion::TurnLeft),
-            Err(WalkEnd::Blocked) => ApproachStep::GiveUp(ApproachEnd::Blocked),
+            Err(WalkEnd::Blocked | WalkEnd::Obstacle) => ApproachStep::GiveUp(ApproachEnd::Blocked),
             Err(WalkEnd::OverBudget) => ApproachStep::GiveUp(ApproachEnd::OverBudget),
         }
     }

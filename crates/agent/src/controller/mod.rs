@@ -45,6 +45,16 @@ pub struct ControllerConfig {
     pub forward_steps: usize,
     /// Stop this near the target's floor point (m).
     pub stop_distance_m: f32,
+    /// Blocked while approaching with the target called near, stop when its floor point is
+    /// also estimated this near (m).
+    pub bump_stop_distance_m: f32,
+    /// Exploration goals farther than this (m) are brought in to it along their bearing: the
+    /// next panorama is better informed than a walk on into the unknown.
+    pub max_goal_m: f32,
+    /// An exploration walk that bumps after this many steps that moved gives the decision
+    /// back instead of going round (a new panorama from there is cheaper than following an
+    /// obstacle); approaches and walks to a seen target go round.
+    pub explore_bump_steps: usize,
     /// An exploration goal is reached this near (m); just over half a step, so that walking
     /// straight at it always comes this near.
     pub arrive_m: f32,
@@ -61,6 +71,7 @@ pub const DEFAULT_FORWARD_STEPS: usize = 6;
 /// 0.6 m from the front of the object: inside Habitat's 1.0 m view-point radius with room for
 /// the estimate's error.
 pub const DEFAULT_STOP_DISTANCE_M: f32 = 0.6;
+pub const DEFAULT_MAX_GOAL_M: f32 = 4.0;
 
 impl Default for ControllerConfig {
     fn default() -> Self {
@@ -69,6 +80,9 @@ impl Default for ControllerConfig {
             approach_steps: DEFAULT_APPROACH_STEPS,
             forward_steps: DEFAULT_FORWARD_STEPS,
             stop_distance_m: DEFAULT_STOP_DISTANCE_M,
+            bump_stop_distance_m: 1.5,
+            max_goal_m: DEFAULT_MAX_GOAL_M,
+            explore_bump_steps: 4,
             arrive_m: 0.13,
             target_reach_m: 1.5,
         }
@@ -160,13 +174,14 @@ impl Controller {
                 Approach::new(
                     plan.goal,
                     self.config.stop_distance_m,
+                    self.config.bump_stop_distance_m,
                     self.config.approach_steps,
                     turn,
                 ),
                 plan.clone(),
             ),
-            kind => Active::Walk(
-                Walker::new(
+            kind => {
+                let mut w = Walker::new(
                     plan.goal,
                     if kind == GoalKind::Target {
                         self.config.target_reach_m
@@ -175,9 +190,12 @@ impl Controller {
                     },
                     self.config.goal_steps,
                     turn,
-                ),
-                plan.clone(),
-            ),
+                );
+                if kind != GoalKind::Target {
+                    w.end_on_bump_after = Some(self.config.explore_bump_steps);
+                }
+                Active::Walk(w, plan.clone())
+            }
         });
         plan
     }

@@ -134,6 +134,12 @@ pub(super) fn plan(
             .floor_offset(size, view_angle_cw_deg, px)
             .map(|o| (d, px, o))
     });
+    // exploration goals are brought in to `max_goal_m`
+    let walkable = walkable.map(|(d, px, o)| {
+        let r = o[0].hypot(o[1]);
+        let k = if r > config.max_goal_m { config.max_goal_m / r } else { 1.0 };
+        (d, px, [o[0] * k, o[1] * k])
+    });
     let (kind, offset, pixel, dot) = match (decision.found, seen, walkable) {
         (true, Some(s), _) => (
             GoalKind::Approach,

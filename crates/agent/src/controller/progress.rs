@@ -23,6 +23,8 @@ pub const WINDOW_PROGRESS_M: f32 = 1.0;
 pub enum MoveEnd {
     Arrived,
     Blocked,
+    /// Bumped after walking some way (exploration does not go round).
+    Obstacle,
     OverBudget,
     /// The approach lost the target.
     Lost,
@@ -35,6 +37,7 @@ impl From<WalkEnd> for MoveEnd {
         match e {
             WalkEnd::Arrived => MoveEnd::Arrived,
             WalkEnd::Blocked => MoveEnd::Blocked,
+            WalkEnd::Obstacle => MoveEnd::Obstacle,
             WalkEnd::OverBudget => MoveEnd::OverBudget,
         }
     }

@@ -24,6 +24,8 @@ pub enum WalkEnd {
     Arrived,
     /// Every heading bumped (a full circle of turns without a step).
     Blocked,
+    /// Bumped after walking (an exploration walk that does not go round obstacles).
+    Obstacle,
     OverBudget,
 }
 
@@ -81,6 +83,10 @@ pub struct Walker {
     follow: Option<Follow>,
     /// The side to keep an obstacle on when the goal lies straight ahead of it; alternates.
     default_wall: Side,
+    /// End at a bump (instead of going round) once this many steps moved.
+    pub end_on_bump_after: Option<usize>,
+    moved_steps: usize,
+    ended: bool,
 }
 
 impl Walker {
@@ -94,6 +100,9 @@ impl Walker {
             turn_deg,
             follow: None,
             default_wall: Side::Left,
+            end_on_bump_after: None,
+            moved_steps: 0,
+            ended: false,
         }
     }
 
@@ -104,6 +113,9 @@ impl Walker {
 
     /// The next motion from `pose`, or why the walk is over.
     pub fn next(&mut self, pose: &Pose2) -> Result<Motion, WalkEnd> {
+        if self.ended {
+            return Err(WalkEnd::Obstacle);
+        }
         let d = pose.distance_to(self.goal);
         if d <= self.arrive_m {
             return Err(WalkEnd::Arrived);
@@ -155,6 +167,10 @@ impl Walker {
         match (m, bumped) {
             (Motion::Forward, true) => {
                 self.bumps += 1;
+                if self.end_on_bump_after.is_some_and(|n| self.moved_steps >= n) {
+                    self.ended = true;
+                    return;
+                }
                 match &mut self.follow {
                     Some(f) => f.turn_away = true,
                     None => {
@@ -181,6 +197,7 @@ impl Walker {
                 }
             }
             (Motion::Forward, false) => {
+                self.moved_steps += 1;
                 if let Some(f) = &mut self.follow {
                     f.away_turns = 0;
                     f.forwards += 1;
