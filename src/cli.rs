@@ -1,6 +1,7 @@
 //! Every command-line definition of `panonav`, in one place.
 
 use clap::{Args, Parser, Subcommand};
+use panonav_agent::controller;
 use panonav_agent::episode::OnModelFailure;
 use panonav_agent::eval::Shard;
 use panonav_agent::limits;
@@ -44,6 +45,18 @@ fn memory(s: &str) -> Result<usize, String> {
 }
 fn max_steps(s: &str) -> Result<usize, String> {
     limits::MAX_STEPS.parse_usize(s)
+}
+fn goal_steps(s: &str) -> Result<usize, String> {
+    limits::GOAL_STEPS.parse_usize(s)
+}
+fn forward_steps(s: &str) -> Result<usize, String> {
+    limits::FORWARD_STEPS.parse_usize(s)
+}
+fn stop_distance(s: &str) -> Result<f32, String> {
+    limits::STOP_DISTANCE.parse(s)
+}
+fn max_goal(s: &str) -> Result<f32, String> {
+    limits::MAX_GOAL.parse(s)
 }
 fn agent_views(s: &str) -> Result<u8, String> {
     limits::parse_agent_views(s)
@@ -412,6 +425,24 @@ pub struct AgentArgs {
     /// The camera rig sees 360° at once (panorama capture costs no turns).
     #[arg(long)]
     pub rig_360: bool,
+    /// The controller's motions (turns, steps, bumps) per exploration goal, 1 to 10000
+    /// (PixNav's policy: 64 per pixel goal).
+    #[arg(long, default_value_t = controller::DEFAULT_GOAL_STEPS, value_parser = goal_steps, allow_negative_numbers = true)]
+    pub goal_steps: usize,
+    /// The controller's motions per approach to a found target, 1 to 10000.
+    #[arg(long, default_value_t = controller::DEFAULT_APPROACH_STEPS, value_parser = goal_steps, allow_negative_numbers = true)]
+    pub approach_steps: usize,
+    /// Forward steps towards a view that shows no free floor, 1 to 1000.
+    #[arg(long, default_value_t = controller::DEFAULT_FORWARD_STEPS, value_parser = forward_steps, allow_negative_numbers = true)]
+    pub forward_steps: usize,
+    /// Stop this near (m) the found target's floor point (the bottom of its image box
+    /// projected onto the floor), above 0, at most 5.
+    #[arg(long, default_value_t = controller::DEFAULT_STOP_DISTANCE_M, value_parser = stop_distance, allow_negative_numbers = true)]
+    pub stop_distance: f32,
+    /// Exploration goals (a view's farthest free floor) are brought in to this distance (m),
+    /// 0.25 to 100.
+    #[arg(long, default_value_t = controller::DEFAULT_MAX_GOAL_M, value_parser = max_goal, allow_negative_numbers = true)]
+    pub max_goal: f32,
     /// Success protocol: habitat (Stop within 0.1 m geodesic of a view point, Habitat's
     /// ObjectNav) or pixnav (within 1.0 m, PixNav's evaluation) [default: habitat on Habitat
     /// datasets, pixnav on native sets and for `run`]. View points: navigable places within

@@ -409,6 +409,11 @@ fn run_options(a: &AgentArgs) -> Result<RunOptions> {
         sliding: a.sliding,
         prompts: a.prompts.clone(),
         on_model_failure: a.on_model_failure,
+        goal_steps: a.goal_steps,
+        approach_steps: a.approach_steps,
+        forward_steps: a.forward_steps,
+        stop_distance: a.stop_distance,
+        max_goal: a.max_goal,
     })
 }
 

@@ -129,6 +129,18 @@ pub const MAX_STEPS: IntLimit = IntLimit {
     min: 1,
     max: 100_000,
 };
+/// The controller's motion budget per goal (`--goal-steps`, `--approach-steps`).
+pub const GOAL_STEPS: IntLimit = IntLimit {
+    what: "the motions per goal",
+    min: 1,
+    max: 10_000,
+};
+/// Forward steps towards a view without a floor goal (`--forward-steps`).
+pub const FORWARD_STEPS: IntLimit = IntLimit {
+    what: "the forward steps",
+    min: 1,
+    max: 1000,
+};
 /// N of `--on-model-failure retry:N`: how many more times a failed model call is asked.
 pub const MODEL_FAILURE_RETRIES: IntLimit = IntLimit {
     what: "N of retry:N (the re-asks of a failed model call)",
@@ -214,6 +226,22 @@ pub const MAX_EXTENT: FloatLimit = FloatLimit {
     unit: " m",
 };
 /// A heading in degrees.
+/// The distance from the target's floor point at which the approach stops (`--stop-distance`).
+pub const STOP_DISTANCE: FloatLimit = FloatLimit {
+    what: "the stop distance",
+    min: 0.0,
+    min_open: true,
+    max: 5.0,
+    unit: " m",
+};
+/// The farthest exploration goal (`--max-goal`).
+pub const MAX_GOAL: FloatLimit = FloatLimit {
+    what: "the farthest exploration goal",
+    min: 0.25,
+    min_open: false,
+    max: 100.0,
+    unit: " m",
+};
 pub const YAW_DEG: FloatLimit = FloatLimit {
     what: "the heading",
     min: -360.0,

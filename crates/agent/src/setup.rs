@@ -54,6 +54,16 @@ pub struct RunOptions {
     /// logged), `retry:N` (asked again up to N more times, then skipped) or `abort` (the
     /// episode ends at the failure). Written as that string in JSON/TOML.
     pub on_model_failure: OnModelFailure,
+    /// The controller's motions per exploration goal (PixNav's 64 per pixel goal).
+    pub goal_steps: usize,
+    /// The controller's motions per approach to a found target.
+    pub approach_steps: usize,
+    /// Forward steps towards a view that shows no free floor.
+    pub forward_steps: usize,
+    /// Stop this near the target's floor point (m).
+    pub stop_distance: f32,
+    /// Exploration goals are brought in to this distance (m).
+    pub max_goal: f32,
 }
 
 impl Default for RunOptions {
@@ -71,6 +81,11 @@ impl Default for RunOptions {
             sliding: false,
             prompts: None,
             on_model_failure: OnModelFailure::Skip,
+            goal_steps: c.controller.goal_steps,
+            approach_steps: c.controller.approach_steps,
+            forward_steps: c.controller.forward_steps,
+            stop_distance: c.controller.stop_distance_m,
+            max_goal: c.controller.max_goal_m,
         }
     }
 }
@@ -141,6 +156,27 @@ impl RunOptions {
             self.max_steps,
             limits::MAX_STEPS.check(self.max_steps as u64).map(drop),
         ))?;
+        for (name, v) in [
+            ("goal_steps", self.goal_steps),
+            ("approach_steps", self.approach_steps),
+        ] {
+            ok(named(name, v, limits::GOAL_STEPS.check(v as u64).map(drop)))?;
+        }
+        ok(named(
+            "forward_steps",
+            self.forward_steps,
+            limits::FORWARD_STEPS.check(self.forward_steps as u64).map(drop),
+        ))?;
+        ok(named(
+            "stop_distance",
+            self.stop_distance,
+            limits::STOP_DISTANCE.check(self.stop_distance).map(drop),
+        ))?;
+        ok(named(
+            "max_goal",
+            self.max_goal,
+            limits::MAX_GOAL.check(self.max_goal).map(drop),
+        ))?;
         if self.success.is_some() && self.success_distance.is_some() {
             return Err(AgentError::Config(
                 "both a success protocol and a success distance are given: use --success \
@@ -178,8 +214,21 @@ impl RunOptions {
             rig_360: self.rig_360,
             grid: DotGrid::default(),
             on_model_failure: self.on_model_failure,
+            controller: self.controller(),
             ..Default::default()
         })
+    }
+
+    /// The controller's budgets and distances from these options.
+    pub fn controller(&self) -> crate::controller::ControllerConfig {
+        crate::controller::ControllerConfig {
+            goal_steps: self.goal_steps,
+            approach_steps: self.approach_steps,
+            forward_steps: self.forward_steps,
+            stop_distance_m: self.stop_distance,
+            max_goal_m: self.max_goal,
+            ..Default::default()
+        }
     }
 
     fn prompt_set(&self) -> Result<PromptSet, AgentError> {

@@ -54,6 +54,7 @@ pub struct Approach {
     pub max_lost: usize,
     pub looks: usize,
     look_due: bool,
+    /// The latest look's target, while nothing moved since.
     last: Option<Sighting>,
     bumped: bool,
     turn_deg: f32,
@@ -95,7 +96,7 @@ impl Approach {
                 return ApproachStep::Stop;
             }
         }
-        if self.last.is_none() && self.looks > 0 && self.facing(pose) {
+        if self.last.is_none() && self.lost > 0 && self.facing(pose) {
             // facing where it should be and not seeing it: search by turning
             return ApproachStep::Move(Motion::TurnLeft);
         }
@@ -149,8 +150,14 @@ impl Approach {
         if m == Motion::Forward {
             self.bumped = bumped;
         }
-        // facing the target after a motion that changed the view: look again (going round
-        // an obstacle, the target may be out of view: no look, no "lost")
-        self.look_due = !(m == Motion::Forward && bumped) && self.facing(pose);
+        if m == Motion::Forward && bumped {
+            // nothing moved: the last look still holds (and decides a Stop at the obstacle)
+            self.look_due = false;
+        } else {
+            // the view changed: the last look is stale; look again when facing the target
+            // (going round an obstacle it may be out of view: no look, no "lost")
+            self.last = None;
+            self.look_due = self.facing(pose);
+        }
     }
 }

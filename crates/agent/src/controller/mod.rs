@@ -66,12 +66,17 @@ pub struct ControllerConfig {
 /// PixNav's policy runs a pixel goal for at most 64 steps (its history length); the same
 /// budget per goal here.
 pub const DEFAULT_GOAL_STEPS: usize = 64;
-pub const DEFAULT_APPROACH_STEPS: usize = 64;
+/// An approach that has not stopped after this many motions (going round furniture that
+/// hides the target) gives the decision back: a new panorama from there does better.
+pub const DEFAULT_APPROACH_STEPS: usize = 24;
 pub const DEFAULT_FORWARD_STEPS: usize = 6;
 /// 0.6 m from the front of the object: inside Habitat's 1.0 m view-point radius with room for
 /// the estimate's error.
 pub const DEFAULT_STOP_DISTANCE_M: f32 = 0.6;
-pub const DEFAULT_MAX_GOAL_M: f32 = 4.0;
+/// Exploration goals are brought in to 2.5 m (about ten steps): tried at 2, 2.5, 3, 4 and 6 m
+/// on the 60-episode generated set, 2.5 m gave the best SPL (see the README's controller
+/// section for the figures and the held-out set).
+pub const DEFAULT_MAX_GOAL_M: f32 = 2.5;
 
 impl Default for ControllerConfig {
     fn default() -> Self {
