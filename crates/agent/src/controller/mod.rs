@@ -205,6 +205,38 @@ impl Controller {
         plan
     }
 
+    /// Starts a walk to the floor point seen at `pixel` of a view turned `view_angle_cw_deg`
+    /// (PixNav's pixel goal): the same closed loop as an exploration goal, without the
+    /// distance cap. `None` when the pixel is at or above the horizon (it shows no floor).
+    pub fn goto_pixel(
+        &mut self,
+        pixel: [f32; 2],
+        view_angle_cw_deg: f32,
+        size: (u32, u32),
+    ) -> Option<GoalPlan> {
+        let offset = self.camera.floor_offset(size, view_angle_cw_deg, pixel)?;
+        let plan = GoalPlan {
+            kind: GoalKind::Pixel,
+            direction: 0,
+            offset,
+            goal: self.odometry.pose.to_odometry(offset),
+            pixel: Some(pixel),
+            dot: None,
+        };
+        self.start_pose = self.odometry.pose;
+        self.start_walked = self.odometry.walked_m;
+        self.active = Some(Active::Walk(
+            Walker::new(
+                plan.goal,
+                self.config.arrive_m,
+                self.config.goal_steps,
+                self.odometry.turn_deg,
+            ),
+            plan.clone(),
+        ));
+        Some(plan)
+    }
+
     /// The next command. Without a decision begun it is [`Command::Decide`] at once.
     pub fn next(&mut self) -> Command {
         let pose = self.odometry.pose;

@@ -86,6 +86,8 @@ pub enum GoalKind {
     Walkable,
     /// No floor goal in the view: straight that way.
     Ahead,
+    /// A pixel goal given by the caller ([`super::Controller::goto_pixel`]).
+    Pixel,
 }
 
 /// The goal of one decision.

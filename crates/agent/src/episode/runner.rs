@@ -594,16 +594,8 @@ impl<'a> Episode<'a> {
         if let Some(l) = self.log.as_deref_mut() {
             log_goal(l, t, step, &plan)?;
         }
-        let debug = std::env::var_os("PANONAV_DEBUG_CONTROLLER").is_some();
-        if debug {
-            eprintln!("plan {:?} pose {:?}", plan, self.controller.pose());
-        }
         loop {
-            let c = self.controller.next();
-            if debug {
-                eprintln!("  {:?} pose {:?}", c, self.controller.pose());
-            }
-            match c {
+            match self.controller.next() {
                 Command::Move(m) => {
                     if self.budget_spent() {
                         return Ok(Flow::End);
@@ -612,12 +604,7 @@ impl<'a> Episode<'a> {
                     self.controller.moved(m, bumped);
                 }
                 Command::Look => match self.look(size)? {
-                    Some(s) => {
-                        if debug {
-                            eprintln!("    saw {s:?}");
-                        }
-                        self.controller.looked(&s)
-                    }
+                    Some(s) => self.controller.looked(&s),
                     None => return Ok(Flow::End),
                 },
                 Command::Stop => {
