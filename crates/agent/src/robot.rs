@@ -682,11 +682,19 @@ mod tests {
         assert_eq!(d.goal.dot, Some(Dot { row: 5, col: 4 }));
         // dot (5, 4) of a 64 x 48 view: x = 4 * 64 / 7, y = 5 * 48 / 7
         let cam = RobotConfig::default().camera;
-        let want = cam
+        let seen = cam
             .floor_offset((64, 48), 0.0, [4.0 * 64.0 / 7.0, 5.0 * 48.0 / 7.0])
             .unwrap();
-        assert!((d.goal.offset[0] - want[0]).abs() < 1e-4 && (d.goal.offset[1] - want[1]).abs() < 1e-4);
-        assert!(want[1] > 2.0 && want[1] < 5.0, "{want:?}");
+        assert!(seen[1] > 2.0 && seen[1] < 5.0, "{seen:?}");
+        // brought in to the farthest exploration goal along its bearing
+        let max = RobotConfig::default().controller.max_goal_m;
+        let k = (max / seen[0].hypot(seen[1])).min(1.0);
+        let want = [seen[0] * k, seen[1] * k];
+        assert!(
+            (d.goal.offset[0] - want[0]).abs() < 1e-4 && (d.goal.offset[1] - want[1]).abs() < 1e-4,
+            "{:?} vs {want:?}",
+            d.goal.offset
+        );
         let (moves, _) = drive_open(&mut a);
         let forwards = moves.iter().filter(|m| matches!(m, RobotAction::MoveAhead(_))).count();
         let walked = forwards as f32 * 0.25;

@@ -16,6 +16,9 @@ const LEAVE_GAIN_M: f32 = 0.1;
 /// half a turn, so that one turn always brings the goal inside (no zigzag of a turn per step
 /// when the goal lies between two headings).
 pub const AIM_TOLERANCE: f32 = 0.75;
+/// Following an obstacle this many motions without getting nearer the goal than where it was
+/// hit gives the goal back (the long way round a big obstacle: a new decision does better).
+pub const MAX_FOLLOW_MOTIONS: usize = 24;
 
 /// Why a walk ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -69,6 +72,8 @@ struct Follow {
     away_turns: usize,
     turn_away: bool,
     probe: bool,
+    /// Motions since the obstacle was hit.
+    motions: usize,
 }
 
 /// A walk to one floor goal (odometry frame).
@@ -131,6 +136,9 @@ impl Walker {
         let half = self.turn_deg * 0.5;
         let aim = self.turn_deg * AIM_TOLERANCE;
         if let Some(f) = &mut self.follow {
+            if f.motions >= MAX_FOLLOW_MOTIONS && d >= f.hit_distance - LEAVE_GAIN_M {
+                return Err(WalkEnd::Obstacle);
+            }
             if f.turn_away {
                 f.turn_away = false;
                 return Ok(f.wall.away());
@@ -164,6 +172,9 @@ impl Walker {
     /// What `m` did (`bumped`: a forward step that did not move); `pose` is the pose after it.
     pub fn outcome(&mut self, m: Motion, bumped: bool, pose: &Pose2) {
         self.used += 1;
+        if let Some(f) = &mut self.follow {
+            f.motions += 1;
+        }
         match (m, bumped) {
             (Motion::Forward, true) => {
                 self.bumps += 1;
@@ -192,6 +203,7 @@ impl Walker {
                             away_turns: 0,
                             turn_away: true,
                             probe: false,
+                            motions: 0,
                         });
                     }
                 }

@@ -246,6 +246,17 @@ pub(crate) fn dot(v: &Value) -> Option<Dot> {
     }
 }
 
+/// An image point `[x, y]` in pixels (finite, not negative): an array of two numbers or an
+/// object with `x` and `y`.
+pub(crate) fn image_point(v: &Value) -> Option<[f32; 2]> {
+    let num = |v: &Value| v.as_f64().filter(|x| x.is_finite() && *x >= 0.0).map(|x| x as f32);
+    match v {
+        Value::Array(a) if a.len() == 2 => Some([num(&a[0])?, num(&a[1])?]),
+        Value::Object(m) => Some([num(field(m, &["x"])?)?, num(field(m, &["y"])?)?]),
+        _ => None,
+    }
+}
+
 /// A distance: "near"/"mid"/"far" in any case and common synonyms, or metres ("2.5 m", 2.5).
 pub(crate) fn distance(v: &Value) -> Option<Distance> {
     let from_metres = |m: f64| -> Option<Distance> {
@@ -312,6 +323,7 @@ const DISTANCE_KEYS: &[&str] = &[
     "distance_level",
 ];
 const CONFIDENCE_KEYS: &[&str] = &["confidence", "score", "conf", "probability"];
+const FLOOR_PX_KEYS: &[&str] = &["floor_px", "floor_pixel", "floor_point", "base_px"];
 
 /// One object of a local description: a map or a plain string such as "chair (3,2) near".
 fn object(v: &Value, default_name: Option<&str>) -> Option<LocalObject> {
@@ -329,12 +341,13 @@ fn object(v: &Value, default_name: Option<&str>) -> Option<LocalObject> {
             });
             let distance = field(m, DISTANCE_KEYS).and_then(distance);
             let confidence = field(m, CONFIDENCE_KEYS).and_then(|c| probability(c).ok());
+            let floor_px = field(m, FLOOR_PX_KEYS).and_then(image_point);
             Some(LocalObject {
                 name,
                 dot,
                 distance,
                 confidence,
-                floor_px: None,
+                floor_px,
             })
         }
         _ => None,

@@ -24,7 +24,10 @@ impl LocalDescription {
                                 "minItems": 2, "maxItems": 2,
                                 "description": "nearest dot as [row, col], row 1 at the top"},
                             "distance": {"type": "string", "enum": ["near", "mid", "far"]},
-                            "confidence": {"type": "number", "minimum": 0, "maximum": 1}
+                            "confidence": {"type": "number", "minimum": 0, "maximum": 1},
+                            "floor_px": {"type": "array", "items": {"type": "number", "minimum": 0},
+                                "minItems": 2, "maxItems": 2,
+                                "description": "optional, for models that ground to pixels: [x, y] of the point where the object meets the floor (bottom centre of its image box)"}
                         },
                         "required": ["name", "dot", "distance"],
                         "additionalProperties": false
