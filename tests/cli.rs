@@ -48,7 +48,10 @@ fn run_on_the_bundled_house_reaches_the_sofa_and_writes_a_log() {
     );
     let v = json(&out);
     assert_eq!(v["metrics"]["success"], true);
-    assert!(v["metrics"]["spl"].as_f64().unwrap() > 0.3);
+    // six decisions, 11 m for a 3.17 m shortest path: the heuristic's first direction is a
+    // poor one and each exploration walk goes 2.5 m (SPL 0.29; 0.91 with the earlier
+    // open-loop controller's 1.5 m walks, which were worse over the 60-episode set)
+    assert!(v["metrics"]["spl"].as_f64().unwrap() > 0.25);
     assert!(v["parser"].as_str().unwrap().contains("ground-truth"));
     let bytes = std::fs::read(&log).unwrap();
     assert!(

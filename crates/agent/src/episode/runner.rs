@@ -791,6 +791,17 @@ impl<'a> Episode<'a> {
         if let Some(l) = self.log.as_deref_mut() {
             log_motion(l, t, step, report)?;
         }
+        if let Some(p) = &report.plan {
+            (self.progress)(&format!(
+                "          motion: {:?} goal {:.1} m away -> {:?} after {:.2} m walked, {} motions, {} bumps",
+                p.kind,
+                p.offset[0].hypot(p.offset[1]),
+                report.end,
+                report.walked_m,
+                report.motions,
+                report.bumps
+            ));
+        }
         self.feedback = self.controller.feedback();
         if let Some(f) = &self.feedback {
             if let Some(m) = self.memory.newest_mut() {
