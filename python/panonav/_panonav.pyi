@@ -100,6 +100,11 @@ def run_episode(
     sliding: bool = False,
     prompts: Optional[StrPath] = None,
     on_model_failure: str = "skip",
+    goal_steps: int = 64,
+    approach_steps: int = 24,
+    forward_steps: int = 6,
+    stop_distance: float = 0.6,
+    max_goal: float = 2.5,
 ) -> Dict[str, Any]:
     """Runs one navigation episode and returns its report as a dict."""
 

@@ -70,7 +70,8 @@ impl StartSpec {
 /// folder of prompt overrides), on_model_failure ("skip", the default: a failed model call's
 /// part is left out, counted in the report's model_failures; "retry:N": asked again up to N
 /// more times, 1 to 10; "abort": the episode ends there, the report's "aborted" names the
-/// call).
+/// call); the controller's goal_steps (motions per exploration goal, 64), approach_steps
+/// (24), forward_steps (6), stop_distance (m, 0.6) and max_goal (m, 2.5).
 ///
 /// An exception raised by a model callable (or Ctrl-C) ends the episode at its next step; the
 /// log is closed and the exception re-raised. Bad input raises ValueError (unknown target or
@@ -148,7 +149,8 @@ pub fn run_options(options: Option<&Bound<'_, PyDict>>) -> PyResult<RunOptions> 
                 value_err(format!(
                     "bad agent option: {e}. The options are views, memory, memory_policy, \
                      one_step, max_steps, rig_360, success, success_distance, sliding, prompts, \
-                     on_model_failure (\"skip\", \"retry:N\" or \"abort\")"
+                     on_model_failure (\"skip\", \"retry:N\" or \"abort\"), goal_steps, \
+                     approach_steps, forward_steps, stop_distance, max_goal"
                 ))
             })
         }

@@ -93,7 +93,8 @@ fn records_from_py(records: &Bound<'_, PyAny>) -> PyResult<Vec<EpisodeRecord>> {
 /// success_rate, spl, elapsed_seconds, eta_seconds, last). **options: the agent options of
 /// run_episode (views, memory, memory_policy, one_step, max_steps, rig_360, success,
 /// success_distance, sliding, prompts, on_model_failure: "skip", "retry:N" or "abort", where
-/// an aborted episode is an error record naming the failed call). Each record's
+/// an aborted episode is an error record naming the failed call; goal_steps, approach_steps,
+/// forward_steps, stop_distance, max_goal). Each record's
 /// model_failures counts failed, repaired and retried calls and parse and decision fallbacks.
 #[pyfunction]
 #[pyo3(signature = (episodes, out_dir, *, mllm=None, llm=None, variant="default", repeats=1,

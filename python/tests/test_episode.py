@@ -300,6 +300,9 @@ def test_an_openai_compatible_endpoint_given_as_a_dict():
         (dict(scene="/nonexistent/house.glb"), FileNotFoundError, "cannot read scene file"),
         (dict(prompts="/nonexistent/prompts"), ValueError, "bad configuration"),
         (dict(log="/nonexistent/folder/ep.mcap"), OSError, "cannot create the episode log"),
+        (dict(goal_steps=0), ValueError, "goal_steps = 0"),
+        (dict(stop_distance=-1.0), ValueError, "stop_distance = -1"),
+        (dict(max_goal=0.1), ValueError, "max_goal = 0.1"),
     ],
 )
 def test_bad_input_raises_clear_exceptions(kwargs, error, match):
@@ -315,3 +318,11 @@ def test_a_broken_scene_file_is_a_scene_error(tmp_path):
     assert isinstance(e.value, RuntimeError)
     with pytest.raises(panonav.SceneError):
         panonav.Simulator(scene=bad)
+
+
+def test_the_controller_options_reach_the_controller():
+    # a one-motion budget per goal: every decision ends after at most one motion, so the
+    # decisions take the steps (12 capture turns + 1 motion each)
+    r = panonav.run_episode(target="sofa", seed=1, goal_steps=1, approach_steps=1, max_steps=60)
+    assert r["decisions"] >= 4
+    assert r["metrics"]["steps"] <= 13 * r["decisions"]

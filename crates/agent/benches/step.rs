@@ -10,8 +10,8 @@
 use panonav_agent::client::{ModelConfig, OpenAiClient};
 use panonav_agent::episode::observation::panorama_input;
 use panonav_agent::episode::{
-    episode_metadata, run_episode, Decider, DecisionInput, DecisionMode, EpisodeConfig, HeuristicPlanner,
-    LlmDecider,
+    episode_metadata, run_episode, Decider, DecisionInput, DecisionMode, EpisodeConfig,
+    HeuristicPlanner, LlmDecider,
 };
 use panonav_agent::mcap_log::EpisodeLog;
 use panonav_agent::testing::{RecordedRequest, ScriptedReply, ScriptedServer};

@@ -161,7 +161,7 @@ fn run() -> Result<i32, BoxError> {
     println!("{} model calls; the robot would now:", d.calls.len());
     let mut folder = Folder(dir);
     for _ in 0..200 {
-        match agent.next() {
+        match agent.next_command() {
             RobotCommand::Move(a) => {
                 let blocked = Print.execute(&a)?;
                 agent.moved(&a, blocked);
@@ -169,10 +169,13 @@ fn run() -> Result<i32, BoxError> {
             RobotCommand::LookAhead => {
                 let ahead = folder.capture()?.swap_remove(0);
                 let (seen, _) = agent.look(ahead)?;
-                println!("  look ahead: {}", match seen.first() {
-                    Some(s) => format!("{target} at {:.0}° (near: {})", s.bearing_deg, s.near),
-                    None => format!("no {target}"),
-                });
+                println!(
+                    "  look ahead: {}",
+                    match seen.first() {
+                        Some(s) => format!("{target} at {:.0}° (near: {})", s.bearing_deg, s.near),
+                        None => format!("no {target}"),
+                    }
+                );
             }
             RobotCommand::Stop => {
                 Print.execute(&RobotAction::Stop)?;

@@ -37,7 +37,10 @@ fn blocked(x: f32, y: f32) -> bool {
         let dy = (b[1] - y).max(y - b[3]).max(0.0);
         dx.hypot(dy) < RADIUS
     };
-    x.abs() > 3.0 - RADIUS || !(-1.0 + RADIUS..6.0 - RADIUS).contains(&y) || hits(TABLE) || hits(SOFA)
+    x.abs() > 3.0 - RADIUS
+        || !(-1.0 + RADIUS..6.0 - RADIUS).contains(&y)
+        || hits(TABLE)
+        || hits(SOFA)
 }
 
 /// The scripted perception model: describes view `local:N` from the true pose.
@@ -52,7 +55,11 @@ impl ChatModel for World {
         let text = if r.purpose == "global" {
             r#"{"objects": ["table", "sofa"], "room_type": "living room", "description": "a living room"}"#.to_string()
         } else {
-            let d: f32 = r.purpose.trim_start_matches("local:").parse().unwrap_or(1.0);
+            let d: f32 = r
+                .purpose
+                .trim_start_matches("local:")
+                .parse()
+                .unwrap_or(1.0);
             let view = p.heading + (d - 1.0) * 60.0;
             let (cx, cy) = ((SOFA[0] + SOFA[2]) / 2.0, SOFA[1]);
             let bearing = ((cx - p.x).atan2(cy - p.y).to_degrees() - view + 540.0) % 360.0 - 180.0;
@@ -60,7 +67,13 @@ impl ChatModel for World {
             let objects = if bearing.abs() < HFOV / 2.0 {
                 // the column of the sofa's dot; its distance class
                 let col = (3.5 + bearing / (HFOV / 2.0) * 3.0).round().clamp(1.0, 6.0);
-                let class = if range < 1.5 { "near" } else if range < 3.5 { "mid" } else { "far" };
+                let class = if range < 1.5 {
+                    "near"
+                } else if range < 3.5 {
+                    "mid"
+                } else {
+                    "far"
+                };
                 format!(r#"{{"name": "sofa", "dot": [4, {col}], "distance": "{class}"}}"#)
             } else {
                 String::new()
@@ -164,7 +177,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let dy = (SOFA[1] - p.y).max(p.y - SOFA[3]).max(0.0);
     println!(
         "{} after {} decisions, {} motions and {} looks; {:.2} m from the sofa",
-        if run.stopped { "stopped" } else { "did not stop" },
+        if run.stopped {
+            "stopped"
+        } else {
+            "did not stop"
+        },
         run.decisions.len(),
         run.executed.len(),
         run.looks,

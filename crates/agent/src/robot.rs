@@ -8,7 +8,7 @@
 //! the walkable dot) projected onto the floor with [`RobotConfig::camera`]; walking there with
 //! dead reckoning, around what it bumps into; when found, an approach that re-parses the
 //! forward view after each step and stops only with the target in view. [`RobotAgent::run`]
-//! does it all; [`RobotAgent::step`], [`RobotAgent::next`], [`RobotAgent::moved`] and
+//! does it all; [`RobotAgent::step`], [`RobotAgent::next_command`], [`RobotAgent::moved`] and
 //! [`RobotAgent::look`] are the same loop for a caller that drives its own robot.
 //!
 //! Without simulator ground truth the parser must be a model ([`panonav_panorama::MllmParser`]);
@@ -140,7 +140,7 @@ pub struct RobotDecision {
     pub calls: Vec<CallRecord>,
 }
 
-/// What the robot does next (see [`RobotAgent::next`]).
+/// What the robot does next (see [`RobotAgent::next_command`]).
 #[derive(Debug, Clone, PartialEq)]
 pub enum RobotCommand {
     /// Carry out the motion and report it with [`RobotAgent::moved`].
@@ -199,10 +199,13 @@ impl RobotAgent {
             )));
         }
         let c = &config.camera;
-        if !(c.height_m.is_finite() && c.height_m > 0.0)
-            || !(c.hfov_deg.is_finite() && c.hfov_deg > 0.0 && c.hfov_deg < 180.0)
-            || !c.pitch_deg.is_finite()
-        {
+        let usable = c.height_m.is_finite()
+            && c.height_m > 0.0
+            && c.hfov_deg.is_finite()
+            && c.hfov_deg > 0.0
+            && c.hfov_deg < 180.0
+            && c.pitch_deg.is_finite();
+        if !usable {
             return Err(RobotError::Config(format!(
                 "camera {c:?}: the height must be positive and the field of view in (0, 180) degrees"
             )));
@@ -281,7 +284,7 @@ impl RobotAgent {
     }
 
     /// One decision from the views of one panorama (see [`PanoramaSource`] for their order);
-    /// the controller then has its goal: drive it with [`next`](Self::next).
+    /// the controller then has its goal: drive it with [`next_command`](Self::next_command).
     pub fn step(&mut self, views: Vec<RgbImage>) -> Result<RobotDecision, RobotError> {
         let dirs = self.directions();
         if views.len() != dirs.len() {
@@ -371,9 +374,9 @@ impl RobotAgent {
     }
 
     /// The controller's next command for the current decision.
-    pub fn next(&mut self) -> RobotCommand {
+    pub fn next_command(&mut self) -> RobotCommand {
         let (turn, step) = (self.config.turn_deg, self.config.step_m);
-        match self.controller.next() {
+        match self.controller.next_command() {
             Command::Move(m) => RobotCommand::Move(match m {
                 Motion::TurnLeft => RobotAction::TurnLeft(turn),
                 Motion::TurnRight => RobotAction::TurnRight(turn),
@@ -409,10 +412,7 @@ impl RobotAgent {
 
     /// Answers a [`RobotCommand::LookAhead`]: parses the forward view and gives the controller
     /// the objects of the target's category seen there. Returns them and the parse's calls.
-    pub fn look(
-        &mut self,
-        view: RgbImage,
-    ) -> Result<(Vec<Sighting>, Vec<CallRecord>), RobotError> {
+    pub fn look(&mut self, view: RgbImage) -> Result<(Vec<Sighting>, Vec<CallRecord>), RobotError> {
         if view.width() == 0 || view.height() == 0 {
             return Err(RobotError::EmptyView(1));
         }
@@ -455,7 +455,7 @@ impl RobotAgent {
             let decision = self.step(views)?;
             run.decisions.push(decision);
             loop {
-                match self.next() {
+                match self.next_command() {
                     RobotCommand::Move(a) => {
                         let blocked = executor
                             .execute(&a)
@@ -510,8 +510,8 @@ mod tests {
     use super::*;
     use crate::controller::{GoalKind, MoveEnd};
     use crate::episode::{DecisionMode, HeuristicPlanner, LlmDecider};
-    use panonav_panorama::Dot;
     use panonav_panorama::prompts::PromptSet;
+    use panonav_panorama::Dot;
     use panonav_panorama::{ChatModel, ChatRequest, ChatResponse, MllmParser, ModelError};
     use std::sync::Mutex;
 
@@ -622,7 +622,7 @@ mod tests {
     fn drive_open(a: &mut RobotAgent) -> (Vec<RobotAction>, RobotCommand) {
         let mut out = Vec::new();
         loop {
-            match a.next() {
+            match a.next_command() {
                 RobotCommand::Move(m) => {
                     a.moved(&m, false);
                     out.push(m);
@@ -696,10 +696,16 @@ mod tests {
             d.goal.offset
         );
         let (moves, _) = drive_open(&mut a);
-        let forwards = moves.iter().filter(|m| matches!(m, RobotAction::MoveAhead(_))).count();
+        let forwards = moves
+            .iter()
+            .filter(|m| matches!(m, RobotAction::MoveAhead(_)))
+            .count();
         let walked = forwards as f32 * 0.25;
         let dist = want[0].hypot(want[1]);
-        assert!((walked - dist).abs() <= 0.5, "walked {walked} m to a goal {dist} m away");
+        assert!(
+            (walked - dist).abs() <= 0.5,
+            "walked {walked} m to a goal {dist} m away"
+        );
     }
 
     #[derive(Default)]
@@ -745,8 +751,14 @@ mod tests {
         assert!(run.stopped);
         assert_eq!(run.decisions[0].goal.kind, GoalKind::Approach);
         use RobotAction::*;
-        assert_eq!(rec.done, [MoveAhead(0.25), MoveAhead(0.25), MoveAhead(0.25), Stop]);
-        assert_eq!(run.looks, 3, "a look before the walk and after each step that moved");
+        assert_eq!(
+            rec.done,
+            [MoveAhead(0.25), MoveAhead(0.25), MoveAhead(0.25), Stop]
+        );
+        assert_eq!(
+            run.looks, 3,
+            "a look before the walk and after each step that moved"
+        );
     }
 
     #[test]
@@ -799,10 +811,20 @@ mod tests {
         assert_eq!(run.decisions.len(), 3);
         use RobotAction::*;
         let mut want = vec![MoveAhead(0.25); 12];
-        want.extend([TurnRight(30.0), TurnRight(30.0), MoveAhead(0.25), MoveAhead(0.25), Stop]);
+        want.extend([
+            TurnRight(30.0),
+            TurnRight(30.0),
+            MoveAhead(0.25),
+            MoveAhead(0.25),
+            Stop,
+        ]);
         assert_eq!(rec.done, want);
         assert_eq!(a.memory().len(), 3);
-        assert_eq!(cams.0, 3 + run.looks, "the forward view comes from the panorama");
+        assert_eq!(
+            cams.0,
+            3 + run.looks,
+            "the forward view comes from the panorama"
+        );
     }
 
     #[test]
@@ -820,7 +842,11 @@ mod tests {
         let run = a.run(&mut Cameras(0), &mut rec, 1).unwrap();
         use RobotAction::*;
         assert_eq!(rec.done[0], MoveAhead(0.25));
-        assert!(matches!(rec.done[1], TurnLeft(_) | TurnRight(_)), "{:?}", rec.done);
+        assert!(
+            matches!(rec.done[1], TurnLeft(_) | TurnRight(_)),
+            "{:?}",
+            rec.done
+        );
         assert_eq!(rec.done[2], MoveAhead(0.25));
         assert_eq!(run.reports[0].bumps, 1);
         assert!(run.reports[0].walked_m >= 1.0, "{:?}", run.reports[0]);

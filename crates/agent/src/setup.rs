@@ -165,7 +165,9 @@ impl RunOptions {
         ok(named(
             "forward_steps",
             self.forward_steps,
-            limits::FORWARD_STEPS.check(self.forward_steps as u64).map(drop),
+            limits::FORWARD_STEPS
+                .check(self.forward_steps as u64)
+                .map(drop),
         ))?;
         ok(named(
             "stop_distance",

@@ -65,11 +65,14 @@ fn a_floor_goal_3_m_ahead_behind_a_table_is_reached_around_the_table_in_one_deci
     );
     let plan = c.goto_pixel(pixel, 0.0, (w, h)).expect("below the horizon");
     assert_eq!(plan.kind, GoalKind::Pixel);
-    assert!(plan.offset[0].abs() < 1e-3 && (plan.offset[1] - 3.0).abs() < 1e-3, "{plan:?}");
+    assert!(
+        plan.offset[0].abs() < 1e-3 && (plan.offset[1] - 3.0).abs() < 1e-3,
+        "{plan:?}"
+    );
     let goal = Point3::new(0.0, 0.0, -3.0);
     let mut bumps = 0;
     let report = loop {
-        match c.next() {
+        match c.next_command() {
             Command::Move(m) => {
                 let out = sim.step(action(m));
                 bumps += out.collided as usize;
@@ -90,7 +93,10 @@ fn a_floor_goal_3_m_ahead_behind_a_table_is_reached_around_the_table_in_one_deci
     let p = sim.state().position;
     let off = ((p.x - goal.x).powi(2) + (p.z - goal.z).powi(2)).sqrt();
     assert!(off <= 0.2, "ended {off:.2} m from the goal, at {p:?}");
-    assert!(bumps >= 1, "the table is in the way: it must have been bumped into");
+    assert!(
+        bumps >= 1,
+        "the table is in the way: it must have been bumped into"
+    );
     assert!(report.motions <= ControllerConfig::default().goal_steps);
     // around it, not through: the path is longer than the straight 3 m
     assert!(report.walked_m > 3.2, "{report:?}");
@@ -225,7 +231,10 @@ fn the_robot_api_and_the_simulator_loop_take_the_same_actions_for_the_same_obser
         &mut |_| {},
     )
     .unwrap();
-    assert!(report.metrics.called_stop, "the episode ends with Stop: {report:?}");
+    assert!(
+        report.metrics.called_stop,
+        "the episode ends with Stop: {report:?}"
+    );
     assert!(report.decisions >= 2, "{} decisions", report.decisions);
     let recorded = parses.lock().unwrap().clone();
     assert!(
@@ -262,7 +271,10 @@ fn the_robot_api_and_the_simulator_loop_take_the_same_actions_for_the_same_obser
     assert_eq!(body.path.len(), report.trajectory.len(), "as many actions");
     for (i, (a, b)) in body.path.iter().zip(&report.trajectory).enumerate() {
         let d = ((a[0] - b[0]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
-        assert!(d < 1e-4, "step {i}: robot at {a:?}, simulator loop at {b:?}");
+        assert!(
+            d < 1e-4,
+            "step {i}: robot at {a:?}, simulator loop at {b:?}"
+        );
     }
     assert_eq!(body.actions.last(), Some(&Action::Stop));
     assert_eq!(body.sim.state().yaw, sim.state().yaw);

@@ -6,8 +6,8 @@
 use base64::Engine as _;
 use panonav_agent::client::{ModelConfig, OpenAiClient};
 use panonav_agent::episode::{
-    episode_metadata, run_episode, Decider, DecisionInput, DecisionMode, DecisionOutcome, EpisodeConfig,
-    EpisodeReport, HeuristicPlanner, LlmDecider,
+    episode_metadata, run_episode, Decider, DecisionInput, DecisionMode, DecisionOutcome,
+    EpisodeConfig, EpisodeReport, HeuristicPlanner, LlmDecider,
 };
 use panonav_agent::mcap_log::{read_log, EpisodeLog, ReadLog};
 use panonav_agent::testing::{RecordedRequest, ScriptedReply, ScriptedServer};

@@ -62,7 +62,13 @@ pub struct Approach {
 
 impl Approach {
     /// An approach to `goal` (odometry frame), the target's floor point as the decision saw it.
-    pub fn new(goal: [f32; 2], stop_m: f32, bump_stop_m: f32, budget: usize, turn_deg: f32) -> Self {
+    pub fn new(
+        goal: [f32; 2],
+        stop_m: f32,
+        bump_stop_m: f32,
+        budget: usize,
+        turn_deg: f32,
+    ) -> Self {
         Self {
             // the walker never "arrives": stopping is the approach's decision
             walker: Walker::new(goal, 0.0, budget, turn_deg),
@@ -123,14 +129,11 @@ impl Approach {
                 pose.to_odometry([d * b.sin(), d * b.cos()])
             }
         };
-        let best = seen
-            .iter()
-            .map(|s| (*s, place(s)))
-            .min_by(|a, b| {
-                let da = (a.1[0] - self.walker.goal[0]).hypot(a.1[1] - self.walker.goal[1]);
-                let db = (b.1[0] - self.walker.goal[0]).hypot(b.1[1] - self.walker.goal[1]);
-                da.total_cmp(&db)
-            });
+        let best = seen.iter().map(|s| (*s, place(s))).min_by(|a, b| {
+            let da = (a.1[0] - self.walker.goal[0]).hypot(a.1[1] - self.walker.goal[1]);
+            let db = (b.1[0] - self.walker.goal[0]).hypot(b.1[1] - self.walker.goal[1]);
+            da.total_cmp(&db)
+        });
         match best {
             None => {
                 self.last = None;

@@ -91,7 +91,9 @@ mod tests {
         };
         // fx = 320: 88 px below the centre the ray drops atan(88/320), meeting the floor
         // 0.88 * 320 / 88 = 3.2 m ahead
-        let p = cam.floor_offset((640, 480), 0.0, [320.0, 240.0 + 88.0]).unwrap();
+        let p = cam
+            .floor_offset((640, 480), 0.0, [320.0, 240.0 + 88.0])
+            .unwrap();
         assert!(p[0].abs() < 1e-4 && (p[1] - 3.2).abs() < 1e-3, "{p:?}");
         // the same pixel in the view 90° to the right lies 3.2 m to the right
         let r = cam.floor_offset((640, 480), 90.0, [320.0, 328.0]).unwrap();

@@ -238,7 +238,7 @@ impl Controller {
     }
 
     /// The next command. Without a decision begun it is [`Command::Decide`] at once.
-    pub fn next(&mut self) -> Command {
+    pub fn next_command(&mut self) -> Command {
         let pose = self.odometry.pose;
         let step = match &mut self.active {
             None => return Command::Decide(self.report(MoveEnd::NoGoal, 0, 0, None)),
@@ -264,7 +264,13 @@ impl Controller {
         Command::Decide(self.report(step, used, bumps, plan))
     }
 
-    fn report(&mut self, end: MoveEnd, motions: usize, bumps: usize, plan: Option<GoalPlan>) -> MoveReport {
+    fn report(
+        &mut self,
+        end: MoveEnd,
+        motions: usize,
+        bumps: usize,
+        plan: Option<GoalPlan>,
+    ) -> MoveReport {
         let pose = self.odometry.pose;
         let report = MoveReport {
             end,

@@ -81,7 +81,9 @@ impl Odometry {
     /// The pose after `m` was carried out (`bumped`: the bump signal of a forward step).
     pub fn apply(&mut self, m: Motion, bumped: bool) {
         match m {
-            Motion::TurnLeft => self.pose.heading_deg = wrap_deg(self.pose.heading_deg - self.turn_deg),
+            Motion::TurnLeft => {
+                self.pose.heading_deg = wrap_deg(self.pose.heading_deg - self.turn_deg)
+            }
             Motion::TurnRight => {
                 self.pose.heading_deg = wrap_deg(self.pose.heading_deg + self.turn_deg)
             }
@@ -111,7 +113,11 @@ mod tests {
                 o.apply(Motion::TurnRight, false);
             }
         }
-        assert!(o.pose.x.abs() < 1e-4 && o.pose.y.abs() < 1e-4, "{:?}", o.pose);
+        assert!(
+            o.pose.x.abs() < 1e-4 && o.pose.y.abs() < 1e-4,
+            "{:?}",
+            o.pose
+        );
         assert!(o.pose.heading_deg.abs() < 1e-3);
         assert!((o.walked_m - 4.0).abs() < 1e-5);
         // a bumped step does not move
@@ -128,9 +134,15 @@ mod tests {
         };
         // facing +x: one metre ahead is x + 1; one metre right is y - 1
         let a = p.to_odometry([0.0, 1.0]);
-        assert!((a[0] - 2.0).abs() < 1e-5 && (a[1] - 2.0).abs() < 1e-5, "{a:?}");
+        assert!(
+            (a[0] - 2.0).abs() < 1e-5 && (a[1] - 2.0).abs() < 1e-5,
+            "{a:?}"
+        );
         let r = p.to_odometry([1.0, 0.0]);
-        assert!((r[0] - 1.0).abs() < 1e-5 && (r[1] - 1.0).abs() < 1e-5, "{r:?}");
+        assert!(
+            (r[0] - 1.0).abs() < 1e-5 && (r[1] - 1.0).abs() < 1e-5,
+            "{r:?}"
+        );
         assert!(p.bearing_to(a).abs() < 1e-3);
         assert!((p.bearing_to(r) - 90.0).abs() < 1e-3);
         assert!((p.bearing_to([1.0, 3.0]) + 90.0).abs() < 1e-3);

@@ -54,7 +54,9 @@ fn object_sighting(
     grid: DotGrid,
 ) -> Option<Sighting> {
     let near = o.distance == Some(Distance::Near);
-    let px = o.floor_px.or_else(|| o.dot.map(|d| CameraModel::dot_pixel(grid, d, size)))?;
+    let px = o
+        .floor_px
+        .or_else(|| o.dot.map(|d| CameraModel::dot_pixel(grid, d, size)))?;
     let bearing_deg = camera.column_bearing(size, view_angle_cw_deg, px[0]);
     let offset = match o.floor_px {
         // where it stands, unless that is cut off by the bottom of the image
@@ -139,7 +141,11 @@ pub(super) fn plan(
     // exploration goals are brought in to `max_goal_m`
     let walkable = walkable.map(|(d, px, o)| {
         let r = o[0].hypot(o[1]);
-        let k = if r > config.max_goal_m { config.max_goal_m / r } else { 1.0 };
+        let k = if r > config.max_goal_m {
+            config.max_goal_m / r
+        } else {
+            1.0
+        };
         (d, px, [o[0] * k, o[1] * k])
     });
     let (kind, offset, pixel, dot) = match (decision.found, seen, walkable) {

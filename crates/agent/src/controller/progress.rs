@@ -78,7 +78,9 @@ impl MoveReport {
     /// The odometry heading from the decision's pose to its goal.
     pub fn goal_heading_deg(&self) -> Option<f32> {
         let p = self.plan.as_ref()?;
-        Some(wrap_deg(self.heading_deg + p.offset[0].atan2(p.offset[1]).to_degrees()))
+        Some(wrap_deg(
+            self.heading_deg + p.offset[0].atan2(p.offset[1]).to_degrees(),
+        ))
     }
 }
 

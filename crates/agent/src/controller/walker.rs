@@ -178,7 +178,10 @@ impl Walker {
         match (m, bumped) {
             (Motion::Forward, true) => {
                 self.bumps += 1;
-                if self.end_on_bump_after.is_some_and(|n| self.moved_steps >= n) {
+                if self
+                    .end_on_bump_after
+                    .is_some_and(|n| self.moved_steps >= n)
+                {
                     self.ended = true;
                     return;
                 }
@@ -269,7 +272,12 @@ mod tests {
         // a 1.2 m wide table across the way, 1 m ahead
         let table = [-0.6, 1.0, 0.6, 1.8];
         let (end, odo, used) = walk([0.0, 3.0], &[table], 200);
-        assert_eq!(end, WalkEnd::Arrived, "after {used} motions at {:?}", odo.pose);
+        assert_eq!(
+            end,
+            WalkEnd::Arrived,
+            "after {used} motions at {:?}",
+            odo.pose
+        );
         assert!(used < 80, "{used} motions");
     }
 
@@ -282,7 +290,10 @@ mod tests {
             [0.5, -1.0, 1.0, 1.0],
         ];
         let (end, _, _) = walk([0.0, 3.0], &walls, 400);
-        assert!(matches!(end, WalkEnd::Blocked | WalkEnd::OverBudget), "{end:?}");
+        assert!(
+            matches!(end, WalkEnd::Blocked | WalkEnd::OverBudget),
+            "{end:?}"
+        );
         let (end, _, used) = walk([0.0, 30.0], &[], 10);
         assert_eq!((end, used), (WalkEnd::OverBudget, 10));
     }

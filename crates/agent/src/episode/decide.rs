@@ -100,13 +100,15 @@ impl Decider for LlmDecider {
         let all: Vec<u8> = input.views.iter().map(|v| v.direction).collect();
         let used_memory = policy.include(memory);
         // the controller's report of a dead end goes with the global summary
-        let global = parsed.and_then(|p| p.global.as_ref()).map(|g| match feedback {
-            Some(f) => GlobalSummary {
-                description: format!("{} (Note: {})", g.description.trim(), f.text),
-                ..g.clone()
-            },
-            None => g.clone(),
-        });
+        let global = parsed
+            .and_then(|p| p.global.as_ref())
+            .map(|g| match feedback {
+                Some(f) => GlobalSummary {
+                    description: format!("{} (Note: {})", g.description.trim(), f.text),
+                    ..g.clone()
+                },
+                None => g.clone(),
+            });
         let (request, allowed) = match (self.mode, parsed) {
             (DecisionMode::OneStep, _) => (
                 requests::onestep_request(

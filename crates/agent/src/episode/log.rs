@@ -4,8 +4,8 @@
 
 use super::decide::{DecisionFeedback, DecisionOutcome};
 use super::runner::{EpisodeConfig, EpisodeReport};
-use crate::controller::{GoalPlan, MoveReport};
 use crate::client::request::encode_image;
+use crate::controller::{GoalPlan, MoveReport};
 use crate::mcap_log::{EpisodeLog, LogError, PinholeCalibration};
 use panonav_memory::MemoryQueue;
 use panonav_panorama::answer::{GlobalSummary, LocalDescription};
@@ -161,7 +161,11 @@ pub(super) fn log_fallback(
     Ok(())
 }
 
-pub(super) fn log_calls(l: &mut EpisodeLog, t: u64, calls: &[CallRecord]) -> Result<(), crate::AgentError> {
+pub(super) fn log_calls(
+    l: &mut EpisodeLog,
+    t: u64,
+    calls: &[CallRecord],
+) -> Result<(), crate::AgentError> {
     for c in calls {
         l.log_json(
             "/panonav/model_call",
@@ -308,7 +312,6 @@ pub(super) fn log_step(
     )?;
     Ok(())
 }
-
 
 /// The goal the controller took from a decision (`/panonav/goal`).
 pub(super) fn log_goal(

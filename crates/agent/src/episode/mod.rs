@@ -14,6 +14,4 @@ pub use decide::{
     LlmDecider,
 };
 pub use failures::{ModelFailureCounts, OnModelFailure};
-pub use runner::{
-    episode_metadata, run_episode, EpisodeConfig, EpisodeReport, DEFAULT_MAX_STEPS,
-};
+pub use runner::{episode_metadata, run_episode, EpisodeConfig, EpisodeReport, DEFAULT_MAX_STEPS};

@@ -78,7 +78,13 @@ pub fn object_floor_points(
 
 /// The dots whose pixel sees free floor: no object there (instance 0) and a depth equal to
 /// the floor plane's along the dot's ray (a wall, a step or anything standing there is nearer).
-pub fn free_floor_dots(g: &ViewGeometry, ids: &[u32], depth: &[f32], w: u32, h: u32) -> Vec<FloorDot> {
+pub fn free_floor_dots(
+    g: &ViewGeometry,
+    ids: &[u32],
+    depth: &[f32],
+    w: u32,
+    h: u32,
+) -> Vec<FloorDot> {
     let camera_from_world = g.world_from_camera.inverse();
     let eye = g.world_from_camera.translation.vector;
     g.grid

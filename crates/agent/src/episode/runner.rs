@@ -5,7 +5,7 @@
 //! [`Episode::finish`]: metrics, the result record and the log's metadata. Logging goes along
 //! in each stage (`log.rs`); model use and failures are counted in `tally.rs`.
 
-use super::decide::{DecisionFeedback, DecisionInput, DecisionMode, DecisionOutcome, Decider};
+use super::decide::{Decider, DecisionFeedback, DecisionInput, DecisionMode, DecisionOutcome};
 use super::failures::{ModelFailureCounts, OnModelFailure};
 use super::log::*;
 use super::observation::panorama_input;
@@ -311,7 +311,9 @@ impl<'a> Episode<'a> {
                 break;
             }
             let wait = Instant::now();
-            let Some(parsed) = self.parse(&input)? else { break };
+            let Some(parsed) = self.parse(&input)? else {
+                break;
+            };
             let Some(outcome) = self.decide(&input, parsed.as_ref(), wait)? else {
                 break;
             };
@@ -323,7 +325,7 @@ impl<'a> Episode<'a> {
         Ok(())
     }
 
-    /// 1. The panorama (a single-camera robot turns for it): the parser's input, or `None` when
+    /// Stage 1, the panorama (a single-camera robot turns for it): the parser's input, or `None` when
     /// the budget ran out while turning.
     fn capture(&mut self) -> Result<Option<PanoramaInput>, crate::AgentError> {
         if !self.config.rig_360 {
@@ -365,7 +367,7 @@ impl<'a> Episode<'a> {
         ))
     }
 
-    /// 2-3. The parse (decoupled mode): `Some(None)` in one-step mode or after a failed parse
+    /// Stages 2-3, the parse (decoupled mode): `Some(None)` in one-step mode or after a failed parse
     /// (counted and logged as a fallback event; the decision is then the fallback); `None`
     /// when the episode ends here (cancelled, or `--on-model-failure abort`). A failed part is
     /// left out (a view unavailable, no global summary), counted and logged.
@@ -464,7 +466,7 @@ impl<'a> Episode<'a> {
         Ok(())
     }
 
-    /// 4-5. The decision, from the parse, the memory and the controller's feedback; logged
+    /// Stages 4-5, the decision, from the parse, the memory and the controller's feedback; logged
     /// with the views, parse, calls and memory. `None` when the episode ends here.
     fn decide(
         &mut self,
@@ -501,8 +503,12 @@ impl<'a> Episode<'a> {
         self.decisions += 1;
         let step = self.sim.steps();
         let events = self.tally.decision(step, &outcome);
-        self.usage
-            .add(parsed.iter().flat_map(|p| p.calls.iter()).chain(outcome.calls.iter()));
+        self.usage.add(
+            parsed
+                .iter()
+                .flat_map(|p| p.calls.iter())
+                .chain(outcome.calls.iter()),
+        );
         self.decision_points.push(pos3(self.sim.state()));
         let t = self.t();
         if let Some(l) = self.log.as_deref_mut() {
@@ -559,14 +565,14 @@ impl<'a> Episode<'a> {
         Ok(Some(outcome))
     }
 
-    /// 6. Memory: the step's global summary (a step without one adds nothing).
+    /// Stage 6, memory: the step's global summary (a step without one adds nothing).
     fn remember(&mut self, parsed: Option<&ParsedPanorama>) {
         if let Some(g) = parsed.and_then(|p| p.global.as_ref()) {
             self.memory.push(g.clone());
         }
     }
 
-    /// 7. The controller carries the decision out: motions, looks at the forward view while
+    /// Stage 7, the controller carries the decision out: motions, looks at the forward view while
     /// approaching, Stop; its report becomes the next decision's feedback (and a note on the
     /// newest memory entry when the walk went nowhere).
     fn act(
@@ -583,19 +589,15 @@ impl<'a> Episode<'a> {
             .map(|v| v.rgb.dimensions())
             .unwrap_or((e.image_width, e.image_height));
         let local = parsed.and_then(|p| p.locals.iter().find(|l| l.direction == d));
-        let plan = self.controller.begin(
-            &outcome.decision,
-            local,
-            &self.config.target,
-            angle,
-            size,
-        );
+        let plan =
+            self.controller
+                .begin(&outcome.decision, local, &self.config.target, angle, size);
         let (t, step) = (self.t(), self.sim.steps());
         if let Some(l) = self.log.as_deref_mut() {
             log_goal(l, t, step, &plan)?;
         }
         loop {
-            match self.controller.next() {
+            match self.controller.next_command() {
                 Command::Move(m) => {
                     if self.budget_spent() {
                         return Ok(Flow::End);

@@ -92,7 +92,11 @@ impl Tally {
         self.counts.retried_calls += failures.iter().filter(|f| f.retried).count();
     }
 
-    pub(super) fn retry_events(&self, step: usize, failures: &[CallFailure]) -> Vec<serde_json::Value> {
+    pub(super) fn retry_events(
+        &self,
+        step: usize,
+        failures: &[CallFailure],
+    ) -> Vec<serde_json::Value> {
         failures
             .iter()
             .filter(|f| f.retried)
@@ -102,7 +106,12 @@ impl Tally {
 
     /// Counts a parse; its fallback events. `approach`: the forward view's parse while
     /// approaching, where only the view counts (its global summary is not used).
-    pub(super) fn parse(&mut self, step: usize, p: &ParsedPanorama, approach: bool) -> Vec<serde_json::Value> {
+    pub(super) fn parse(
+        &mut self,
+        step: usize,
+        p: &ParsedPanorama,
+        approach: bool,
+    ) -> Vec<serde_json::Value> {
         self.failures(&p.failures);
         let mut events = self.retry_events(step, &p.failures);
         let last = |purpose: &str| {
@@ -201,4 +210,3 @@ impl ModelUsage {
         }
     }
 }
-

@@ -249,7 +249,11 @@ pub(crate) fn dot(v: &Value) -> Option<Dot> {
 /// An image point `[x, y]` in pixels (finite, not negative): an array of two numbers or an
 /// object with `x` and `y`.
 pub(crate) fn image_point(v: &Value) -> Option<[f32; 2]> {
-    let num = |v: &Value| v.as_f64().filter(|x| x.is_finite() && *x >= 0.0).map(|x| x as f32);
+    let num = |v: &Value| {
+        v.as_f64()
+            .filter(|x| x.is_finite() && *x >= 0.0)
+            .map(|x| x as f32)
+    };
     match v {
         Value::Array(a) if a.len() == 2 => Some([num(&a[0])?, num(&a[1])?]),
         Value::Object(m) => Some([num(field(m, &["x"])?)?, num(field(m, &["y"])?)?]),

@@ -2,9 +2,9 @@
 //! the next ones stepping clockwise), and the forward-facing 3-view set (-60°, 0°, +60°).
 
 use super::renderer::{CameraIntrinsics, RenderError, RenderedView, Renderer};
-use nalgebra::Isometry3;
 use crate::motion::AgentState;
 use crate::Embodiment;
+use nalgebra::Isometry3;
 
 /// One view of a panorama.
 #[derive(Debug, Clone)]
@@ -72,12 +72,14 @@ pub fn capture_panorama(
             .into_iter()
             .zip(cams)
             .zip(views)
-            .map(|(((direction, angle_deg), world_from_camera), view)| PanoramaView {
-                direction,
-                angle_deg,
-                world_from_camera,
-                view,
-            })
+            .map(
+                |(((direction, angle_deg), world_from_camera), view)| PanoramaView {
+                    direction,
+                    angle_deg,
+                    world_from_camera,
+                    view,
+                },
+            )
             .collect(),
         intrinsics: renderer.intrinsics(),
         floor_y: state.position.y,
