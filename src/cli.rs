@@ -202,6 +202,20 @@ pub enum EpisodesCommand {
         #[arg(short, long)]
         output: PathBuf,
     },
+    /// Write a native set as an HM3D v0.2 dataset (Z-up `.basis.glb` with Basis or KTX2
+    /// textures, `.semantic.glb` + `.semantic.txt`, the scene dataset config) and an ObjectNav
+    /// HM3D v2 split: OUT/scene_datasets/hm3d_v0.2/, OUT/objectnav_hm3d_v2/SPLIT/.
+    ToHm3d {
+        episodes: PathBuf,
+        #[arg(long, default_value = "val")]
+        split: String,
+        /// Texture encoding of the `.basis.glb`: basis (GOOGLE_texture_basis, ETC1S, as HM3D
+        /// ships), basis-uastc, ktx2 (KHR_texture_basisu, ETC1S), ktx2-uastc, png.
+        #[arg(long, default_value = "basis", value_parser = ["basis", "basis-uastc", "ktx2", "ktx2-uastc", "png"])]
+        textures: String,
+        #[arg(short, long)]
+        output: PathBuf,
+    },
 }
 
 #[derive(Args, Debug)]

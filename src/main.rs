@@ -675,6 +675,32 @@ fn episodes_cmd(cmd: cli::EpisodesCommand) -> Result<i32> {
             );
             Ok(0)
         }
+        cli::EpisodesCommand::ToHm3d {
+            episodes,
+            split,
+            textures,
+            output,
+        } => {
+            use panonav_sim::scene::{basisu::BasisCodec, TextureEncoding};
+            let set = native::load(&episodes)?;
+            let encoding = match textures.as_str() {
+                "basis" => TextureEncoding::Basis(BasisCodec::Etc1s),
+                "basis-uastc" => TextureEncoding::Basis(BasisCodec::Uastc),
+                "ktx2" => TextureEncoding::Ktx2(BasisCodec::Etc1s),
+                "ktx2-uastc" => TextureEncoding::Ktx2(BasisCodec::Uastc),
+                _ => TextureEncoding::Png,
+            };
+            let out =
+                panonav_sim::episodes::hm3d::export_objectnav_v2(&set, &output, &split, encoding)?;
+            eprintln!(
+                "wrote {} scenes and {} episodes as HM3D v0.2 + ObjectNav HM3D v2 '{split}'; evaluate with:\n  panonav eval {} --scenes-dir {}",
+                out.stages.len(),
+                set.episodes.len(),
+                out.split_dir.display(),
+                out.scenes_dir.display()
+            );
+            Ok(0)
+        }
     }
 }
 

@@ -31,6 +31,18 @@ pub enum SceneError {
     Sidecar { path: PathBuf, detail: String },
     #[error("cannot write {path}: {detail}")]
     Write { path: PathBuf, detail: String },
+    #[error("{source} (the config covers {scene}; fix the config or load with it ignored)")]
+    DatasetConfig {
+        scene: PathBuf,
+        #[source]
+        source: crate::scene::hm3d::ConfigError,
+    },
+    #[error("{source} (the semantic annotation of {scene}; use the <hash>.semantic.txt of HM3D-Semantics v0.2)")]
+    Semantics {
+        scene: PathBuf,
+        #[source]
+        source: crate::scene::hm3d::DescriptorError,
+    },
 }
 
 /// Reading an embodiment (robot description) failed.

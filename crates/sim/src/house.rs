@@ -729,6 +729,8 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
             node: Some(node),
             bounds,
             room: Some(item.room.clone()),
+            raw_category: None,
+            source_id: None,
         });
     }
     scene.rooms = rooms

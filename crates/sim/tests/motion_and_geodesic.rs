@@ -172,6 +172,8 @@ fn l_corridor() -> Scene {
         node: Some(1),
         bounds: scene.primitives[6].bounds(),
         room: None,
+        raw_category: None,
+        source_id: None,
     });
     scene
 }

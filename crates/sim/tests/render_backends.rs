@@ -43,6 +43,8 @@ fn wall_scene() -> Scene {
         node: Some(0),
         bounds: Aabb::new(Point3::new(-5.0, -5.0, z), Point3::new(5.0, 5.0, z)),
         room: None,
+        raw_category: None,
+        source_id: None,
     });
     s
 }

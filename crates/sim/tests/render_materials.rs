@@ -52,6 +52,7 @@ fn quad(s: &mut Scene, z: f32, half: f32, material: usize, object: u32, normal_z
 fn texture(img: image::RgbaImage) -> Texture {
     Texture {
         image: Arc::new(img),
+        mips: Vec::new(),
         wrap_u: WrapMode::ClampToEdge,
         wrap_v: WrapMode::ClampToEdge,
     }

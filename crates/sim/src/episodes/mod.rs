@@ -12,6 +12,7 @@
 
 pub mod generate;
 pub mod habitat;
+pub mod hm3d;
 pub mod native;
 pub mod sample;
 
@@ -199,7 +200,8 @@ impl EpisodeSpec {
                 .scene
                 .objects
                 .iter()
-                .find(|o| o.id == id && o.category == cat)?;
+                // HM3D's objects keep their semantic id, which the goals name
+                .find(|o| o.source_id.unwrap_or(o.id) == id && o.category == cat)?;
             let inside = g.position.is_none_or(|p| {
                 let b = &o.bounds;
                 (0..3).all(|k| p[k] >= b.min[k] - 0.05 && p[k] <= b.max[k] + 0.05)

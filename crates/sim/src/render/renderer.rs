@@ -364,9 +364,9 @@ impl Renderer {
         let texture_views: Vec<wgpu::TextureView> = scene
             .textures
             .iter()
-            .map(|t| upload_texture(&device, &queue, &t.image))
+            .map(|t| upload_texture(&device, &queue, &t.image, &t.mips))
             .collect();
-        let white_view = upload_texture(&device, &queue, &white);
+        let white_view = upload_texture(&device, &queue, &white, &[]);
         let address = |w: WrapMode| match w {
             WrapMode::Repeat => wgpu::AddressMode::Repeat,
             WrapMode::MirroredRepeat => wgpu::AddressMode::MirrorRepeat,
@@ -930,13 +930,27 @@ fn pick_adapter(instance: &wgpu::Instance, forced: bool) -> Result<wgpu::Adapter
     Ok(adapters.into_iter().min_by_key(rank).expect("non-empty"))
 }
 
-/// Uploads an sRGB texture with a CPU-built mip chain (box-filtered), capped at 2048 px.
+/// Uploads an sRGB texture with its mip chain, capped at 2048 px: the file's own levels where
+/// it has them (Basis Universal, KTX2; the first one within the cap becomes level 0), the rest
+/// box-filtered on the CPU.
 fn upload_texture(
     device: &wgpu::Device,
     queue: &wgpu::Queue,
     img: &image::RgbaImage,
+    file_mips: &[std::sync::Arc<image::RgbaImage>],
 ) -> wgpu::TextureView {
-    let mut level = img.clone();
+    // the file's chain from the first level within the cap
+    let mut stored: Vec<&image::RgbaImage> = std::iter::once(img)
+        .chain(file_mips.iter().map(|m| m.as_ref()))
+        .skip_while(|l| l.width().max(l.height()) > MAX_TEXTURE)
+        .collect();
+    let mut level = match stored.first() {
+        Some(l) => (*l).clone(),
+        None => img.clone(),
+    };
+    if !stored.is_empty() {
+        stored.remove(0);
+    }
     let longest = level.width().max(level.height());
     if longest > MAX_TEXTURE {
         let s = MAX_TEXTURE as f32 / longest as f32;
@@ -963,10 +977,18 @@ fn upload_texture(
         usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
         view_formats: &[],
     });
+    let mut stored = stored.into_iter();
     for mip in 0..mips {
         if mip > 0 {
             let (nw, nh) = ((level.width() / 2).max(1), (level.height() / 2).max(1));
-            level = image::imageops::resize(&level, nw, nh, image::imageops::FilterType::Triangle);
+            level = match stored.next() {
+                Some(l) if l.dimensions() == (nw, nh) => l.clone(),
+                _ => {
+                    // the file's chain ends (or never began): filter from here on
+                    stored = Vec::new().into_iter();
+                    image::imageops::resize(&level, nw, nh, image::imageops::FilterType::Triangle)
+                }
+            };
         }
         queue.write_texture(
             wgpu::TexelCopyTextureInfo {

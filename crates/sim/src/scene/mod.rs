@@ -4,8 +4,10 @@
 //! with their materials and decoded textures for the renderer, the node tree with names for
 //! object detection, and the object instances with world bounding boxes.
 
+pub mod basisu;
 mod categories;
 mod gltf;
+pub mod hm3d;
 mod objects;
 mod write;
 
@@ -14,7 +16,7 @@ pub use gltf::{
     load_scene, parse_scene_bytes, LoadLimits, LoadOptions, UpAxis, SUPPORTED_EXTENSIONS,
 };
 pub use objects::{sidecar_path, ObjectInstance, ObjectsSidecar, SidecarObject, SidecarRoom};
-pub use write::write_glb;
+pub use write::{write_glb, write_glb_with, TextureEncoding, WriteOptions};
 
 use nalgebra::{Matrix4, Point3, Vector3};
 use std::path::PathBuf;
@@ -135,6 +137,9 @@ pub enum WrapMode {
 #[derive(Debug, Clone)]
 pub struct Texture {
     pub image: Arc<image::RgbaImage>,
+    /// The file's own smaller mip levels (Basis Universal and KTX2 textures carry them), each
+    /// half the one before; empty when the renderer builds the chain from `image`.
+    pub mips: Vec<Arc<image::RgbaImage>>,
     pub wrap_u: WrapMode,
     pub wrap_v: WrapMode,
 }
@@ -192,6 +197,8 @@ pub struct Scene {
     pub rooms: Vec<Room>,
     /// What the loader repaired or dropped (non-finite vertices, ...): shown to the user.
     pub warnings: Vec<String>,
+    /// The HM3D semantic annotation the objects and rooms came from, when one did.
+    pub semantics: Option<hm3d::SemanticsInfo>,
 }
 
 /// An annotated room: a name ("kitchen") and its floor-plan box.

@@ -22,6 +22,14 @@ pub struct ObjectInstance {
     /// World-frame bounding box.
     pub bounds: Aabb,
     pub room: Option<String>,
+    /// The category as the dataset annotated it (HM3D's `couch`, `dining chair`), when it
+    /// differs in kind from `category` (a mapped one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub raw_category: Option<String>,
+    /// The dataset's own instance id (HM3D's semantic id, which ObjectNav goals' `object_id`
+    /// name), when it is not `id`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source_id: Option<u32>,
 }
 
 /// One entry of the objects sidecar.
@@ -118,6 +126,8 @@ pub(crate) fn detect_objects(
             node: Some(node),
             bounds,
             room: None,
+            raw_category: None,
+            source_id: None,
         })
         .collect();
     renumber(scene);
@@ -208,6 +218,8 @@ fn apply_sidecar(
             node,
             bounds,
             room: o.room.clone(),
+            raw_category: None,
+            source_id: None,
         });
     }
     scene.rooms = sidecar

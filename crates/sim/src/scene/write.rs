@@ -1,9 +1,12 @@
-//! Writes a [`Scene`] as a self-contained GLB (world-space geometry, materials, PNG textures).
+//! Writes a [`Scene`] as a self-contained GLB (world-space geometry, materials, textures as PNG,
+//! `.basis` or KTX2; Y-up or Z-up).
 //!
 //! Each object becomes one node named after the object, holding all its primitives; the rest of
-//! the geometry is grouped by its original node name. Used by the house generator.
+//! the geometry is grouped by its original node name. Used by the house generator and the HM3D
+//! export.
 
-use super::{AlphaMode, Scene};
+use super::basisu::{encode_basis, encode_ktx2, BasisCodec};
+use super::{AlphaMode, Scene, UpAxis};
 use crate::SceneError;
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
@@ -57,8 +60,39 @@ impl Bin {
     }
 }
 
-/// Writes `scene` to `path` as GLB.
+/// How [`write_glb_with`] stores textures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TextureEncoding {
+    /// PNG images.
+    #[default]
+    Png,
+    /// `.basis` images (`image/x-basis`) under `GOOGLE_texture_basis`, Y-flipped as Magnum's
+    /// converter writes them: HM3D v0.2's `.basis.glb`.
+    Basis(BasisCodec),
+    /// KTX2 images (`image/ktx2`) under `KHR_texture_basisu`.
+    Ktx2(BasisCodec),
+}
+
+/// Options of [`write_glb_with`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct WriteOptions {
+    pub textures: TextureEncoding,
+    /// The file's frame: `Z` writes world (x, y, z) as file (x, -z, y), which a Z-up reader
+    /// (Habitat with HM3D's config, `--z-up`) turns back.
+    pub up_axis: UpAxis,
+}
+
+/// Writes `scene` to `path` as GLB (PNG textures, glTF's Y-up frame).
 pub fn write_glb(scene: &Scene, path: &Path) -> Result<(), SceneError> {
+    write_glb_with(scene, path, &WriteOptions::default())
+}
+
+/// Writes `scene` to `path` as GLB with the given texture encoding and frame.
+pub fn write_glb_with(
+    scene: &Scene,
+    path: &Path,
+    options: &WriteOptions,
+) -> Result<(), SceneError> {
     let werr = |detail: String| SceneError::Write {
         path: path.to_path_buf(),
         detail,
@@ -72,14 +106,32 @@ pub fn write_glb(scene: &Scene, path: &Path) -> Result<(), SceneError> {
     let mut images = Vec::new();
     let mut textures = Vec::new();
     for t in &scene.textures {
-        let mut png = Vec::new();
-        image::DynamicImage::ImageRgba8((*t.image).clone())
-            .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
-            .map_err(|e| werr(format!("PNG encode: {e}")))?;
-        let view = bin.push_view(&png, None);
-        images.push(json!({"bufferView": view, "mimeType": "image/png"}));
+        let (bytes, mime) = match options.textures {
+            TextureEncoding::Png => {
+                let mut png = Vec::new();
+                image::DynamicImage::ImageRgba8((*t.image).clone())
+                    .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+                    .map_err(|e| werr(format!("PNG encode: {e}")))?;
+                (png, "image/png")
+            }
+            TextureEncoding::Basis(codec) => (
+                encode_basis(&t.image, codec, true).map_err(|e| werr(e.to_string()))?,
+                "image/x-basis",
+            ),
+            TextureEncoding::Ktx2(codec) => (
+                encode_ktx2(&t.image, codec).map_err(|e| werr(e.to_string()))?,
+                "image/ktx2",
+            ),
+        };
+        let view = bin.push_view(&bytes, None);
+        images.push(json!({"bufferView": view, "mimeType": mime}));
+        let source = images.len() - 1;
         // one sampler per texture, written below in the same order
-        textures.push(json!({"source": images.len() - 1, "sampler": textures.len()}));
+        textures.push(match options.textures {
+            TextureEncoding::Png => json!({"source": source, "sampler": textures.len()}),
+            TextureEncoding::Basis(_) => json!({"extensions": {"GOOGLE_texture_basis": {"source": source}}, "sampler": textures.len()}),
+            TextureEncoding::Ktx2(_) => json!({"extensions": {"KHR_texture_basisu": {"source": source}}, "sampler": textures.len()}),
+        });
     }
     let samplers: Vec<Value> = scene
         .textures
@@ -145,8 +197,16 @@ pub fn write_glb(scene: &Scene, path: &Path) -> Result<(), SceneError> {
             if p.indices.is_empty() {
                 continue;
             }
-            let pos: Vec<f32> = p.positions.iter().flat_map(|v| [v.x, v.y, v.z]).collect();
-            let nrm: Vec<f32> = p.normals.iter().flat_map(|v| [v.x, v.y, v.z]).collect();
+            let file = |x: f32, y: f32, z: f32| match options.up_axis {
+                UpAxis::Y => [x, y, z],
+                UpAxis::Z => [x, -z, y],
+            };
+            let pos: Vec<f32> = p
+                .positions
+                .iter()
+                .flat_map(|v| file(v.x, v.y, v.z))
+                .collect();
+            let nrm: Vec<f32> = p.normals.iter().flat_map(|v| file(v.x, v.y, v.z)).collect();
             let mut attrs = json!({"POSITION": bin.push_f32(&pos, 3, "VEC3", true)});
             if p.normals.len() == p.positions.len() {
                 attrs["NORMAL"] = json!(bin.push_f32(&nrm, 3, "VEC3", false));
@@ -191,8 +251,22 @@ pub fn write_glb(scene: &Scene, path: &Path) -> Result<(), SceneError> {
         doc["textures"] = json!(textures);
         doc["samplers"] = json!(samplers);
     }
+    let mut used = Vec::new();
     if uses_unlit {
-        doc["extensionsUsed"] = json!(["KHR_materials_unlit"]);
+        used.push("KHR_materials_unlit");
+    }
+    if !images.is_empty() {
+        match options.textures {
+            TextureEncoding::Png => {}
+            TextureEncoding::Basis(_) => used.push("GOOGLE_texture_basis"),
+            TextureEncoding::Ktx2(_) => {
+                used.push("KHR_texture_basisu");
+                doc["extensionsRequired"] = json!(["KHR_texture_basisu"]);
+            }
+        }
+    }
+    if !used.is_empty() {
+        doc["extensionsUsed"] = json!(used);
     }
     let mut json_bytes = serde_json::to_vec(&doc).map_err(|e| werr(e.to_string()))?;
     while json_bytes.len() % 4 != 0 {

@@ -89,6 +89,8 @@ impl BoxScene {
             node: Some(node),
             bounds: Aabb::new(Point3::from(min), Point3::from(max)),
             room: None,
+            raw_category: None,
+            source_id: None,
         });
         self
     }

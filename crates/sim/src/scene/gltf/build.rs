@@ -42,11 +42,12 @@ fn load_textures(
     scene: &mut Scene,
 ) -> Result<Vec<Option<usize>>, SceneError> {
     let path = doc.path;
-    let mut image_cache: Vec<Option<Arc<image::RgbaImage>>> =
+    #[allow(clippy::type_complexity)]
+    let mut image_cache: Vec<Option<(Arc<image::RgbaImage>, Vec<Arc<image::RgbaImage>>)>> =
         vec![None; arr(doc.json, "images").len()];
     let mut texture_slot = Vec::new();
     for (ti, tex) in arr(doc.json, "textures").iter().enumerate() {
-        let Some(src) = index_field(path, tex, "source", &format!("textures[{ti}]"))? else {
+        let Some(src) = texture_source(path, tex, ti)? else {
             texture_slot.push(None);
             continue;
         };
@@ -56,18 +57,25 @@ fn load_textures(
                 format!("textures[{ti}] uses images[{src}], which does not exist"),
             ));
         }
-        let image = match &image_cache[src] {
-            Some(img) => img.clone(),
+        let (image, mips) = match &image_cache[src] {
+            Some(levels) => levels.clone(),
             None => {
-                let img = Arc::new(decode_image(doc, base_dir, src, options)?);
-                image_cache[src] = Some(img.clone());
-                img
+                let mut levels = decode_image(doc, base_dir, src, options)?
+                    .into_iter()
+                    .map(Arc::new);
+                let first = levels
+                    .next()
+                    .ok_or_else(|| fmt_err(path, format!("images[{src}] decoded to no image")))?;
+                let levels = (first, levels.collect::<Vec<_>>());
+                image_cache[src] = Some(levels.clone());
+                levels
             }
         };
         let sampler = index_field(path, tex, "sampler", &format!("textures[{ti}]"))?
             .and_then(|s| arr(doc.json, "samplers").get(s));
         scene.textures.push(Texture {
             image,
+            mips,
             wrap_u: wrap(sampler.and_then(|s| s.get("wrapS")).and_then(Value::as_u64)),
             wrap_v: wrap(sampler.and_then(|s| s.get("wrapT")).and_then(Value::as_u64)),
         });
@@ -76,12 +84,33 @@ fn load_textures(
     Ok(texture_slot)
 }
 
+/// The image a texture shows: `KHR_texture_basisu`'s or `GOOGLE_texture_basis`'s source when
+/// the texture has one (a plain `source` beside it is the fallback for readers without Basis),
+/// else its `source`.
+fn texture_source(path: &Path, tex: &Value, ti: usize) -> Result<Option<usize>, SceneError> {
+    for ext in ["KHR_texture_basisu", "GOOGLE_texture_basis"] {
+        if let Some(e) = tex.pointer(&format!("/extensions/{ext}")) {
+            if let Some(s) = index_field(
+                path,
+                e,
+                "source",
+                &format!("textures[{ti}].extensions.{ext}"),
+            )? {
+                return Ok(Some(s));
+            }
+        }
+    }
+    index_field(path, tex, "source", &format!("textures[{ti}]"))
+}
+
+/// Decodes an image to RGBA8: PNG or JPEG (the renderer builds the mip chain), or a Basis
+/// Universal `.basis` or KTX2 file with its own mip levels; told apart by the bytes.
 fn decode_image(
     doc: &Doc,
     base_dir: &Path,
     src: usize,
     options: &LoadOptions,
-) -> Result<image::RgbaImage, SceneError> {
+) -> Result<Vec<image::RgbaImage>, SceneError> {
     let path = doc.path;
     let what = format!("images[{src}]");
     let img = doc.get("images", src)?;
@@ -102,6 +131,14 @@ fn decode_image(
         ));
     };
     let side = options.limits.max_texture_side;
+    if crate::scene::basisu::decode::is_basis(bytes) {
+        return crate::scene::basisu::decode::decode_basis(bytes, side)
+            .map_err(|e| fmt_err(path, format!("{what} (Basis Universal .basis): {e}")));
+    }
+    if crate::scene::basisu::decode::is_ktx2(bytes) {
+        return crate::scene::basisu::decode::decode_ktx2(bytes, side)
+            .map_err(|e| fmt_err(path, format!("{what} (KTX2): {e}")));
+    }
     let mut limits = image::Limits::default();
     limits.max_image_width = Some(side);
     limits.max_image_height = Some(side);
@@ -113,10 +150,10 @@ fn decode_image(
     let decoded = reader.decode().map_err(|e| {
         fmt_err(
             path,
-            format!("{what} does not decode as PNG or JPEG within {side}x{side} pixels: {e}"),
+            format!("{what} does not decode as PNG, JPEG, Basis or KTX2 within {side}x{side} pixels: {e}"),
         )
     })?;
-    Ok(decoded.to_rgba8())
+    Ok(vec![decoded.to_rgba8()])
 }
 
 fn load_materials(

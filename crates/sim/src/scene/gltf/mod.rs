@@ -3,7 +3,9 @@
 //! Reads the JSON directly so that it can honour what common exporters emit and stricter
 //! readers refuse: `KHR_mesh_quantization` (integer and normalised attributes),
 //! `EXT_meshopt_compression` (decoded with meshoptimizer, including its filters),
-//! `KHR_texture_transform`, `KHR_materials_unlit`, sparse accessors, non-indexed geometry,
+//! `KHR_texture_transform`, `KHR_materials_unlit`, Basis Universal textures
+//! (`KHR_texture_basisu` KTX2 and habitat-sim's `GOOGLE_texture_basis` `.basis` images, decoded
+//! in [`crate::scene::basisu`]), sparse accessors, non-indexed geometry,
 //! triangle strips and fans, nested nodes with matrices or TRS. Any other extension listed in
 //! `extensionsRequired` is an error that names it.
 //!
@@ -37,6 +39,8 @@ pub const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_meshopt_compression",
     "KHR_materials_unlit",
     "KHR_texture_transform",
+    "KHR_texture_basisu",
+    "GOOGLE_texture_basis",
 ];
 
 /// Which axis of the file points up.
@@ -84,11 +88,72 @@ pub struct LoadOptions {
     pub scale: f32,
     /// Do not look for a `scene.objects.json` sidecar.
     pub ignore_sidecar: bool,
+    /// Do not look for a Habitat scene dataset config above the file (its frame and semantic
+    /// annotation).
+    pub ignore_dataset_config: bool,
     pub limits: LoadLimits,
 }
 
-/// Loads a `.glb` or `.gltf` file (and, unless disabled, its `NAME.objects.json` sidecar).
+/// Loads a `.glb` or `.gltf` file with its objects: from the HM3D semantic annotation that a
+/// Habitat scene dataset config above the file names (the config's frame applies too, unless
+/// `options.up_axis` already says Z), else from the `NAME.objects.json` sidecar, else from node
+/// names.
 pub fn load_scene(path: &Path, options: &LoadOptions) -> Result<Scene, SceneError> {
+    let config_err = |e: crate::scene::hm3d::ConfigError| SceneError::DatasetConfig {
+        scene: path.to_path_buf(),
+        source: e,
+    };
+    let stage = if options.ignore_dataset_config {
+        None
+    } else {
+        crate::scene::hm3d::find_stage_config(path).map_err(config_err)?
+    };
+    let mut options = options.clone();
+    if let Some(s) = &stage {
+        if options.up_axis == UpAxis::Y {
+            options.up_axis = s.up_axis;
+        }
+    }
+    let mut scene = load_geometry(path, &options)?;
+    let sidecar = super::objects::sidecar_path(path);
+    let semantic = stage
+        .as_ref()
+        .and_then(|s| Some((s, s.semantic_descriptor.clone()?, s.semantic_asset.clone()?)));
+    match semantic {
+        Some((stage, descriptor, mesh)) if options.ignore_sidecar || !sidecar.exists() => {
+            if descriptor.is_file() && mesh.is_file() {
+                annotate_hm3d(&mut scene, stage, &descriptor, &mesh, &options)?;
+                return Ok(scene);
+            }
+            scene.warnings.push(format!(
+                "{} names the semantic annotation {} and {}, which are not both there: objects \
+                 come from node names instead (put HM3D-Semantics' files beside the scene)",
+                stage.config.display(),
+                descriptor.display(),
+                mesh.display()
+            ));
+        }
+        _ => {}
+    }
+    if stage.is_none() && options.up_axis == UpAxis::Y && is_basis_glb(path) {
+        scene.warnings.push(format!(
+            "{} looks like an HM3D .basis.glb but no scene dataset config above it covers it: it \
+             is read Y-up; HM3D's are Z-up (pass --z-up, or keep \
+             hm3d_annotated_basis.scene_dataset_config.json at the dataset's root)",
+            path.display()
+        ));
+    }
+    super::objects::detect_objects(&mut scene, path, options.ignore_sidecar)?;
+    Ok(scene)
+}
+
+fn is_basis_glb(path: &Path) -> bool {
+    path.file_name()
+        .is_some_and(|n| n.to_string_lossy().ends_with(".basis.glb"))
+}
+
+/// Reads and parses one file (no objects).
+fn load_geometry(path: &Path, options: &LoadOptions) -> Result<Scene, SceneError> {
     let bytes =
         uri::read_regular_file(path, options.limits.max_file_bytes).map_err(|e| match e {
             uri::ReadError::Io(source) => SceneError::Io {
@@ -97,9 +162,48 @@ pub fn load_scene(path: &Path, options: &LoadOptions) -> Result<Scene, SceneErro
             },
             other => invalid(path, other.to_string()),
         })?;
-    let mut scene = parse_scene_bytes(path, &bytes, options)?;
-    super::objects::detect_objects(&mut scene, path, options.ignore_sidecar)?;
-    Ok(scene)
+    parse_scene_bytes(path, &bytes, options)
+}
+
+/// Objects and rooms from an HM3D semantic mesh and descriptor.
+fn annotate_hm3d(
+    scene: &mut Scene,
+    stage: &crate::scene::hm3d::StageConfig,
+    descriptor: &Path,
+    mesh: &Path,
+    options: &LoadOptions,
+) -> Result<(), SceneError> {
+    use crate::scene::hm3d;
+    let desc = hm3d::read_descriptor(descriptor).map_err(|source| SceneError::Semantics {
+        scene: scene.source.clone(),
+        source,
+    })?;
+    let semantic = load_geometry(mesh, options)?;
+    let stats = hm3d::annotate::annotate(scene, &semantic, &desc);
+    if stats.labelled_render_triangles == 0 {
+        scene.warnings.push(format!(
+            "no triangle of {} lies on an annotated surface of {} (is it this scene's semantic \
+             mesh, in the same frame?): the scene has no objects",
+            scene.source.display(),
+            mesh.display()
+        ));
+    }
+    let mut raw: Vec<String> = desc
+        .annotations
+        .iter()
+        .map(|a| a.raw_category.clone())
+        .collect();
+    raw.sort();
+    raw.dedup();
+    scene.semantics = Some(hm3d::SemanticsInfo {
+        config: stage.config.clone(),
+        descriptor: descriptor.to_path_buf(),
+        semantic_mesh: mesh.to_path_buf(),
+        annotated_instances: desc.annotations.len(),
+        raw_categories: raw,
+        stats,
+    });
+    Ok(())
 }
 
 /// Parses glTF/GLB bytes as if read from `path` (external files resolve against its folder);
@@ -160,7 +264,7 @@ fn check_header(path: &Path, json: &Value) -> Result<(), SceneError> {
                 "KHR_draco_mesh_compression" => {
                     ": decompress it first, e.g. `gltf-transform copy in.glb out.glb` (gltf-transform writes uncompressed by default) or `gltf-transform meshopt in.glb out.glb` (meshopt is supported)".to_string()
                 }
-                "KHR_texture_basisu" | "EXT_texture_webp" | "EXT_texture_avif" => {
+                "EXT_texture_webp" | "EXT_texture_avif" => {
                     ": re-encode its textures as PNG or JPEG (e.g. `gltf-transform png in.glb out.glb`)".to_string()
                 }
                 _ => format!(". Supported: {}", SUPPORTED_EXTENSIONS.join(", ")),

@@ -1,0 +1,9 @@
+//! Basis Universal textures: the `.basis` container ([`container`]), decoding `.basis` and
+//! KTX2 to RGBA8 mip levels ([`decode`], what the glTF reader's `GOOGLE_texture_basis` and
+//! `KHR_texture_basisu` use) and encoding them ([`encode`], for test scenes and tools).
+
+pub(crate) mod container;
+pub(crate) mod decode;
+pub mod encode;
+
+pub use encode::{encode_basis, encode_ktx2, BasisCodec, EncodeError};
