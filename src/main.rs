@@ -175,6 +175,7 @@ fn scene_info(source: &SceneSource, json: bool) -> Result<i32> {
             "source": scene.source, "triangles": scene.triangle_count(),
             "bounds": {"min": [b.min.x, b.min.y, b.min.z], "max": [b.max.x, b.max.y, b.max.z]},
             "navigable_area_m2": area, "objects": scene.objects, "rooms": scene.rooms,
+            "semantics": scene.semantics,
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(0);
@@ -189,6 +190,16 @@ fn scene_info(source: &SceneSource, json: bool) -> Result<i32> {
         "navigable  {area:.1} m² (largest connected area, agent radius {} m)",
         sim.embodiment.radius
     );
+    if let Some(sem) = &scene.semantics {
+        println!(
+            "semantics  HM3D: {} annotated instances from {} (config {}); {} raw categories: {}",
+            sem.annotated_instances,
+            sem.descriptor.display(),
+            sem.config.display(),
+            sem.raw_categories.len(),
+            sem.raw_categories.join(", ")
+        );
+    }
     if !scene.rooms.is_empty() {
         println!(
             "rooms      {}",
@@ -210,7 +221,7 @@ fn scene_info(source: &SceneSource, json: bool) -> Result<i32> {
         for o in objs {
             let (mn, mx) = (o.bounds.min, o.bounds.max);
             println!(
-                "    #{:<3} {:<28} ({:.2}, {:.2}, {:.2}) .. ({:.2}, {:.2}, {:.2}){}",
+                "    #{:<3} {:<28} ({:.2}, {:.2}, {:.2}) .. ({:.2}, {:.2}, {:.2}){}{}",
                 o.id,
                 o.name,
                 mn.x,
@@ -222,7 +233,11 @@ fn scene_info(source: &SceneSource, json: bool) -> Result<i32> {
                 o.room
                     .as_ref()
                     .map(|r| format!("  [{r}]"))
-                    .unwrap_or_default()
+                    .unwrap_or_default(),
+                match (&o.raw_category, o.source_id) {
+                    (Some(raw), Some(id)) => format!("  (annotated '{raw}', id {id})"),
+                    _ => String::new(),
+                }
             );
         }
     }

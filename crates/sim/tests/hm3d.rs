@@ -324,3 +324,63 @@ fn broken_hm3d_files_are_errors_that_name_the_file_and_the_fault() {
         .to_string();
     assert!(e.contains("images[0]") && e.contains("checksum"), "{e}");
 }
+
+#[test]
+fn objectnav_v2_goals_name_the_hm3d_instances_by_their_semantic_ids() {
+    use panonav_sim::episodes::{generate, habitat, hm3d, sample::HabitatSampling};
+    let d = tempfile::tempdir().unwrap();
+    let set = generate::generate_set(
+        &generate::SetSpec {
+            seed: 5,
+            houses: 1,
+            episodes_per_house: 4,
+            ..Default::default()
+        },
+        &d.path().join("gen"),
+    )
+    .unwrap();
+    let out = hm3d::export_objectnav_v2(
+        &set,
+        &d.path().join("data"),
+        "val",
+        TextureEncoding::Ktx2(BasisCodec::Etc1s),
+    )
+    .unwrap();
+    let split = habitat::load(
+        &out.split_dir,
+        Some(&out.scenes_dir),
+        &HabitatSampling {
+            num_episode_sample: None,
+            seed: 100,
+            shuffle: false,
+            group_by_scene: false,
+        },
+    )
+    .unwrap();
+    assert_eq!(split.episodes.len(), 4);
+    let ep0 = &split.episodes[0];
+    assert!(ep0.scene.to_string_lossy().ends_with(".basis.glb"));
+    let scene = Arc::new(load_scene(&ep0.scene, &LoadOptions::default()).unwrap());
+    let sim = Simulator::new(scene.clone(), Embodiment::default(), 0.05, None).unwrap();
+    for (native, ep) in set.episodes.iter().zip(&split.episodes) {
+        let objects = ep.goal_objects(&sim);
+        assert_eq!(objects.len(), native.goals.len(), "{}", ep.episode_id);
+        for (o, g) in objects.iter().zip(&ep.goals) {
+            // the goal's object id is an HM3D id, and it names the scene instance of that id
+            let inst = o.instance.expect("the goal is a scene instance");
+            let so = &scene.objects[inst as usize - 1];
+            assert_eq!(so.source_id.map(|i| i.to_string()), g.object_id);
+            assert_ne!(
+                so.source_id,
+                Some(so.id),
+                "HM3D ids are not the dense instance ids here"
+            );
+            let cat = if ep.object_category == "tv_monitor" {
+                "tv"
+            } else {
+                ep.object_category.as_str()
+            };
+            assert_eq!(so.category, cat);
+        }
+    }
+}
