@@ -2,9 +2,10 @@
 //!
 //! `cargo run --release -p panonav-sim --example hm3d_load -- write DIR` writes a generated
 //! house whose surfaces are subdivided into a scan-like mesh (each structure triangle split
-//! into 256), textured with four 1024x1024 ETC1S `.basis` textures, in HM3D v0.2's files
+//! into 1024), textured with four 1024x1024 ETC1S `.basis` textures, in HM3D v0.2's files
 //! (`DIR/hm3d_v0.2/val/00800-LoadTest000/`, the dataset config, semantic mesh and descriptor);
-//! `... -- load DIR` loads it as `panonav` does and prints the time, triangles and textures.
+//! `... -- load DIR` loads it as `panonav` does (config, textures, semantic annotation) and
+//! prints the time, triangles and textures; `load-geometry DIR` loads the stage alone.
 //! Run the `load` step under `/usr/bin/time -v` for the peak RSS.
 
 use panonav_sim::house::{generate_house, HouseSpec};
@@ -52,7 +53,7 @@ fn subdivide(p: &Primitive, levels: u32) -> Primitive {
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let (Some(cmd), Some(dir)) = (args.get(1), args.get(2)) else {
-        eprintln!("usage: hm3d_load write|load DIR");
+        eprintln!("usage: hm3d_load write|load|load-geometry DIR");
         std::process::exit(2);
     };
     let dir = PathBuf::from(dir);
@@ -86,7 +87,7 @@ fn main() {
                 if s.primitive_object[pi] == 0 {
                     p.material = Some(textured[k % textured.len()]);
                     k += 1;
-                    *p = subdivide(p, 4);
+                    *p = subdivide(p, 5);
                 }
             }
             let t0 = Instant::now();
@@ -105,9 +106,19 @@ fn main() {
                 t0.elapsed().as_secs_f64()
             );
         }
-        "load" => {
+        "load" | "load-geometry" => {
+            // load-geometry: the textured stage alone (no config, no semantic pass), Z-up
+            let options = if cmd == "load" {
+                LoadOptions::default()
+            } else {
+                LoadOptions {
+                    ignore_dataset_config: true,
+                    up_axis: panonav_sim::scene::UpAxis::Z,
+                    ..Default::default()
+                }
+            };
             let t0 = Instant::now();
-            let s = load_scene(&stage, &LoadOptions::default()).unwrap();
+            let s = load_scene(&stage, &options).unwrap();
             let dt = t0.elapsed().as_secs_f64();
             let texels: u64 = s
                 .textures
