@@ -160,3 +160,166 @@ fn an_objectnav_hm3d_v2_split_evaluates_end_to_end_and_scene_info_lists_its_sema
         .iter()
         .all(|o| o["source_id"].is_u64() && o["raw_category"].is_string()));
 }
+
+/// `house` and a copy of it `dy` metres above: a two-storey house (objects and rooms of both).
+fn two_storeys(house: &panonav_sim::Scene, dy: f32) -> panonav_sim::Scene {
+    let mut s = house.clone();
+    let n = house.objects.len() as u32;
+    for (p, &o) in house.primitives.iter().zip(&house.primitive_object) {
+        let mut q = p.clone();
+        for v in &mut q.positions {
+            v.y += dy;
+        }
+        s.primitives.push(q);
+        s.primitive_object.push(if o > 0 { o + n } else { 0 });
+    }
+    let up = |b: &panonav_sim::scene::Aabb| {
+        panonav_sim::scene::Aabb::new(
+            b.min + nalgebra::Vector3::y() * dy,
+            b.max + nalgebra::Vector3::y() * dy,
+        )
+    };
+    for o in &house.objects {
+        let mut c = o.clone();
+        c.id += n;
+        c.bounds = up(&o.bounds);
+        s.objects.push(c);
+    }
+    for r in &house.rooms {
+        s.rooms.push(panonav_sim::scene::Room {
+            name: format!("{} upstairs", r.name),
+            bounds: up(&r.bounds),
+        });
+    }
+    s
+}
+
+#[test]
+fn a_two_storey_hm3d_house_runs_each_episode_on_its_own_floor() {
+    use panonav_sim::episodes::{generate, habitat, EpisodeSet, SetFormat};
+    use panonav_sim::scene::basisu::BasisCodec;
+    use panonav_sim::scene::hm3d::export::{
+        texture_structure, tile_texture, write_dataset_config, write_hm3d_scene,
+    };
+    use panonav_sim::scene::{load_scene, LoadOptions, TextureEncoding};
+    let dir = tempfile::tempdir().unwrap();
+    let set = generate::generate_set(
+        &generate::SetSpec {
+            seed: 4,
+            houses: 1,
+            episodes_per_house: 2,
+            ..Default::default()
+        },
+        &dir.path().join("gen"),
+    )
+    .unwrap();
+    let house = load_scene(
+        &set.episodes[0].scene,
+        &LoadOptions {
+            ignore_dataset_config: true,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let dy = 3.0;
+    let mut both = two_storeys(&house, dy);
+    texture_structure(&mut both, tile_texture(1));
+    let scenes = dir.path().join("scene_datasets");
+    let root = scenes.join("hm3d_v0.2");
+    let w = write_hm3d_scene(
+        &both,
+        &root.join("val").join("00801-TwoStorey00"),
+        "TwoStorey00",
+        TextureEncoding::Basis(BasisCodec::Etc1s),
+    )
+    .unwrap();
+    write_dataset_config(&root, &["val/*/*.basis.glb".to_string()]).unwrap();
+    // each episode downstairs and its copy upstairs, goals named by HM3D id
+    let n = house.objects.len();
+    let mut episodes = Vec::new();
+    for storey in 0..2 {
+        for e in &set.episodes {
+            let mut e = e.clone();
+            e.episode_id = format!("{}-{storey}", e.episode_id);
+            e.scene = w.stage.clone();
+            e.start_position[1] += dy * storey as f32;
+            if e.object_category == "tv" {
+                e.object_category = "tv_monitor".into();
+            }
+            for g in &mut e.goals {
+                let id: usize = g.object_id.as_deref().unwrap().parse().unwrap();
+                g.object_id = Some(w.object_ids[id - 1 + storey * n].to_string());
+                if let Some(p) = g.position.as_mut() {
+                    p[1] += dy * storey as f32;
+                }
+                if let Some(b) = g.bbox.as_mut() {
+                    b.min[1] += dy * storey as f32;
+                    b.max[1] += dy * storey as f32;
+                }
+                for v in &mut g.view_points {
+                    v[1] += dy * storey as f32;
+                }
+            }
+            episodes.push(e);
+        }
+    }
+    // as in Habitat, a category's goals are all its objects in the scene, on both floors: each
+    // episode's grid keeps the view points on its own floor
+    let k = set.episodes.len();
+    for i in 0..k {
+        let (lower, upper) = (episodes[i].goals.clone(), episodes[i + k].goals.clone());
+        episodes[i].goals.extend(upper);
+        let mut all = lower;
+        all.extend(std::mem::take(&mut episodes[i + k].goals));
+        episodes[i + k].goals = all;
+    }
+    let split = dir.path().join("objectnav_hm3d_v2").join("val");
+    habitat::save(
+        &EpisodeSet {
+            name: "two".into(),
+            format: SetFormat::Habitat,
+            episodes,
+            warnings: vec![],
+        },
+        &split,
+        "val",
+        &scenes,
+    )
+    .unwrap();
+    let res = dir.path().join("res");
+    let out = panonav()
+        .arg("eval")
+        .arg(&split)
+        .arg("--scenes-dir")
+        .arg(&scenes)
+        .arg("--out")
+        .arg(&res)
+        .args(["--max-steps", "200", "-q", "--habitat-file-order"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let recs: Vec<serde_json::Value> = std::fs::read_to_string(res.join("results.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(recs.len(), 4);
+    for r in &recs {
+        assert!(r["error"].is_null(), "{r}");
+        let upstairs = r["episode_id"].as_str().unwrap().ends_with("-1");
+        assert!(r["distance_to_goal"].is_number(), "{r}");
+        // the same walk on both floors: the storeys are the same house, each episode on its own
+        let twin = recs
+            .iter()
+            .find(|o| {
+                o["episode_id"].as_str().unwrap()
+                    == r["episode_id"].as_str().unwrap().replace("-1", "-0")
+            })
+            .unwrap();
+        if upstairs {
+            for k in ["success", "steps", "trajectory"] {
+                assert_eq!(r[k], twin[k], "{k}: {r} vs {twin}");
+            }
+        }
+    }
+}

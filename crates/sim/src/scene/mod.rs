@@ -266,14 +266,21 @@ impl Scene {
             },
         })
     }
-    /// The annotated room whose footprint holds `p`, if any.
+    /// The annotated room whose footprint holds `p`, if any; where footprints of several
+    /// storeys hold it, the one whose height span holds it (0.5 m of slack below).
     pub fn room_at(&self, p: &Point3<f32>) -> Option<&Room> {
-        self.rooms.iter().find(|r| {
+        let mut holding = self.rooms.iter().filter(|r| {
             p.x >= r.bounds.min.x
                 && p.x <= r.bounds.max.x
                 && p.z >= r.bounds.min.z
                 && p.z <= r.bounds.max.z
-        })
+        });
+        let first = holding.next()?;
+        let storey = |r: &&Room| p.y >= r.bounds.min.y - 0.5 && p.y <= r.bounds.max.y;
+        if storey(&first) {
+            return Some(first);
+        }
+        holding.find(storey).or(Some(first))
     }
     /// Instance id (1-based) of an object.
     pub fn instance_id(&self, object_index: usize) -> u32 {
