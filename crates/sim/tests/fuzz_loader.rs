@@ -1,8 +1,9 @@
 //! A mutation fuzzer for the scene loader, run by `cargo test` for a bounded time.
 //!
 //! Seeds are real GLBs: the shared repro files and furniture (meshopt + quantized, textured,
-//! unlit), the generated house, and a meshopt-compressed grid with filters and a sparse
-//! accessor built here. Each case applies one to three mutations: structured ones on the JSON
+//! unlit), the generated house, a meshopt-compressed grid with filters and a sparse
+//! accessor built here, and a textured room with `.basis` (ETC1S), KTX2 ETC1S and KTX2 UASTC
+//! textures. Each case applies one to three mutations: structured ones on the JSON
 //! (huge, negative, fractional or mistyped counts/offsets/strides/indices, wrong accessor
 //! types and component types, meshopt modes/filters/strides, removed keys, URIs) and byte-level
 //! ones (truncation, bit flips in the JSON or BIN chunk, inserted garbage). The loader must
@@ -18,7 +19,9 @@ mod common;
 
 use common::glb::*;
 use panonav_sim::house::{generate_house, write_house, HouseSpec};
-use panonav_sim::scene::parse_scene_bytes;
+use panonav_sim::scene::basisu::BasisCodec;
+use panonav_sim::scene::hm3d::export::{texture_structure, tile_texture};
+use panonav_sim::scene::{parse_scene_bytes, write_glb_with, TextureEncoding, WriteOptions};
 use panonav_sim::{Embodiment, GridLimits, LoadOptions, Simulator};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -153,6 +156,38 @@ fn seeds() -> Vec<(String, Vec<u8>)> {
     write_house(&house, &hp).unwrap();
     out.push(("house.glb".into(), std::fs::read(&hp).unwrap()));
     out.push(("meshopt-grid.glb".into(), meshopt_seed()));
+    // Basis Universal textures: mutations reach the C++ transcoder through every container
+    let mut textured = generate_house(&HouseSpec {
+        rooms: 1,
+        ..Default::default()
+    })
+    .unwrap();
+    texture_structure(
+        &mut textured,
+        image::imageops::resize(
+            &tile_texture(0),
+            32,
+            32,
+            image::imageops::FilterType::Nearest,
+        ),
+    );
+    for (name, textures) in [
+        ("basis-etc1s.glb", TextureEncoding::Basis(BasisCodec::Etc1s)),
+        ("ktx2-etc1s.glb", TextureEncoding::Ktx2(BasisCodec::Etc1s)),
+        ("ktx2-uastc.glb", TextureEncoding::Ktx2(BasisCodec::Uastc)),
+    ] {
+        let p = dir.path().join(name);
+        write_glb_with(
+            &textured,
+            &p,
+            &WriteOptions {
+                textures,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        out.push((name.into(), std::fs::read(&p).unwrap()));
+    }
     out
 }
 

@@ -231,8 +231,8 @@ fn an_unknown_required_extension_is_named_and_the_supported_ones_listed() {
     for s in SUPPORTED_EXTENSIONS {
         assert!(msg.contains(s), "lists supported {s}: {msg}");
     }
-    // the texture codecs get their own advice
-    let e = load_bytes("basis.glb", &with_required(&["KHR_texture_basisu"])).unwrap_err();
+    // the texture codecs not read get their own advice (Basis Universal is read: tests/hm3d.rs)
+    let e = load_bytes("webp.glb", &with_required(&["EXT_texture_webp"])).unwrap_err();
     assert!(e.to_string().contains("PNG"), "{e}");
     // every supported extension may be required
     let s = load_bytes("ok.glb", &with_required(SUPPORTED_EXTENSIONS)).unwrap();

@@ -46,7 +46,7 @@ fn scene_hash(name: &str) -> String {
     (0..11)
         .map(|_| {
             let c = ALPHABET[(h % ALPHABET.len() as u64) as usize] as char;
-            h = h / ALPHABET.len() as u64 ^ h.rotate_left(17);
+            h = (h / ALPHABET.len() as u64) ^ h.rotate_left(17);
             c
         })
         .collect()

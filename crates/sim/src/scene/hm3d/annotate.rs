@@ -131,6 +131,9 @@ fn centroid(p: &[Point3<f32>], t: &[u32]) -> Option<Point3<f32>> {
 
 type Cell = (i32, i32, i32);
 
+/// Semantic triangle centroids by grid cell, with their instance (None: an unknown colour).
+type CentroidGrid = HashMap<Cell, Vec<(Point3<f32>, Option<usize>)>>;
+
 fn cell(p: &Point3<f32>) -> Cell {
     let f = |v: f32| (v / MATCH_RADIUS).floor() as i32;
     (f(p.x), f(p.y), f(p.z))
@@ -142,7 +145,7 @@ pub fn annotate(scene: &mut Scene, semantic: &Scene, desc: &Descriptor) -> Annot
     let mut stats = AnnotationStats::default();
     // semantic triangle centroids by grid cell
     // (unlabelled ones too: a render triangle whose twin is unlabelled stays unlabelled)
-    let mut grid: HashMap<Cell, Vec<(Point3<f32>, Option<usize>)>> = HashMap::new();
+    let mut grid: CentroidGrid = HashMap::new();
     for prim in &semantic.primitives {
         let labels = triangle_colors(semantic, prim, desc);
         for (t, label) in prim.indices.chunks_exact(3).zip(labels) {
