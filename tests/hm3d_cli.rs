@@ -199,7 +199,7 @@ fn a_two_storey_hm3d_house_runs_each_episode_on_its_own_floor() {
     use panonav_sim::episodes::{generate, habitat, EpisodeSet, SetFormat};
     use panonav_sim::scene::basisu::BasisCodec;
     use panonav_sim::scene::hm3d::export::{
-        texture_structure, tile_texture, write_dataset_config, write_hm3d_scene,
+        texture_structure, tile_texture, write_dataset_config, write_hm3d_scene, SemanticPaint,
     };
     use panonav_sim::scene::{load_scene, LoadOptions, TextureEncoding};
     let dir = tempfile::tempdir().unwrap();
@@ -231,6 +231,7 @@ fn a_two_storey_hm3d_house_runs_each_episode_on_its_own_floor() {
         &root.join("val").join("00801-TwoStorey00"),
         "TwoStorey00",
         TextureEncoding::Basis(BasisCodec::Etc1s),
+        SemanticPaint::Texture,
     )
     .unwrap();
     write_dataset_config(&root, &["val/*/*.basis.glb".to_string()]).unwrap();

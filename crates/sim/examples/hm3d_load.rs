@@ -11,7 +11,7 @@
 use panonav_sim::house::{generate_house, HouseSpec};
 use panonav_sim::scene::basisu::BasisCodec;
 use panonav_sim::scene::hm3d::export::{
-    texture_structure, tile_texture, write_dataset_config, write_hm3d_scene,
+    texture_structure, tile_texture, write_dataset_config, write_hm3d_scene, SemanticPaint,
 };
 use panonav_sim::scene::{load_scene, LoadOptions, Primitive, TextureEncoding};
 use std::path::PathBuf;
@@ -96,6 +96,7 @@ fn main() {
                 stage.parent().unwrap(),
                 "LoadTest000",
                 TextureEncoding::Basis(BasisCodec::Etc1s),
+                SemanticPaint::Texture,
             )
             .unwrap();
             write_dataset_config(&dir.join("hm3d_v0.2"), &["val/*/*.basis.glb".into()]).unwrap();

@@ -10,7 +10,7 @@ use panonav_sim::render::{CameraIntrinsics, Renderer};
 use panonav_sim::scene::basisu::BasisCodec;
 use panonav_sim::scene::hm3d::export::{
     refine_structure, texture_structure, tile_texture, write_dataset_config, write_hm3d_scene,
-    Hm3dScene, MAX_EDGE,
+    Hm3dScene, SemanticPaint, MAX_EDGE,
 };
 use panonav_sim::scene::{load_scene, LoadOptions, TextureEncoding, UpAxis};
 use panonav_sim::{AgentState, Embodiment, Scene, Simulator};
@@ -29,14 +29,26 @@ fn house() -> Scene {
     s
 }
 
-/// `root/hm3d_v0.2/val/00800-HASH/` with the config at `root/hm3d_v0.2/`.
+/// `root/hm3d_v0.2/val/00800-HASH/` with the config at `root/hm3d_v0.2/` (semantic colours in
+/// a texture, as HM3D v0.2's).
 fn export(root: &Path, scene: &Scene, hash: &str, textures: TextureEncoding) -> Hm3dScene {
+    export_painted(root, scene, hash, textures, SemanticPaint::Texture)
+}
+
+fn export_painted(
+    root: &Path,
+    scene: &Scene,
+    hash: &str,
+    textures: TextureEncoding,
+    paint: SemanticPaint,
+) -> Hm3dScene {
     let ds = root.join("hm3d_v0.2");
     let w = write_hm3d_scene(
         scene,
         &ds.join("val").join(format!("00800-{hash}")),
         hash,
         textures,
+        paint,
     )
     .unwrap();
     write_dataset_config(&ds, &["val/*/*.basis.glb".to_string()]).unwrap();
@@ -49,13 +61,21 @@ fn close(a: &Point3<f32>, b: &Point3<f32>) -> bool {
 
 #[test]
 fn an_hm3d_scene_loads_z_up_with_its_objects_categories_and_regions() {
+    // the semantic colours painted in a texture (HM3D v0.2) and in vertex colours
+    for paint in [SemanticPaint::Texture, SemanticPaint::VertexColors] {
+        loads_with(paint);
+    }
+}
+
+fn loads_with(paint: SemanticPaint) {
     let native = house();
     let d = tempfile::tempdir().unwrap();
-    let w = export(
+    let w = export_painted(
         d.path(),
         &native,
         "TEEsavR23oF",
         TextureEncoding::Basis(BasisCodec::Etc1s),
+        paint,
     );
     let s = load_scene(&w.stage, &LoadOptions::default()).unwrap();
     assert!(s.warnings.is_empty(), "{:?}", s.warnings);

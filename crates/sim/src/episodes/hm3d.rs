@@ -11,7 +11,7 @@
 
 use super::{EpisodeSet, EpisodeSetError};
 use crate::scene::hm3d::export::{
-    texture_structure, tile_texture, write_dataset_config, write_hm3d_scene,
+    texture_structure, tile_texture, write_dataset_config, write_hm3d_scene, SemanticPaint,
 };
 use crate::scene::{load_scene, LoadOptions, TextureEncoding};
 use std::collections::BTreeMap;
@@ -86,7 +86,7 @@ pub fn export_objectnav_v2(
             .unwrap_or_default();
         let hash = scene_hash(&stem);
         let dir = root.join(split).join(format!("{:05}-{hash}", 800 + k));
-        let written = write_hm3d_scene(&scene, &dir, &hash, textures)
+        let written = write_hm3d_scene(&scene, &dir, &hash, textures, SemanticPaint::Texture)
             .map_err(|e| werr(&dir, e.to_string()))?;
         for &i in eps {
             let mut e = set.episodes[i].clone();

@@ -161,6 +161,15 @@ pub fn annotate(scene: &mut Scene, semantic: &Scene, desc: &Descriptor) -> Annot
     }
     let nearest = |c: &Point3<f32>| -> Option<usize> {
         let (x, y, z) = cell(c);
+        // the same triangle (the usual case): its own cell holds it at distance ~0
+        if let Some(&(_, l)) = grid
+            .get(&(x, y, z))
+            .into_iter()
+            .flatten()
+            .find(|(p, _)| (p - c).norm_squared() < 1e-10)
+        {
+            return l;
+        }
         let mut best: Option<(f32, Option<usize>)> = None;
         for dx in -1..=1 {
             for dy in -1..=1 {

@@ -1,8 +1,8 @@
 //! Writes a scene in HM3D v0.2's files, as Habitat reads them: the Z-up `<hash>.basis.glb`
-//! (Basis Universal or KTX2 textures), `<hash>.semantic.glb` (the same surface, each
-//! annotation's colour in its vertex colours, stored linear so that habitat-sim's sRGB
-//! conversion gives back the descriptor's bytes), `<hash>.semantic.txt` and the dataset's
-//! `hm3d_annotated_basis.scene_dataset_config.json`.
+//! (Basis Universal or KTX2 textures), `<hash>.semantic.glb` (the same surface painted with
+//! each annotation's colour: in a texture, as HM3D-Semantics v0.2 does, or in vertex colours
+//! stored linear so that habitat-sim's sRGB conversion gives back the descriptor's bytes),
+//! `<hash>.semantic.txt` and the dataset's `hm3d_annotated_basis.scene_dataset_config.json`.
 //!
 //! Generated houses become test scenes in the exact formats of an HM3D download: objects keep
 //! their boxes and get HM3D-style raw names (`couch`, `tv`); the structure is split into
@@ -125,12 +125,24 @@ struct Entry {
     region: i32,
 }
 
+/// How the semantic mesh carries the annotations' colours.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SemanticPaint {
+    /// In its base-colour texture, as HM3D-Semantics v0.2 does (`has_semantic_textures`): an
+    /// atlas of one flat block per annotation, every triangle mapped into its block.
+    #[default]
+    Texture,
+    /// In its vertex colours (linear, so that the sRGB conversion gives the descriptor's bytes).
+    VertexColors,
+}
+
 /// Writes `scene` as `dir/<hash>.basis.glb`, `.semantic.glb` and `.semantic.txt`.
 pub fn write_hm3d_scene(
     scene: &Scene,
     dir: &Path,
     hash: &str,
     textures: TextureEncoding,
+    paint: SemanticPaint,
 ) -> Result<Hm3dScene, SceneError> {
     let werr = |path: &Path, e: std::io::Error| SceneError::Write {
         path: path.to_path_buf(),
@@ -160,12 +172,15 @@ pub fn write_hm3d_scene(
             });
         }
     }
+    // the room holding a point (its footprint, and its height give or take 0.5 m: storeys)
     let room_index = |p: &Point3<f32>| {
         scene.rooms.iter().position(|r| {
             p.x >= r.bounds.min.x
                 && p.x <= r.bounds.max.x
                 && p.z >= r.bounds.min.z
                 && p.z <= r.bounds.max.z
+                && p.y >= r.bounds.min.y - 0.5
+                && p.y <= r.bounds.max.y + 0.5
         })
     };
     let mut object_entry = Vec::new();
@@ -198,12 +213,34 @@ pub fn write_hm3d_scene(
         }],
         ..Default::default()
     };
+    // the texture paint: an atlas of 4x4-texel blocks, one per annotation (and a black one)
+    let atlas_cells = ((entries.len() + 1) as f64).sqrt().ceil().max(1.0) as usize;
+    if paint == SemanticPaint::Texture {
+        let side = (atlas_cells * 4) as u32;
+        let atlas = image::RgbaImage::from_fn(side, side, |x, y| {
+            let slot = (y as usize / 4) * atlas_cells + x as usize / 4;
+            let c = if slot < entries.len() {
+                color_of(slot)
+            } else {
+                [0, 0, 0]
+            };
+            image::Rgba([c[0], c[1], c[2], 255])
+        });
+        sem.textures.push(super::super::Texture {
+            image: std::sync::Arc::new(atlas),
+            mips: Vec::new(),
+            wrap_u: super::super::WrapMode::ClampToEdge,
+            wrap_v: super::super::WrapMode::ClampToEdge,
+        });
+        sem.materials[0].base_color_texture = Some(0);
+    }
     for (pi, prim) in scene.primitives.iter().enumerate() {
         let object = scene.primitive_object.get(pi).copied().unwrap_or(0);
         let mut out = Primitive {
             material: Some(0),
             node: 0,
-            colors: Some(Vec::new()),
+            colors: (paint == SemanticPaint::VertexColors).then(Vec::new),
+            uvs: (paint == SemanticPaint::Texture).then(Vec::new),
             ..Default::default()
         };
         for t in prim.indices.chunks_exact(3) {
@@ -213,16 +250,19 @@ pub fn write_hm3d_scene(
             let entry = if object > 0 {
                 object_entry.get(object as usize - 1).copied()
             } else {
-                let kind = if n.norm() > 0.0 && n.y.abs() > 0.7 * n.norm() {
-                    if c.y < 0.5 {
-                        "floor"
+                room_index(&c).and_then(|r| {
+                    let b = &scene.rooms[r].bounds;
+                    let kind = if n.norm() > 0.0 && n.y.abs() > 0.7 * n.norm() {
+                        if c.y < (b.min.y + b.max.y) / 2.0 {
+                            "floor"
+                        } else {
+                            "ceiling"
+                        }
                     } else {
-                        "ceiling"
-                    }
-                } else {
-                    "wall"
-                };
-                room_index(&c).and_then(|r| structure.get(&(r, kind)).copied())
+                        "wall"
+                    };
+                    structure.get(&(r, kind)).copied()
+                })
             };
             let rgb = entry.map(color_of).unwrap_or([0, 0, 0]);
             let lin = [
@@ -230,6 +270,12 @@ pub fn write_hm3d_scene(
                 srgb_to_linear(rgb[1]),
                 srgb_to_linear(rgb[2]),
                 1.0,
+            ];
+            // the texel block of the annotation (the last one: no annotation, black)
+            let slot = entry.unwrap_or(entries.len());
+            let uv = [
+                ((slot % atlas_cells) as f32 + 0.5) / atlas_cells as f32,
+                ((slot / atlas_cells) as f32 + 0.5) / atlas_cells as f32,
             ];
             for q in p {
                 out.indices.push(out.positions.len() as u32);
@@ -239,7 +285,10 @@ pub fn write_hm3d_scene(
                 } else {
                     nalgebra::Vector3::y()
                 });
-                out.colors.as_mut().expect("set above").push(lin);
+                match paint {
+                    SemanticPaint::VertexColors => out.colors.as_mut().expect("set").push(lin),
+                    SemanticPaint::Texture => out.uvs.as_mut().expect("set").push(uv),
+                }
             }
         }
         if !out.indices.is_empty() {
@@ -293,7 +342,7 @@ pub fn write_dataset_config(root: &Path, stage_globs: &[String]) -> Result<PathB
                 "front": [0.0, 1.0, 0.0],
                 "semantic_asset": "%%CONFIG_NAME_AS_ASSET_FILENAME%%.semantic.glb",
                 "semantic_descriptor_filename": "%%CONFIG_NAME_AS_ASSET_FILENAME%%.semantic.txt",
-                "has_semantic_textures": false,
+                "has_semantic_textures": true,
             },
             "paths": {".glb": stage_globs},
         },
