@@ -129,6 +129,31 @@ fn an_objectnav_hm3d_v2_split_evaluates_end_to_end_and_scene_info_lists_its_sema
             .all(|r| r["view_point_source"] == "episode" && r["shortest_path_source"] == "episode"),
         "{recs:?}"
     );
+    // the same episodes on the native house under the same protocol: the same walks
+    let native_res = dir.path().join("native");
+    let out = panonav()
+        .arg("eval")
+        .arg(set.join("episodes.json"))
+        .arg("--out")
+        .arg(&native_res)
+        .args(["--success", "habitat", "--max-steps", "300", "-q"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let native: Vec<serde_json::Value> = std::fs::read_to_string(native_res.join("results.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    for r in &recs {
+        let n = native
+            .iter()
+            .find(|n| n["episode_id"] == r["episode_id"])
+            .unwrap();
+        for k in ["success", "spl", "steps", "trajectory"] {
+            assert_eq!(r[k], n[k], "{k}: HM3D {r} vs native {n}");
+        }
+    }
     // scene info reads the config above the file: semantics, categories, regions
     let out = panonav()
         .args(["scene", "info"])
