@@ -404,3 +404,71 @@ fn a_primitive_with_no_finite_vertex_leaves_the_bounds_alone() {
     let b = scene.bounds();
     assert_eq!((b.min.x, b.max.x), (0.0, 10.0));
 }
+
+/// Basis Universal data reaches the C++ transcoder only after its container is checked; KTX2
+/// has no checksum of its own, so corrupted BasisLZ codebooks, Huffman tables and slices, and
+/// UASTC blocks, do reach it (re-packed into a `.basis` file whose checksums are computed
+/// here). Each corruption must load or fail cleanly; an out-of-bounds access would end the test
+/// binary.
+#[test]
+fn corrupted_basis_universal_data_inside_ktx2_is_a_clean_error_or_a_scene() {
+    use panonav_sim::house::{generate_house, HouseSpec};
+    use panonav_sim::scene::basisu::BasisCodec;
+    use panonav_sim::scene::hm3d::export::{texture_structure, tile_texture};
+    use panonav_sim::scene::{write_glb_with, TextureEncoding, WriteOptions};
+    let mut s = generate_house(&HouseSpec {
+        rooms: 1,
+        ..Default::default()
+    })
+    .unwrap();
+    texture_structure(&mut s, tile_texture(2));
+    let dir = tempfile::tempdir().unwrap();
+    let (mut loaded, mut failed) = (0, 0);
+    for codec in [BasisCodec::Etc1s, BasisCodec::Uastc] {
+        let p = dir.path().join("k.glb");
+        write_glb_with(
+            &s,
+            &p,
+            &WriteOptions {
+                textures: TextureEncoding::Ktx2(codec),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let glb = std::fs::read(&p).unwrap();
+        let ktx = glb
+            .windows(12)
+            .position(|w| w.starts_with(b"\xabKTX 20"))
+            .expect("the KTX2 image");
+        let le64 = |at: usize| u64::from_le_bytes(glb[at..at + 8].try_into().unwrap()) as usize;
+        // the global data (ETC1S: codebooks, tables, slice descriptions) or level 0 (UASTC, zstd)
+        let (from, len) = match codec {
+            BasisCodec::Etc1s => (ktx + le64(ktx + 64), le64(ktx + 72)),
+            BasisCodec::Uastc => (ktx + le64(ktx + 80), le64(ktx + 88)),
+        };
+        let mut rng = 0x9e37_79b9_7f4a_7c15u64;
+        for case in 0..150 {
+            let mut bad = glb.clone();
+            for _ in 0..1 + case % 4 {
+                rng ^= rng << 13;
+                rng ^= rng >> 7;
+                rng ^= rng << 17;
+                let at = from + (rng as usize) % len.max(1);
+                bad[at] = bad[at].wrapping_add(1 + (rng >> 32) as u8 % 255);
+            }
+            match load_bytes("k.glb", &bad).1 {
+                Ok(_) => loaded += 1,
+                Err(e) => {
+                    let m = e.to_string();
+                    assert!(m.contains("images[0]"), "{m}");
+                    failed += 1;
+                }
+            }
+        }
+    }
+    assert_eq!(loaded + failed, 300);
+    assert!(
+        failed > 0,
+        "no corruption was noticed: the data did not reach the decoder"
+    );
+}
