@@ -3,7 +3,7 @@
 //!
 //! HM3D ships `hm3d_annotated_basis.scene_dataset_config.json` (and `hm3d_basis...`, without
 //! semantics) at the dataset's root, above `<split>/<NNNNN-hash>/<hash>.basis.glb`. Its
-//! `stages.paths[".glb"]` lists the stage files, relative to the config's folder, with `*`
+//! `stages.paths[".glb"]` (any asset extension is read alike) lists the stage files, relative to the config's folder, with `*`
 //! wildcards; `stages.default_attributes` gives `up: [0, 0, 1]`, `front: [0, 1, 0]` (the files
 //! are Z-up: file (x, y, z) is Habitat's (x, z, -y)) and `semantic_asset` /
 //! `semantic_descriptor_filename` templates in which `%%CONFIG_NAME_AS_ASSET_FILENAME%%` is the
@@ -115,16 +115,23 @@ fn vec3(v: Option<&Value>) -> Option<[f64; 3]> {
     Some([a[0].as_f64()?, a[1].as_f64()?, a[2].as_f64()?])
 }
 
-/// Whether the config's `stages.paths[".glb"]` cover `scene` (both canonical).
+/// Whether the config's `stages.paths` (`".glb"`, or any other asset extension; `".json"`
+/// lists stage configs, not assets) cover `scene` (both canonical).
 fn covers(config_dir: &Path, stages: &Value, scene: &Path) -> bool {
-    let Some(paths) = stages.pointer("/paths/.glb").and_then(Value::as_array) else {
+    let Some(by_ext) = stages.get("paths").and_then(Value::as_object) else {
         return false;
     };
     let Ok(rel) = scene.strip_prefix(config_dir) else {
         return false;
     };
     let rel = components(rel);
-    paths.iter().filter_map(Value::as_str).any(|entry| {
+    let entries = by_ext
+        .iter()
+        .filter(|(ext, _)| ext.as_str() != ".json")
+        .filter_map(|(_, v)| v.as_array())
+        .flatten()
+        .filter_map(Value::as_str);
+    entries.into_iter().any(|entry| {
         let entry_path = Path::new(entry);
         let pattern: Vec<String> = if entry_path.is_absolute() {
             match entry_path.strip_prefix(config_dir) {
@@ -306,6 +313,28 @@ mod tests {
         .unwrap();
         let s = find_stage_config(&scene).unwrap().unwrap();
         assert!(s.config.ends_with("annotated.scene_dataset_config.json"));
+        // other asset-extension keys and folder entries cover files too; ".json" lists configs
+        for paths in [
+            r#"{".basis.glb": ["val/*/abc.basis.glb"]}"#,
+            r#"{".glb": ["val/00001-abc"]}"#,
+        ] {
+            let c = d.path().join("val").join("x.scene_dataset_config.json");
+            std::fs::write(
+                &c,
+                format!(r#"{{"stages": {{"paths": {paths}}}}}"#).replace("val/", ""),
+            )
+            .unwrap();
+            assert!(stage_config(&c, &scene).unwrap().is_some(), "{paths}");
+            std::fs::remove_file(&c).unwrap();
+        }
+        let c = d.path().join("j.scene_dataset_config.json");
+        std::fs::write(
+            &c,
+            r#"{"stages": {"paths": {".json": ["val/*/*.basis.glb"]}}}"#,
+        )
+        .unwrap();
+        assert!(stage_config(&c, &scene).unwrap().is_none());
+        std::fs::remove_file(&c).unwrap();
         assert_eq!(s.up_axis, UpAxis::Z);
         assert_eq!(
             s.semantic_descriptor.unwrap(),
