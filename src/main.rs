@@ -175,6 +175,7 @@ fn scene_info(source: &SceneSource, json: bool) -> Result<i32> {
             "source": scene.source, "triangles": scene.triangle_count(),
             "bounds": {"min": [b.min.x, b.min.y, b.min.z], "max": [b.max.x, b.max.y, b.max.z]},
             "navigable_area_m2": area, "objects": scene.objects, "rooms": scene.rooms,
+            "semantics": scene.semantics,
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(0);
@@ -189,6 +190,16 @@ fn scene_info(source: &SceneSource, json: bool) -> Result<i32> {
         "navigable  {area:.1} m² (largest connected area, agent radius {} m)",
         sim.embodiment.radius
     );
+    if let Some(sem) = &scene.semantics {
+        println!(
+            "semantics  HM3D: {} annotated instances from {} (config {}); {} raw categories: {}",
+            sem.annotated_instances,
+            sem.descriptor.display(),
+            sem.config.display(),
+            sem.raw_categories.len(),
+            sem.raw_categories.join(", ")
+        );
+    }
     if !scene.rooms.is_empty() {
         println!(
             "rooms      {}",
@@ -210,7 +221,7 @@ fn scene_info(source: &SceneSource, json: bool) -> Result<i32> {
         for o in objs {
             let (mn, mx) = (o.bounds.min, o.bounds.max);
             println!(
-                "    #{:<3} {:<28} ({:.2}, {:.2}, {:.2}) .. ({:.2}, {:.2}, {:.2}){}",
+                "    #{:<3} {:<28} ({:.2}, {:.2}, {:.2}) .. ({:.2}, {:.2}, {:.2}){}{}",
                 o.id,
                 o.name,
                 mn.x,
@@ -222,7 +233,11 @@ fn scene_info(source: &SceneSource, json: bool) -> Result<i32> {
                 o.room
                     .as_ref()
                     .map(|r| format!("  [{r}]"))
-                    .unwrap_or_default()
+                    .unwrap_or_default(),
+                match (&o.raw_category, o.source_id) {
+                    (Some(raw), Some(id)) => format!("  (annotated '{raw}', id {id})"),
+                    _ => String::new(),
+                }
             );
         }
     }
@@ -677,6 +692,32 @@ fn episodes_cmd(cmd: cli::EpisodesCommand) -> Result<i32> {
                 set.episodes.len(),
                 output.display(),
                 base.display()
+            );
+            Ok(0)
+        }
+        cli::EpisodesCommand::ToHm3d {
+            episodes,
+            split,
+            textures,
+            output,
+        } => {
+            use panonav_sim::scene::{basisu::BasisCodec, TextureEncoding};
+            let set = native::load(&episodes)?;
+            let encoding = match textures.as_str() {
+                "basis" => TextureEncoding::Basis(BasisCodec::Etc1s),
+                "basis-uastc" => TextureEncoding::Basis(BasisCodec::Uastc),
+                "ktx2" => TextureEncoding::Ktx2(BasisCodec::Etc1s),
+                "ktx2-uastc" => TextureEncoding::Ktx2(BasisCodec::Uastc),
+                _ => TextureEncoding::Png,
+            };
+            let out =
+                panonav_sim::episodes::hm3d::export_objectnav_v2(&set, &output, &split, encoding)?;
+            eprintln!(
+                "wrote {} scenes and {} episodes as HM3D v0.2 + ObjectNav HM3D v2 '{split}'; evaluate with:\n  panonav eval {} --scenes-dir {}",
+                out.stages.len(),
+                set.episodes.len(),
+                out.split_dir.display(),
+                out.scenes_dir.display()
             );
             Ok(0)
         }
