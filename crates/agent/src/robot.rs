@@ -19,6 +19,7 @@ use crate::controller::{
     sightings, CameraModel, Command, Controller, ControllerConfig, GoalPlan, Motion,
     MotionFeedback, MoveReport, Sighting,
 };
+use crate::episode::decide::note_on_memory;
 use crate::episode::{Decider, DecisionFeedback, DecisionInput};
 use image::RgbImage;
 use panonav_memory::{MemoryPolicy, MemoryQueue};
@@ -331,10 +332,10 @@ impl RobotAgent {
             }
         };
         let pose = self.controller.pose();
-        let feedback = self.feedback.take().map(|f| DecisionFeedback {
-            avoid: f.avoid_direction(&pose, &dirs),
-            text: f.text,
-        });
+        let feedback = self
+            .feedback
+            .take()
+            .map(|f| DecisionFeedback::from_motion(f, &pose, &dirs));
         let outcome = self.decider.decide(&DecisionInput {
             target: &self.config.target,
             input: &input,
@@ -388,11 +389,7 @@ impl RobotAgent {
             Command::Decide(report) => {
                 self.feedback = self.controller.feedback();
                 if let Some(f) = &self.feedback {
-                    if let Some(m) = self.memory.newest_mut() {
-                        if !m.description.contains(&f.text) {
-                            m.description = format!("{} (Note: {})", m.description.trim(), f.text);
-                        }
-                    }
+                    note_on_memory(&mut self.memory, f);
                 }
                 RobotCommand::Decide(report)
             }

@@ -41,6 +41,34 @@ pub struct DecisionFeedback {
     pub avoid: Option<u8>,
 }
 
+impl DecisionFeedback {
+    /// The controller's report as the decision at `pose` over `views` (direction, clockwise
+    /// angle) sees it.
+    pub fn from_motion(
+        f: crate::controller::MotionFeedback,
+        pose: &crate::controller::Pose2,
+        views: &[(u8, f32)],
+    ) -> Self {
+        Self {
+            avoid: f.avoid_direction(pose, views),
+            text: f.text,
+        }
+    }
+}
+
+/// Notes the controller's report on the newest memory entry (once), so that later decisions
+/// see that place as a dead end.
+pub fn note_on_memory(
+    memory: &mut MemoryQueue<GlobalSummary>,
+    f: &crate::controller::MotionFeedback,
+) {
+    if let Some(m) = memory.newest_mut() {
+        if !m.description.contains(&f.text) {
+            m.description = format!("{} (Note: {})", m.description.trim(), f.text);
+        }
+    }
+}
+
 /// Everything one decision is made from.
 #[derive(Clone, Copy)]
 pub struct DecisionInput<'a> {

@@ -5,7 +5,9 @@
 //! [`Episode::finish`]: metrics, the result record and the log's metadata. Logging goes along
 //! in each stage (`log.rs`); model use and failures are counted in `tally.rs`.
 
-use super::decide::{Decider, DecisionFeedback, DecisionInput, DecisionMode, DecisionOutcome};
+use super::decide::{
+    note_on_memory, Decider, DecisionFeedback, DecisionInput, DecisionMode, DecisionOutcome,
+};
 use super::failures::{ModelFailureCounts, OnModelFailure};
 use super::log::*;
 use super::observation::panorama_input;
@@ -480,10 +482,10 @@ impl<'a> Episode<'a> {
             .map(|v| (v.direction, v.angle_deg))
             .collect();
         let pose = self.controller.pose();
-        let feedback = self.feedback.take().map(|f| DecisionFeedback {
-            avoid: f.avoid_direction(&pose, &views),
-            text: f.text,
-        });
+        let feedback = self
+            .feedback
+            .take()
+            .map(|f| DecisionFeedback::from_motion(f, &pose, &views));
         let outcome = self.decider.decide(&DecisionInput {
             target: &self.config.target,
             input,
@@ -806,11 +808,7 @@ impl<'a> Episode<'a> {
         }
         self.feedback = self.controller.feedback();
         if let Some(f) = &self.feedback {
-            if let Some(m) = self.memory.newest_mut() {
-                if !m.description.contains(&f.text) {
-                    m.description = format!("{} (Note: {})", m.description.trim(), f.text);
-                }
-            }
+            note_on_memory(&mut self.memory, f);
         }
         Ok(())
     }
