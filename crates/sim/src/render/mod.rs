@@ -1,6 +1,7 @@
 //! Headless rendering: the wgpu renderer, panoramic capture and image output.
 
 mod floor;
+mod lifecycle;
 mod frustum;
 pub mod image_io;
 mod panorama;

@@ -132,6 +132,8 @@ struct Targets {
 
 /// The renderer of one scene.
 pub struct Renderer {
+    /// Takes the process-wide lifecycle lock when the renderer drops (first field).
+    _begin: super::lifecycle::Begin,
     device: wgpu::Device,
     queue: wgpu::Queue,
     info: wgpu::AdapterInfo,
@@ -151,6 +153,8 @@ pub struct Renderer {
     pipelines: [[wgpu::RenderPipeline; 3]; 2],
     targets: Option<Targets>,
     clear: wgpu::Color,
+    /// Releases the lifecycle lock once every GPU object above has dropped (last field).
+    _end: super::lifecycle::End,
 }
 
 /// A range of the index buffer drawn with one material, and the world box of its vertices.
@@ -203,6 +207,7 @@ fn align(v: u32, a: u32) -> u32 {
 impl Renderer {
     /// Creates the device and uploads the scene (geometry, materials, mipmapped textures).
     pub fn new(scene: &Scene, intrinsics: CameraIntrinsics) -> Result<Renderer, RenderError> {
+        let _creating = super::lifecycle::creating();
         // wgpu panics on empty textures and NaN projections: refuse them here
         if intrinsics.width == 0 || intrinsics.height == 0 {
             return Err(RenderError::Limits(format!(
@@ -523,6 +528,7 @@ impl Renderer {
             a: 1.0,
         };
         Ok(Renderer {
+            _begin: super::lifecycle::Begin,
             device,
             queue,
             info,
@@ -539,6 +545,7 @@ impl Renderer {
             pipelines,
             targets: None,
             clear,
+            _end: super::lifecycle::End,
         })
     }
 
