@@ -282,18 +282,18 @@ mod tests {
     }
 
     #[test]
-    fn a_closed_box_ends_blocked_and_a_small_budget_over_budget() {
+    fn a_closed_box_gives_the_goal_back_and_a_small_budget_ends_over_budget() {
         let walls = [
             [-1.0, 0.5, 1.0, 1.0],
             [-1.0, -1.0, 1.0, -0.5],
             [-1.0, -1.0, -0.5, 1.0],
             [0.5, -1.0, 1.0, 1.0],
         ];
-        let (end, _, _) = walk([0.0, 3.0], &walls, 400);
-        assert!(
-            matches!(end, WalkEnd::Blocked | WalkEnd::OverBudget),
-            "{end:?}"
-        );
+        // boxed in: it follows the walls round without getting nearer and gives the goal back
+        let (end, _, used) = walk([0.0, 3.0], &walls, 400);
+        assert_eq!(end, WalkEnd::Obstacle);
+        // two steps and the bump before the follow, then its 24 motions
+        assert_eq!(used, 3 + MAX_FOLLOW_MOTIONS, "{used} motions");
         let (end, _, used) = walk([0.0, 30.0], &[], 10);
         assert_eq!((end, used), (WalkEnd::OverBudget, 10));
     }
