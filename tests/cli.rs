@@ -908,7 +908,9 @@ fn eval_live_streams_the_first_workers_episodes_while_they_run() {
         .arg(set.join("episodes.json"))
         .arg("--out")
         .arg(&res)
-        .args(["--workers", "2", "--max-steps", "60", "-q"])
+        // long enough episodes that the evaluation is still running while the client reads
+        // (with the closed-loop controller 60 steps ended before a decision reached it)
+        .args(["--workers", "2", "--max-steps", "300", "-q"])
         .args(["--live", "127.0.0.1:0", "--live-wait", "60"])
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::piped())
