@@ -1077,9 +1077,12 @@ fn ctrl_c_mid_episode_leaves_a_finished_valid_log() {
         &config(200),
         Some(&path),
         &stop,
-        // Ctrl-C arrives while the second decision is being carried out
-        &mut |_| {
-            lines += 1;
+        // Ctrl-C arrives while the second decision is being carried out (its progress line
+        // starts with "step"; the motions' lines do not count)
+        &mut |l| {
+            if l.starts_with("step") {
+                lines += 1;
+            }
             if lines == 2 {
                 stop.store(true, Ordering::SeqCst);
             }
