@@ -322,7 +322,9 @@ def test_a_broken_scene_file_is_a_scene_error(tmp_path):
 
 def test_the_controller_options_reach_the_controller():
     # a one-motion budget per goal: every decision ends after at most one motion, so the
-    # decisions take the steps (12 capture turns + 1 motion each)
+    # decisions take the steps (12 capture turns + 1 motion each; the budget may end during
+    # the next panorama's turns)
     r = panonav.run_episode(target="sofa", seed=1, goal_steps=1, approach_steps=1, max_steps=60)
     assert r["decisions"] >= 4
-    assert r["metrics"]["steps"] <= 13 * r["decisions"]
+    assert r["metrics"]["steps"] <= 13 * r["decisions"] + 12
+    assert not r["metrics"]["success"]
