@@ -171,43 +171,14 @@ impl Controller {
             self.odometry.step_m,
             &self.odometry.pose,
         );
-        let turn = self.odometry.turn_deg;
-        self.start_pose = self.odometry.pose;
-        self.start_walked = self.odometry.walked_m;
-        self.active = Some(match plan.kind {
-            GoalKind::Approach => Active::Approach(
-                Approach::new(
-                    plan.goal,
-                    self.config.stop_distance_m,
-                    self.config.bump_stop_distance_m,
-                    self.config.approach_steps,
-                    turn,
-                ),
-                plan.clone(),
-            ),
-            kind => {
-                let mut w = Walker::new(
-                    plan.goal,
-                    if kind == GoalKind::Target {
-                        self.config.target_reach_m
-                    } else {
-                        self.config.arrive_m
-                    },
-                    self.config.goal_steps,
-                    turn,
-                );
-                if kind != GoalKind::Target {
-                    w.end_on_bump_after = Some(self.config.explore_bump_steps);
-                }
-                Active::Walk(w, plan.clone())
-            }
-        });
+        self.start(plan.clone());
         plan
     }
 
     /// Starts a walk to the floor point seen at `pixel` of a view turned `view_angle_cw_deg`
-    /// (PixNav's pixel goal): the same closed loop as an exploration goal, without the
-    /// distance cap. `None` when the pixel is at or above the horizon (it shows no floor).
+    /// (PixNav's pixel goal): the same closed loop as every walk, going round obstacles until
+    /// it arrives, without the exploration goals' distance cap. `None` when the pixel is at or
+    /// above the horizon (it shows no floor).
     pub fn goto_pixel(
         &mut self,
         pixel: [f32; 2],
@@ -223,18 +194,42 @@ impl Controller {
             pixel: Some(pixel),
             dot: None,
         };
+        self.start(plan.clone());
+        Some(plan)
+    }
+
+    /// Begins the motion of `plan`: an approach for a found target, else a walk (to within
+    /// `target_reach_m` of a target seen far away; an exploration walk gives the goal back at
+    /// a bump after `explore_bump_steps`; a caller's pixel goal goes round like a target walk).
+    fn start(&mut self, plan: GoalPlan) {
+        let turn = self.odometry.turn_deg;
         self.start_pose = self.odometry.pose;
         self.start_walked = self.odometry.walked_m;
-        self.active = Some(Active::Walk(
-            Walker::new(
-                plan.goal,
-                self.config.arrive_m,
-                self.config.goal_steps,
-                self.odometry.turn_deg,
+        let c = &self.config;
+        self.active = Some(match plan.kind {
+            GoalKind::Approach => Active::Approach(
+                Approach::new(
+                    plan.goal,
+                    c.stop_distance_m,
+                    c.bump_stop_distance_m,
+                    c.approach_steps,
+                    turn,
+                ),
+                plan,
             ),
-            plan.clone(),
-        ));
-        Some(plan)
+            kind => {
+                let arrive = if kind == GoalKind::Target {
+                    c.target_reach_m
+                } else {
+                    c.arrive_m
+                };
+                let mut w = Walker::new(plan.goal, arrive, c.goal_steps, turn);
+                if matches!(kind, GoalKind::Walkable | GoalKind::Ahead) {
+                    w.end_on_bump_after = Some(c.explore_bump_steps);
+                }
+                Active::Walk(w, plan)
+            }
+        });
     }
 
     /// The next command. Without a decision begun it is [`Command::Decide`] at once.
@@ -281,7 +276,10 @@ impl Controller {
             plan,
             heading_deg: self.start_pose.heading_deg,
         };
-        self.monitor.record(&report, &pose);
+        // only a motion that was begun counts for progress
+        if report.plan.is_some() {
+            self.monitor.record(&report, &pose);
+        }
         report
     }
 

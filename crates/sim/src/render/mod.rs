@@ -1,9 +1,9 @@
 //! Headless rendering: the wgpu renderer, panoramic capture and image output.
 
 mod floor;
-mod lifecycle;
 mod frustum;
 pub mod image_io;
+mod lifecycle;
 mod panorama;
 mod renderer;
 
