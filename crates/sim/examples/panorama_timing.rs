@@ -1,17 +1,28 @@
-//! Renders the bundled house's panorama repeatedly and prints the time per panorama.
-//! `cargo run --release -p panonav-sim --example panorama_timing` (WGPU_BACKEND=gl|vulkan).
+//! Renders a panorama repeatedly and prints the time per panorama (RGB, and with the
+//! ground-truth passes), for the bundled house or a GLB given as the first argument.
+//! `cargo run --release -p panonav-sim --example panorama_timing [-- scene.glb [runs [rgb|gt]]]`
+//! (`WGPU_BACKEND=gl|vulkan` picks the backend).
 
 use panonav_sim::house::{generate_house, HouseSpec};
 use panonav_sim::render::{capture_panorama, CameraIntrinsics, Renderer, ViewLayout};
-use panonav_sim::{Embodiment, Simulator};
+use panonav_sim::{load_scene, Embodiment, LoadOptions, Simulator};
+use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
 
 fn main() {
-    let scene = Arc::new(generate_house(&HouseSpec::default()).expect("house"));
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let scene = match args.first() {
+        Some(p) => load_scene(Path::new(p), &LoadOptions::default()).expect("scene"),
+        None => generate_house(&HouseSpec::default()).expect("house"),
+    };
+    let runs: usize = args.get(1).and_then(|r| r.parse().ok()).unwrap_or(15);
+    let scene = Arc::new(scene);
     let e = Embodiment::default();
-    let sim = Simulator::new(scene.clone(), e.clone(), 0.05, Some(0.0)).expect("simulator");
-    let s = sim.sample_start(1, None, 0.0).expect("start");
+    let sim = Simulator::new(scene.clone(), e.clone(), 0.05, None).expect("simulator");
+    let starts: Vec<_> = (0..4)
+        .map(|k| sim.sample_start(k + 1, None, 0.0).expect("start"))
+        .collect();
     let mut r = Renderer::new(
         &scene,
         CameraIntrinsics {
@@ -21,20 +32,48 @@ fn main() {
         },
     )
     .expect("renderer");
-    for gt in [false, true] {
+    println!(
+        "{} triangles, {}",
+        scene.triangle_count(),
+        r.adapter_description()
+    );
+    let modes: &[bool] = match args.get(2).map(String::as_str) {
+        Some("rgb") => &[false],
+        Some("gt") => &[true],
+        _ => &[false, true],
+    };
+    for &gt in modes {
         let mut times = Vec::new();
-        for _ in 0..15 {
+        let c0 = cpu_ms();
+        for k in 0..runs + 2 {
+            let s = &starts[k % starts.len()];
             let t = Instant::now();
-            let p = capture_panorama(&mut r, &s, &e, ViewLayout::Full(6), gt).expect("render");
-            times.push(t.elapsed().as_secs_f64() * 1e3);
+            let p = capture_panorama(&mut r, s, &e, ViewLayout::Full(6), gt).expect("render");
+            if k >= 2 {
+                times.push(t.elapsed().as_secs_f64() * 1e3);
+            }
             assert_eq!(p.views.len(), 6);
         }
         times.sort_by(|a, b| a.total_cmp(b));
+        let cpu = (cpu_ms() - c0) / (runs + 2) as f64;
         println!(
-            "{}  ground truth {gt}: median {:.1} ms, min {:.1} ms",
-            r.adapter_description(),
+            "ground truth {gt}: median {:.1} ms, min {:.1} ms, max {:.1} ms over {runs} panoramas at 4 poses; cpu {cpu:.1} ms per panorama (all threads)",
             times[times.len() / 2],
-            times[0]
+            times[0],
+            times[times.len() - 1]
         );
     }
+}
+
+/// CPU time of this process so far (all threads, user + system), ms.
+fn cpu_ms() -> f64 {
+    let s = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let f: Vec<&str> = s
+        .rsplit(')')
+        .next()
+        .unwrap_or("")
+        .split_whitespace()
+        .collect();
+    let ticks = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
+    (ticks(11) + ticks(12)) * 10.0
 }

@@ -151,7 +151,9 @@ pub struct Renderer {
     max_views: u32,
     /// `[ground truth][shading]`: the fragment entry points of `shader.wgsl`.
     pipelines: [[wgpu::RenderPipeline; 3]; 2],
-    targets: Option<Targets>,
+    /// Render targets by batch size (a panorama's 6 views, an approach look's 1 view, ...),
+    /// made on first use and kept: episodes alternate between sizes.
+    targets: Vec<Targets>,
     clear: wgpu::Color,
     /// Releases the lifecycle lock once every GPU object above has dropped (last field).
     _end: super::lifecycle::End,
@@ -198,6 +200,8 @@ const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 const CHUNK_TRIANGLES: usize = 2048;
 
 const MAX_VIEWS: u32 = 16;
+/// The instance-id and depth targets: four bytes of a u32 / f32 per texel (see the shader).
+const GT_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 const MAX_TEXTURE: u32 = 2048;
 
 fn align(v: u32, a: u32) -> u32 {
@@ -477,9 +481,8 @@ impl Renderer {
             let color_targets: Vec<Option<wgpu::ColorTargetState>> = if gt {
                 vec![
                     Some(COLOR_FORMAT.into()),
-                    Some(wgpu::TextureFormat::R32Uint.into()),
-                    // depth as the bits of an f32: R32Float is not renderable on GLES (llvmpipe)
-                    Some(wgpu::TextureFormat::R32Uint.into()),
+                    Some(GT_FORMAT.into()),
+                    Some(GT_FORMAT.into()),
                 ]
             } else {
                 vec![Some(COLOR_FORMAT.into())]
@@ -543,7 +546,7 @@ impl Renderer {
             camera_stride,
             max_views,
             pipelines,
-            targets: None,
+            targets: Vec::new(),
             clear,
             _end: super::lifecycle::End,
         })
@@ -566,9 +569,10 @@ impl Renderer {
         self.intrinsics
     }
 
-    fn ensure_targets(&mut self, layers: u32) {
-        if self.targets.as_ref().is_some_and(|t| t.layers == layers) {
-            return;
+    /// The index of the targets for a batch of `layers` views (made on first use).
+    fn targets_for(&mut self, layers: u32) -> usize {
+        if let Some(i) = self.targets.iter().position(|t| t.layers == layers) {
+            return i;
         }
         let (w, h) = (self.intrinsics.width, self.intrinsics.height);
         let tex = |label, format, extra: wgpu::TextureUsages| {
@@ -597,16 +601,8 @@ impl Renderer {
             })
         };
         let color = tex("colour", COLOR_FORMAT, wgpu::TextureUsages::COPY_SRC);
-        let id = tex(
-            "instance",
-            wgpu::TextureFormat::R32Uint,
-            wgpu::TextureUsages::COPY_SRC,
-        );
-        let depth_out = tex(
-            "depth out",
-            wgpu::TextureFormat::R32Uint,
-            wgpu::TextureUsages::COPY_SRC,
-        );
+        let id = tex("instance", GT_FORMAT, wgpu::TextureUsages::COPY_SRC);
+        let depth_out = tex("depth out", GT_FORMAT, wgpu::TextureUsages::COPY_SRC);
         let depth = tex(
             "depth",
             wgpu::TextureFormat::Depth32Float,
@@ -630,7 +626,7 @@ impl Renderer {
                 ]
             })
             .collect();
-        self.targets = Some(Targets {
+        self.targets.push(Targets {
             layers,
             layer_views,
             color,
@@ -640,6 +636,7 @@ impl Renderer {
             id_buf: buf("instance readback"),
             depth_buf: buf("depth readback"),
         });
+        self.targets.len() - 1
     }
 
     /// Renders one view per camera pose (`world_from_camera`, glTF camera convention); with
@@ -665,7 +662,7 @@ impl Renderer {
         gt: bool,
     ) -> Result<Vec<RenderedView>, RenderError> {
         let n = cams.len() as u32;
-        self.ensure_targets(n);
+        let targets = self.targets_for(n);
         let (w, h) = (self.intrinsics.width, self.intrinsics.height);
         let proj = self.intrinsics.projection(0.05, 100.0);
         let mut uniforms = vec![0u8; (self.camera_stride * n as u64) as usize];
@@ -687,7 +684,7 @@ impl Renderer {
                 .copy_from_slice(bytemuck::bytes_of(&u));
         }
         self.queue.write_buffer(&self.camera_buf, 0, &uniforms);
-        let t = self.targets.as_ref().unwrap();
+        let t = &self.targets[targets];
         let mut enc = self
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -850,23 +847,24 @@ impl Renderer {
                     rgba_to_rgb(&color[rows(y)], dst);
                 }
                 // 4-byte texels, little-endian, as u32 / f32
-                let read32 = |m: &wgpu::BufferView| -> Vec<u32> {
-                    let mut v = Vec::with_capacity((w * h) as usize);
-                    for y in 0..h as usize {
-                        v.extend(
-                            m[rows(y)]
-                                .chunks_exact(4)
-                                .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]])),
-                        );
+                fn read32<T: bytemuck::Pod>(
+                    m: &[u8],
+                    rows: impl Fn(usize) -> std::ops::Range<usize>,
+                    h: usize,
+                ) -> Vec<T> {
+                    let (first, last) = (rows(0), rows(h - 1));
+                    if last.start - first.start == (h - 1) * first.len() {
+                        // rows are contiguous: one copy
+                        return bytemuck::pod_collect_to_vec(&m[first.start..last.end]);
                     }
-                    v
-                };
+                    (0..h)
+                        .flat_map(|y| bytemuck::pod_collect_to_vec::<u8, T>(&m[rows(y)]))
+                        .collect()
+                }
                 views.push(RenderedView {
                     rgb,
-                    instance: ids.as_ref().map(read32),
-                    depth: depth
-                        .as_ref()
-                        .map(|m| read32(m).into_iter().map(f32::from_bits).collect()),
+                    instance: ids.as_ref().map(|m| read32::<u32>(m, rows, h as usize)),
+                    depth: depth.as_ref().map(|m| read32::<f32>(m, rows, h as usize)),
                 });
             }
         }

@@ -118,19 +118,21 @@ fn fs_color_masked(i: VOut) -> @location(0) vec4<f32> {
     return masked(textured(i));
 }
 
+// The instance id and the bits of the f32 depth, each as the four bytes of an Rgba8Unorm
+// texel (least significant byte in red): a byte b written as b / 255 is stored as b exactly,
+// and software rasterisers read an Rgba8 target back with a plain copy where R32Uint went
+// through a per-texel conversion (R32Float is not renderable on GLES at all).
 struct GtOut {
     @location(0) color: vec4<f32>,
-    @location(1) id: u32,
-    // the bits of the f32 depth: an R32Uint target renders on every backend (R32Float does
-    // not on GLES)
-    @location(2) depth: u32,
+    @location(1) id: vec4<f32>,
+    @location(2) depth: vec4<f32>,
 };
 
 fn ground_truth(i: VOut, color: vec4<f32>) -> GtOut {
     var o: GtOut;
     o.color = color;
-    o.id = i.id;
-    o.depth = bitcast<u32>(i.axial);
+    o.id = unpack4x8unorm(i.id);
+    o.depth = unpack4x8unorm(bitcast<u32>(i.axial));
     return o;
 }
 
