@@ -258,14 +258,102 @@ impl NavGrid {
     /// Whether the straight segment between two cell centres stays on free cells whose floor
     /// changes by no more than a step between neighbours.
     pub fn line_of_sight(&self, a: usize, b: usize) -> bool {
+        self.sight_with(a, b, None)
+    }
+
+    /// Per cell, its "core clearance" (see [`Sight`]).
+    fn sight(&self) -> Sight {
+        let (nx, nz) = (self.nx, self.nz);
+        // core: the 3 x 3 cells around it on the grid, free, and within a step of each other
+        let mut clearance = vec![0u16; nx * nz];
+        for iz in 1..nz.saturating_sub(1) {
+            for ix in 1..nx.saturating_sub(1) {
+                let (mut lo, mut hi, mut ok) = (f32::INFINITY, f32::NEG_INFINITY, true);
+                'block: for dz in 0..3 {
+                    for dx in 0..3 {
+                        let c = (iz + dz - 1) * nx + ix + dx - 1;
+                        if !self.free[c] {
+                            ok = false;
+                            break 'block;
+                        }
+                        lo = lo.min(self.ground[c]);
+                        hi = hi.max(self.ground[c]);
+                    }
+                }
+                if ok && hi - lo <= self.max_step {
+                    clearance[iz * nx + ix] = u16::MAX;
+                }
+            }
+        }
+        // Chebyshev distance to the nearest non-core cell: a two-pass chamfer over the 8
+        // neighbours (exact for this metric); cells on the border are never core
+        let at = |ix: isize, iz: isize| -> Option<usize> {
+            (ix >= 0 && iz >= 0 && (ix as usize) < nx && (iz as usize) < nz)
+                .then(|| iz as usize * nx + ix as usize)
+        };
+        for iz in 0..nz as isize {
+            for ix in 0..nx as isize {
+                let c = iz as usize * nx + ix as usize;
+                for (dx, dz) in [(-1, -1), (0, -1), (1, -1), (-1, 0)] {
+                    if let Some(m) = at(ix + dx, iz + dz) {
+                        clearance[c] = clearance[c].min(clearance[m].saturating_add(1));
+                    }
+                }
+            }
+        }
+        for iz in (0..nz as isize).rev() {
+            for ix in (0..nx as isize).rev() {
+                let c = iz as usize * nx + ix as usize;
+                for (dx, dz) in [(1, 1), (0, 1), (-1, 1), (1, 0)] {
+                    if let Some(m) = at(ix + dx, iz + dz) {
+                        clearance[c] = clearance[c].min(clearance[m].saturating_add(1));
+                    }
+                }
+            }
+        }
+        Sight { clearance }
+    }
+
+    /// [`Self::line_of_sight`], skipping the samples that [`Sight`] proves pass: the same
+    /// answer, without walking the open stretches of the segment.
+    fn sight_with(&self, a: usize, b: usize, sight: Option<&Sight>) -> bool {
         let (ax, az) = ((a % self.nx) as f32 + 0.5, (a / self.nx) as f32 + 0.5);
         let (bx, bz) = ((b % self.nx) as f32 + 0.5, (b / self.nx) as f32 + 0.5);
         let len = ((bx - ax).powi(2) + (bz - az).powi(2)).sqrt();
         let n = (len * 3.0).ceil().max(1.0) as usize;
-        let mut prev = a;
-        for i in 1..=n {
+        let sample = |i: usize| {
             let t = i as f32 / n as f32;
-            let (x, z) = (ax + (bx - ax) * t, az + (bz - az) * t);
+            (ax + (bx - ax) * t, az + (bz - az) * t)
+        };
+        // every sample and its four points lie at 0.25 or more on both axes (cell centres are at
+        // 0.5 and more), so truncation is the floor there (and no libm call)
+        let centre_of = |(x, z): (f32, f32)| (z as usize) * self.nx + x as usize;
+        // Sample i lies (1 - t) L cells (Chebyshev) from b's centre, so its cell is at most
+        // (1 - t) L + 0.5 cells from b's cell, and core when that is below b's clearance; the
+        // same from a. Skip those samples, with a cell of margin for rounding.
+        let (mut first, mut last) = (1, n);
+        if let Some(sight) = sight {
+            let l = (bx - ax).abs().max((bz - az).abs());
+            if l > 0.0 {
+                let free_run = |c: usize| (sight.clearance[c] as f32 - 2.0).max(0.0) / l;
+                // t < free_run(a): core; t > 1 - free_run(b): core
+                first = first.max((free_run(a) * n as f32).floor() as usize);
+                last = last.min(n - ((free_run(b) * n as f32).floor() as usize).min(n));
+            }
+        }
+        let mut prev = if first > 1 {
+            centre_of(sample(first - 1))
+        } else {
+            a
+        };
+        for i in first..=last {
+            let (x, z) = sample(i);
+            // the sample's own cell
+            let centre = centre_of((x, z));
+            if sight.is_some_and(|s| s.clearance[centre] > 0) {
+                prev = centre;
+                continue;
+            }
             // the four cells around the sample point must be free (the body sweeps them)
             for (ox, oz) in [
                 (-0.25f32, -0.25f32),
@@ -273,19 +361,29 @@ impl NavGrid {
                 (-0.25, 0.25),
                 (0.25, 0.25),
             ] {
-                let (cx, cz) = ((x + ox).floor(), (z + oz).floor());
-                if cx < 0.0 || cz < 0.0 || cx as usize >= self.nx || cz as usize >= self.nz {
+                let (cx, cz) = ((x + ox) as usize, (z + oz) as usize);
+                if cx >= self.nx || cz >= self.nz {
                     return false;
                 }
-                let c = cz as usize * self.nx + cx as usize;
+                let c = cz * self.nx + cx;
                 if !self.free[c] || (self.ground[c] - self.ground[prev]).abs() > self.max_step {
                     return false;
                 }
             }
-            prev = (z.floor() as usize) * self.nx + x.floor() as usize;
+            prev = centre;
         }
         true
     }
+}
+
+/// What makes [`NavGrid::line_of_sight`] cheap for [`DistanceField::new`]. A "core" cell has
+/// the 3 x 3 cells around it on the grid, free and within a step of each other in height: a
+/// sample of the line whose own cell is core passes, because the four cells around the sample
+/// and the previous sample's cell all lie in that block. `clearance` is each cell's Chebyshev
+/// distance (cells) to the nearest cell that is not core (0 for those), so every cell nearer
+/// than that is core.
+struct Sight {
+    clearance: Vec<u16>,
 }
 
 #[derive(PartialEq)]
@@ -316,6 +414,11 @@ pub struct DistanceField {
 
 impl DistanceField {
     pub fn new(grid: &NavGrid, goal_cells: &[usize]) -> DistanceField {
+        Self::build(grid, goal_cells, Some(&grid.sight()))
+    }
+
+    /// The field, with line-of-sight checks sped up by `sight` (the same answers) or not.
+    fn build(grid: &NavGrid, goal_cells: &[usize], sight: Option<&Sight>) -> DistanceField {
         let n = grid.free.len();
         let mut g = vec![f32::INFINITY; n];
         let mut parent = vec![u32::MAX; n];
@@ -341,7 +444,7 @@ impl DistanceField {
             }
             // lazy check: if the parent is not visible, take the best closed neighbour instead
             let p = parent[s] as usize;
-            if p != s && !grid.line_of_sight(p, s) {
+            if p != s && !grid.sight_with(p, s, sight) {
                 let mut best = (f32::INFINITY, s);
                 for &(dx, dz) in &NEIGHBOURS[..8] {
                     if let Some(m) = grid.step(s, dx, dz) {
@@ -408,5 +511,91 @@ impl DistanceField {
     /// Geodesic distance (m) from a cell to the goal set.
     pub fn geodesic(&self, _grid: &NavGrid, from: usize) -> f32 {
         self.distance[from]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// A grid with walls, pillars and a raised platform reached by no ramp, one cell per unit.
+    fn cluttered_grid(seed: u64) -> NavGrid {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let (nx, nz) = (90, 70);
+        let mut free = vec![true; nx * nz];
+        let mut ground = vec![0.0f32; nx * nz];
+        for _ in 0..25 {
+            let (x0, z0) = (rng.random_range(0..nx), rng.random_range(0..nz));
+            let (w, h) = (rng.random_range(1..12), rng.random_range(1..4));
+            let (w, h) = if rng.random_bool(0.5) { (w, h) } else { (h, w) };
+            for z in z0..(z0 + h).min(nz) {
+                for x in x0..(x0 + w).min(nx) {
+                    free[z * nx + x] = false;
+                }
+            }
+        }
+        for z in 40..60 {
+            for x in 10..30 {
+                ground[z * nx + x] = if (x + z) % 7 == 0 { 0.1 } else { 0.5 };
+            }
+        }
+        let mut grid = NavGrid {
+            origin_x: 0.0,
+            origin_z: 0.0,
+            cell_size: 0.05,
+            nx,
+            nz,
+            ground,
+            free,
+            component: vec![u32::MAX; nx * nz],
+            max_step: 0.2,
+        };
+        grid.label_components();
+        grid
+    }
+
+    #[test]
+    fn the_fast_line_of_sight_answers_as_the_plain_one() {
+        for seed in 0..4 {
+            let grid = cluttered_grid(seed);
+            let sight = grid.sight();
+            let free: Vec<usize> = (0..grid.free.len()).filter(|&c| grid.free[c]).collect();
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(100 + seed);
+            let (mut seen, mut blocked) = (0, 0);
+            for _ in 0..20_000 {
+                let a = free[rng.random_range(0..free.len())];
+                let b = free[rng.random_range(0..free.len())];
+                let plain = grid.line_of_sight(a, b);
+                assert_eq!(grid.sight_with(a, b, Some(&sight)), plain, "{a} -> {b}");
+                if plain {
+                    seen += 1;
+                } else {
+                    blocked += 1;
+                }
+            }
+            // both answers are common on these grids, so the comparison means something
+            assert!(
+                seen > 1000 && blocked > 1000,
+                "{seen} seen, {blocked} blocked"
+            );
+        }
+    }
+
+    #[test]
+    fn the_distance_field_is_the_same_with_the_fast_line_of_sight() {
+        for seed in 0..4 {
+            let grid = cluttered_grid(seed);
+            let goals: Vec<usize> = (0..grid.free.len())
+                .filter(|&c| grid.free[c] && c % grid.nx > 80 && c / grid.nx < 10)
+                .collect();
+            assert!(!goals.is_empty());
+            let fast = DistanceField::new(&grid, &goals);
+            let plain = DistanceField::build(&grid, &goals, None);
+            assert_eq!(fast.distance, plain.distance);
+            assert_eq!(fast.parent, plain.parent);
+            let reachable = fast.distance.iter().filter(|d| d.is_finite()).count();
+            assert!(reachable > grid.free.len() / 2, "{reachable} reachable");
+        }
     }
 }
