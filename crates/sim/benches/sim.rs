@@ -8,7 +8,7 @@
 
 mod common;
 
-use common::{bundled_house, cores, densified, median, percentile, verdict};
+use common::{bundled_house, cores, densified, furnished_house, median, percentile, verdict};
 use nalgebra::Point3;
 use panonav_sim::house::{generate_house, write_house, HouseSpec};
 use panonav_sim::motion::apply_action;
@@ -243,10 +243,10 @@ fn main() {
             ext.x, ext.z
         ),
         format!("{:.0} ms", nav_s * 1e3),
-        "< 1 s [brief]",
-        Some(nav_s < 1.0),
+        "≤ 20 ms [issue 16]",
+        Some(nav_s <= 0.020),
         format!(
-            "{} x {} cells, {:.1} m² navigable, {} threads; + collision BVH {:.1} ms",
+            "{} x {} cells, {:.1} m² navigable, {} threads; + collision BVH {:.1} ms; habitat-sim's navmesh: 17 ms on this CPU kind (not in this run)",
             grid.nx,
             grid.nz,
             grid.largest_area(),
@@ -283,16 +283,28 @@ fn main() {
         let t = Instant::now();
         let g = sim.make_goal(cat, SuccessCriterion::default()).unwrap();
         field_ms.push(t.elapsed().as_secs_f64() * 1e3);
+        let cells: Vec<usize> = g
+            .view_points
+            .iter()
+            .filter_map(|p| sim.grid.cell_of(p))
+            .collect();
+        let t = Instant::now();
+        let _f = panonav_sim::DistanceField::new(&sim.grid, &cells);
+        println!(
+            "  EXP {cat}: field only {:.1} ms, {} goal cells",
+            t.elapsed().as_secs_f64() * 1e3,
+            cells.len()
+        );
         goals.push(g);
     }
     let worst = field_ms.iter().cloned().fold(0.0, f64::max);
     row(
         &mut rows,
-        "DistanceField build per goal (make_goal), 10x8 house",
+        "Goal set-up (make_goal: view points + distance field), 10x8 house",
         format!("{:.1} ms median, {:.1} ms worst", median(&field_ms), worst),
-        "≤ 200 ms [own]",
-        Some(worst <= 200.0),
-        "six categories, any-angle Lazy Theta*".into(),
+        "≤ 20 ms [issue 16]",
+        Some(median(&field_ms) <= 20.0),
+        "six categories, any-angle Lazy Theta*, 5 cm cells".into(),
     );
     let points: Vec<Point3<f32>> = free_poses(&sim, 3000, 11)
         .into_iter()
@@ -354,6 +366,42 @@ fn main() {
                 std::fs::metadata(path).unwrap().len() as f64 / 1e6
             ),
         );
+    }
+
+    // 5. episode set-up on the speed goals' furnished house: load + simulator + goal
+    match furnished_house(dir.path()) {
+        Err(why) => println!("  furnished house: not measured: {why}"),
+        Ok((house, glb)) => {
+            let mut ts = Vec::new();
+            let mut parts = (0.0, 0.0, 0.0);
+            for _ in 0..5 {
+                let t = Instant::now();
+                let scene = load_scene(&glb, &LoadOptions::default()).unwrap();
+                let loaded = t.elapsed().as_secs_f64();
+                let sim = Simulator::new(Arc::new(scene), e.clone(), 0.05, None).unwrap();
+                let built = t.elapsed().as_secs_f64();
+                sim.make_goal("sofa", SuccessCriterion::default()).unwrap();
+                let total = t.elapsed().as_secs_f64();
+                ts.push(total * 1e3);
+                parts = (loaded * 1e3, (built - loaded) * 1e3, (total - built) * 1e3);
+            }
+            let ms = median(&ts);
+            row(
+                &mut rows,
+                "Scene load with a goal (load + simulator + sofa goal), furnished house",
+                format!("{ms:.0} ms"),
+                "≤ 200 ms [issue 16]",
+                Some(ms <= 200.0),
+                format!(
+                    "{} triangles, {:.1} MB GLB, median of 5; last run: load {:.0} ms, collision + grid {:.0} ms, goal {:.0} ms; habitat-sim's load: 470 ms on this CPU kind (not in this run)",
+                    house.triangle_count(),
+                    std::fs::metadata(&glb).unwrap().len() as f64 / 1e6,
+                    parts.0,
+                    parts.1,
+                    parts.2
+                ),
+            );
+        }
     }
 
     println!();

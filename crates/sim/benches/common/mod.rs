@@ -1,4 +1,5 @@
-//! Scenes shared by the benches: the bundled house and a ~200k-triangle version of it.
+//! Scenes shared by the benches: the bundled house, a ~200k-triangle version of it, and the
+//! furnished 34k-triangle house of the speed goals.
 
 #![allow(dead_code)]
 
@@ -162,4 +163,43 @@ pub fn cores() -> usize {
     std::thread::available_parallelism()
         .map(|n| n.get())
         .unwrap_or(1)
+}
+
+/// The furniture catalog of `../shared` (CC0 GLBs, several photo-textured), from the project root.
+pub fn furniture_catalog() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/assets/furniture/catalog")
+}
+
+/// The speed goals' house: a 4-room house (seed 1) furnished from the catalog, 34k triangles,
+/// photo-textured furniture. The catalog's potted plant (a 154k-triangle scan, a house of its
+/// own) is left out, so the plant is the generator's procedural one. Written as GLB to `dir`
+/// with its sidecar; `Err` says why it could not be made (the catalog is missing).
+pub fn furnished_house(dir: &std::path::Path) -> Result<(Scene, std::path::PathBuf), String> {
+    let catalog = furniture_catalog();
+    let entries = std::fs::read_dir(&catalog).map_err(|e| {
+        format!(
+            "the furniture catalog {} cannot be read ({e}); it comes with the project's shared folder",
+            catalog.display()
+        )
+    })?;
+    let picked = dir.join("catalog");
+    std::fs::create_dir_all(&picked).map_err(|e| e.to_string())?;
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        if name == "plant-potted.glb" {
+            continue;
+        }
+        std::fs::copy(entry.path(), picked.join(&name)).map_err(|e| e.to_string())?;
+    }
+    let house = generate_house(&HouseSpec {
+        seed: 1,
+        rooms: 4,
+        furniture_dir: Some(picked),
+        relocate: None,
+    })
+    .map_err(|e| e.to_string())?;
+    let glb = dir.join("furnished.glb");
+    panonav_sim::house::write_house(&house, &glb).map_err(|e| e.to_string())?;
+    Ok((house, glb))
 }

@@ -370,10 +370,19 @@ impl Renderer {
 
         // textures (mipmapped on the CPU) and one bind group per material
         let white = image::RgbaImage::from_pixel(1, 1, image::Rgba([255, 255, 255, 255]));
+        // one upload per distinct image: textures showing the same image share its view
+        let mut uploaded: Vec<(&crate::scene::Texture, wgpu::TextureView)> = Vec::new();
         let texture_views: Vec<wgpu::TextureView> = scene
             .textures
             .iter()
-            .map(|t| upload_texture(&device, &queue, &t.image, &t.mips))
+            .map(|t| {
+                if let Some((_, v)) = uploaded.iter().find(|(u, _)| u.same_image(t)) {
+                    return v.clone();
+                }
+                let v = upload_texture(&device, &queue, &t.image, &t.mips);
+                uploaded.push((t, v.clone()));
+                v
+            })
             .collect();
         let white_view = upload_texture(&device, &queue, &white, &[]);
         let address = |w: WrapMode| match w {

@@ -144,6 +144,19 @@ pub struct Texture {
     pub wrap_v: WrapMode,
 }
 
+impl Texture {
+    /// Whether `other` shows the same image with the same mip chain (the same decoded image,
+    /// or equal pixels: a generated house places each furniture asset's textures once per copy).
+    pub fn same_image(&self, other: &Texture) -> bool {
+        let same = |a: &Arc<image::RgbaImage>, b: &Arc<image::RgbaImage>| {
+            Arc::ptr_eq(a, b) || (a.dimensions() == b.dimensions() && a.as_raw() == b.as_raw())
+        };
+        same(&self.image, &other.image)
+            && self.mips.len() == other.mips.len()
+            && self.mips.iter().zip(&other.mips).all(|(a, b)| same(a, b))
+    }
+}
+
 /// One triangle list in the world frame, with one material.
 #[derive(Debug, Clone, Default)]
 pub struct Primitive {

@@ -102,16 +102,34 @@ pub fn write_glb_with(
         views: Vec::new(),
         accessors: Vec::new(),
     };
-    // textures → PNG images
+    // textures → images, one per distinct image (furniture placed twice shares its textures)
     let mut images = Vec::new();
     let mut textures = Vec::new();
+    let mut written: Vec<(&super::Texture, usize)> = Vec::new();
     for t in &scene.textures {
+        if let Some(&(_, source)) = written.iter().find(|(w, _)| w.same_image(t)) {
+            textures.push(texture_json(options.textures, source, textures.len()));
+            continue;
+        }
         let (bytes, mime) = match options.textures {
             TextureEncoding::Png => {
+                // fast deflate and the Sub filter: a larger file than the default's adaptive
+                // filters, but one that decodes several times faster (scene loads are
+                // dominated by PNG decoding)
                 let mut png = Vec::new();
-                image::DynamicImage::ImageRgba8((*t.image).clone())
-                    .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
-                    .map_err(|e| werr(format!("PNG encode: {e}")))?;
+                let encoder = image::codecs::png::PngEncoder::new_with_quality(
+                    &mut png,
+                    image::codecs::png::CompressionType::Fast,
+                    image::codecs::png::FilterType::Sub,
+                );
+                image::ImageEncoder::write_image(
+                    encoder,
+                    t.image.as_raw(),
+                    t.image.width(),
+                    t.image.height(),
+                    image::ExtendedColorType::Rgba8,
+                )
+                .map_err(|e| werr(format!("PNG encode: {e}")))?;
                 (png, "image/png")
             }
             TextureEncoding::Basis(codec) => (
@@ -126,12 +144,8 @@ pub fn write_glb_with(
         let view = bin.push_view(&bytes, None);
         images.push(json!({"bufferView": view, "mimeType": mime}));
         let source = images.len() - 1;
-        // one sampler per texture, written below in the same order
-        textures.push(match options.textures {
-            TextureEncoding::Png => json!({"source": source, "sampler": textures.len()}),
-            TextureEncoding::Basis(_) => json!({"extensions": {"GOOGLE_texture_basis": {"source": source}}, "sampler": textures.len()}),
-            TextureEncoding::Ktx2(_) => json!({"extensions": {"KHR_texture_basisu": {"source": source}}, "sampler": textures.len()}),
-        });
+        written.push((t, source));
+        textures.push(texture_json(options.textures, source, textures.len()));
     }
     let samplers: Vec<Value> = scene
         .textures
@@ -287,4 +301,18 @@ pub fn write_glb_with(
         std::fs::create_dir_all(dir).map_err(|e| werr(e.to_string()))?;
     }
     std::fs::write(path, out).map_err(|e| werr(e.to_string()))
+}
+
+/// A glTF texture showing image `source` with sampler `sampler` (one sampler per texture, in
+/// the same order), under the extension the encoding needs.
+fn texture_json(encoding: TextureEncoding, source: usize, sampler: usize) -> Value {
+    match encoding {
+        TextureEncoding::Png => json!({"source": source, "sampler": sampler}),
+        TextureEncoding::Basis(_) => {
+            json!({"extensions": {"GOOGLE_texture_basis": {"source": source}}, "sampler": sampler})
+        }
+        TextureEncoding::Ktx2(_) => {
+            json!({"extensions": {"KHR_texture_basisu": {"source": source}}, "sampler": sampler})
+        }
+    }
 }

@@ -33,8 +33,12 @@ pub(super) fn build_scene(
     Ok(scene)
 }
 
-/// Decodes every texture's image (once per image) under the load's size limits; returns the
-/// slot in `scene.textures` of each glTF texture.
+/// An image's decoded levels, shared by the textures that show it.
+type Levels = (Arc<image::RgbaImage>, Vec<Arc<image::RgbaImage>>);
+
+/// Decodes every texture's image (once per image, the images on all cores) under the load's
+/// size limits; returns the slot in `scene.textures` of each glTF texture. Errors are those of
+/// the first texture in file order that has one, as a texture-by-texture load would report.
 fn load_textures(
     doc: &Doc,
     base_dir: &Path,
@@ -42,35 +46,78 @@ fn load_textures(
     scene: &mut Scene,
 ) -> Result<Vec<Option<usize>>, SceneError> {
     let path = doc.path;
-    #[allow(clippy::type_complexity)]
-    let mut image_cache: Vec<Option<(Arc<image::RgbaImage>, Vec<Arc<image::RgbaImage>>)>> =
-        vec![None; arr(doc.json, "images").len()];
-    let mut texture_slot = Vec::new();
+    let n_images = arr(doc.json, "images").len();
+    // 1. each texture's image, up to the first texture that names none that exists
+    let mut sources: Vec<Result<Option<usize>, SceneError>> = Vec::new();
     for (ti, tex) in arr(doc.json, "textures").iter().enumerate() {
-        let Some(src) = texture_source(path, tex, ti)? else {
+        let src = texture_source(path, tex, ti).and_then(|src| match src {
+            Some(src) if src >= n_images => Err(invalid(
+                path,
+                format!("textures[{ti}] uses images[{src}], which does not exist"),
+            )),
+            src => Ok(src),
+        });
+        let failed = src.is_err();
+        sources.push(src);
+        if failed {
+            break;
+        }
+    }
+    // 2. their bytes (read here: views may be shared, not thread-safe buffers), then decoded
+    // in parallel
+    let mut wanted: Vec<usize> = sources
+        .iter()
+        .filter_map(|s| s.as_ref().ok().copied().flatten())
+        .collect();
+    wanted.sort_unstable();
+    wanted.dedup();
+    let bytes: Vec<Result<ImageBytes, SceneError>> = wanted
+        .iter()
+        .map(|&src| image_bytes(doc, base_dir, src, options))
+        .collect();
+    let slices: Vec<Option<&[u8]>> = bytes
+        .iter()
+        .map(|b| b.as_ref().ok().map(|b| &b[..]))
+        .collect();
+    let decoded = parallel_map(&slices, |k, b| {
+        b.map(|b| decode_bytes(path, wanted[k], b, options))
+    });
+    let mut levels: Vec<Option<Result<Levels, SceneError>>> = Vec::new();
+    levels.resize_with(n_images, || None);
+    for ((k, &src), (b, d)) in wanted
+        .iter()
+        .enumerate()
+        .zip(bytes.into_iter().zip(decoded))
+    {
+        levels[src] = Some(match (b, d) {
+            (Err(e), _) => Err(e),
+            (Ok(_), Some(Ok(l))) => {
+                let mut l = l.into_iter().map(Arc::new);
+                match l.next() {
+                    Some(first) => Ok((first, l.collect())),
+                    None => Err(fmt_err(path, format!("images[{src}] decoded to no image"))),
+                }
+            }
+            (Ok(_), Some(Err(e))) => Err(e),
+            (Ok(_), None) => unreachable!("images[{}] has bytes", wanted[k]),
+        });
+    }
+    // 3. the textures, in file order
+    let mut texture_slot = Vec::new();
+    let textures = arr(doc.json, "textures");
+    for (ti, src) in sources.into_iter().enumerate() {
+        let Some(src) = src? else {
             texture_slot.push(None);
             continue;
         };
-        if src >= image_cache.len() {
-            return Err(invalid(
-                path,
-                format!("textures[{ti}] uses images[{src}], which does not exist"),
-            ));
-        }
-        let (image, mips) = match &image_cache[src] {
-            Some(levels) => levels.clone(),
-            None => {
-                let mut levels = decode_image(doc, base_dir, src, options)?
-                    .into_iter()
-                    .map(Arc::new);
-                let first = levels
-                    .next()
-                    .ok_or_else(|| fmt_err(path, format!("images[{src}] decoded to no image")))?;
-                let levels = (first, levels.collect::<Vec<_>>());
-                image_cache[src] = Some(levels.clone());
-                levels
+        let (image, mips) = match &levels[src] {
+            Some(Ok(l)) => l.clone(),
+            Some(Err(_)) => {
+                return Err(levels[src].take().and_then(Result::err).expect("an error"));
             }
+            None => unreachable!("images[{src}] was decoded"),
         };
+        let tex = &textures[ti];
         let sampler = index_field(path, tex, "sampler", &format!("textures[{ti}]"))?
             .and_then(|s| arr(doc.json, "samplers").get(s));
         scene.textures.push(Texture {
@@ -82,6 +129,41 @@ fn load_textures(
         texture_slot.push(Some(scene.textures.len() - 1));
     }
     Ok(texture_slot)
+}
+
+/// `f(k, item)` for every item, on up to 8 threads (the machine's cores), results in order.
+fn parallel_map<T: Sync, R: Send>(items: &[T], f: impl Fn(usize, &T) -> R + Sync) -> Vec<R> {
+    let threads = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+        .clamp(1, 8)
+        .min(items.len());
+    if threads <= 1 {
+        return items.iter().enumerate().map(|(k, t)| f(k, t)).collect();
+    }
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let mut out: Vec<(usize, R)> = std::thread::scope(|s| {
+        let workers: Vec<_> = (0..threads)
+            .map(|_| {
+                s.spawn(|| {
+                    let mut done = Vec::new();
+                    loop {
+                        let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        if k >= items.len() {
+                            return done;
+                        }
+                        done.push((k, f(k, &items[k])));
+                    }
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .flat_map(|w| w.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+            .collect()
+    });
+    out.sort_by_key(|(k, _)| *k);
+    out.into_iter().map(|(_, r)| r).collect()
 }
 
 /// The image a texture shows: `KHR_texture_basisu`'s or `GOOGLE_texture_basis`'s source when
@@ -105,31 +187,55 @@ fn texture_source(path: &Path, tex: &Value, ti: usize) -> Result<Option<usize>, 
 
 /// Decodes an image to RGBA8: PNG or JPEG (the renderer builds the mip chain), or a Basis
 /// Universal `.basis` or KTX2 file with its own mip levels; told apart by the bytes.
-fn decode_image(
-    doc: &Doc,
+/// An image's encoded bytes: a view of the file or a decoded buffer, or a file beside it.
+enum ImageBytes<'d> {
+    View(ViewBytes<'d>),
+    File(Vec<u8>),
+}
+
+impl std::ops::Deref for ImageBytes<'_> {
+    type Target = [u8];
+    fn deref(&self) -> &[u8] {
+        match self {
+            ImageBytes::View(v) => v,
+            ImageBytes::File(f) => f,
+        }
+    }
+}
+
+/// The encoded bytes of `images[src]`.
+fn image_bytes<'d>(
+    doc: &'d Doc<'d>,
     base_dir: &Path,
     src: usize,
     options: &LoadOptions,
-) -> Result<Vec<image::RgbaImage>, SceneError> {
+) -> Result<ImageBytes<'d>, SceneError> {
     let path = doc.path;
     let what = format!("images[{src}]");
     let img = doc.get("images", src)?;
-    let owned;
-    let bytes: &[u8] = if let Some(bv) = index_field(path, img, "bufferView", &what)? {
-        owned = doc.buffer_view(bv)?.0;
-        &owned
+    if let Some(bv) = index_field(path, img, "bufferView", &what)? {
+        Ok(ImageBytes::View(doc.buffer_view(bv)?.0))
     } else if let Some(u) = img.get("uri").and_then(Value::as_str) {
-        owned = ViewBytes::Decoded(std::rc::Rc::new(
+        Ok(ImageBytes::File(
             uri::load_uri(base_dir, u, options.limits.max_file_bytes)
                 .map_err(|d| invalid(path, format!("{what}: {d}")))?,
-        ));
-        &owned
+        ))
     } else {
-        return Err(invalid(
+        Err(invalid(
             path,
             format!("{what} has neither bufferView nor uri"),
-        ));
-    };
+        ))
+    }
+}
+
+/// `images[src]`'s levels (one for PNG and JPEG; the file's mip chain for Basis and KTX2).
+fn decode_bytes(
+    path: &Path,
+    src: usize,
+    bytes: &[u8],
+    options: &LoadOptions,
+) -> Result<Vec<image::RgbaImage>, SceneError> {
+    let what = format!("images[{src}]");
     let side = options.limits.max_texture_side;
     if crate::scene::basisu::decode::is_basis(bytes) {
         return crate::scene::basisu::decode::decode_basis(bytes, side)
