@@ -1,7 +1,8 @@
 //! Render speed: milliseconds per six-view 640x480 panorama, per backend, against pyrender.
 //!
-//! Run: `cargo bench -p panonav-sim --bench render` (release). The bench writes the bundled
-//! house and a ~200k-triangle version of it as GLB files, then runs itself once per wgpu
+//! Run: `cargo bench -p panonav-sim --bench render` (release). The bench writes the furnished
+//! house (needs `../shared/assets/furniture/catalog`), the bundled house and a ~200k-triangle
+//! version of it as GLB files, then runs itself once per wgpu
 //! backend as a child process (`WGPU_BACKEND=vulkan`, then `WGPU_BACKEND=gl`) so that each
 //! backend gets a fresh process; with `WGPU_BACKEND` already set it measures only that one.
 //! Each child renders the same six camera poses (median of 20 panoramas after 3 warm-up
@@ -12,17 +13,20 @@
 //! bench still prints panonav's figures and says why pyrender did not run.
 //! `PANONAV_PYTHON` picks the interpreter (default `python3`).
 //!
-//! Goals: ≤ 100 ms per panorama for the bundled house on 2 CPU cores; ≥ 8x faster than
-//! pyrender on the same machine.
+//! Goals (issue 16), each printed beside its figure: on the furnished 34k-triangle house
+//! (photo-textured furniture) RGB ≥ 40x faster than pyrender in the same run and the
+//! ground-truth passes ≤ 1.3x the RGB time; the 200k-triangle house ≤ 100 ms RGB. habitat-sim's
+//! figure on this CPU kind (28 ms, 27x pyrender, on a 38k-triangle house) is printed as a
+//! reference; it cannot run in this bench.
 
 mod common;
 
-use common::{bundled_house, cores, densified, median, percentile, verdict};
+use common::{bundled_house, cores, densified, furnished_house, median, percentile, verdict};
 use nalgebra::Point3;
 use panonav_sim::house::write_house;
 use panonav_sim::render::{capture_panorama, CameraIntrinsics, Renderer, ViewLayout};
 use panonav_sim::scene::write_glb;
-use panonav_sim::{load_scene, AgentState, Embodiment, LoadOptions, Simulator};
+use panonav_sim::{load_scene, AgentState, Embodiment, LoadOptions, Scene, Simulator};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -40,13 +44,19 @@ fn intrinsics(e: &Embodiment) -> CameraIntrinsics {
     }
 }
 
-/// Child mode: measure every scene with this process's backend, print `RESULT {json}` lines.
-fn child(scenes: &str, pose: &str) {
+/// Child mode: measure every scene (`label=path=x,y,z,yaw|...`) with this process's backend,
+/// print `RESULT {json}` lines.
+fn child(scenes: &str) {
     let e = Embodiment::default();
-    let v: Vec<f32> = pose.split(',').map(|x| x.parse().unwrap()).collect();
-    let state = AgentState::new(Point3::new(v[0], v[1], v[2]), v[3]);
     for item in scenes.split('|') {
-        let (label, path) = item.split_once('=').unwrap();
+        let mut parts = item.split('=');
+        let (label, path, pose) = (
+            parts.next().unwrap(),
+            parts.next().unwrap(),
+            parts.next().unwrap(),
+        );
+        let v: Vec<f32> = pose.split(',').map(|x| x.parse().unwrap()).collect();
+        let state = AgentState::new(Point3::new(v[0], v[1], v[2]), v[3]);
         let t = Instant::now();
         let scene = load_scene(Path::new(path), &LoadOptions::default()).unwrap();
         let load_ms = t.elapsed().as_secs_f64() * 1e3;
@@ -136,13 +146,12 @@ fn xdg_dir() -> PathBuf {
 }
 
 /// Runs this binary as a child with `WGPU_BACKEND=backend`; its RESULT lines, or why it failed.
-fn run_backend(backend: &str, scenes: &str, pose: &str) -> Result<Vec<Value>, String> {
+fn run_backend(backend: &str, scenes: &str) -> Result<Vec<Value>, String> {
     let exe = std::env::current_exe().map_err(|e| e.to_string())?;
     let out = Command::new(exe)
         .env("WGPU_BACKEND", backend)
         .env("XDG_RUNTIME_DIR", xdg_dir())
         .env("PANONAV_RENDER_CHILD_SCENES", scenes)
-        .env("PANONAV_RENDER_CHILD_POSE", pose)
         .output()
         .map_err(|e| format!("cannot start the child: {e}"))?;
     let stdout = String::from_utf8_lossy(&out.stdout);
@@ -225,12 +234,55 @@ fn f(v: &Value, k: &str) -> f64 {
     v[k].as_f64().unwrap_or(f64::NAN)
 }
 
+/// A pose in the middle of the scene's living room, on a navigable cell, and the six
+/// camera poses of its panorama as row-major `world_from_camera` matrices (for pyrender).
+fn living_room_pose(house: &Scene, e: &Embodiment) -> (AgentState, Vec<Vec<f32>>) {
+    let sim =
+        Simulator::new(Arc::new(house.clone()), e.clone(), 0.05, Some(0.0)).expect("simulator");
+    let living = house
+        .rooms
+        .iter()
+        .find(|r| r.name == "living room")
+        .expect("a living room");
+    let c = living.bounds.center();
+    let cell = sim
+        .grid
+        .nearest_free(&Point3::new(c.x, 0.0, c.z), 2.0)
+        .expect("a free cell in the living room");
+    let state = AgentState::new(sim.grid.cell_center(cell), 0.3);
+    let cams = ViewLayout::Full(6)
+        .directions()
+        .iter()
+        .map(|&(_, a)| {
+            let m = state
+                .world_from_camera(e.camera_height, -a.to_radians())
+                .to_homogeneous();
+            (0..4)
+                .flat_map(|r| (0..4).map(move |c| m[(r, c)]))
+                .collect()
+        })
+        .collect();
+    (state, cams)
+}
+
+/// One scene of the bench: its GLB, the pose, and the speed goals that apply to it.
+struct BenchScene {
+    label: &'static str,
+    glb: PathBuf,
+    triangles: usize,
+    state: AgentState,
+    poses_json: PathBuf,
+    /// The issue-16 goals: pyrender / panonav RGB at least this (the furnished house).
+    min_pyrender_ratio: Option<f64>,
+    /// RGB at most this many ms (the 200k house).
+    max_rgb_ms: Option<f64>,
+    /// Ground truth at most this times RGB (the furnished house).
+    max_gt_ratio: Option<f64>,
+}
+
 fn main() {
-    if let (Ok(scenes), Ok(pose)) = (
-        std::env::var("PANONAV_RENDER_CHILD_SCENES"),
-        std::env::var("PANONAV_RENDER_CHILD_POSE"),
-    ) {
-        child(&scenes, &pose);
+    if let Ok(scenes) = std::env::var("PANONAV_RENDER_CHILD_SCENES") {
+        child(&scenes);
         return;
     }
     if cfg!(debug_assertions) {
@@ -244,60 +296,64 @@ fn main() {
         !cfg!(debug_assertions)
     );
     let e = Embodiment::default();
-    let house = bundled_house();
-    let dense = densified(&house, 200_000);
     let dir = tempfile::tempdir().unwrap();
+    let yfov = intrinsics(&e).vfov_rad();
+    let mut scenes: Vec<BenchScene> = Vec::new();
+    let mut add = |label: &'static str,
+                   house: &Scene,
+                   glb: PathBuf,
+                   min_pyrender_ratio,
+                   max_rgb_ms,
+                   max_gt_ratio| {
+        let (state, cams) = living_room_pose(house, &e);
+        let poses_json = dir.path().join(format!("{}.poses.json", scenes.len()));
+        std::fs::write(&poses_json, serde_json::to_vec(&cams).unwrap()).unwrap();
+        scenes.push(BenchScene {
+            label,
+            glb,
+            triangles: house.triangle_count(),
+            state,
+            poses_json,
+            min_pyrender_ratio,
+            max_rgb_ms,
+            max_gt_ratio,
+        });
+    };
+    match furnished_house(dir.path()) {
+        Ok((house, glb)) => add("furnished house", &house, glb, Some(40.0), None, Some(1.3)),
+        Err(why) => println!("furnished house: not measured: {why}"),
+    }
+    let house = bundled_house();
     let house_glb = dir.path().join("house.glb");
     write_house(&house, &house_glb).unwrap();
+    add("bundled house", &house, house_glb, None, None, None);
+    let dense = densified(&house, 200_000);
     let dense_glb = dir.path().join("house200k.glb");
     write_glb(&dense, &dense_glb).unwrap();
-    // a pose in the middle of the living room, on a navigable cell
-    let sim =
-        Simulator::new(Arc::new(house.clone()), e.clone(), 0.05, Some(0.0)).expect("simulator");
-    let living = house
-        .rooms
+    add("200k house", &dense, dense_glb, None, Some(100.0), None);
+    for s in &scenes {
+        let p = s.state.position;
+        println!(
+            "scene: {} {} triangles; pose ({:.2}, {:.2}, {:.2}) yaw {:.2} in the living room",
+            s.label, s.triangles, p.x, p.y, p.z, s.state.yaw
+        );
+    }
+    let spec = scenes
         .iter()
-        .find(|r| r.name == "living room")
-        .unwrap();
-    let c = living.bounds.center();
-    let cell = sim
-        .grid
-        .nearest_free(&Point3::new(c.x, 0.0, c.z), 2.0)
-        .expect("a free cell in the living room");
-    let p = sim.grid.cell_center(cell);
-    let state = AgentState::new(p, 0.3);
-    let pose = format!("{},{},{},{}", p.x, p.y, p.z, state.yaw);
-    println!(
-        "scenes: bundled house {} triangles, 200k house {} triangles; pose ({:.2}, {:.2}, {:.2}) yaw {:.2} in the living room",
-        house.triangle_count(),
-        dense.triangle_count(),
-        p.x,
-        p.y,
-        p.z,
-        state.yaw
-    );
-    // the six camera poses, for pyrender
-    let cams: Vec<Vec<f32>> = ViewLayout::Full(6)
-        .directions()
-        .iter()
-        .map(|&(_, a)| {
-            let m = state
-                .world_from_camera(e.camera_height, -a.to_radians())
-                .to_homogeneous();
-            (0..4)
-                .flat_map(|r| (0..4).map(move |c| m[(r, c)]))
-                .collect()
+        .map(|s| {
+            let p = s.state.position;
+            format!(
+                "{}={}={},{},{},{}",
+                s.label,
+                s.glb.display(),
+                p.x,
+                p.y,
+                p.z,
+                s.state.yaw
+            )
         })
-        .collect();
-    let poses_json = dir.path().join("poses.json");
-    std::fs::write(&poses_json, serde_json::to_vec(&cams).unwrap()).unwrap();
-    let yfov = intrinsics(&e).vfov_rad();
-
-    let scenes = format!(
-        "bundled house={}|200k house={}",
-        house_glb.display(),
-        dense_glb.display()
-    );
+        .collect::<Vec<_>>()
+        .join("|");
     let backends: Vec<String> = match std::env::var("WGPU_BACKEND") {
         Ok(b) => vec![b],
         Err(_) => vec!["vulkan".into(), "gl".into()],
@@ -305,13 +361,13 @@ fn main() {
     let mut results: Vec<(String, Result<Vec<Value>, String>)> = Vec::new();
     for b in &backends {
         println!("measuring WGPU_BACKEND={b} ...");
-        results.push((b.clone(), run_backend(b, &scenes, &pose)));
+        results.push((b.clone(), run_backend(b, &spec)));
     }
-    // pyrender on the same files
-    let mut py: Vec<(String, Result<Value, String>)> = Vec::new();
+    // pyrender on the same files and poses
+    let mut py: Vec<(&str, Result<Value, String>)> = Vec::new();
     let requested = std::env::var("PYOPENGL_PLATFORM").ok();
-    for (label, glb) in [("bundled house", &house_glb), ("200k house", &dense_glb)] {
-        println!("measuring pyrender on the {label} ...");
+    for s in &scenes {
+        println!("measuring pyrender on the {} ...", s.label);
         let platforms: Vec<String> = match &requested {
             Some(p) => vec![p.clone()],
             None => vec!["egl".into(), "osmesa".into()],
@@ -319,7 +375,7 @@ fn main() {
         let mut errors = Vec::new();
         let mut got = None;
         for pf in &platforms {
-            match run_pyrender(glb, &poses_json, yfov, pf) {
+            match run_pyrender(&s.glb, &s.poses_json, yfov, pf) {
                 Ok(v) => {
                     got = Some(v);
                     break;
@@ -327,43 +383,61 @@ fn main() {
                 Err(err) => errors.push(err),
             }
         }
-        py.push((label.into(), got.ok_or_else(|| errors.join("; then "))));
+        py.push((s.label, got.ok_or_else(|| errors.join("; then "))));
     }
 
     println!();
     println!(
-        "{:<44} {:>12} {:>12} {:>12}  {:<24} verdict",
+        "{:<58} {:>10} {:>10} {:>9}  {:<30} verdict",
         "panorama (6 x 640x480)", "median ms", "p90 ms", "tris", "goal"
     );
-    println!("{}", "-".repeat(118));
-    let mut panonav: Vec<(String, String, f64, f64)> = Vec::new(); // backend, scene, rgb, gt
+    println!("{}", "-".repeat(128));
     for (b, r) in &results {
         match r {
             Err(err) => println!("WGPU_BACKEND={b}: not measured: {err}"),
             Ok(rows) => {
                 for v in rows {
-                    let scene = v["scene"].as_str().unwrap_or("?").to_string();
+                    let label = v["scene"].as_str().unwrap_or("?");
+                    let Some(s) = scenes.iter().find(|s| s.label == label) else {
+                        continue;
+                    };
                     if let Some(err) = v["error"].as_str() {
-                        println!("WGPU_BACKEND={b} {scene}: no renderer: {err}");
+                        println!("WGPU_BACKEND={b} {label}: no renderer: {err}");
                         continue;
                     }
-                    let is_house = scene == "bundled house";
-                    for (kind, m, p90) in [
-                        ("RGB", f(v, "rgb_ms_median"), f(v, "rgb_ms_p90")),
-                        (
-                            "RGB + instance + depth",
-                            f(v, "gt_ms_median"),
-                            f(v, "gt_ms_p90"),
+                    let (rgb, gt) = (f(v, "rgb_ms_median"), f(v, "gt_ms_median"));
+                    let pm = py
+                        .iter()
+                        .find(|(l, _)| *l == label)
+                        .and_then(|(_, r)| r.as_ref().ok())
+                        .map(|v| f(v, "panorama_ms_median"));
+                    let rgb_goal = match (s.max_rgb_ms, s.min_pyrender_ratio, pm) {
+                        (Some(max), _, _) => {
+                            (format!("≤ {max:.0} ms [issue 16]"), verdict(rgb <= max))
+                        }
+                        (None, Some(min), Some(pm)) => (
+                            format!("≥ {min:.0}x pyrender [issue 16]: {:.1}x", pm / rgb),
+                            verdict(pm / rgb >= min),
                         ),
+                        (None, Some(min), None) => {
+                            (format!("≥ {min:.0}x pyrender: no pyrender"), "-")
+                        }
+                        _ => ("- (informative)".to_string(), "-"),
+                    };
+                    let gt_goal = match s.max_gt_ratio {
+                        Some(max) => (
+                            format!("≤ {max:.1}x RGB [issue 16]: {:.2}x", gt / rgb),
+                            verdict(gt / rgb <= max),
+                        ),
+                        None => (format!("- ({:.2}x RGB)", gt / rgb), "-"),
+                    };
+                    for (kind, m, p90, (goal, verdict_s)) in [
+                        ("RGB", rgb, f(v, "rgb_ms_p90"), rgb_goal),
+                        ("RGB + instance + depth", gt, f(v, "gt_ms_p90"), gt_goal),
                     ] {
-                        let (goal, verdict_s) = if is_house {
-                            ("≤ 100 ms [brief]", verdict(m <= 100.0))
-                        } else {
-                            ("- (informative)", "-")
-                        };
                         println!(
-                            "{:<44} {:>12.1} {:>12.1} {:>12}  {:<24} {}",
-                            format!("{b} {scene}, {kind}"),
+                            "{:<58} {:>10.1} {:>10.1} {:>9}  {:<30} {}",
+                            format!("{b} {label}, {kind}"),
                             m,
                             p90,
                             v["triangles"].as_u64().unwrap_or(0),
@@ -371,12 +445,6 @@ fn main() {
                             verdict_s
                         );
                     }
-                    panonav.push((
-                        b.clone(),
-                        scene,
-                        f(v, "rgb_ms_median"),
-                        f(v, "gt_ms_median"),
-                    ));
                 }
                 if let Some(v) = rows.first() {
                     println!("    adapter: {}", v["adapter"].as_str().unwrap_or("?"));
@@ -385,48 +453,44 @@ fn main() {
         }
     }
     println!();
-    for (scene, r) in &py {
+    for (label, r) in &py {
         match r {
-            Err(err) => println!("pyrender {scene}: not measured: {err}"),
+            Err(err) => println!("pyrender {label}: not measured: {err}"),
             Ok(v) => {
-                let pm = f(v, "panorama_ms_median");
                 println!(
-                    "pyrender {scene}: {pm:.1} ms per panorama (median of {}, colour + depth read back), PYOPENGL_PLATFORM={}, {}, {} triangles",
+                    "pyrender {label}: {:.1} ms per panorama (median of {}, colour + depth read back), PYOPENGL_PLATFORM={}, {}, {} triangles",
+                    f(v, "panorama_ms_median"),
                     v["runs"],
                     v["platform"].as_str().unwrap_or("?"),
                     v["gl_renderer"].as_str().unwrap_or("?"),
                     v["triangles"]
                 );
-                println!(
-                    "    pyrender centre depth per view (m): {:?}",
-                    v["centre_depth_m"].as_array().map(|a| a
-                        .iter()
-                        .map(|x| format!("{:.2}", x.as_f64().unwrap_or(0.0)))
-                        .collect::<Vec<_>>())
-                );
-                for (b, s, rgb, gt) in panonav.iter().filter(|p| &p.1 == scene) {
-                    let ratio = pm / rgb;
-                    println!(
-                        "    {:<40} pyrender_ms / panonav_ms = {:>6.1}x (RGB), {:>6.1}x (with ground truth)   goal ≥ 8x: {}",
-                        format!("vs panonav {b} {s}"),
-                        ratio,
-                        pm / gt,
-                        verdict(ratio >= 8.0)
-                    );
-                }
             }
         }
     }
+    println!("habitat-sim (measured on this CPU kind, not in this run): 28 ms per six-view panorama of a 38k-triangle textured house, 27x faster than pyrender-EGL on it");
     // the same poses: centre depths agree between the two renderers
     for (b, r) in &results {
         if let Ok(rows) = r {
-            if let Some(v) = rows.iter().find(|v| v["scene"] == "bundled house") {
+            for v in rows {
+                let label = v["scene"].as_str().unwrap_or("?");
+                let theirs = py
+                    .iter()
+                    .find(|(l, _)| *l == label)
+                    .and_then(|(_, r)| r.as_ref().ok())
+                    .map(|p| p["centre_depth_m"].clone());
+                let fmt = |a: &Value| {
+                    a.as_array().map(|a| {
+                        a.iter()
+                            .map(|x| format!("{:.2}", x.as_f64().unwrap_or(0.0)))
+                            .collect::<Vec<_>>()
+                            .join(" ")
+                    })
+                };
                 println!(
-                    "panonav {b} centre depth per view (m): {:?}",
-                    v["centre_depth_m"].as_array().map(|a| a
-                        .iter()
-                        .map(|x| format!("{:.2}", x.as_f64().unwrap_or(0.0)))
-                        .collect::<Vec<_>>())
+                    "centre depth per view (m), {label}: panonav {b} [{}], pyrender [{}]",
+                    fmt(&v["centre_depth_m"]).unwrap_or_default(),
+                    theirs.as_ref().and_then(fmt).unwrap_or_default()
                 );
             }
         }
