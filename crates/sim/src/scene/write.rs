@@ -316,3 +316,100 @@ fn texture_json(encoding: TextureEncoding, source: usize, sampler: usize) -> Val
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{load_scene, LoadOptions, Material, Primitive, Texture, WrapMode};
+    use nalgebra::{Point3, Vector3};
+    use std::sync::Arc;
+
+    fn image(seed: u8) -> Arc<image::RgbaImage> {
+        Arc::new(image::RgbaImage::from_fn(37, 21, |x, y| {
+            image::Rgba([x as u8 * 7 ^ seed, y as u8 * 11, seed, 255 - x as u8])
+        }))
+    }
+
+    fn texture(image: Arc<image::RgbaImage>) -> Texture {
+        Texture {
+            image,
+            mips: Vec::new(),
+            wrap_u: WrapMode::Repeat,
+            wrap_v: WrapMode::ClampToEdge,
+        }
+    }
+
+    /// A square per texture, each with its own material.
+    fn scene(textures: Vec<Texture>) -> Scene {
+        let mut scene = Scene::default();
+        for (k, t) in textures.into_iter().enumerate() {
+            scene.textures.push(t);
+            scene.materials.push(Material {
+                base_color_texture: Some(k),
+                ..Material::default()
+            });
+            let x = k as f32 * 2.0;
+            scene.primitives.push(Primitive {
+                positions: vec![
+                    Point3::new(x, 0.0, 0.0),
+                    Point3::new(x + 1.0, 0.0, 0.0),
+                    Point3::new(x + 1.0, 0.0, 1.0),
+                    Point3::new(x, 0.0, 1.0),
+                ],
+                normals: vec![Vector3::y(); 4],
+                uvs: Some(vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]),
+                indices: vec![0, 2, 1, 0, 3, 2],
+                material: Some(k),
+                ..Default::default()
+            });
+        }
+        scene
+    }
+
+    #[test]
+    fn each_distinct_image_is_written_once_and_reads_back_with_its_pixels() {
+        let (a, b) = (image(1), image(2));
+        let a_copy = Arc::new((*a).clone()); // equal pixels, another allocation
+        let scene = scene(vec![
+            texture(a.clone()),
+            texture(b.clone()),
+            texture(a.clone()),
+            texture(a_copy),
+        ]);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("shared.glb");
+        write_glb(&scene, &path).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+        let doc: Value = serde_json::from_slice(&bytes[20..20 + json_len]).unwrap();
+        assert_eq!(
+            doc["images"].as_array().unwrap().len(),
+            2,
+            "{}",
+            doc["images"]
+        );
+        assert_eq!(doc["textures"].as_array().unwrap().len(), 4);
+        let back = load_scene(
+            &path,
+            &LoadOptions {
+                ignore_sidecar: true,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let shown: Vec<&image::RgbaImage> = back
+            .materials
+            .iter()
+            .map(|m| back.textures[m.base_color_texture.unwrap()].image.as_ref())
+            .collect();
+        for (got, want) in shown.iter().zip([&a, &b, &a, &a]) {
+            assert_eq!(got.as_raw(), want.as_raw(), "PNG is lossless");
+        }
+        assert_eq!(back.textures[2].wrap_v, WrapMode::ClampToEdge);
+        // the textures that show one image share it after loading: decoded once
+        assert!(Arc::ptr_eq(
+            &back.textures[0].image,
+            &back.textures[3].image
+        ));
+    }
+}
