@@ -21,7 +21,8 @@ trap 'rm -rf "$work"' EXIT
 
 # run SET WORKERS LABEL: one evaluation; prints episodes/hour and peak RSS
 run() {
-  local set=$1 workers=$2 label=$3 out="$work/out-$label-$workers"
+  local set=$1 workers=$2 label=$3
+  local out="$work/out-$label-$workers"
   "$bin" eval "$set" --out "$out" --workers "$workers" -q > "$work/log" 2>&1 &
   local pid=$! peak=0 rss
   while kill -0 $pid 2>/dev/null; do
@@ -37,14 +38,15 @@ run() {
   echo "$eph" > "$work/eph-$label-$workers"
 }
 
-"$bin" episodes gen --seed 1 --houses 5 --episodes-per-house 10 --furnished "$catalog" -o "$work/bench" > /dev/null
+gen() { "$bin" episodes gen "$@" > "$work/gen.log" 2>&1 || { cat "$work/gen.log" >&2; exit 1; }; }
+gen --seed 1 --houses 5 --episodes-per-house 10 --furnished "$catalog" -o "$work/bench"
 run "$work/bench/episodes.json" 1 bench
 run "$work/bench/episodes.json" 2 bench
 one=$(cat "$work/eph-bench-1") two=$(cat "$work/eph-bench-2")
 verdict=$([ "$two" -ge 5000 ] && echo PASS || echo MISS)
 echo "goal >= 5000 episodes/hour with 2 workers [issue 16]: $two  $verdict; a second worker gives $(python3 -c "print(f'{$two / $one:.2f}x')")"
 if [ "${1:-}" = --long ]; then
-  "$bin" episodes gen --seed 3 --houses 5 --episodes-per-house 200 --furnished "$catalog" -o "$work/long" > /dev/null
+  gen --seed 3 --houses 5 --episodes-per-house 200 --furnished "$catalog" -o "$work/long"
   run "$work/long/episodes.json" 2 long
   echo "RSS over the long run (first, middle and last samples):"
   n=$(wc -l < "$work/rss-long")
