@@ -50,8 +50,11 @@ mod tests {
 
     #[test]
     fn the_lock_is_held_between_begin_and_end_and_released_after() {
-        struct Probe(Begin, u8, End);
-        let p = Probe(Begin, 1, End);
+        // fields drop in order: Begin takes the lock, the middle field drops under it, End
+        // releases it
+        struct Probe(Begin, Vec<u8>, End);
+        let p = Probe(Begin, vec![1], End);
+        assert_eq!(p.1, [1]);
         drop(p);
         // released: it can be taken again
         assert!(LIFECYCLE.try_lock().is_ok());

@@ -326,7 +326,7 @@ mod tests {
 
     fn image(seed: u8) -> Arc<image::RgbaImage> {
         Arc::new(image::RgbaImage::from_fn(37, 21, |x, y| {
-            image::Rgba([x as u8 * 7 ^ seed, y as u8 * 11, seed, 255 - x as u8])
+            image::Rgba([(x as u8 * 7) ^ seed, y as u8 * 11, seed, 255 - x as u8])
         }))
     }
 
