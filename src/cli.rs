@@ -471,7 +471,7 @@ pub struct AgentArgs {
     /// evaluation uses) [default: off, a blocked move stops at contact].
     #[arg(long)]
     pub sliding: bool,
-    /// TOML file with [mllm] and [llm] model settings (see README).
+    /// TOML file with `[mllm]` and `[llm]` model settings (see README).
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// OpenAI-compatible base URL of the multimodal model (e.g. http://127.0.0.1:8000/v1).

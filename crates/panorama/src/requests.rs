@@ -36,7 +36,7 @@ pub fn decision_schema(allowed: &[u8]) -> Value {
 }
 
 /// Local Directional Parsing of one view: system + user text, then the RGB image and the
-/// dot-matrix image, in that order. Purpose "local:<direction>".
+/// dot-matrix image, in that order. Purpose `"local:<direction>"`.
 pub fn local_request(
     prompts: &PromptSet,
     target: &str,

@@ -43,8 +43,11 @@ const WALL_T: f32 = 0.1;
 const DOOR_W: f32 = 1.0;
 const DOOR_H: f32 = 2.1;
 
-/// Room kinds and the furniture each holds (category, footprint w x d, height).
-fn room_furniture(kind: &str) -> &'static [(&'static str, f32, f32, f32)] {
+/// One piece of a room's furniture: category, footprint w x d, height (metres).
+type FurnitureItem = (&'static str, f32, f32, f32);
+
+/// Room kinds and the furniture each holds.
+fn room_furniture(kind: &str) -> &'static [FurnitureItem] {
     match kind {
         "living room" => &[
             ("sofa", 2.0, 0.9, 0.85),
@@ -181,18 +184,9 @@ impl Builder {
         }
         self.scene.primitives.push(prim);
     }
-    /// An upward-facing floor or downward-facing ceiling quad.
-    fn add_quad(
-        &mut self,
-        node: usize,
-        x0: f32,
-        z0: f32,
-        x1: f32,
-        z1: f32,
-        y: f32,
-        up: bool,
-        material: usize,
-    ) {
+    /// An upward-facing floor or downward-facing ceiling quad over `rect` at height `y`.
+    fn add_quad(&mut self, node: usize, rect: &Rect, y: f32, up: bool, material: usize) {
+        let Rect { x0, z0, x1, z1 } = *rect;
         let mut prim = Primitive {
             material: Some(material),
             node,
@@ -215,14 +209,13 @@ impl Builder {
     }
 }
 
+/// One box of a procedural furniture mesh: min and max corner in the item frame, part name,
+/// linear colour.
+type BoxPart = ([f32; 3], [f32; 3], &'static str, [f32; 4]);
+
 /// The procedural mesh of one furniture category, as boxes in a frame where the item stands on
 /// y = 0, centred on x, with its back at z = -d/2 and its front towards +z.
-fn furniture_boxes(
-    cat: &str,
-    w: f32,
-    d: f32,
-    h: f32,
-) -> Vec<([f32; 3], [f32; 3], &'static str, [f32; 4])> {
+fn furniture_boxes(cat: &str, w: f32, d: f32, h: f32) -> Vec<BoxPart> {
     let (hw, hd) = (w / 2.0, d / 2.0);
     let leg = |x: f32, z: f32, top: f32, c: [f32; 4]| {
         (
@@ -470,6 +463,21 @@ fn asset_catalog(dir: &Path) -> Result<HashMap<String, PathBuf>, SceneError> {
     Ok(out)
 }
 
+/// A floor rectangle: x from `x0` to `x1`, z from `z0` to `z1`.
+#[derive(Debug, Clone, Copy)]
+struct Rect {
+    x0: f32,
+    z0: f32,
+    x1: f32,
+    z1: f32,
+}
+
+/// A room of the layout: its kind and its floor rectangle.
+struct RoomRect {
+    kind: String,
+    rect: Rect,
+}
+
 struct Placed {
     category: String,
     name: String,
@@ -508,7 +516,7 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
         let j = rng.random_range(1..=i);
         kinds.swap(i, j);
     }
-    let mut rooms: Vec<(String, f32, f32, f32, f32)> = Vec::new(); // kind, x0, z0, x1, z1
+    let mut rooms: Vec<RoomRect> = Vec::new();
     let mut z = 0.0f32;
     let mut kind_iter = kinds.iter();
     let mut row_splits: Vec<Vec<f32>> = Vec::new();
@@ -523,7 +531,13 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
         }
         for i in 0..n {
             let kind = kind_iter.next().unwrap().to_string();
-            rooms.push((kind, xs[i], z, xs[i + 1], z + depths[r]));
+            let rect = Rect {
+                x0: xs[i],
+                z0: z,
+                x1: xs[i + 1],
+                z1: z + depths[r],
+            };
+            rooms.push(RoomRect { kind, rect });
         }
         row_splits.push(xs);
         z += depths[r];
@@ -601,7 +615,7 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
         }
     }
     // floors and ceilings per room
-    for (kind, x0, z0, x1, z1) in &rooms {
+    for RoomRect { kind, rect } in &rooms {
         let color = match kind.as_str() {
             "kitchen" | "bathroom" => srgb(200, 200, 195),
             "bedroom" => srgb(170, 130, 95),
@@ -609,8 +623,8 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
         };
         let fm = b.material(&format!("floor_{kind}"), color);
         let floor = b.node(&format!("floor_{kind}"));
-        b.add_quad(floor, *x0, *z0, *x1, *z1, 0.0, true, fm);
-        b.add_quad(structure, *x0, *z0, *x1, *z1, WALL_H, false, ceiling_m);
+        b.add_quad(floor, rect, 0.0, true, fm);
+        b.add_quad(structure, rect, WALL_H, false, ceiling_m);
     }
     let _ = total_d;
     // furniture
@@ -621,7 +635,8 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
     let mut placed: Vec<Placed> = Vec::new();
     let mut counts: HashMap<String, usize> = HashMap::new();
     let relocated = relocation(spec.relocate.as_deref(), &rooms)?;
-    for (room_index, (kind, x0, z0, x1, z1)) in rooms.iter().enumerate() {
+    for (room_index, RoomRect { kind, rect }) in rooms.iter().enumerate() {
+        let Rect { x0, z0, x1, z1 } = *rect;
         let mut taken: Vec<Aabb> = Vec::new();
         // keep door approaches free
         for &(along_x, pos, fixed) in &doors {
@@ -637,7 +652,7 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
         }
         let mut tv_wall: Option<(Matrix4<f32>, f32)> = None;
         // in list order: the ObjectNav categories come first in each room's list
-        let mut items: Vec<(&str, f32, f32, f32)> = room_furniture(kind).to_vec();
+        let mut items: Vec<FurnitureItem> = room_furniture(kind).to_vec();
         if let Some((host, item)) = relocated {
             items.retain(|it| it.0 != item.0);
             if host == room_index {
@@ -650,14 +665,9 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
                 if let Some((m, top)) = tv_wall {
                     let m = m * Matrix4::new_translation(&Vector3::new(0.0, top, 0.0));
                     push_item(&mut placed, &mut counts, cat, kind, m, w, d, h);
-                } else if let Some(m) = place_against_wall(
-                    &mut rng,
-                    (*x0, *z0, *x1, *z1),
-                    w,
-                    d.max(0.3),
-                    &mut taken,
-                    false,
-                ) {
+                } else if let Some(m) =
+                    place_against_wall(&mut rng, (x0, z0, x1, z1), w, d.max(0.3), &mut taken, false)
+                {
                     // no room for the cabinet: the tv hangs on the wall
                     let m = m * Matrix4::new_translation(&Vector3::new(
                         0.0,
@@ -668,23 +678,24 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
                 }
                 continue;
             }
-            let placed_at = place_against_wall(
-                &mut rng,
-                (*x0, *z0, *x1, *z1),
-                w,
-                d,
-                &mut taken,
-                cat == "table",
-            )
-            // a small ObjectNav item that found no wall spot stands free in the room
-            .or_else(|| {
-                let small = w.max(d) <= 0.6 && OBJECTNAV.contains(&cat);
-                small
-                    .then(|| {
-                        place_against_wall(&mut rng, (*x0, *z0, *x1, *z1), w, d, &mut taken, true)
-                    })
-                    .flatten()
-            });
+            let placed_at =
+                place_against_wall(&mut rng, (x0, z0, x1, z1), w, d, &mut taken, cat == "table")
+                    // a small ObjectNav item that found no wall spot stands free in the room
+                    .or_else(|| {
+                        let small = w.max(d) <= 0.6 && OBJECTNAV.contains(&cat);
+                        small
+                            .then(|| {
+                                place_against_wall(
+                                    &mut rng,
+                                    (x0, z0, x1, z1),
+                                    w,
+                                    d,
+                                    &mut taken,
+                                    true,
+                                )
+                            })
+                            .flatten()
+                    });
             let Some(m) = placed_at else {
                 continue;
             };
@@ -735,9 +746,12 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
     }
     scene.rooms = rooms
         .iter()
-        .map(|(kind, x0, z0, x1, z1)| Room {
+        .map(|RoomRect { kind, rect }| Room {
             name: kind.clone(),
-            bounds: Aabb::new(Point3::new(*x0, 0.0, *z0), Point3::new(*x1, WALL_H, *z1)),
+            bounds: Aabb::new(
+                Point3::new(rect.x0, 0.0, rect.z0),
+                Point3::new(rect.x1, WALL_H, rect.z1),
+            ),
         })
         .collect();
     scene.source = PathBuf::from(match &spec.relocate {
@@ -751,8 +765,8 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
 /// usually hold it) and the item's size from the room kind that usually holds it.
 fn relocation(
     category: Option<&str>,
-    rooms: &[(String, f32, f32, f32, f32)],
-) -> Result<Option<(usize, (&'static str, f32, f32, f32))>, SceneError> {
+    rooms: &[RoomRect],
+) -> Result<Option<(usize, FurnitureItem)>, SceneError> {
     let Some(category) = category else {
         return Ok(None);
     };
@@ -768,7 +782,7 @@ fn relocation(
         })?;
     let host = rooms
         .iter()
-        .rposition(|(kind, ..)| !room_furniture(kind).iter().any(|it| it.0 == cat))
+        .rposition(|RoomRect { kind, .. }| !room_furniture(kind).iter().any(|it| it.0 == cat))
         .ok_or_else(|| SceneError::Invalid {
             path: PathBuf::from("generated house"),
             detail: format!(

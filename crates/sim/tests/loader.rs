@@ -466,6 +466,9 @@ fn grid_mesh(n: usize) -> (Vec<[f32; 3]>, Vec<[f32; 3]>, Vec<u32>) {
     (p, nr, idx)
 }
 
+/// One meshopt stream: encoded bytes, byte stride, mode, filter, count, decoded length.
+type MeshoptStream<'a> = (Vec<u8>, usize, &'a str, &'a str, usize, usize);
+
 /// The same geometry uncompressed, or with every view meshopt-compressed (positions with no
 /// filter, normals octahedral-filtered i8, indices TRIANGLES-encoded) and a fallback buffer
 /// without data, as gltfpack writes it.
@@ -484,7 +487,7 @@ fn grid_glb(compressed: bool, ext_name: &str) -> Vec<u8> {
     let mut g = Glb::default();
     let mut fallback_len = 0usize;
     if compressed {
-        let streams: [(Vec<u8>, usize, &str, &str, usize, usize); 3] = [
+        let streams: [MeshoptStream; 3] = [
             (
                 meshopt::encoding::encode_vertex_buffer(&pos).unwrap(),
                 12,

@@ -325,7 +325,7 @@ impl AgentModelsConfig {
         Self::from_toml_str(&text, &path.display().to_string())
     }
 
-    /// Parses and validates TOML text; `origin` names it in errors (a path, "<inline>").
+    /// Parses and validates TOML text; `origin` names it in errors (a path, `"<inline>"`).
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
         let config: Self = toml::from_str(text).map_err(|e| {
             let (line, column) = e

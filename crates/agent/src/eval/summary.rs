@@ -80,11 +80,11 @@ pub struct SummaryRow {
     /// Sum of the episodes' wall times (s).
     #[serde(with = "float::scalar")]
     pub wall_seconds: f64,
-    /// The parser backends of the row's records ("ground-truth", "mllm:<model>"), " + "
+    /// The parser backends of the row's records (`"ground-truth"`, `"mllm:<model>"`), " + "
     /// between several.
     #[serde(default)]
     pub parser: String,
-    /// The decider backends ("heuristic (...)", the hand-written planner; "llm:<model>").
+    /// The decider backends ("heuristic (...)", the hand-written planner; `"llm:<model>"`).
     #[serde(default)]
     pub decider: String,
     /// Some record's parser or decider is the simulator's ground truth (GROUND TRUTH).

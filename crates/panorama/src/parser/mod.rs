@@ -18,7 +18,7 @@ pub use output::{CallRecord, ParsedPanorama, ParserSource};
 
 /// Turns one step's panorama into local descriptions and a global summary.
 pub trait SceneParser: Send + Sync {
-    /// A name for logs ("mllm:<model>", "ground-truth").
+    /// A name for logs (`"mllm:<model>"`, `"ground-truth"`).
     fn name(&self) -> String;
     /// Whether the parser reads the simulator's ground truth (instance ids and depth), so that
     /// the caller renders those passes; RGB-only parsers leave it false.

@@ -3,7 +3,7 @@
 //! The semantic GLB (`<hash>.semantic.glb`) is the scene's geometry painted with each
 //! instance's colour: in its base-colour texture (HM3D v0.2, `has_semantic_textures`) or in its
 //! vertex colours, which habitat-sim converts to sRGB bytes before looking the colour up
-//! (`BaseMesh::convertMeshColors`); so does [`triangle_colors`]. Each semantic triangle takes
+//! (`BaseMesh::convertMeshColors`); so does `triangle_colors`. Each semantic triangle takes
 //! the colour at its centroid (texture) or its vertices' majority colour, and with it the
 //! descriptor's instance.
 //!
