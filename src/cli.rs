@@ -2,10 +2,13 @@
 
 use clap::{Args, Parser, Subcommand};
 use panonav_agent::controller;
+use panonav_agent::defaults;
 use panonav_agent::episode::OnModelFailure;
-use panonav_agent::eval::Shard;
+use panonav_agent::eval::{Ablation, Shard};
+use panonav_agent::job::StartSpec;
 use panonav_agent::limits;
 use panonav_agent::plot::PlotFormat;
+use panonav_memory::MemoryPolicy;
 use panonav_panorama::DotGrid;
 use panonav_sim::{GridLimits, SuccessProtocol};
 use std::net::SocketAddr;
@@ -94,6 +97,16 @@ fn on_model_failure(s: &str) -> Result<OnModelFailure, String> {
 }
 fn shard(s: &str) -> Result<Shard, String> {
     s.parse()
+}
+fn ablation(s: &str) -> Result<Ablation, String> {
+    s.parse()
+}
+fn start_spec(s: &str) -> Result<StartSpec, String> {
+    s.parse()
+}
+fn memory_policy(s: &str) -> Result<MemoryPolicy, String> {
+    s.parse()
+        .map_err(|e: <MemoryPolicy as std::str::FromStr>::Err| e.to_string())
 }
 fn live_addr(s: &str) -> Result<SocketAddr, String> {
     panonav_agent::live::parse_addr(s)
@@ -192,7 +205,7 @@ pub enum EpisodesCommand {
         #[arg(long, value_name = "DIR")]
         furnished: Option<PathBuf>,
         /// Minimum geodesic start-to-goal distance (m).
-        #[arg(long, default_value_t = 3.0, value_parser = min_distance, allow_negative_numbers = true)]
+        #[arg(long, default_value_t = defaults::MIN_DISTANCE, value_parser = min_distance, allow_negative_numbers = true)]
         min_distance: f32,
         /// Make the Deadlock Avoidance Test's deceptive episodes instead (5 episodes: start in
         /// the room where the target usually is but is not, or at the house's boundary).
@@ -264,10 +277,10 @@ pub struct EvalRunArgs {
     #[arg(required = true)]
     pub episodes: Option<PathBuf>,
     /// Where results.jsonl, summary.{json,csv} and logs/ go.
-    #[arg(long, default_value = "eval-results")]
+    #[arg(long, default_value = defaults::OUT_DIR)]
     pub out: PathBuf,
     /// Worker threads (each renders and steps its own episodes), 1 to 256.
-    #[arg(long, default_value_t = 1, value_parser = workers, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::WORKERS, value_parser = workers, allow_negative_numbers = true)]
     pub workers: usize,
     /// Run only shard i of N (0-based), e.g. --shard 0/4; merge with `panonav eval merge`.
     #[arg(long, value_name = "i/N", value_parser = shard)]
@@ -284,14 +297,14 @@ pub struct EvalRunArgs {
     pub no_resume: bool,
     /// Ablation presets, comma-separated: views, decoupling, memory (each adds a variant with
     /// that component taken out, beside the full method).
-    #[arg(long, value_delimiter = ',')]
-    pub ablation: Vec<String>,
+    #[arg(long, value_delimiter = ',', value_parser = ablation)]
+    pub ablation: Vec<Ablation>,
     /// The Deadlock Avoidance Test: memory on vs off, 10 repeats unless --repeats is given.
     #[arg(long)]
     pub deadlock_test: bool,
     /// Escape Rate where the start is in no annotated room: an escape is unsuccessful if the
     /// agent ends within this distance (m) of its start (with rooms: in its start room).
-    #[arg(long, default_value_t = 2.0, value_parser = escape_radius, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::ESCAPE_RADIUS, value_parser = escape_radius, allow_negative_numbers = true)]
     pub escape_radius: f32,
     /// Folder that Habitat scene ids are relative to [default: the split's folder].
     #[arg(long)]
@@ -300,7 +313,7 @@ pub struct EvalRunArgs {
     #[arg(long, value_parser = episode_sample, allow_negative_numbers = true)]
     pub num_episode_sample: Option<usize>,
     /// Habitat's seed (habitat.seed) for the episode sampling and order, 0 to 2^32-1.
-    #[arg(long, default_value_t = 100, value_parser = habitat_seed, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::HABITAT_SEED, value_parser = habitat_seed, allow_negative_numbers = true)]
     pub habitat_seed: u64,
     /// Keep Habitat's file order (no shuffle, no grouping by scene).
     #[arg(long)]
@@ -314,7 +327,7 @@ pub struct EvalRunArgs {
     )]
     pub max_extent: f32,
     /// Navigable-grid cell size (m), 0.01 to 1.
-    #[arg(long, default_value_t = 0.05, value_parser = cell, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::CELL, value_parser = cell, allow_negative_numbers = true)]
     pub cell: f32,
     #[command(flatten)]
     pub agent: AgentArgs,
@@ -357,8 +370,20 @@ pub struct SceneSource {
     )]
     pub max_extent: f32,
     /// Navigable-grid cell size (m), 0.01 to 1.
-    #[arg(long, default_value_t = 0.05, value_parser = cell, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::CELL, value_parser = cell, allow_negative_numbers = true)]
     pub cell: f32,
+}
+
+impl SceneSource {
+    /// The library's scene source of these flags.
+    pub fn to_source(&self) -> panonav_agent::job::SceneSource {
+        panonav_agent::job::SceneSource {
+            path: self.scene.clone(),
+            z_up: self.z_up,
+            cell: self.cell,
+            grid_limits: GridLimits::with_max_extent(self.max_extent),
+        }
+    }
 }
 
 /// The live view of `run` and `eval`.
@@ -389,19 +414,19 @@ pub struct RunArgs {
     #[command(flatten)]
     pub source: SceneSource,
     /// The object category to find (synonyms work: couch = sofa, television = tv).
-    #[arg(long, default_value = "sofa")]
+    #[arg(long, default_value = defaults::TARGET)]
     pub target: String,
     /// Seed of the random start pose (ignored with --start).
     #[arg(long, default_value_t = 0, value_parser = seed, allow_negative_numbers = true)]
     pub seed: u64,
     /// Start position x,z (or x,y,z) in metres, instead of a random start.
-    #[arg(long, value_name = "X,Z", allow_hyphen_values = true)]
-    pub start: Option<String>,
+    #[arg(long, value_name = "X,Z", allow_hyphen_values = true, value_parser = start_spec)]
+    pub start: Option<StartSpec>,
     /// Start heading in degrees, -360 to 360 (0 looks along -Z, positive turns left).
     #[arg(long, default_value_t = 0.0, value_parser = yaw, allow_negative_numbers = true)]
     pub yaw: f32,
     /// Minimum geodesic distance (m) of a random start from the goal.
-    #[arg(long, default_value_t = 3.0, value_parser = min_distance, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::MIN_DISTANCE, value_parser = min_distance, allow_negative_numbers = true)]
     pub min_distance: f32,
     /// Write the whole episode to this MCAP file (open it in Foxglove or Rerun).
     #[arg(long, value_name = "FILE")]
@@ -422,19 +447,19 @@ pub struct RunArgs {
 #[derive(Args, Debug, Clone)]
 pub struct AgentArgs {
     /// Views per panorama: 6 (the paper) or 3 (left, ahead, right: the ablation).
-    #[arg(long, default_value_t = 6, value_parser = agent_views, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::VIEWS, value_parser = agent_views, allow_negative_numbers = true)]
     pub views: u8,
     /// Memory queue capacity n, 1 to 1000.
-    #[arg(long, default_value_t = 5, value_parser = memory, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::MEMORY, value_parser = memory, allow_negative_numbers = true)]
     pub memory: usize,
     /// When memory enters the decision: when-full (the paper), always, never.
-    #[arg(long, default_value = "when-full")]
-    pub memory_policy: String,
+    #[arg(long, default_value_t = defaults::MEMORY_POLICY, value_parser = memory_policy)]
+    pub memory_policy: MemoryPolicy,
     /// Decide straight from the images (the paper's one-step ablation; needs an MLLM).
     #[arg(long)]
     pub one_step: bool,
     /// Step budget, 1 to 100000; panorama turns count unless --rig-360.
-    #[arg(long, default_value_t = 500, value_parser = max_steps, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::MAX_STEPS, value_parser = max_steps, allow_negative_numbers = true)]
     pub max_steps: usize,
     /// The camera rig sees 360° at once (panorama capture costs no turns).
     #[arg(long)]
@@ -528,8 +553,8 @@ pub struct SimArgs {
     #[command(flatten)]
     pub source: SceneSource,
     /// Start position x,y,z (or x,z).
-    #[arg(long, allow_hyphen_values = true)]
-    pub start: Option<String>,
+    #[arg(long, allow_hyphen_values = true, value_parser = start_spec)]
+    pub start: Option<StartSpec>,
     /// Heading in degrees, -360 to 360 (0 looks along -Z, positive turns left).
     #[arg(long, default_value_t = 0.0, value_parser = yaw, allow_negative_numbers = true)]
     pub yaw: f32,
@@ -551,8 +576,8 @@ pub struct RenderArgs {
     #[command(flatten)]
     pub source: SceneSource,
     /// Camera position x,z on the floor.
-    #[arg(long, value_name = "X,Z", allow_hyphen_values = true)]
-    pub at: Option<String>,
+    #[arg(long, value_name = "X,Z", allow_hyphen_values = true, value_parser = start_spec)]
+    pub at: Option<StartSpec>,
     /// Heading in degrees, -360 to 360 (0 looks along -Z, positive turns left).
     #[arg(long, default_value_t = 0.0, value_parser = yaw, allow_negative_numbers = true)]
     pub yaw: f32,

@@ -44,6 +44,7 @@ if "XDG_RUNTIME_DIR" not in _os.environ:
 
 from ._panonav import (  # noqa: E402
     ACTIONS,
+    DEFAULTS,
     MemoryQueue,
     ModelRequest,
     RenderError,
@@ -61,6 +62,7 @@ from ._panonav import (  # noqa: E402
 
 __all__ = [
     "ACTIONS",
+    "DEFAULTS",
     "MemoryQueue",
     "ModelRequest",
     "RenderError",

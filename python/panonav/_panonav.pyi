@@ -22,6 +22,8 @@ import numpy.typing as npt
 
 __version__: str
 ACTIONS: List[str]
+# the defaults the CLI's flags and these functions share, by option name
+DEFAULTS: Dict[str, Any]
 
 StrPath = Union[str, "PathLike[str]"]
 Point = Union[Tuple[float, float], Tuple[float, float, float], Sequence[float]]
@@ -120,7 +122,7 @@ def evaluate(
     mllm: Backend = None,
     llm: Backend = None,
     variant: str = "default",
-    repeats: int = 1,
+    repeats: Optional[int] = None,
     workers: int = 1,
     shard: Union[None, str, Tuple[int, int]] = None,
     write_logs: bool = False,
@@ -131,6 +133,8 @@ def evaluate(
     num_episode_sample: Optional[int] = None,
     habitat_seed: int = 100,
     habitat_file_order: bool = False,
+    ablation: Union[None, str, Sequence[Literal["views", "decoupling", "memory"]]] = None,
+    deadlock_test: bool = False,
     progress: Optional[Callable[[Dict[str, Any]], Any]] = None,
     **options: Any,
 ) -> List[Dict[str, Any]]:

@@ -1,52 +1,26 @@
-//! `panonav.run_episode`: one episode with the options of `panonav run`, built exactly as the
-//! CLI builds it (`panonav_agent::setup`), run without the GIL, the report returned as a dict.
+//! `panonav.run_episode`: one episode with the options of `panonav run`, the same
+//! `panonav_agent::job::EpisodeJob` the CLI runs, run without the GIL, the report returned as
+//! a dict.
 
 use crate::convert::{point_from_py, to_py};
-use crate::errors::{agent_err, log_err, nav_err, scene_err, value_err};
+use crate::errors::{agent_err, job_err, value_err};
 use crate::model::{backend_from_py, CallbackState};
-use panonav_agent::episode::{episode_metadata, run_episode as run_loop};
-use panonav_agent::limits;
-use panonav_agent::mcap_log::EpisodeLog;
-use panonav_agent::setup::{self, build_agent, make_renderer, AgentParts, Backends, RunOptions};
-use panonav_sim::{AgentState, Embodiment, Scene, Simulator};
+use panonav_agent::job::{EpisodeJob, SceneSource, StartSpec};
+use panonav_agent::setup::{Backends, RunOptions};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 
-/// The scene of a `scene=` argument: a file, or the bundled generated house (seed 0, 4 rooms)
-/// when None. Returns the scene and the floor-height hint (known for the bundled house).
-pub fn load_source(scene: Option<&Path>, z_up: bool) -> PyResult<(Arc<Scene>, Option<f32>)> {
-    setup::load_scene_source(scene, z_up).map_err(scene_err)
-}
-
-/// The floor height under (x, z), as `panonav run --start x,z` takes it.
-pub use panonav_agent::setup::floor_at;
-
 /// A start given as (x, z) or (x, y, z), resolved once the grid exists.
-#[derive(Clone, Copy)]
-pub enum StartSpec {
-    Xz(f32, f32),
-    Xyz(f32, f32, f32),
-}
-
-impl StartSpec {
-    pub fn from_py(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Self> {
-        // NaN marks "height from the floor"; point_from_py checks the rest
-        let p = point_from_py(obj, what, |_, _| f32::NAN)?;
-        Ok(if p.y.is_nan() {
-            StartSpec::Xz(p.x, p.z)
-        } else {
-            StartSpec::Xyz(p.x, p.y, p.z)
-        })
-    }
-
-    pub fn point(self, sim: &Simulator) -> nalgebra::Point3<f32> {
-        match self {
-            StartSpec::Xz(x, z) => nalgebra::Point3::new(x, floor_at(sim, x, z), z),
-            StartSpec::Xyz(x, y, z) => nalgebra::Point3::new(x, y, z),
-        }
-    }
+pub fn start_from_py(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<StartSpec> {
+    // NaN marks "height from the floor"; point_from_py checks the rest
+    let p = point_from_py(obj, what, |_, _| f32::NAN)?;
+    Ok(if p.y.is_nan() {
+        StartSpec::Xz(p.x, p.z)
+    } else {
+        StartSpec::Xyz(p.x, p.y, p.z)
+    })
 }
 
 /// Runs one navigation episode and returns its report as a dict.
@@ -96,47 +70,54 @@ pub fn run_episode(
     progress: Option<Py<PyAny>>,
     options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Py<PyAny>> {
-    let options = run_options(options)?;
-    options.validate().map_err(|e| value_err(e.to_string()))?;
-    limits::named("cell", cell, limits::CELL.check(cell)).map_err(value_err)?;
-    limits::named("yaw", yaw, limits::YAW_DEG.check(yaw)).map_err(value_err)?;
-    limits::named(
-        "min_distance",
-        min_distance,
-        limits::MIN_DISTANCE.check(min_distance),
-    )
-    .map_err(value_err)?;
     let start = start
         .filter(|s| !s.is_none())
-        .map(|s| StartSpec::from_py(s, "start"))
+        .map(|s| start_from_py(s, "start"))
         .transpose()?;
+    let job = EpisodeJob {
+        source: SceneSource {
+            path: scene,
+            z_up,
+            cell,
+            ..Default::default()
+        },
+        target: target.to_string(),
+        start,
+        yaw_deg: yaw,
+        seed,
+        min_distance,
+        log,
+        options: run_options(options)?,
+    };
+    job.validate().map_err(agent_err)?;
     let state = Arc::new(CallbackState::default());
     let backends = Backends {
         mllm: backend_from_py(mllm, &state, "mllm")?,
         llm: backend_from_py(llm, &state, "llm")?,
     };
-    let target = target.to_string();
-    let job = EpisodeJob {
-        scene,
-        z_up,
-        cell,
-        target,
-        seed,
-        start,
-        yaw,
-        min_distance,
-        log,
-        options,
-        backends,
-    };
     let st = state.clone();
-    let result = py.detach(move || job.run(&st, progress));
+    let result = py.detach(move || {
+        let mut on_progress = |line: &str| {
+            Python::attach(|py| {
+                // Ctrl-C while the loop ran without the GIL: stop at the next step
+                if let Err(e) = py.check_signals() {
+                    st.fail(e);
+                    return;
+                }
+                if let Some(cb) = &progress {
+                    if let Err(e) = cb.bind(py).call1((line,)) {
+                        st.fail(e);
+                    }
+                }
+            })
+        };
+        job.run(&backends, &st.stop, &mut on_progress)
+    });
     // a callable's exception (or Ctrl-C) wins over what the loop made of it
     if let Some(e) = state.take_error() {
         return Err(e);
     }
-    let report = result?;
-    to_py(py, &report)
+    to_py(py, &result.map_err(job_err)?.report)
 }
 
 /// The agent options from `**options` (the fields of `RunOptions`; unknown names are errors).
@@ -154,95 +135,5 @@ pub fn run_options(options: Option<&Bound<'_, PyDict>>) -> PyResult<RunOptions> 
                 ))
             })
         }
-    }
-}
-
-/// Everything an episode needs, movable to a thread without the GIL.
-struct EpisodeJob {
-    scene: Option<PathBuf>,
-    z_up: bool,
-    cell: f32,
-    target: String,
-    seed: u64,
-    start: Option<StartSpec>,
-    yaw: f32,
-    min_distance: f32,
-    log: Option<PathBuf>,
-    options: RunOptions,
-    backends: Backends,
-}
-
-impl EpisodeJob {
-    fn run(
-        self,
-        state: &CallbackState,
-        progress: Option<Py<PyAny>>,
-    ) -> PyResult<panonav_agent::episode::EpisodeReport> {
-        let (scene, floor) = load_source(self.scene.as_deref(), self.z_up)?;
-        let e = self.options.embodiment(Embodiment::default());
-        let mut sim =
-            Simulator::new(scene.clone(), e.clone(), self.cell, floor).map_err(nav_err)?;
-        let criterion = self
-            .options
-            .criterion(panonav_sim::SuccessCriterion::default());
-        let goal = sim.make_goal(&self.target, criterion).map_err(scene_err)?;
-        let start = match self.start {
-            Some(s) => AgentState::new(s.point(&sim), self.yaw.to_radians()),
-            None => sim
-                .sample_start(self.seed, Some(&goal), self.min_distance)
-                .map_err(nav_err)?,
-        };
-        sim.reset(start, Some(goal)).map_err(nav_err)?;
-        let AgentParts {
-            parser,
-            decider,
-            config,
-        } = build_agent(&self.options, &self.backends, &self.target).map_err(agent_err)?;
-        let mut renderer = make_renderer(&scene, &e).map_err(agent_err)?;
-        let mut log = match &self.log {
-            Some(p) => {
-                let mut l = EpisodeLog::create(p).map_err(log_err)?;
-                let mut md = episode_metadata(&sim, &config, parser.as_ref(), decider.as_ref());
-                md.insert(
-                    "start".into(),
-                    serde_json::to_string(&start).unwrap_or_default(),
-                );
-                if self.z_up {
-                    md.insert("z_up".into(), "true".into());
-                }
-                l.write_metadata("episode", md).map_err(log_err)?;
-                Some(l)
-            }
-            None => None,
-        };
-        let mut on_progress = |line: &str| {
-            Python::attach(|py| {
-                // Ctrl-C while the loop ran without the GIL: stop at the next step
-                if let Err(e) = py.check_signals() {
-                    state.fail(e);
-                    return;
-                }
-                if let Some(cb) = &progress {
-                    if let Err(e) = cb.bind(py).call1((line,)) {
-                        state.fail(e);
-                    }
-                }
-            })
-        };
-        let result = run_loop(
-            &mut sim,
-            &mut renderer,
-            parser.as_ref(),
-            decider.as_ref(),
-            &config,
-            log.as_mut(),
-            &state.stop,
-            &mut on_progress,
-        );
-        // the log is closed whatever happened
-        let closed = log.map(|l| l.finish()).transpose();
-        let report = result.map_err(agent_err)?;
-        closed.map_err(log_err)?;
-        Ok(report)
     }
 }

@@ -3,6 +3,7 @@
 //! `RuntimeError`), rendering and log failures `RuntimeError`/`OSError`. Messages are the
 //! Rust ones, which say what went wrong and what to do.
 
+use panonav_agent::job::JobError;
 use panonav_agent::mcap_log::LogError;
 use panonav_agent::AgentError;
 use panonav_sim::{NavError, RenderError as SimRenderError, SceneError as SimSceneError};
@@ -56,6 +57,31 @@ pub fn agent_err(e: AgentError) -> PyErr {
         AgentError::Render(m) => RenderError::new_err(format!("rendering failed: {m}")),
         AgentError::Log(l) => log_err(l),
     }
+}
+
+/// An episode job's error as the exception of its cause.
+pub fn job_err(e: JobError) -> PyErr {
+    match e {
+        JobError::Scene(s) => scene_err(s),
+        JobError::Nav(n) => nav_err(n),
+        JobError::Agent(a) => agent_err(a),
+        JobError::Log(l) => log_err(l),
+    }
+}
+
+/// An error's message followed by those of its causes, as `{e:#}` prints it in the CLI.
+pub fn with_causes(e: &dyn std::error::Error) -> String {
+    let mut out = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        let m = c.to_string();
+        if !out.contains(&m) {
+            out.push_str(": ");
+            out.push_str(&m);
+        }
+        cause = c.source();
+    }
+    out
 }
 
 pub fn value_err(m: impl Into<String>) -> PyErr {

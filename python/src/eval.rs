@@ -5,13 +5,13 @@
 
 use crate::convert::{from_py, to_py};
 use crate::episode::run_options;
-use crate::errors::{agent_err, value_err};
+use crate::errors::{agent_err, job_err, value_err, with_causes};
 use crate::model::{backend_from_py, CallbackState};
 use panonav_agent::eval::LockError;
 use panonav_agent::eval::{
-    self, EpisodeRecord, EvalError, EvalOptions, EvalProgress, ResultsError, Shard,
+    self, Ablation, EpisodeRecord, EvalError, EvalOptions, EvalProgress, EvalSuite, ResultsError,
+    Shard, SuiteObserver, Variant,
 };
-use panonav_agent::limits;
 use panonav_agent::setup::Backends;
 use panonav_sim::episodes::sample::HabitatSampling;
 use panonav_sim::episodes::{generate, load_episode_set, EpisodeSetError};
@@ -44,6 +44,9 @@ fn eval_err(e: EvalError) -> PyErr {
         // another evaluation writes into out_dir: BlockingIOError, as for a held lock
         EvalError::Lock(l @ LockError::Busy { .. }) => PyBlockingIOError::new_err(l.to_string()),
         EvalError::Lock(l) => PyOSError::new_err(l.to_string()),
+        EvalError::Job(j) => job_err(j),
+        EvalError::Write { .. } => PyOSError::new_err(with_causes(&e)),
+        EvalError::NotEmpty { .. } => value_err(e.to_string()),
     }
 }
 
@@ -96,11 +99,17 @@ fn records_from_py(records: &Bound<'_, PyAny>) -> PyResult<Vec<EpisodeRecord>> {
 /// an aborted episode is an error record naming the failed call; goal_steps, approach_steps,
 /// forward_steps, stop_distance, max_goal). Each record's
 /// model_failures counts failed, repaired and retried calls and parse and decision fallbacks.
+/// ablation: presets as in `panonav eval --ablation` ("views", "decoupling", "memory"; a
+/// comma-separated str or a list): the full method and one configuration per preset, each
+/// labelled in the records' variant; a configuration the backends cannot run is skipped with a
+/// warning. deadlock_test: the Deadlock Avoidance Test (the memory ablation), with 10 repeats
+/// unless repeats is given (repeats: runs per episode, default 1). The progress dict names its
+/// configuration in "variant".
 #[pyfunction]
-#[pyo3(signature = (episodes, out_dir, *, mllm=None, llm=None, variant="default", repeats=1,
+#[pyo3(signature = (episodes, out_dir, *, mllm=None, llm=None, variant="default", repeats=None,
     workers=1, shard=None, write_logs=false, resume=true,
     escape_radius=2.0, cell=0.05, scenes_dir=None, num_episode_sample=None, habitat_seed=100,
-    habitat_file_order=false, progress=None, **options))]
+    habitat_file_order=false, ablation=None, deadlock_test=false, progress=None, **options))]
 #[allow(clippy::too_many_arguments)]
 pub fn evaluate(
     py: Python<'_>,
@@ -109,7 +118,7 @@ pub fn evaluate(
     mllm: Option<&Bound<'_, PyAny>>,
     llm: Option<&Bound<'_, PyAny>>,
     variant: &str,
-    repeats: usize,
+    repeats: Option<usize>,
     workers: usize,
     shard: Option<&Bound<'_, PyAny>>,
     write_logs: bool,
@@ -120,14 +129,14 @@ pub fn evaluate(
     num_episode_sample: Option<usize>,
     habitat_seed: u64,
     habitat_file_order: bool,
+    ablation: Option<&Bound<'_, PyAny>>,
+    deadlock_test: bool,
     progress: Option<Py<PyAny>>,
     options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Py<PyAny>> {
-    limits::named("cell", cell, limits::CELL.check(cell)).map_err(value_err)?;
-    let opts = EvalOptions {
+    let base = EvalOptions {
         run: run_options(options)?,
         variant: variant.to_string(),
-        repeats,
         workers,
         shard: parse_shard(shard)?,
         out_dir,
@@ -137,6 +146,8 @@ pub fn evaluate(
         cell,
         ..Default::default()
     };
+    let suite = EvalSuite::new(base, parse_ablations(ablation)?, deadlock_test, repeats);
+    suite.base.validate().map_err(eval_err)?;
     let sampling = HabitatSampling {
         num_episode_sample,
         seed: habitat_seed,
@@ -154,40 +165,91 @@ pub fn evaluate(
         if set.episodes.is_empty() {
             return Err(value_err(format!("{} has no episodes", episodes.display())));
         }
-        std::fs::create_dir_all(&opts.out_dir).map_err(|e| {
-            PyOSError::new_err(format!("cannot create {}: {e}", opts.out_dir.display()))
+        std::fs::create_dir_all(&suite.base.out_dir).map_err(|e| {
+            PyOSError::new_err(format!(
+                "cannot create {}: {e}",
+                suite.base.out_dir.display()
+            ))
         })?;
-        let on_progress = |p: &EvalProgress| {
-            Python::attach(|py| {
-                if let Err(e) = py.check_signals() {
-                    st.fail(e);
-                    return;
-                }
-                let Some(cb) = &progress else { return };
-                let call = || -> PyResult<()> {
-                    let d = PyDict::new(py);
-                    d.set_item("done", p.done)?;
-                    d.set_item("total", p.total)?;
-                    d.set_item("skipped", p.skipped)?;
-                    d.set_item("success_rate", p.success_rate)?;
-                    d.set_item("spl", p.spl)?;
-                    d.set_item("elapsed_seconds", p.elapsed_seconds)?;
-                    d.set_item("eta_seconds", p.eta_seconds)?;
-                    d.set_item("last", to_py(py, p.last)?)?;
-                    cb.bind(py).call1((d,))?;
-                    Ok(())
-                };
-                if let Err(e) = call() {
-                    st.fail(e);
-                }
-            })
+        let observer = PyProgress {
+            callback: progress,
+            state: &st,
         };
-        eval::run_eval(&set, &opts, &backends, &st.stop, &on_progress).map_err(eval_err)
+        suite
+            .run(&set, &backends, &st.stop, &observer)
+            .map_err(eval_err)
     });
     if let Some(e) = state.take_error() {
         return Err(e);
     }
     to_py(py, &result?)
+}
+
+/// `ablation=`: None, "views,memory" or a list of names.
+fn parse_ablations(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<Ablation>> {
+    let Some(obj) = obj.filter(|o| !o.is_none()) else {
+        return Ok(Vec::new());
+    };
+    let names: Vec<String> = match obj.cast::<PyString>() {
+        Ok(s) => s.to_string().split(',').map(str::to_string).collect(),
+        Err(_) => obj.extract().map_err(|_| {
+            value_err("ablation must be a str such as \"views,memory\" or a list of names")
+        })?,
+    };
+    names
+        .iter()
+        .map(|n| {
+            n.parse::<Ablation>()
+                .map_err(|e| value_err(format!("ablation: {e}")))
+        })
+        .collect()
+}
+
+/// The `progress=` callable of `evaluate`, called with a dict after each episode.
+struct PyProgress<'a> {
+    callback: Option<Py<PyAny>>,
+    state: &'a CallbackState,
+}
+
+impl SuiteObserver for PyProgress<'_> {
+    fn skipped(&self, v: &Variant, why: &str) {
+        Python::attach(|py| {
+            let msg = format!("skipping '{}': {why}", v.label);
+            let warn = py
+                .import("warnings")
+                .and_then(|w| w.call_method1("warn", (msg,)));
+            if let Err(e) = warn {
+                self.state.fail(e);
+            }
+        })
+    }
+
+    fn progress(&self, v: &Variant, p: &EvalProgress) {
+        Python::attach(|py| {
+            if let Err(e) = py.check_signals() {
+                self.state.fail(e);
+                return;
+            }
+            let Some(cb) = &self.callback else { return };
+            let call = || -> PyResult<()> {
+                let d = PyDict::new(py);
+                d.set_item("variant", &v.label)?;
+                d.set_item("done", p.done)?;
+                d.set_item("total", p.total)?;
+                d.set_item("skipped", p.skipped)?;
+                d.set_item("success_rate", p.success_rate)?;
+                d.set_item("spl", p.spl)?;
+                d.set_item("elapsed_seconds", p.elapsed_seconds)?;
+                d.set_item("eta_seconds", p.eta_seconds)?;
+                d.set_item("last", to_py(py, p.last)?)?;
+                cb.bind(py).call1((d,))?;
+                Ok(())
+            };
+            if let Err(e) = call() {
+                self.state.fail(e);
+            }
+        })
+    }
 }
 
 /// Merges results files or folders (shards) into one list of records (dicts): the last record

@@ -30,6 +30,12 @@ fn _panonav(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<simulator::PySimulator>()?;
     m.add_class::<memory::PyMemoryQueue>()?;
     m.add("SceneError", py.get_type::<errors::SceneError>())?;
+    // the defaults the CLI's flags and these functions share (panonav_agent::defaults)
+    let defaults: serde_json::Map<String, serde_json::Value> = panonav_agent::defaults::table()
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+    m.add("DEFAULTS", convert::to_py(py, &defaults)?)?;
     m.add("RenderError", py.get_type::<errors::RenderError>())?;
     m.add(
         "ACTIONS",

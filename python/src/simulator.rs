@@ -4,14 +4,16 @@
 //! without the GIL.
 
 use crate::convert::{plane_to_array, point_from_py, rgb_to_array, to_py, xyz};
-use crate::episode::{floor_at, load_source, StartSpec};
-use crate::errors::{agent_err, nav_err, render_err, scene_err, value_err};
+use crate::episode::start_from_py;
+use crate::errors::{agent_err, job_err, nav_err, render_err, scene_err, value_err};
 use nalgebra::Point3;
+use panonav_agent::job::SceneSource;
 use panonav_agent::limits;
+use panonav_agent::setup::floor_at;
 use panonav_agent::setup::{make_renderer, RunOptions};
 use panonav_sim::render::{capture_panorama, ViewLayout};
 use panonav_sim::{
-    Action, AgentState, Embodiment, Goal, Renderer, Simulator, SuccessCriterion, SuccessProtocol,
+    Action, Embodiment, Goal, Renderer, Simulator, SuccessCriterion, SuccessProtocol,
 };
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -80,14 +82,14 @@ impl PySimulator {
         }
         let start = start
             .filter(|s| !s.is_none())
-            .map(|s| StartSpec::from_py(s, "start"))
+            .map(|s| start_from_py(s, "start"))
             .transpose()?;
         let seed = seed.unwrap_or(self.seed);
         let min_distance = self.min_distance;
         let (sim, goal) = (&mut self.sim, self.goal.clone());
         py.detach(move || {
             let state = match start {
-                Some(s) => AgentState::new(s.point(sim), yaw.unwrap_or(0.0).to_radians()),
+                Some(s) => s.state(sim, yaw.unwrap_or(0.0)),
                 None => {
                     let mut s = sim
                         .sample_start(seed, goal.as_ref(), min_distance)
@@ -123,7 +125,13 @@ impl PySimulator {
         cell: f32,
         embodiment: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        limits::named("cell", cell, limits::CELL.check(cell)).map_err(value_err)?;
+        let source = SceneSource {
+            path: scene,
+            z_up,
+            cell,
+            ..Default::default()
+        };
+        source.validate().map_err(agent_err)?;
         let protocol = RunOptions {
             success: success
                 .as_deref()
@@ -151,8 +159,7 @@ impl PySimulator {
         }
         let criterion = protocol.criterion(SuccessCriterion::default());
         let (sim, goal) = py.detach(|| -> PyResult<_> {
-            let (scene, floor) = load_source(scene.as_deref(), z_up)?;
-            let sim = Simulator::new(scene, e, cell, floor).map_err(nav_err)?;
+            let (_, sim) = source.simulator(e).map_err(job_err)?;
             let goal = target
                 .as_deref()
                 .map(|t| sim.make_goal(t, criterion))

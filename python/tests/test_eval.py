@@ -52,6 +52,21 @@ def test_evaluate_shards_merge_and_resume(episode_set, tmp_path):
     assert panonav.summarize(merged, by="variant")["rows"][0]["label"] == "default"
 
 
+def test_evaluate_runs_ablations_and_the_deadlock_test(episode_set, tmp_path):
+    seen = []
+    recs = panonav.evaluate(episode_set, tmp_path / "abl", ablation="views,decoupling",
+                            max_steps=15, rig_360=True, progress=seen.append)
+    # the full method and 3 views; one-step needs a multimodal model: skipped
+    assert sorted({r["variant"] for r in recs}) == ["3 views (forward)", "PanoNav (full)"]
+    assert len(recs) == 4 and {p["variant"] for p in seen} == {r["variant"] for r in recs}
+    dl = panonav.evaluate(episode_set, tmp_path / "dl", deadlock_test=True, repeats=2,
+                          max_steps=15, rig_360=True)
+    assert sorted({r["variant"] for r in dl}) == ["PanoNav (full)", "w/o memory"]
+    assert len(dl) == 2 * 2 * 2 and {r["repeat"] for r in dl} == {0, 1}
+    with pytest.raises(ValueError, match="unknown ablation 'colour'"):
+        panonav.evaluate(episode_set, tmp_path / "bad", ablation=["colour"])
+
+
 def test_evaluate_with_a_python_decision_callable_on_workers(episode_set, tmp_path):
     threads = set()
 

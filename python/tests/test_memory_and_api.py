@@ -131,3 +131,28 @@ def test_a_model_request_of_your_own():
     assert plain.purpose == "decision" and plain.schema is None and plain.images == []
     with pytest.raises(TypeError, match=r"images\[0\] must be a numpy uint8 array"):
         panonav.ModelRequest("x", [np.zeros((2, 2, 3))])
+
+
+def test_signatures_and_stubs_take_their_defaults_from_the_shared_table():
+    import ast
+    import pathlib
+
+    defaults = panonav.DEFAULTS
+    assert defaults["cell"] == 0.05 and defaults["memory"] == 5 and defaults["views"] == 6
+    stub = pathlib.Path(panonav.__file__).with_name("_panonav.pyi")
+    tree = ast.parse(stub.read_text())
+    stubbed = {f.name: f for f in tree.body if isinstance(f, ast.FunctionDef)}
+    checked = 0
+    for fn in (panonav.run_episode, panonav.evaluate):
+        for name, p in inspect.signature(fn).parameters.items():
+            if name in defaults and p.default is not inspect.Parameter.empty:
+                assert p.default == defaults[name], (fn.__name__, name, p.default)
+                checked += 1
+        f = stubbed[fn.__name__]
+        args = f.args.args[len(f.args.args) - len(f.args.defaults):] + f.args.kwonlyargs
+        values = f.args.defaults + f.args.kw_defaults
+        for a, v in zip(args, values):
+            if a.arg in defaults and v is not None:
+                assert ast.literal_eval(v) == defaults[a.arg], ("stub", fn.__name__, a.arg)
+                checked += 1
+    assert checked >= 20, checked

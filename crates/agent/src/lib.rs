@@ -3,9 +3,11 @@
 
 pub mod client;
 pub mod controller;
+pub mod defaults;
 pub mod episode;
 mod error;
 pub mod eval;
+pub mod job;
 pub mod limits;
 pub mod live;
 pub mod mcap_log;

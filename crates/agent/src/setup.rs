@@ -70,7 +70,7 @@ impl Default for RunOptions {
     fn default() -> Self {
         let c = EpisodeConfig::default();
         Self {
-            views: 6,
+            views: crate::defaults::VIEWS,
             memory: c.memory_capacity,
             memory_policy: c.memory_policy,
             one_step: false,

@@ -14,4 +14,6 @@ pub use decide::{
     LlmDecider,
 };
 pub use failures::{ModelFailureCounts, OnModelFailure};
-pub use runner::{episode_metadata, run_episode, EpisodeConfig, EpisodeReport, DEFAULT_MAX_STEPS};
+pub use runner::{
+    episode_metadata, run_episode, EpisodeConfig, EpisodeReport, Progress, DEFAULT_MAX_STEPS,
+};

@@ -60,10 +60,10 @@ pub const DEFAULT_MAX_STEPS: usize = 500;
 impl Default for EpisodeConfig {
     fn default() -> Self {
         Self {
-            target: "sofa".into(),
-            layout: ViewLayout::Full(6),
-            memory_capacity: panonav_memory::DEFAULT_CAPACITY,
-            memory_policy: MemoryPolicy::WhenFull,
+            target: crate::defaults::TARGET.into(),
+            layout: ViewLayout::Full(crate::defaults::VIEWS),
+            memory_capacity: crate::defaults::MEMORY,
+            memory_policy: crate::defaults::MEMORY_POLICY,
             mode: DecisionMode::Decoupled,
             max_steps: DEFAULT_MAX_STEPS,
             controller: ControllerConfig::default(),

@@ -13,16 +13,57 @@ pub struct Variant {
     pub unavailable: Option<String>,
 }
 
-/// The components an ablation can take out.
-pub const ABLATIONS: &[&str] = &["views", "decoupling", "memory"];
+/// A component an ablation takes out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Ablation {
+    /// 3 views (left, ahead, right) instead of 6.
+    Views,
+    /// One-step decisions from the images instead of parse-then-decide.
+    Decoupling,
+    /// No memory in the decision.
+    Memory,
+}
 
-/// The variants of `ablations` (a subset of [`ABLATIONS`]): the full method first, then one
-/// variant per ablation with that component taken out, as the rows of the paper's table.
-pub fn variants(
-    ablations: &[String],
-    base: &RunOptions,
-    backends: &Backends,
-) -> Result<Vec<Variant>, String> {
+impl Ablation {
+    /// Every preset, in the order of the paper's table.
+    pub const ALL: [Ablation; 3] = [Ablation::Views, Ablation::Decoupling, Ablation::Memory];
+
+    /// Its name on the command line and in Python.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Ablation::Views => "views",
+            Ablation::Decoupling => "decoupling",
+            Ablation::Memory => "memory",
+        }
+    }
+}
+
+impl std::fmt::Display for Ablation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for Ablation {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Ablation::ALL
+            .into_iter()
+            .find(|a| a.as_str() == s.trim())
+            .ok_or_else(|| {
+                format!(
+                    "unknown ablation '{}': use any of {}",
+                    s.trim(),
+                    Ablation::ALL.map(Ablation::as_str).join(", ")
+                )
+            })
+    }
+}
+
+/// The variants of `ablations`: the full method first, then one variant per ablation with
+/// that component taken out, as the rows of the paper's table.
+pub fn variants(ablations: &[Ablation], base: &RunOptions, backends: &Backends) -> Vec<Variant> {
     let mut out = vec![Variant {
         label: "PanoNav (full)".into(),
         options: base.clone(),
@@ -30,41 +71,58 @@ pub fn variants(
     }];
     for a in ablations {
         let mut o = base.clone();
-        let (label, unavailable) = match a.trim() {
-            "views" => {
+        let (label, unavailable) = match a {
+            Ablation::Views => {
                 // captures only its three views: 8 turns per panorama instead of 12
                 o.views = 3;
-                ("3 views (forward)".to_string(), None)
+                ("3 views (forward)", None)
             }
-            "decoupling" => {
+            Ablation::Decoupling => {
                 // the paper's one-step row: the MLLM decides from the images, no parser, no
                 // memory (its prompt has none)
                 o.one_step = true;
                 o.memory_policy = MemoryPolicy::Never;
                 (
-                    "one-step decision".to_string(),
+                    "one-step decision",
                     backends.mllm.is_none().then(|| {
                         "needs a multimodal model (--mllm-url): the offline default has none"
                             .to_string()
                     }),
                 )
             }
-            "memory" => {
+            Ablation::Memory => {
                 o.memory_policy = MemoryPolicy::Never;
-                ("w/o memory".to_string(), None)
-            }
-            other => {
-                return Err(format!(
-                    "unknown ablation '{other}': use any of {}",
-                    ABLATIONS.join(", ")
-                ))
+                ("w/o memory", None)
             }
         };
         out.push(Variant {
-            label,
+            label: label.into(),
             options: o,
             unavailable,
         });
     }
-    Ok(out)
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ablations_parse_by_name_and_name_the_choices_otherwise() {
+        assert_eq!(" memory".parse::<Ablation>(), Ok(Ablation::Memory));
+        let e = "colour".parse::<Ablation>().unwrap_err();
+        assert_eq!(
+            e,
+            "unknown ablation 'colour': use any of views, decoupling, memory"
+        );
+        let v = variants(
+            &[Ablation::Views, Ablation::Decoupling],
+            &RunOptions::default(),
+            &Backends::default(),
+        );
+        assert_eq!(v.len(), 3);
+        assert_eq!(v[1].options.views, 3);
+        assert!(v[2].unavailable.is_some(), "one-step needs an MLLM");
+    }
 }

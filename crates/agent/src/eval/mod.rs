@@ -8,9 +8,10 @@ pub mod lock;
 pub mod record;
 pub mod report;
 pub mod run;
+pub mod suite;
 pub mod summary;
 
-pub use ablation::{variants, Variant, ABLATIONS};
+pub use ablation::{variants, Ablation, Variant};
 pub use lock::{LockError, LockHolder, ResultsLock};
 pub use record::{
     dedup, read_results, read_results_checked, results_files, EpisodeRecord, ResultsError,
@@ -18,6 +19,7 @@ pub use record::{
 };
 pub use report::{write_report, ReportError, ReportSummary};
 pub use run::{run_eval, run_eval_locked, EvalError, EvalOptions, EvalProgress, Shard};
+pub use suite::{merge_into, EvalSuite, MergeOutcome, SuiteObserver, SuiteSummary};
 pub use summary::{
     backend_label, is_ground_truth, is_heuristic, protocol_of, summarize, summarize_by, Summary,
     SummaryRow,

@@ -6,9 +6,9 @@ use super::lock::{LockError, ResultsLock};
 use super::record::{
     file_stem, read_results, EpisodeRecord, EscapeRule, ResultsError, ResultsWriter,
 };
-use crate::episode::{episode_metadata, run_episode};
+use crate::episode::episode_metadata;
+use crate::job::{open_log, run_logged, JobError};
 use crate::live::LiveTap;
-use crate::mcap_log::EpisodeLog;
 use crate::setup::{build_agent, load_scene_source, make_renderer, Backends, RunOptions};
 use crate::stop::StopSignal;
 use crate::AgentError;
@@ -33,6 +33,17 @@ pub enum EvalError {
     Lock(#[from] LockError),
     #[error("bad evaluation options: {0}")]
     Options(String),
+    /// An episode's setup (not an episode's own scene or start: those are error records).
+    #[error(transparent)]
+    Job(crate::job::JobError),
+    #[error("cannot write {}", path.display())]
+    Write {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{} exists; merge into an empty folder", path.display())]
+    NotEmpty { path: PathBuf },
 }
 
 /// Which part of the jobs this process runs: jobs `j` with `j % count == index`.
@@ -99,15 +110,15 @@ impl Default for EvalOptions {
     fn default() -> Self {
         Self {
             run: RunOptions::default(),
-            variant: "default".into(),
-            repeats: 1,
-            workers: 1,
+            variant: crate::defaults::VARIANT.into(),
+            repeats: crate::defaults::REPEATS,
+            workers: crate::defaults::WORKERS,
             shard: None,
-            out_dir: PathBuf::from("eval-results"),
+            out_dir: PathBuf::from(crate::defaults::OUT_DIR),
             write_logs: false,
             resume: true,
-            escape_radius: 2.0,
-            cell: 0.05,
+            escape_radius: crate::defaults::ESCAPE_RADIUS,
+            cell: crate::defaults::CELL,
             grid_limits: GridLimits::default(),
             live: None,
         }
@@ -352,48 +363,35 @@ fn run_job(
         return fail(record, e.to_string());
     }
     let parts = build_agent(&opts.run, backends, &ep.object_category)?;
-    let mut log = None;
+    let mut path = None;
     if opts.write_logs {
         let dir = opts.out_dir.join("logs").join(file_stem(&opts.variant));
-        std::fs::create_dir_all(&dir)
-            .map_err(|e| EvalError::Options(format!("cannot create {}: {e}", dir.display())))?;
-        let path = dir.join(format!("{}_r{repeat}.mcap", file_stem(&ep.episode_id)));
-        let mut l = EpisodeLog::create(&path).map_err(AgentError::from)?;
-        let mut md = episode_metadata(
-            sim,
-            &parts.config,
-            parts.parser.as_ref(),
-            parts.decider.as_ref(),
-        );
-        md.insert("episode_id".into(), ep.episode_id.clone());
-        md.insert("variant".into(), opts.variant.clone());
-        if ep.z_up {
-            md.insert("z_up".into(), "true".into());
-        }
-        if let Some(tap) = live {
-            l = l.with_live(tap.clone());
-        }
-        l.write_metadata("episode", md).map_err(AgentError::from)?;
-        record.log = Some(path.display().to_string());
-        log = Some(l);
-    } else if let Some(tap) = live {
-        log = Some(EpisodeLog::live_only(tap.clone()));
+        std::fs::create_dir_all(&dir).map_err(|source| EvalError::Write {
+            path: dir.clone(),
+            source,
+        })?;
+        path = Some(dir.join(format!("{}_r{repeat}.mcap", file_stem(&ep.episode_id))));
     }
-    let mut quiet = |_: &str| {};
-    let result = run_episode(
+    let mut md = episode_metadata(
         sim,
-        renderer,
+        &parts.config,
         parts.parser.as_ref(),
         parts.decider.as_ref(),
-        &parts.config,
-        log.as_mut(),
-        stop,
-        &mut quiet,
     );
-    if let Some(l) = log {
-        l.finish().map_err(AgentError::from)?;
+    md.insert("episode_id".into(), ep.episode_id.clone());
+    md.insert("variant".into(), opts.variant.clone());
+    if ep.z_up {
+        md.insert("z_up".into(), "true".into());
     }
-    let report = result?;
+    let log = open_log(path.as_deref(), live.cloned(), md).map_err(AgentError::from)?;
+    record.log = path.map(|p| p.display().to_string());
+    let mut quiet = |_: &str| {};
+    let (report, _) =
+        run_logged(sim, renderer, &parts, log, stop, &mut quiet).map_err(|e| match e {
+            JobError::Agent(a) => EvalError::Agent(a),
+            JobError::Log(l) => EvalError::Agent(l.into()),
+            other => EvalError::Job(other),
+        })?;
     if report.interrupted {
         return Ok(None); // not a result: the rerun (resume) runs it again
     }
@@ -476,7 +474,7 @@ fn escape_of(sim: &Simulator, start: &Point3<f32>, end: &Point3<f32>, radius: f3
 /// Runs the set's jobs of this shard that have no record yet, `workers` at a time, appending
 /// each record to `results.jsonl`. Returns the records written in this run, in job order.
 /// Stops early (records so far kept) when `stop` asks: each worker ends its running episode as
-/// [`run_episode`] does (after the step, or at once) and finishes that episode's log; the
+/// [`crate::episode::run_episode`] does (after the step, or at once) and finishes that episode's log; the
 /// interrupted episodes get no record, so a resumed run runs them again.
 ///
 /// The results folder is locked for the run ([`ResultsLock`]): while another evaluation
