@@ -54,9 +54,10 @@ def test_evaluate_shards_merge_and_resume(episode_set, tmp_path):
 
 def test_evaluate_runs_ablations_and_the_deadlock_test(episode_set, tmp_path):
     seen = []
-    recs = panonav.evaluate(episode_set, tmp_path / "abl", ablation="views,decoupling",
-                            max_steps=15, rig_360=True, progress=seen.append)
-    # the full method and 3 views; one-step needs a multimodal model: skipped
+    # the full method and 3 views; one-step needs a multimodal model: skipped, with a warning
+    with pytest.warns(UserWarning, match="skipping 'one-step decision'"):
+        recs = panonav.evaluate(episode_set, tmp_path / "abl", ablation="views,decoupling",
+                                max_steps=15, rig_360=True, progress=seen.append)
     assert sorted({r["variant"] for r in recs}) == ["3 views (forward)", "PanoNav (full)"]
     assert len(recs) == 4 and {p["variant"] for p in seen} == {r["variant"] for r in recs}
     dl = panonav.evaluate(episode_set, tmp_path / "dl", deadlock_test=True, repeats=2,
