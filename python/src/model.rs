@@ -10,8 +10,8 @@
 //! at once; `run_episode` re-raises the kept exception once the log is closed.
 
 use crate::convert::{json_dumps, rgb_to_array, to_py};
-use panonav_agent::client::request::encode_image;
 use panonav_agent::client::{ImageFormat, ModelConfig, OpenAiClient};
+use panonav_agent::image_encoding::encode_image;
 use panonav_panorama::{
     ChatModel, ChatRequest, ChatResponse, Message, ModelError, Part, ResponseSchema, Role,
 };

@@ -7,6 +7,7 @@ pub mod defaults;
 pub mod episode;
 mod error;
 pub mod eval;
+pub mod image_encoding;
 pub mod job;
 pub mod limits;
 pub mod live;

@@ -92,17 +92,7 @@ pub enum StructuredOutput {
     None,
 }
 
-/// How images are encoded into data URLs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum ImageFormat {
-    /// Lossless; larger requests.
-    #[default]
-    Png,
-    /// Lossy with [`ModelConfig::jpeg_quality`]; several times smaller.
-    #[serde(alias = "jpg")]
-    Jpeg,
-}
+pub use crate::image_encoding::ImageFormat;
 
 /// One OpenAI-compatible chat model.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -10,7 +10,7 @@ use super::config::{ConfigError, ModelConfig};
 use super::image_cache::ImageCache;
 use super::request::build_body_cached;
 use super::response::{parse_reply, truncate};
-use super::retry::{is_retryable_status, parse_retry_after, Backoff};
+use super::retry::{is_retryable_status, retry_after_of, Backoff};
 use super::secret::ApiKey;
 use super::semaphore::Semaphore;
 use crate::stop::Cancel;
@@ -139,11 +139,12 @@ impl OpenAiClient {
         }
         let mut resp = req.send(body).map_err(|e| self.transport_failure(e))?;
         let status = resp.status().as_u16();
-        let retry_after = resp
-            .headers()
-            .get("retry-after")
-            .and_then(|v| v.to_str().ok())
-            .and_then(|v| parse_retry_after(v, SystemTime::now()));
+        let header = |name: &str| resp.headers().get(name).and_then(|v| v.to_str().ok());
+        let retry_after = retry_after_of(
+            header("retry-after-ms"),
+            header("retry-after"),
+            SystemTime::now(),
+        );
         let text = resp
             .body_mut()
             .read_to_string()

@@ -3,6 +3,7 @@
 
 use super::config::{ImageFormat, ModelConfig, StructuredOutput};
 use super::image_cache::ImageCache;
+use crate::image_encoding::encode_image;
 use base64::Engine as _;
 use image::RgbImage;
 use panonav_panorama::{ChatRequest, Message, ModelError, Part, ResponseSchema, Role};
@@ -123,53 +124,12 @@ pub fn image_data_url(
     format: ImageFormat,
     jpeg_quality: u8,
 ) -> Result<String, ModelError> {
-    let (mime, bytes) = encode_image(img, format, jpeg_quality)?;
+    let (mime, bytes) = encode_image(img, format, jpeg_quality)
+        .map_err(|e| ModelError::Backend(format!("the image for the model: {e}")))?;
     Ok(format!(
         "data:{mime};base64,{}",
         base64::engine::general_purpose::STANDARD.encode(bytes)
     ))
-}
-
-/// The image as PNG or JPEG bytes, with its MIME type.
-pub fn encode_image(
-    img: &RgbImage,
-    format: ImageFormat,
-    jpeg_quality: u8,
-) -> Result<(&'static str, Vec<u8>), ModelError> {
-    use image::ImageEncoder as _;
-    let mut out = Vec::new();
-    let (w, h) = img.dimensions();
-    if w == 0 || h == 0 {
-        return Err(ModelError::Backend(format!(
-            "cannot encode an empty {w}x{h} image for the model; check the renderer's output"
-        )));
-    }
-    let failed = |e: image::ImageError| {
-        ModelError::Backend(format!("cannot encode a {w}x{h} image as {format:?}: {e}"))
-    };
-    let mime = match format {
-        ImageFormat::Png => {
-            // fast deflate: several times quicker than the default level, a little larger
-            image::codecs::png::PngEncoder::new_with_quality(
-                &mut out,
-                image::codecs::png::CompressionType::Fast,
-                image::codecs::png::FilterType::Adaptive,
-            )
-            .write_image(img.as_raw(), w, h, image::ExtendedColorType::Rgb8)
-            .map_err(failed)?;
-            "image/png"
-        }
-        ImageFormat::Jpeg => {
-            image::codecs::jpeg::JpegEncoder::new_with_quality(
-                &mut out,
-                jpeg_quality.clamp(1, 100),
-            )
-            .write_image(img.as_raw(), w, h, image::ExtendedColorType::Rgb8)
-            .map_err(failed)?;
-            "image/jpeg"
-        }
-    };
-    Ok((mime, out))
 }
 
 #[cfg(test)]

@@ -1,5 +1,5 @@
 //! When to try a request again and how long to wait: exponential backoff with jitter, and the
-//! server's `Retry-After` (seconds or an HTTP date), both capped.
+//! server's `retry-after-ms` or `Retry-After` (seconds or an HTTP date), both capped.
 
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
@@ -29,6 +29,20 @@ impl Backoff {
 /// server-side failures that pass (not 501 Not Implemented or 505 Version Not Supported).
 pub fn is_retryable_status(status: u16) -> bool {
     matches!(status, 408 | 429) || ((500..600).contains(&status) && !matches!(status, 501 | 505))
+}
+
+/// The wait a response asks for: its `retry-after-ms` (milliseconds, as OpenAI's and Azure's
+/// APIs send it) when readable, else its `Retry-After` ([`parse_retry_after`]).
+pub fn retry_after_of(
+    retry_after_ms: Option<&str>,
+    retry_after: Option<&str>,
+    now: SystemTime,
+) -> Option<Duration> {
+    let ms = retry_after_ms
+        .and_then(|v| v.trim().parse::<f64>().ok())
+        .filter(|ms| ms.is_finite() && *ms >= 0.0)
+        .map(|ms| Duration::from_secs_f64(ms / 1000.0));
+    ms.or_else(|| retry_after.and_then(|v| parse_retry_after(v, now)))
 }
 
 /// Parses a `Retry-After` value: delay seconds (`"3"`, `"1.5"`) or an IMF-fixdate
@@ -91,6 +105,26 @@ fn days_from_civil(y: i64, m: u32, d: u32) -> i64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn retry_after_ms_wins_over_retry_after() {
+        let now = SystemTime::now();
+        assert_eq!(
+            retry_after_of(Some("250"), Some("10"), now),
+            Some(Duration::from_millis(250))
+        );
+        assert_eq!(
+            retry_after_of(Some(" 1500.5 "), None, now),
+            Some(Duration::from_micros(1_500_500))
+        );
+        // unreadable milliseconds: the seconds header
+        assert_eq!(
+            retry_after_of(Some("soon"), Some("2"), now),
+            Some(Duration::from_secs(2))
+        );
+        assert_eq!(retry_after_of(Some("-5"), None, now), None);
+        assert_eq!(retry_after_of(None, None, now), None);
+    }
 
     #[test]
     fn backoff_doubles_with_jitter_and_caps() {

@@ -4,8 +4,8 @@
 
 use super::decide::{DecisionFeedback, DecisionOutcome};
 use super::runner::{EpisodeConfig, EpisodeReport};
-use crate::client::request::encode_image;
 use crate::controller::{GoalPlan, MoveReport};
+use crate::image_encoding::{encode_image, EncodeError};
 use crate::mcap_log::{EpisodeLog, LogError, PinholeCalibration};
 use panonav_memory::MemoryQueue;
 use panonav_panorama::answer::{GlobalSummary, LocalDescription};
@@ -249,7 +249,7 @@ pub(super) fn log_step(
                 s.spawn(move || {
                     let rgb = encode_image(&v.rgb, format, quality)?;
                     let dots = encode_image(&v.dots, format, quality)?;
-                    Ok::<_, panonav_panorama::ModelError>((v.direction, rgb, dots))
+                    Ok::<_, EncodeError>((v.direction, rgb, dots))
                 })
             })
             .collect();
@@ -257,7 +257,10 @@ pub(super) fn log_step(
             .map(|j| j.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
             .collect::<Result<Vec<_>, _>>()
     })
-    .map_err(|e| LogError::BadInput(format!("a view for the log: {e}")))?;
+    .map_err(|source| LogError::Image {
+        topic: "/camera".into(),
+        source,
+    })?;
     for (d, (mime, rgb), (_, dots)) in encoded {
         let frame = format!("camera_{d}");
         let fmt = mime.trim_start_matches("image/");

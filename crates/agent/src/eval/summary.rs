@@ -371,4 +371,16 @@ mod tests {
         let back: Summary = serde_json::from_str(&json).unwrap();
         assert!(back.overall.success_rate.is_nan() && back.overall.dts.is_nan());
     }
+
+    #[test]
+    fn csv_fields_double_their_quotes() {
+        assert_eq!(
+            csv_field(r#"3 "views", forward"#),
+            r#""3 ""views"", forward""#
+        );
+        let mut s = summarize(&[]);
+        s.overall.label = "a \"b\", c".into();
+        let line = s.to_csv().lines().nth(1).unwrap().to_string();
+        assert!(line.starts_with(r#""a ""b"", c","#), "{line}");
+    }
 }

@@ -218,13 +218,16 @@ impl EpisodeLog {
         image: &image::RgbImage,
         jpeg_quality: Option<u8>,
     ) -> Result<(), LogError> {
-        use crate::client::ImageFormat;
+        use crate::image_encoding::{encode_image, ImageFormat};
         let (format, quality) = match jpeg_quality {
             None => (ImageFormat::Png, 100),
             Some(q) => (ImageFormat::Jpeg, q),
         };
-        let (mime, bytes) = crate::client::request::encode_image(image, format, quality)
-            .map_err(|e| LogError::BadInput(format!("image for {topic}: {e}")))?;
+        let (mime, bytes) =
+            encode_image(image, format, quality).map_err(|source| LogError::Image {
+                topic: topic.to_string(),
+                source,
+            })?;
         let format = mime.trim_start_matches("image/");
         self.log_compressed_image(topic, t_ns, frame_id, format, &bytes)
     }

@@ -30,6 +30,12 @@ pub enum LogError {
     },
     #[error("the JSON schema {name} was registered with different content; give a changed record a new schema name")]
     SchemaConflict { name: String },
+    #[error("cannot encode the image for {topic}")]
+    Image {
+        topic: String,
+        #[source]
+        source: crate::image_encoding::EncodeError,
+    },
     #[error("cannot serialise the record for topic {topic}: {source}")]
     Json {
         topic: String,

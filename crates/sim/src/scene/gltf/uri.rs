@@ -139,27 +139,12 @@ fn confined_relative_path(uri: &str) -> Result<PathBuf, String> {
     Ok(out)
 }
 
-/// Percent-decoding on bytes (`%` followed by anything but two hex digits is kept as it is).
+/// Percent-decoding (RFC 3986: `%` followed by anything but two hex digits is kept as it is;
+/// bytes that are not UTF-8 become U+FFFD).
 fn percent_decode(s: &str) -> String {
-    let b = s.as_bytes();
-    let hex = |c: u8| (c as char).to_digit(16).map(|d| d as u8);
-    let mut out = Vec::with_capacity(b.len());
-    let mut i = 0;
-    while i < b.len() {
-        if b[i] == b'%' {
-            if let (Some(h), Some(l)) = (
-                b.get(i + 1).copied().and_then(hex),
-                b.get(i + 2).copied().and_then(hex),
-            ) {
-                out.push(h << 4 | l);
-                i += 3;
-                continue;
-            }
-        }
-        out.push(b[i]);
-        i += 1;
-    }
-    String::from_utf8_lossy(&out).into_owned()
+    percent_encoding::percent_decode_str(s)
+        .decode_utf8_lossy()
+        .into_owned()
 }
 
 #[cfg(test)]
@@ -199,6 +184,8 @@ mod tests {
         assert_eq!(percent_decode("%é1"), "%é1");
         assert_eq!(percent_decode("100%"), "100%");
         assert_eq!(percent_decode("%4"), "%4");
+        assert_eq!(percent_decode("caf%C3%A9%20x%2Fy"), "café x/y");
+        assert_eq!(percent_decode("%E9"), "\u{FFFD}");
         assert_eq!(percent_decode("%41%42"), "AB");
     }
 
