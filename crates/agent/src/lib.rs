@@ -16,6 +16,7 @@ pub mod plot;
 pub mod robot;
 pub mod setup;
 pub mod stop;
+#[cfg(feature = "testing")]
 pub mod testing;
 
 pub use error::AgentError;

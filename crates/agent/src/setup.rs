@@ -319,6 +319,7 @@ pub fn build_agent(
     let parser: Box<dyn SceneParser> = match &backends.mllm {
         Some(m) => Box::new(
             MllmParser::new(m.clone())
+                .with_grid(config.grid)
                 .with_prompts(prompts.clone())
                 .with_retries(options.on_model_failure.retries()),
         ),

@@ -93,12 +93,6 @@ impl CollisionWorld {
             .map(|toi| from_y + toi)
     }
 
-    /// Distance along a ray to the first surface (for tests and line-of-sight checks).
-    pub fn ray_distance(&self, origin: Point3<f32>, dir: Vector3<f32>, max: f32) -> Option<f32> {
-        let d = dir.try_normalize(1e-12)?;
-        self.mesh.cast_local_ray(&Ray::new(origin, d), max, true)
-    }
-
     /// The first surface along a ray within `max` metres, with the object it belongs to.
     pub fn ray_hit(&self, origin: Point3<f32>, dir: Vector3<f32>, max: f32) -> Option<RayHit> {
         let d = dir.try_normalize(1e-12)?;

@@ -53,13 +53,6 @@ impl Default for Embodiment {
 }
 
 impl Embodiment {
-    /// Vertical field of view (degrees) from the horizontal one and the aspect ratio.
-    pub fn vfov_deg(&self) -> f32 {
-        let h = (self.hfov_deg.to_radians() * 0.5).tan();
-        let v = h * self.image_height as f32 / self.image_width as f32;
-        (2.0 * v.atan()).to_degrees()
-    }
-
     /// Reads the base footprint and camera height from a URDF.
     ///
     /// The footprint is the base link's collision geometry (cylinder: its radius and length; box:

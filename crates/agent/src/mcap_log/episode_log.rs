@@ -148,11 +148,6 @@ impl EpisodeLog {
         self
     }
 
-    /// Whether the log writes a file.
-    pub fn has_file(&self) -> bool {
-        self.file
-    }
-
     /// Changes the flush interval ([`Self::FLUSH_INTERVAL`] by default; `Duration::ZERO`
     /// closes a chunk after every message).
     pub fn with_flush_interval(mut self, interval: Duration) -> Self {

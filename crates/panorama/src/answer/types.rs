@@ -253,11 +253,6 @@ impl Decision {
         }
     }
 
-    /// Same as [`validate`](Self::validate) for directions `1..=n_views`.
-    pub fn validate_n(&self, n_views: u8) -> Result<(), String> {
-        self.validate(&(1..=n_views).collect::<Vec<_>>())
-    }
-
     pub fn direction(&self) -> Option<Direction> {
         Direction::new(self.direction).ok()
     }
