@@ -29,7 +29,9 @@ pub fn scene_err(e: SimSceneError) -> PyErr {
         SimSceneError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
             PyFileNotFoundError::new_err(e.to_string())
         }
-        SimSceneError::Io { .. } | SimSceneError::Write { .. } => PyOSError::new_err(e.to_string()),
+        SimSceneError::Io { .. }
+        | SimSceneError::Write { .. }
+        | SimSceneError::WriteFile { .. } => PyOSError::new_err(with_causes(&e)),
         SimSceneError::UnknownTarget { .. } => PyValueError::new_err(e.to_string()),
         _ => SceneError::new_err(e.to_string()),
     }
@@ -53,9 +55,12 @@ pub fn log_err(e: LogError) -> PyErr {
 
 pub fn agent_err(e: AgentError) -> PyErr {
     match e {
-        AgentError::Config(m) => PyValueError::new_err(format!("bad configuration: {m}")),
-        AgentError::Render(m) => RenderError::new_err(format!("rendering failed: {m}")),
         AgentError::Log(l) => log_err(l),
+        AgentError::Render(_) => RenderError::new_err(with_causes(&e)),
+        AgentError::Config(_)
+        | AgentError::Prompts(_)
+        | AgentError::Client(_)
+        | AgentError::Memory(_) => PyValueError::new_err(with_causes(&e)),
     }
 }
 

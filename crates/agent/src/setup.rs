@@ -235,7 +235,7 @@ impl RunOptions {
 
     fn prompt_set(&self) -> Result<PromptSet, AgentError> {
         match &self.prompts {
-            Some(d) => PromptSet::load_dir(d).map_err(|e| AgentError::Config(e.to_string())),
+            Some(d) => Ok(PromptSet::load_dir(d)?),
             None => Ok(PromptSet::builtin()),
         }
     }
@@ -277,8 +277,7 @@ impl Backends {
         let make = |c: &Option<ModelConfig>| -> Result<Option<Arc<dyn ChatModel>>, AgentError> {
             match c {
                 Some(c) => {
-                    let mut client = OpenAiClient::new(c.clone())
-                        .map_err(|e| AgentError::Config(e.to_string()))?;
+                    let mut client = OpenAiClient::new(c.clone())?;
                     if let Some(cancel) = &cancel {
                         client = client.with_cancel(cancel.clone());
                     }
@@ -365,7 +364,7 @@ pub fn make_renderer(scene: &Scene, embodiment: &Embodiment) -> Result<Renderer,
             hfov_deg: embodiment.hfov_deg,
         },
     )
-    .map_err(|e| AgentError::Render(e.to_string()))
+    .map_err(AgentError::from)
 }
 
 /// The scene of a command or call: the file at `path` (`z_up` for Z-up files), or the bundled

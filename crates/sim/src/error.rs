@@ -31,6 +31,12 @@ pub enum SceneError {
     Sidecar { path: PathBuf, detail: String },
     #[error("cannot write {path}: {detail}")]
     Write { path: PathBuf, detail: String },
+    #[error("cannot write {path}")]
+    WriteFile {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
     #[error("{source} (the config covers {scene}; fix the config or load with it ignored)")]
     DatasetConfig {
         scene: PathBuf,

@@ -1026,8 +1026,5 @@ pub fn write_house(scene: &Scene, path: &Path) -> Result<(), SceneError> {
         path: sp.clone(),
         detail: e.to_string(),
     })?;
-    std::fs::write(&sp, text).map_err(|e| SceneError::Write {
-        path: sp,
-        detail: e.to_string(),
-    })
+    std::fs::write(&sp, text).map_err(|source| SceneError::WriteFile { path: sp, source })
 }

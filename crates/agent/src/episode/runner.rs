@@ -227,8 +227,7 @@ impl<'a> Episode<'a> {
         stop: &'a dyn StopSignal,
         progress: Progress<'a>,
     ) -> Result<Self, crate::AgentError> {
-        let memory = MemoryQueue::new(config.memory_capacity.max(1))
-            .map_err(|e| crate::AgentError::Config(e.to_string()))?;
+        let memory = MemoryQueue::new(config.memory_capacity.max(1))?;
         let e = &sim.embodiment;
         let controller = Controller::new(
             config.controller.clone(),
@@ -353,8 +352,7 @@ impl<'a> Episode<'a> {
             &self.sim.embodiment,
             layout,
             self.needs_gt,
-        )
-        .map_err(|e| crate::AgentError::Render(e.to_string()))?;
+        )?;
         let room = self
             .sim
             .scene

@@ -283,8 +283,12 @@ pub fn write_glb_with(
     out.extend_from_slice(&(bin.data.len() as u32).to_le_bytes());
     out.extend_from_slice(&0x004E_4942u32.to_le_bytes());
     out.extend_from_slice(&bin.data);
+    let io = |source| SceneError::WriteFile {
+        path: path.to_path_buf(),
+        source,
+    };
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| werr(e.to_string()))?;
+        std::fs::create_dir_all(dir).map_err(io)?;
     }
-    std::fs::write(path, out).map_err(|e| werr(e.to_string()))
+    std::fs::write(path, out).map_err(io)
 }

@@ -144,9 +144,9 @@ pub fn write_hm3d_scene(
     textures: TextureEncoding,
     paint: SemanticPaint,
 ) -> Result<Hm3dScene, SceneError> {
-    let werr = |path: &Path, e: std::io::Error| SceneError::Write {
+    let werr = |path: &Path, source: std::io::Error| SceneError::WriteFile {
         path: path.to_path_buf(),
-        detail: e.to_string(),
+        source,
     };
     std::fs::create_dir_all(dir).map_err(|e| werr(dir, e))?;
     let refined = refine_structure(scene, MAX_EDGE);
@@ -354,9 +354,9 @@ pub fn write_dataset_config(root: &Path, stage_globs: &[String]) -> Result<PathB
                 serde_json::to_string_pretty(&json).unwrap_or_default(),
             )
         })
-        .map_err(|e| SceneError::Write {
+        .map_err(|source| SceneError::WriteFile {
             path: path.clone(),
-            detail: e.to_string(),
+            source,
         })?;
     Ok(path)
 }
