@@ -155,6 +155,11 @@ fn image_size(s: &str) -> Result<ImageSize, String> {
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
+    /// More log output on stderr: -v shows retries, fallbacks and slow model calls (info) and
+    /// the libraries' warnings, -vv debug. RUST_LOG (e.g. RUST_LOG=panonav_agent=debug,wgpu=warn)
+    /// replaces these levels; `run -q` and `eval -q` show errors only.
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    pub verbose: u8,
 }
 
 #[derive(Subcommand, Debug)]

@@ -2,6 +2,7 @@
 //! what it returns and sets the exit code.
 
 mod cli;
+mod logging;
 mod print;
 mod signals;
 mod tools;
@@ -10,7 +11,7 @@ use anyhow::{anyhow, Context, Result};
 use clap::Parser;
 use cli::{AgentArgs, Cli, Command, EvalSub, RunArgs, SceneCommand};
 use panonav_agent::client::{AgentModelsConfig, ModelConfig};
-use panonav_agent::eval::{self, EvalOptions, EvalProgress, EvalSuite, SuiteObserver, Variant};
+use panonav_agent::eval::{self, EvalOptions, EvalSuite};
 use panonav_agent::job::EpisodeJob;
 use panonav_agent::live::{LiveOptions, LiveServer};
 use panonav_agent::setup::{Backends, RunOptions};
@@ -39,6 +40,12 @@ fn main() {
         }
     }
     let cli = Cli::parse();
+    let quiet = match &cli.command {
+        Command::Run(a) => a.quiet,
+        Command::Eval(e) => e.run.quiet,
+        _ => false,
+    };
+    logging::init(cli.verbose, quiet);
     let code = match dispatch(cli) {
         Ok(code) => code,
         Err(e) => {
@@ -254,37 +261,8 @@ fn run(args: RunArgs) -> Result<i32> {
     })
 }
 
-/// The progress lines of `eval`: rewritten in place on a terminal, one per episode otherwise.
-struct EvalLines {
-    quiet: bool,
-    tty: bool,
-}
-
-impl SuiteObserver for EvalLines {
-    fn skipped(&self, v: &Variant, why: &str) {
-        eprintln!("skipping '{}': {why}", v.label);
-    }
-    fn progress(&self, v: &Variant, p: &EvalProgress) {
-        if self.quiet {
-            return;
-        }
-        let line = print::progress_line(&v.label, p);
-        if self.tty {
-            eprint!("\r\x1b[2K{line}");
-        } else {
-            eprintln!("{line}");
-        }
-    }
-    fn finished(&self, _: &Variant, _: &[eval::EpisodeRecord]) {
-        if self.tty && !self.quiet {
-            eprintln!();
-        }
-    }
-}
-
 fn eval_cmd(cmd: cli::EvalCommand) -> Result<i32> {
     use panonav_sim::episodes::{load_episode_set, sample::HabitatSampling};
-    use std::io::IsTerminal;
     match cmd.sub {
         Some(EvalSub::Merge { inputs, output }) => {
             let merged = eval::merge_into(&inputs, &output)?;
@@ -386,10 +364,7 @@ fn eval_cmd(cmd: cli::EvalCommand) -> Result<i32> {
     let t0 = std::time::Instant::now();
     // from here a signal stops the workers, which finish their logs; the summary is written
     signals.protect();
-    let lines = EvalLines {
-        quiet: a.quiet,
-        tty: std::io::stderr().is_terminal(),
-    };
+    let lines = print::EvalLines::new(a.quiet);
     let all = suite.run_locked(&set, &backends, &stop, &lock, &lines)?;
     let summaries = suite.summarize()?;
     if let Some(by) = &summaries.by_configuration {

@@ -1,8 +1,8 @@
-//! What `run` and `eval` print: the episode's setup and summary, the evaluation's header and
-//! progress lines.
+//! What `run` and `eval` print: the episode's setup and summary, the evaluation's progress
+//! (a bar on a terminal, plain lines otherwise).
 
 use panonav_agent::episode::EpisodeReport;
-use panonav_agent::eval::{backend_label, EvalProgress};
+use panonav_agent::eval::{backend_label, EvalProgress, SuiteObserver, Variant};
 use panonav_agent::job::PreparedEpisode;
 use panonav_agent::setup::Backends;
 
@@ -92,8 +92,20 @@ pub fn fmt_secs(s: f64) -> String {
     }
 }
 
-/// One progress line of an evaluation after an episode of configuration `label`.
+/// One progress line of an evaluation after an episode of configuration `label` (where
+/// stderr is not a terminal).
 pub fn progress_line(label: &str, p: &EvalProgress) -> String {
+    format!(
+        "[{label}] {}/{} ({:.0}%)  {}",
+        p.done,
+        p.total,
+        100.0 * p.done as f64 / p.total.max(1) as f64,
+        progress_stats(p)
+    )
+}
+
+/// The running figures of an evaluation: SR, SPL, times and the last episode.
+pub fn progress_stats(p: &EvalProgress) -> String {
     let f = &p.last.model_failures;
     let failures = if f.failed_calls + f.parse_fallbacks + f.decision_fallbacks > 0 {
         format!(
@@ -104,10 +116,7 @@ pub fn progress_line(label: &str, p: &EvalProgress) -> String {
         String::new()
     };
     format!(
-        "[{label}] {}/{} ({:.0}%)  SR {:.1}%  SPL {:.1}%  elapsed {}  ETA {}  last {} {}{failures}",
-        p.done,
-        p.total,
-        100.0 * p.done as f64 / p.total.max(1) as f64,
+        "SR {:.1}%  SPL {:.1}%  elapsed {}  ETA {}  last {} {}{failures}",
         100.0 * p.success_rate,
         100.0 * p.spl,
         fmt_secs(p.elapsed_seconds),
@@ -119,4 +128,60 @@ pub fn progress_line(label: &str, p: &EvalProgress) -> String {
             (None, false) => "failure".into(),
         }
     )
+}
+
+/// The progress of `eval`: a bar per configuration on a terminal (indicatif), else one plain
+/// line per episode.
+pub struct EvalLines {
+    quiet: bool,
+    tty: bool,
+    bar: std::sync::Mutex<Option<indicatif::ProgressBar>>,
+}
+
+impl EvalLines {
+    pub fn new(quiet: bool) -> Self {
+        use std::io::IsTerminal;
+        Self {
+            quiet,
+            tty: std::io::stderr().is_terminal(),
+            bar: std::sync::Mutex::new(None),
+        }
+    }
+
+    fn bar(&self) -> std::sync::MutexGuard<'_, Option<indicatif::ProgressBar>> {
+        self.bar.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+impl SuiteObserver for EvalLines {
+    fn skipped(&self, v: &Variant, why: &str) {
+        eprintln!("skipping '{}': {why}", v.label);
+    }
+    fn progress(&self, v: &Variant, p: &EvalProgress) {
+        if self.quiet {
+            return;
+        }
+        if !self.tty {
+            eprintln!("{}", progress_line(&v.label, p));
+            return;
+        }
+        let mut bar = self.bar();
+        let bar = bar.get_or_insert_with(|| {
+            let style = indicatif::ProgressStyle::with_template(
+                "[{prefix}] {bar:24} {pos}/{len} ({percent}%)  {wide_msg}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+            indicatif::ProgressBar::new(p.total as u64)
+                .with_style(style)
+                .with_prefix(v.label.clone())
+        });
+        bar.set_length(p.total as u64);
+        bar.set_position(p.done as u64);
+        bar.set_message(progress_stats(p));
+    }
+    fn finished(&self, _: &Variant, _: &[panonav_agent::eval::EpisodeRecord]) {
+        if let Some(bar) = self.bar().take() {
+            bar.finish();
+        }
+    }
 }

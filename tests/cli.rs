@@ -1038,3 +1038,36 @@ fn live_refuses_a_bad_or_busy_address_clearly() {
         "{e}"
     );
 }
+
+#[test]
+fn verbose_logs_model_retries_with_the_servers_retry_after_ms() {
+    use panonav_agent::testing::{ScriptedReply, ScriptedServer};
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let calls = std::sync::Arc::new(AtomicUsize::new(0));
+    let seen = calls.clone();
+    let server = ScriptedServer::start(move |_| {
+        if seen.fetch_add(1, Ordering::SeqCst) == 0 {
+            ScriptedReply::new(503, "busy").with_header("retry-after-ms", "10")
+        } else {
+            ScriptedReply::chat(r#"{"direction": 1, "found": false, "reason": "ahead"}"#)
+        }
+    });
+    let run = |verbose: bool| {
+        let mut cmd = panonav();
+        if verbose {
+            cmd.arg("-v");
+        }
+        cmd.args(["run", "--max-steps", "12", "--rig-360", "--llm-url"])
+            .arg(server.url())
+            .output()
+            .unwrap()
+    };
+    let out = run(true);
+    let err = stderr(&out);
+    assert!(err.contains("retrying"), "{err}");
+    // the wait is the server's retry-after-ms, not the client's backoff
+    assert!(err.contains("wait_ms=10"), "{err}");
+    calls.store(0, Ordering::SeqCst);
+    let quiet = stderr(&run(false));
+    assert!(!quiet.contains("retrying"), "{quiet}");
+}

@@ -2,7 +2,8 @@
 //! (`run_episode`), Python callables as the multimodal and decision models (`ModelRequest`),
 //! the simulator step by step (`Simulator`), the dot matrix and the memory queue, and episode-set
 //! evaluation (`evaluate`, `merge_results`). The pure-Python
-//! package `panonav` re-exports it; see python/README.md.
+//! package `panonav` re-exports it; see python/README.md. Log records go to Python's `logging`
+//! (pyo3-log).
 
 mod convert;
 mod episode;
@@ -18,6 +19,10 @@ use pyo3::prelude::*;
 #[pymodule]
 fn _panonav(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
+    // the agent's events (retries, fallbacks, slow model calls) and its dependencies' `log`
+    // records go to Python's logging (loggers named after the Rust modules, e.g.
+    // "panonav_agent.client.http")
+    pyo3_log::init();
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_function(wrap_pyfunction!(episode::run_episode, m)?)?;
     m.add_function(wrap_pyfunction!(images::dot_matrix, m)?)?;

@@ -362,10 +362,28 @@ impl ChatModel for OpenAiClient {
             match result {
                 Ok(mut reply) => {
                     reply.seconds = start.elapsed().as_secs_f64();
+                    if reply.seconds >= SLOW_CALL_SECS {
+                        tracing::info!(
+                            model = %self.shared.config.model,
+                            purpose = %request.purpose,
+                            seconds = reply.seconds,
+                            attempts = attempt + 1,
+                            "slow model call"
+                        );
+                    }
                     return Ok(reply);
                 }
                 Err(f) if f.retryable && attempt < retries => {
                     let wait = backoff.delay(attempt, f.retry_after);
+                    tracing::info!(
+                        model = %self.shared.config.model,
+                        purpose = %request.purpose,
+                        retry = attempt + 1,
+                        of = retries,
+                        wait_ms = wait.as_millis() as u64,
+                        "model call failed, retrying: {}",
+                        self.scrub(f.error)
+                    );
                     match &self.cancel {
                         Some(cancel) => {
                             if !cancel.sleep(wait) {
@@ -376,11 +394,26 @@ impl ChatModel for OpenAiClient {
                     }
                     attempt += 1;
                 }
-                Err(f) => return Err(self.scrub(f.error)),
+                Err(f) => {
+                    let e = self.scrub(f.error);
+                    if matches!(e, ModelError::Interrupted) {
+                        return Err(e);
+                    }
+                    tracing::warn!(
+                        model = %self.shared.config.model,
+                        purpose = %request.purpose,
+                        attempts = attempt + 1,
+                        "model call failed: {e}"
+                    );
+                    return Err(e);
+                }
             }
         }
     }
 }
+
+/// A model call that takes this long (seconds, retries included) is logged.
+const SLOW_CALL_SECS: f64 = 30.0;
 
 impl std::fmt::Debug for OpenAiClient {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {

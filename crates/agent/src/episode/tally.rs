@@ -15,6 +15,12 @@ pub(super) fn fallback_event(
     error: &str,
     policy: OnModelFailure,
 ) -> serde_json::Value {
+    let policy_name = policy.to_string();
+    if event == "abort" {
+        tracing::warn!(step, purpose, policy = %policy_name, "model failure ends the episode: {error}");
+    } else {
+        tracing::info!(step, event, purpose, direction, policy = %policy_name, "model failure: {error}");
+    }
     json!({"step": step, "event": event, "purpose": purpose, "direction": direction,
         "error": error, "policy": policy.to_string()})
 }
