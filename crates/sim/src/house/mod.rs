@@ -1,0 +1,159 @@
+//! Procedural multi-room houses: walls with doorways, floors, ceilings and named furniture of
+//! the six HM3D ObjectNav categories and others, from the project's own box meshes or from
+//! real GLB assets (`--furniture DIR`). Seeded: the same seed gives the same house.
+//!
+//! `layout.rs` lays out the rooms, walls and doorways, `placement.rs` places the furniture,
+//! `furniture.rs` holds what each room holds and each category's box mesh, `builder.rs` builds
+//! the meshes (and places GLB assets).
+
+mod builder;
+mod furniture;
+mod layout;
+mod placement;
+
+use crate::scene::{canonical_category, Aabb, ObjectInstance, Room, Scene};
+use crate::SceneError;
+use builder::{add_asset, asset_catalog, Builder};
+use furniture::furniture_boxes;
+use layout::{lay_out, Layout, RoomRect};
+use nalgebra::Point3;
+use placement::furnish;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// What to generate.
+#[derive(Debug, Clone)]
+pub struct HouseSpec {
+    pub seed: u64,
+    pub rooms: usize,
+    /// A folder of GLB furniture to use instead of the procedural meshes where a file's name
+    /// gives the category (e.g. `../shared/assets/furniture/catalog`).
+    pub furniture_dir: Option<PathBuf>,
+    /// A deceptive house for the Deadlock Avoidance Test: this category is taken out of the
+    /// rooms where it usually stands (a sofa out of the living room) and placed in the last
+    /// room of the house that would not usually hold it. `None` for ordinary houses.
+    pub relocate: Option<String>,
+}
+
+impl Default for HouseSpec {
+    fn default() -> Self {
+        Self {
+            seed: 0,
+            rooms: 4,
+            furniture_dir: None,
+            relocate: None,
+        }
+    }
+}
+
+pub(super) const WALL_H: f32 = 2.6;
+pub(super) const WALL_T: f32 = 0.1;
+pub(super) const DOOR_W: f32 = 1.0;
+pub(super) const DOOR_H: f32 = 2.1;
+
+/// The most rooms a generated house has (more are clamped to it; the CLI refuses them).
+pub const MAX_ROOMS: usize = 12;
+
+/// Generates a house. Returns the scene (objects and rooms annotated).
+pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
+    let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
+    let k = spec.rooms.clamp(1, MAX_ROOMS);
+    let mut b = Builder {
+        scene: Scene::default(),
+        materials: HashMap::new(),
+    };
+    let Layout { rooms, doors } = lay_out(&mut rng, &mut b, k);
+    // furniture
+    let catalog = match &spec.furniture_dir {
+        Some(d) => asset_catalog(d)?,
+        None => HashMap::new(),
+    };
+    let placed = furnish(&mut rng, &rooms, &doors, spec.relocate.as_deref())?;
+    for item in &placed {
+        let node = b.node(&item.name);
+        if let Some(asset) = catalog.get(&item.category) {
+            add_asset(&mut b, node, asset, item)?;
+        } else {
+            for (min, max, part, color) in furniture_boxes(&item.category, item.w, item.d, item.h) {
+                let mat = b.material(&format!("{}_{part}", item.category), color);
+                b.add_box(node, min, max, mat, &item.m);
+            }
+        }
+    }
+    // objects: one per furniture node
+    let mut scene = b.scene;
+    scene.primitive_object = vec![0; scene.primitives.len()];
+    for item in &placed {
+        let node = scene
+            .nodes
+            .iter()
+            .position(|n| n.name == item.name)
+            .unwrap();
+        let id = scene.objects.len() as u32 + 1;
+        let mut bounds = Aabb::empty();
+        for (pi, p) in scene.primitives.iter().enumerate() {
+            if p.node == node {
+                bounds = bounds.union(&p.bounds());
+                scene.primitive_object[pi] = id;
+            }
+        }
+        scene.objects.push(ObjectInstance {
+            id,
+            category: canonical_category(&item.category),
+            name: item.name.clone(),
+            node: Some(node),
+            bounds,
+            room: Some(item.room.clone()),
+            raw_category: None,
+            source_id: None,
+        });
+    }
+    scene.rooms = rooms
+        .iter()
+        .map(|RoomRect { kind, rect }| Room {
+            name: kind.clone(),
+            bounds: Aabb::new(
+                Point3::new(rect.x0, 0.0, rect.z0),
+                Point3::new(rect.x1, WALL_H, rect.z1),
+            ),
+        })
+        .collect();
+    scene.source = PathBuf::from(match &spec.relocate {
+        None => format!("generated:house-seed{}-rooms{}", spec.seed, k),
+        Some(c) => format!("generated:house-seed{}-rooms{}-relocated-{c}", spec.seed, k),
+    });
+    Ok(scene)
+}
+
+/// Writes the house as GLB plus its `NAME.objects.json` sidecar (objects by node, rooms).
+pub fn write_house(scene: &Scene, path: &Path) -> Result<(), SceneError> {
+    crate::scene::write_glb(scene, path)?;
+    let sidecar = crate::scene::ObjectsSidecar {
+        objects: scene
+            .objects
+            .iter()
+            .map(|o| crate::scene::SidecarObject {
+                category: o.category.clone(),
+                node: Some(o.name.clone()),
+                bounds: None,
+                room: o.room.clone(),
+            })
+            .collect(),
+        rooms: scene
+            .rooms
+            .iter()
+            .map(|r| crate::scene::SidecarRoom {
+                name: r.name.clone(),
+                bounds: r.bounds,
+            })
+            .collect(),
+    };
+    let sp = crate::scene::sidecar_path(path);
+    let text = serde_json::to_string_pretty(&sidecar).map_err(|e| SceneError::Write {
+        path: sp.clone(),
+        detail: e.to_string(),
+    })?;
+    std::fs::write(&sp, text).map_err(|source| SceneError::WriteFile { path: sp, source })
+}
