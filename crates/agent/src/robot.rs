@@ -82,6 +82,8 @@ pub enum RobotError {
     },
     #[error("bad robot configuration: {0}")]
     Config(String),
+    #[error("bad robot configuration: the memory queue")]
+    Memory(#[from] panonav_memory::MemoryError),
 }
 
 /// How the robot agent looks, remembers and moves.
@@ -107,10 +109,10 @@ pub struct RobotConfig {
 impl Default for RobotConfig {
     fn default() -> Self {
         Self {
-            target: "sofa".into(),
+            target: crate::defaults::TARGET.into(),
             views: ViewSet::Six,
-            memory_capacity: panonav_memory::DEFAULT_CAPACITY,
-            memory_policy: MemoryPolicy::WhenFull,
+            memory_capacity: crate::defaults::MEMORY,
+            memory_policy: crate::defaults::MEMORY_POLICY,
             grid: DotGrid::default(),
             turn_deg: 30.0,
             step_m: 0.25,
@@ -211,8 +213,7 @@ impl RobotAgent {
                 "camera {c:?}: the height must be positive and the field of view in (0, 180) degrees"
             )));
         }
-        let memory = MemoryQueue::new(config.memory_capacity)
-            .map_err(|e| RobotError::Config(e.to_string()))?;
+        let memory = MemoryQueue::new(config.memory_capacity)?;
         let controller = Controller::new(
             config.controller.clone(),
             config.camera,
