@@ -1,6 +1,8 @@
 //! The official Python MCAP reader (`tests/check_mcap.py`) accepts the episode logs: a finished
-//! one and one dropped without `finish`. Needs `pip install mcap mcap-protobuf-support`; without
-//! them the test prints a notice and passes, except under CI (env CI set), where it fails.
+//! one and one dropped without `finish`; and the Foxglove schemas in them match Foxglove's own
+//! (`tests/check_foxglove_schemas.py`, against PyPI's `foxglove-schemas-protobuf`). Needs `pip
+//! install mcap mcap-protobuf-support foxglove-schemas-protobuf`; without them the tests print a
+//! notice and pass, except under CI (env CI set), where they fail.
 
 use panonav_agent::mcap_log::{EpisodeLog, LogLevel, PinholeCalibration};
 use serde_json::json;
@@ -8,8 +10,13 @@ use std::path::Path;
 use std::process::Command;
 
 fn python_with_mcap() -> Option<&'static str> {
+    python_with("import mcap, mcap_protobuf")
+}
+
+/// `python3` where `imports` succeed; `None` (a notice) without them, a failure under CI.
+fn python_with(imports: &str) -> Option<&'static str> {
     let ok = Command::new("python3")
-        .args(["-c", "import mcap, mcap_protobuf"])
+        .args(["-c", imports])
         .output()
         .map(|o| o.status.success())
         .unwrap_or(false);
@@ -18,11 +25,12 @@ fn python_with_mcap() -> Option<&'static str> {
     }
     if std::env::var_os("CI").is_some() {
         panic!(
-            "python3 with the mcap packages is missing under CI: .ci/run must run \
-             `pip install mcap mcap-protobuf-support`"
+            "python3 with the test packages is missing under CI (`{imports}` failed): \
+             scripts/install-deps.sh --test must install mcap, mcap-protobuf-support and \
+             foxglove-schemas-protobuf"
         );
     }
-    eprintln!("notice: python3 with mcap and mcap-protobuf-support not found; skipping");
+    eprintln!("notice: `{imports}` fails in python3; skipping");
     None
 }
 
@@ -148,4 +156,44 @@ fn the_checker_rejects_a_cut_file() {
         .output()
         .unwrap();
     assert!(!out.status.success(), "a half file must fail the check");
+}
+
+#[test]
+fn the_foxglove_descriptors_match_upstream() {
+    let Some(python) = python_with("import mcap, foxglove_schemas_protobuf") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("schemas.mcap");
+    let mut log = EpisodeLog::create(&path).unwrap();
+    write(&mut log);
+    log.finish().unwrap();
+    let out = Command::new(python)
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/check_foxglove_schemas.py"
+        ))
+        .arg(&path)
+        .output()
+        .unwrap();
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(out.status.success(), "{text}");
+    // every Foxglove type the log writes, and the ones they nest
+    for t in [
+        "foxglove.CompressedImage",
+        "foxglove.FrameTransform",
+        "foxglove.PoseInFrame",
+        "foxglove.PosesInFrame",
+        "foxglove.CameraCalibration",
+        "foxglove.Log",
+        "foxglove.Pose",
+        "foxglove.Vector3",
+        "foxglove.Quaternion",
+    ] {
+        assert!(text.contains(t), "{t} was not compared: {text}");
+    }
 }
