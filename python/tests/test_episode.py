@@ -9,6 +9,7 @@ import collections
 import hashlib
 import http.server
 import json
+import logging
 import threading
 from typing import Any, Dict, List
 
@@ -282,6 +283,38 @@ def test_an_openai_compatible_endpoint_given_as_a_dict():
     assert r["prompt_tokens"] == 7 * r["model_calls"]
     b = _Server.bodies[0]
     assert b["path"] == "/v1/chat/completions" and b["body"]["model"] == "scripted-llm"
+
+
+class _BusyOnce(_Server):
+    busy = True
+
+    def do_POST(self):  # noqa: N802 - http.server's name
+        if type(self).busy:
+            type(self).busy = False
+            self.rfile.read(int(self.headers["Content-Length"]))
+            self.send_response(503)
+            self.send_header("retry-after-ms", "10")
+            self.send_header("Content-Length", "0")
+            self.end_headers()
+            return
+        super().do_POST()
+
+
+def test_model_retries_are_logged_to_python_logging(caplog):
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), _BusyOnce)
+    t = threading.Thread(target=server.serve_forever, daemon=True)
+    t.start()
+    try:
+        url = "http://127.0.0.1:%d/v1" % server.server_address[1]
+        with caplog.at_level(logging.INFO):
+            r = panonav.run_episode(llm={"base_url": url, "model": "busy-llm", "timeout_s": 10},
+                                    max_steps=12, rig_360=True)
+    finally:
+        server.shutdown()
+    assert r["model_calls"] >= 1
+    retries = [rec for rec in caplog.records if "retrying" in rec.getMessage()]
+    assert retries and retries[0].name.startswith("panonav_agent"), caplog.records
+    assert retries[0].levelno == logging.INFO
 
 
 @pytest.mark.parametrize(
