@@ -32,7 +32,7 @@ fn set_err(e: EpisodeSetError) -> PyErr {
         EpisodeSetError::Read { .. } | EpisodeSetError::Write { .. } => {
             PyOSError::new_err(e.to_string())
         }
-        _ => value_err(e.to_string()),
+        _ => value_err(with_causes(&e)),
     }
 }
 

@@ -65,17 +65,16 @@ fn write_and_load(
     name: &str,
     cell: f32,
 ) -> Result<(PathBuf, Simulator), EpisodeSetError> {
-    let scene = generate_house(spec).map_err(|e| gen_err(e.to_string()))?;
+    let scene = generate_house(spec)?;
     let scenes = dir.join("scenes");
     std::fs::create_dir_all(&scenes).map_err(|e| EpisodeSetError::Write {
         path: scenes.clone(),
         detail: e.to_string(),
     })?;
     let path = scenes.join(format!("{name}.glb"));
-    write_house(&scene, &path).map_err(|e| gen_err(e.to_string()))?;
-    let scene = load_scene(&path, &LoadOptions::default()).map_err(|e| gen_err(e.to_string()))?;
-    let sim = Simulator::new(Arc::new(scene), Embodiment::default(), cell, None)
-        .map_err(|e| gen_err(e.to_string()))?;
+    write_house(&scene, &path)?;
+    let scene = load_scene(&path, &LoadOptions::default())?;
+    let sim = Simulator::new(Arc::new(scene), Embodiment::default(), cell, None)?;
     Ok((path, sim))
 }
 
@@ -173,9 +172,7 @@ fn house_episodes(
         let (goal, specs) = match goals.get(cat) {
             Some(g) => g.clone(),
             None => {
-                let goal = sim
-                    .make_goal(cat, SuccessCriterion::default())
-                    .map_err(|e| gen_err(e.to_string()))?;
+                let goal = sim.make_goal(cat, SuccessCriterion::default())?;
                 let g = (goal, goals_of(sim, cat));
                 goals.insert(cat, g.clone());
                 g
@@ -283,8 +280,7 @@ fn start_at(
     tags: Vec<String>,
 ) -> Result<EpisodeSpec, EpisodeSetError> {
     let start = crate::AgentState::new(sim.grid.cell_center(c), rng.random_range(-3.1..3.1));
-    sim.reset(start, Some(goal))
-        .map_err(|e| gen_err(e.to_string()))?;
+    sim.reset(start, Some(goal))?;
     let d = sim.metrics().shortest_path;
     Ok(episode(
         format!("{name}:0"),

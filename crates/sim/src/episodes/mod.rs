@@ -35,6 +35,12 @@ pub enum EpisodeSetError {
     Write { path: PathBuf, detail: String },
     #[error("episode {episode}: {detail}")]
     Episode { episode: String, detail: String },
+    /// Generating a set: the house, its file or its target.
+    #[error("episode generation: the scene")]
+    GenerateScene(#[from] crate::SceneError),
+    /// Generating a set: the navigable grid or a start.
+    #[error("episode generation: the navigable grid")]
+    GenerateNav(#[from] crate::NavError),
 }
 
 /// A box given by its corners.
