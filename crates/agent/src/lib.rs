@@ -3,9 +3,12 @@
 
 pub mod client;
 pub mod controller;
+pub mod defaults;
 pub mod episode;
 mod error;
 pub mod eval;
+pub mod image_encoding;
+pub mod job;
 pub mod limits;
 pub mod live;
 pub mod mcap_log;
@@ -13,6 +16,7 @@ pub mod plot;
 pub mod robot;
 pub mod setup;
 pub mod stop;
+#[cfg(feature = "testing")]
 pub mod testing;
 
 pub use error::AgentError;

@@ -70,7 +70,7 @@ impl Default for RunOptions {
     fn default() -> Self {
         let c = EpisodeConfig::default();
         Self {
-            views: 6,
+            views: crate::defaults::VIEWS,
             memory: c.memory_capacity,
             memory_policy: c.memory_policy,
             one_step: false,
@@ -235,7 +235,7 @@ impl RunOptions {
 
     fn prompt_set(&self) -> Result<PromptSet, AgentError> {
         match &self.prompts {
-            Some(d) => PromptSet::load_dir(d).map_err(|e| AgentError::Config(e.to_string())),
+            Some(d) => Ok(PromptSet::load_dir(d)?),
             None => Ok(PromptSet::builtin()),
         }
     }
@@ -277,8 +277,7 @@ impl Backends {
         let make = |c: &Option<ModelConfig>| -> Result<Option<Arc<dyn ChatModel>>, AgentError> {
             match c {
                 Some(c) => {
-                    let mut client = OpenAiClient::new(c.clone())
-                        .map_err(|e| AgentError::Config(e.to_string()))?;
+                    let mut client = OpenAiClient::new(c.clone())?;
                     if let Some(cancel) = &cancel {
                         client = client.with_cancel(cancel.clone());
                     }
@@ -319,6 +318,7 @@ pub fn build_agent(
     let parser: Box<dyn SceneParser> = match &backends.mllm {
         Some(m) => Box::new(
             MllmParser::new(m.clone())
+                .with_grid(config.grid)
                 .with_prompts(prompts.clone())
                 .with_retries(options.on_model_failure.retries()),
         ),
@@ -364,7 +364,7 @@ pub fn make_renderer(scene: &Scene, embodiment: &Embodiment) -> Result<Renderer,
             hfov_deg: embodiment.hfov_deg,
         },
     )
-    .map_err(|e| AgentError::Render(e.to_string()))
+    .map_err(AgentError::from)
 }
 
 /// The scene of a command or call: the file at `path` (`z_up` for Z-up files), or the bundled

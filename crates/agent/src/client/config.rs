@@ -92,17 +92,7 @@ pub enum StructuredOutput {
     None,
 }
 
-/// How images are encoded into data URLs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum ImageFormat {
-    /// Lossless; larger requests.
-    #[default]
-    Png,
-    /// Lossy with [`ModelConfig::jpeg_quality`]; several times smaller.
-    #[serde(alias = "jpg")]
-    Jpeg,
-}
+pub use crate::image_encoding::ImageFormat;
 
 /// One OpenAI-compatible chat model.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -325,7 +315,7 @@ impl AgentModelsConfig {
         Self::from_toml_str(&text, &path.display().to_string())
     }
 
-    /// Parses and validates TOML text; `origin` names it in errors (a path, "<inline>").
+    /// Parses and validates TOML text; `origin` names it in errors (a path, `"<inline>"`).
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
         let config: Self = toml::from_str(text).map_err(|e| {
             let (line, column) = e

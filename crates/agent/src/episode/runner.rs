@@ -60,10 +60,10 @@ pub const DEFAULT_MAX_STEPS: usize = 500;
 impl Default for EpisodeConfig {
     fn default() -> Self {
         Self {
-            target: "sofa".into(),
-            layout: ViewLayout::Full(6),
-            memory_capacity: panonav_memory::DEFAULT_CAPACITY,
-            memory_policy: MemoryPolicy::WhenFull,
+            target: crate::defaults::TARGET.into(),
+            layout: ViewLayout::Full(crate::defaults::VIEWS),
+            memory_capacity: crate::defaults::MEMORY,
+            memory_policy: crate::defaults::MEMORY_POLICY,
             mode: DecisionMode::Decoupled,
             max_steps: DEFAULT_MAX_STEPS,
             controller: ControllerConfig::default(),
@@ -227,8 +227,7 @@ impl<'a> Episode<'a> {
         stop: &'a dyn StopSignal,
         progress: Progress<'a>,
     ) -> Result<Self, crate::AgentError> {
-        let memory = MemoryQueue::new(config.memory_capacity.max(1))
-            .map_err(|e| crate::AgentError::Config(e.to_string()))?;
+        let memory = MemoryQueue::new(config.memory_capacity.max(1))?;
         let e = &sim.embodiment;
         let controller = Controller::new(
             config.controller.clone(),
@@ -353,8 +352,7 @@ impl<'a> Episode<'a> {
             &self.sim.embodiment,
             layout,
             self.needs_gt,
-        )
-        .map_err(|e| crate::AgentError::Render(e.to_string()))?;
+        )?;
         let room = self
             .sim
             .scene

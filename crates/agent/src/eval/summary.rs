@@ -80,11 +80,11 @@ pub struct SummaryRow {
     /// Sum of the episodes' wall times (s).
     #[serde(with = "float::scalar")]
     pub wall_seconds: f64,
-    /// The parser backends of the row's records ("ground-truth", "mllm:<model>"), " + "
+    /// The parser backends of the row's records (`"ground-truth"`, `"mllm:<model>"`), " + "
     /// between several.
     #[serde(default)]
     pub parser: String,
-    /// The decider backends ("heuristic (...)", the hand-written planner; "llm:<model>").
+    /// The decider backends ("heuristic (...)", the hand-written planner; `"llm:<model>"`).
     #[serde(default)]
     pub decider: String,
     /// Some record's parser or decider is the simulator's ground truth (GROUND TRUTH).
@@ -370,5 +370,17 @@ mod tests {
         assert!(json.contains("\"success_rate\":\"NaN\""), "{json}");
         let back: Summary = serde_json::from_str(&json).unwrap();
         assert!(back.overall.success_rate.is_nan() && back.overall.dts.is_nan());
+    }
+
+    #[test]
+    fn csv_fields_double_their_quotes() {
+        assert_eq!(
+            csv_field(r#"3 "views", forward"#),
+            r#""3 ""views"", forward""#
+        );
+        let mut s = summarize(&[]);
+        s.overall.label = "a \"b\", c".into();
+        let line = s.to_csv().lines().nth(1).unwrap().to_string();
+        assert!(line.starts_with(r#""a ""b"", c","#), "{line}");
     }
 }
