@@ -424,7 +424,8 @@ pub struct RunArgs {
     /// Seed of the random start pose (ignored with --start).
     #[arg(long, default_value_t = 0, value_parser = seed, allow_negative_numbers = true)]
     pub seed: u64,
-    /// Start position x,z (or x,y,z) in metres, instead of a random start.
+    /// Start position x,z (or x,y,z) in metres, instead of a random start; with a height, the
+    /// grid maps the floor under it (another storey).
     #[arg(long, value_name = "X,Z", allow_hyphen_values = true, value_parser = start_spec)]
     pub start: Option<StartSpec>,
     /// Start heading in degrees, -360 to 360 (0 looks along -Z, positive turns left).
@@ -557,7 +558,8 @@ pub enum SceneCommand {
 pub struct SimArgs {
     #[command(flatten)]
     pub source: SceneSource,
-    /// Start position x,y,z (or x,z).
+    /// Start position x,y,z (or x,z); with a height, the grid maps the floor under it (another
+    /// storey).
     #[arg(long, allow_hyphen_values = true, value_parser = start_spec)]
     pub start: Option<StartSpec>,
     /// Heading in degrees, -360 to 360 (0 looks along -Z, positive turns left).
@@ -580,7 +582,7 @@ pub struct SimArgs {
 pub struct RenderArgs {
     #[command(flatten)]
     pub source: SceneSource,
-    /// Camera position x,z on the floor.
+    /// Camera position x,z on the floor, or x,y,z (the floor under that point: another storey).
     #[arg(long, value_name = "X,Z", allow_hyphen_values = true, value_parser = start_spec)]
     pub at: Option<StartSpec>,
     /// Heading in degrees, -360 to 360 (0 looks along -Z, positive turns left).

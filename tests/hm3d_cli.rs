@@ -349,3 +349,55 @@ fn a_two_storey_hm3d_house_runs_each_episode_on_its_own_floor() {
         }
     }
 }
+
+#[test]
+fn a_start_with_a_height_maps_the_storey_under_it() {
+    use panonav_agent::job::{SceneSource, StartSpec};
+    use panonav_sim::house::{generate_house, write_house, HouseSpec};
+    use panonav_sim::Embodiment;
+    let dy = 3.0;
+    let house = generate_house(&HouseSpec::default()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("two-storeys.glb");
+    write_house(&two_storeys(&house, dy), &path).unwrap();
+    let source = SceneSource {
+        path: Some(path),
+        ..Default::default()
+    };
+    // a free place downstairs (a file's grid by default: the estimated, lowest floor)
+    let (_, below) = source.simulator_at(Embodiment::default(), None).unwrap();
+    let c = (0..below.grid.free.len())
+        .find(|&c| below.grid.free[c] && c % 7 == 0)
+        .unwrap();
+    let p = below.grid.cell_center(c);
+    assert!(
+        p.y.abs() < 0.05,
+        "the default grid is the ground floor: {p:?}"
+    );
+    // the floor the grid maps under the start, and where the start stands
+    let storey = |spec: StartSpec| {
+        let (_, mut sim) = source
+            .simulator_at(Embodiment::default(), Some(&spec))
+            .unwrap();
+        let start = spec.state(&sim, 0.0);
+        let cell = sim.grid.cell_of(&start.position).unwrap();
+        assert!(
+            sim.grid.free[cell],
+            "the start's cell is navigable on the mapped floor"
+        );
+        sim.reset(start, None).unwrap();
+        (sim.grid.ground[cell], sim.state().position.y)
+    };
+    // x,z: the ground floor; x,y,z upstairs: the upper floor's grid
+    let (ground, y) = storey(StartSpec::Xz(p.x, p.z));
+    assert!(
+        ground.abs() < 0.05 && y.abs() < 0.05,
+        "grid floor {ground}, start at {y} m"
+    );
+    let (upper, y) = storey(StartSpec::Xyz(p.x, dy, p.z));
+    assert!(
+        (upper - dy).abs() < 0.05,
+        "grid floor {upper} under a start at {dy} m"
+    );
+    assert!((y - dy).abs() < 0.05, "the start stands at {y} m");
+}

@@ -94,6 +94,45 @@ impl SceneSource {
     }
 }
 
+impl SceneSource {
+    /// [`Self::simulator`], with the navigable grid on the floor of `start` when it gives a
+    /// height (`x,y,z`) whose floor is not the one the grid maps (an upper storey): the floor
+    /// under the point, found by a ray down from half an agent height above it.
+    pub fn simulator_at(
+        &self,
+        embodiment: Embodiment,
+        start: Option<&StartSpec>,
+    ) -> Result<(Arc<Scene>, Simulator), JobError> {
+        let (scene, sim) = self.simulator(embodiment)?;
+        let Some(&StartSpec::Xyz(x, y, z)) = start else {
+            return Ok((scene, sim));
+        };
+        let e = &sim.embodiment;
+        let Some(floor) = sim
+            .world
+            .ground_below(x, z, y + 0.5 * e.height, e.height + 1.0)
+        else {
+            return Ok((scene, sim)); // no floor there: the start's own error says so
+        };
+        let mapped = sim
+            .grid
+            .cell_of(&Point3::new(x, floor, z))
+            .map(|c| sim.grid.ground[c])
+            .is_some_and(|g| g.is_finite() && (g - floor).abs() <= e.height * 0.5);
+        if mapped {
+            return Ok((scene, sim));
+        }
+        let upper = Simulator::with_limits(
+            scene.clone(),
+            sim.embodiment.clone(),
+            self.cell,
+            Some(floor),
+            &self.grid_limits,
+        )?;
+        Ok((scene, upper))
+    }
+}
+
 /// A start position given as `x,z` (on the floor there) or `x,y,z`, in metres.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum StartSpec {
@@ -194,7 +233,9 @@ impl EpisodeJob {
     pub fn prepare(&self, backends: &Backends) -> Result<PreparedEpisode, JobError> {
         self.validate()?;
         let embodiment = self.options.embodiment(Embodiment::default());
-        let (scene, mut sim) = self.source.simulator(embodiment.clone())?;
+        let (scene, mut sim) = self
+            .source
+            .simulator_at(embodiment.clone(), self.start.as_ref())?;
         let criterion = self.options.criterion(SuccessCriterion::default());
         let goal = sim.make_goal(&self.target, criterion)?;
         let start = match &self.start {
