@@ -1,12 +1,19 @@
 //! Headless rendering: the wgpu renderer, panoramic capture and image output.
 
+mod camera;
+mod device;
 mod floor;
 mod frustum;
 pub mod image_io;
 mod lifecycle;
 mod panorama;
+mod pipelines;
+mod readback;
 mod renderer;
+mod upload;
 
+pub use camera::CameraIntrinsics;
 pub use floor::floor_point;
 pub use panorama::{capture_panorama, Panorama, PanoramaView, ViewLayout};
-pub use renderer::{CameraIntrinsics, RenderError, RenderedView, Renderer};
+pub use readback::RenderedView;
+pub use renderer::{RenderError, Renderer};

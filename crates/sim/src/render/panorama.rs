@@ -1,7 +1,7 @@
 //! Panoramic capture: N views at equal yaw steps from the agent's heading (direction 1 ahead,
 //! the next ones stepping clockwise), and the forward-facing 3-view set (-60°, 0°, +60°).
 
-use super::renderer::{CameraIntrinsics, RenderError, RenderedView, Renderer};
+use super::{CameraIntrinsics, RenderError, RenderedView, Renderer};
 use crate::motion::AgentState;
 use crate::Embodiment;
 use nalgebra::Isometry3;

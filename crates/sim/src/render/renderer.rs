@@ -1,16 +1,25 @@
 //! The offscreen wgpu renderer: one device and one upload of the scene, then any number of
 //! views per frame rendered into the layers of one texture array and read back in one copy.
+//! This file holds the [`Renderer`] (device set-up, scene upload, pipelines, the draw pass);
+//! `device.rs` picks the adapter, `upload.rs` holds the vertex, chunk and texture uploads,
+//! `pipelines.rs` the camera uniform, target formats and shading entry points, `readback.rs`
+//! the render targets and the copy back into [`RenderedView`]s, `camera.rs` the camera model.
 //!
 //! Backend: a real GPU first; on CPU-only machines GL/EGL (llvmpipe), then Vulkan (lavapipe);
 //! `WGPU_BACKEND` (`vulkan`, `gl`, ...) overrides. The bytes read back are 8-bit sRGB as
 //! everywhere else in PanoNav: the shader writes sRGB-encoded colour into a plain Rgba8Unorm
 //! target (see `shader.wgsl` for why).
 
+use super::camera::CameraIntrinsics;
+use super::device::pick_adapter;
 use super::frustum::Frustum;
+use super::pipelines::{entry_point, CameraUniform, Shading, COLOR_FORMAT, GT_FORMAT};
+use super::readback::{rgba_to_rgb, RenderedView, Targets};
+use super::upload::{upload_texture, Draw, MaterialUniform, Vertex, CHUNK_TRIANGLES};
 use crate::scene::{AlphaMode, Scene, WrapMode};
-use bytemuck::{Pod, Zeroable};
+use bytemuck::Zeroable;
 use image::RgbImage;
-use nalgebra::{Isometry3, Matrix4, Perspective3, Point3, Vector3};
+use nalgebra::{Isometry3, Vector3};
 use wgpu::util::DeviceExt;
 
 /// Rendering failed.
@@ -26,118 +35,14 @@ pub enum RenderError {
     Readback(String),
 }
 
-/// Image size and field of view.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CameraIntrinsics {
-    pub width: u32,
-    pub height: u32,
-    pub hfov_deg: f32,
-}
-
-impl CameraIntrinsics {
-    pub fn vfov_rad(&self) -> f32 {
-        let t = (self.hfov_deg.to_radians() * 0.5).tan() * self.height as f32 / self.width as f32;
-        2.0 * t.atan()
-    }
-    /// Projection matrix with wgpu's [0, 1] depth range.
-    pub fn projection(&self, near: f32, far: f32) -> Matrix4<f32> {
-        let gl = Perspective3::new(
-            self.width as f32 / self.height as f32,
-            self.vfov_rad(),
-            near,
-            far,
-        )
-        .to_homogeneous();
-        #[rustfmt::skip]
-        let to_wgpu = Matrix4::new(
-            1.0, 0.0, 0.0, 0.0,
-            0.0, 1.0, 0.0, 0.0,
-            0.0, 0.0, 0.5, 0.5,
-            0.0, 0.0, 0.0, 1.0,
-        );
-        to_wgpu * gl
-    }
-    /// The direction (camera frame: x right, y up, -z forward; z = -1) of the ray through an
-    /// image point (x right, y down, in pixels; pixel (u, v)'s centre is (u + 0.5, v + 0.5)):
-    /// the inverse of [`CameraIntrinsics::project`].
-    pub fn ray_through(&self, x: f32, y: f32) -> Vector3<f32> {
-        let fx = self.width as f32 * 0.5 / (self.hfov_deg.to_radians() * 0.5).tan();
-        Vector3::new(
-            (x - self.width as f32 * 0.5) / fx,
-            -(y - self.height as f32 * 0.5) / fx,
-            -1.0,
-        )
-    }
-
-    /// Pixel of a camera-frame point (x right, y up, -z forward), if in front of the camera.
-    pub fn project(&self, point_in_camera: &Point3<f32>) -> Option<(f32, f32)> {
-        if point_in_camera.z >= -1e-6 {
-            return None;
-        }
-        let fx = self.width as f32 * 0.5 / (self.hfov_deg.to_radians() * 0.5).tan();
-        let x = self.width as f32 * 0.5 + fx * point_in_camera.x / -point_in_camera.z;
-        let y = self.height as f32 * 0.5 - fx * point_in_camera.y / -point_in_camera.z;
-        Some((x, y))
-    }
-}
-
-/// One rendered view.
-#[derive(Debug, Clone)]
-pub struct RenderedView {
-    pub rgb: RgbImage,
-    /// Per-pixel object instance id (0 = no object), row-major, when ground truth was asked.
-    pub instance: Option<Vec<u32>>,
-    /// Per-pixel depth along the optical axis in metres (0 where nothing was hit).
-    pub depth: Option<Vec<f32>>,
-}
-
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct Vertex {
-    pos: [f32; 3],
-    normal: [f32; 3],
-    uv: [f32; 2],
-    color: [f32; 4],
-    id: u32,
-}
-
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct CameraUniform {
-    view_proj: [[f32; 4]; 4],
-    eye: [f32; 4],
-    forward: [f32; 4],
-    light_dir: [f32; 4],
-}
-
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct MaterialUniform {
-    color: [f32; 4],
-    params: [f32; 4],
-}
-
-struct Targets {
-    layers: u32,
-    /// Per layer: the views of colour, instance, depth-out and depth, made once (the depth
-    /// buffer lives on in its views).
-    layer_views: Vec<[wgpu::TextureView; 4]>,
-    color: wgpu::Texture,
-    id: wgpu::Texture,
-    depth_out: wgpu::Texture,
-    color_buf: wgpu::Buffer,
-    id_buf: wgpu::Buffer,
-    depth_buf: wgpu::Buffer,
-}
-
 /// The renderer of one scene.
 pub struct Renderer {
     /// Takes the process-wide lifecycle lock when the renderer drops (first field).
     _begin: super::lifecycle::Begin,
-    device: wgpu::Device,
+    pub(super) device: wgpu::Device,
     queue: wgpu::Queue,
     info: wgpu::AdapterInfo,
-    intrinsics: CameraIntrinsics,
+    pub(super) intrinsics: CameraIntrinsics,
     vertex_buf: wgpu::Buffer,
     index_buf: wgpu::Buffer,
     /// Index ranges in material order, each with its world box for frustum culling.
@@ -153,58 +58,15 @@ pub struct Renderer {
     pipelines: [[wgpu::RenderPipeline; 3]; 2],
     /// Render targets by batch size (a panorama's 6 views, an approach look's 1 view, ...),
     /// made on first use and kept: episodes alternate between sizes.
-    targets: Vec<Targets>,
+    pub(super) targets: Vec<Targets>,
     clear: wgpu::Color,
     /// Releases the lifecycle lock once every GPU object above has dropped (last field).
     _end: super::lifecycle::End,
 }
 
-/// A range of the index buffer drawn with one material, and the world box of its vertices.
-#[derive(Debug, Clone, Copy)]
-struct Draw {
-    material: usize,
-    first: u32,
-    count: u32,
-    min: [f32; 3],
-    max: [f32; 3],
-}
-
-/// How a material's pixels are shaded: one fragment entry point of `shader.wgsl` each.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Shading {
-    /// Base colour factor x vertex colour.
-    Plain = 0,
-    /// Times the base colour texture.
-    Textured = 1,
-    /// Textured (a white texel without a texture) and alpha-masked: the only one that discards.
-    Masked = 2,
-}
-
-/// The fragment entry point of `shader.wgsl` for a pipeline.
-fn entry_point(ground_truth: bool, shading: Shading) -> &'static str {
-    match (ground_truth, shading) {
-        (false, Shading::Plain) => "fs_color",
-        (false, Shading::Textured) => "fs_color_textured",
-        (false, Shading::Masked) => "fs_color_masked",
-        (true, Shading::Plain) => "fs_ground_truth",
-        (true, Shading::Textured) => "fs_ground_truth_textured",
-        (true, Shading::Masked) => "fs_ground_truth_masked",
-    }
-}
-
-/// The colour target: plain 8-bit RGBA holding the sRGB bytes the shader writes (an sRGB
-/// format, encoded per pixel, rendered 2.5x slower on llvmpipe).
-const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
-
-/// Triangles per culling chunk: big meshes are split so that a view skips what it cannot see.
-const CHUNK_TRIANGLES: usize = 2048;
-
 const MAX_VIEWS: u32 = 16;
-/// The instance-id and depth targets: four bytes of a u32 / f32 per texel (see the shader).
-const GT_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
-const MAX_TEXTURE: u32 = 2048;
 
-fn align(v: u32, a: u32) -> u32 {
+pub(super) fn align(v: u32, a: u32) -> u32 {
     v.div_ceil(a) * a
 }
 
@@ -578,76 +440,6 @@ impl Renderer {
         self.intrinsics
     }
 
-    /// The index of the targets for a batch of `layers` views (made on first use).
-    fn targets_for(&mut self, layers: u32) -> usize {
-        if let Some(i) = self.targets.iter().position(|t| t.layers == layers) {
-            return i;
-        }
-        let (w, h) = (self.intrinsics.width, self.intrinsics.height);
-        let tex = |label, format, extra: wgpu::TextureUsages| {
-            self.device.create_texture(&wgpu::TextureDescriptor {
-                label: Some(label),
-                size: wgpu::Extent3d {
-                    width: w,
-                    height: h,
-                    depth_or_array_layers: layers,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT | extra,
-                view_formats: &[],
-            })
-        };
-        let row = align(w * 4, wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) as u64;
-        let buf = |label| {
-            self.device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some(label),
-                size: row * h as u64 * layers as u64,
-                usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-                mapped_at_creation: false,
-            })
-        };
-        let color = tex("colour", COLOR_FORMAT, wgpu::TextureUsages::COPY_SRC);
-        let id = tex("instance", GT_FORMAT, wgpu::TextureUsages::COPY_SRC);
-        let depth_out = tex("depth out", GT_FORMAT, wgpu::TextureUsages::COPY_SRC);
-        let depth = tex(
-            "depth",
-            wgpu::TextureFormat::Depth32Float,
-            wgpu::TextureUsages::empty(),
-        );
-        let layer_view = |tex: &wgpu::Texture, layer: u32| {
-            tex.create_view(&wgpu::TextureViewDescriptor {
-                dimension: Some(wgpu::TextureViewDimension::D2),
-                base_array_layer: layer,
-                array_layer_count: Some(1),
-                ..Default::default()
-            })
-        };
-        let layer_views = (0..layers)
-            .map(|l| {
-                [
-                    layer_view(&color, l),
-                    layer_view(&id, l),
-                    layer_view(&depth_out, l),
-                    layer_view(&depth, l),
-                ]
-            })
-            .collect();
-        self.targets.push(Targets {
-            layers,
-            layer_views,
-            color,
-            id,
-            depth_out,
-            color_buf: buf("colour readback"),
-            id_buf: buf("instance readback"),
-            depth_buf: buf("depth readback"),
-        });
-        self.targets.len() - 1
-    }
-
     /// Renders one view per camera pose (`world_from_camera`, glTF camera convention); with
     /// `ground_truth` also the instance-id and depth images, from the same draw.
     pub fn render(
@@ -884,145 +676,4 @@ impl Renderer {
         }
         Ok(views)
     }
-}
-
-/// Drops the alpha byte of every RGBA texel of `src` into `dst` (RGB, 3/4 of its length).
-fn rgba_to_rgb(src: &[u8], dst: &mut [u8]) {
-    // four texels at a time: 16 bytes in, 12 out (the compiler vectorises the fixed-size copies)
-    let mut s4 = src.chunks_exact(16);
-    let mut d4 = dst.chunks_exact_mut(12);
-    for (s, d) in (&mut s4).zip(&mut d4) {
-        d[0..3].copy_from_slice(&s[0..3]);
-        d[3..6].copy_from_slice(&s[4..7]);
-        d[6..9].copy_from_slice(&s[8..11]);
-        d[9..12].copy_from_slice(&s[12..15]);
-    }
-    for (s, d) in s4
-        .remainder()
-        .chunks_exact(4)
-        .zip(d4.into_remainder().chunks_exact_mut(3))
-    {
-        d.copy_from_slice(&s[..3]);
-    }
-}
-
-/// The adapter: a real GPU first (Vulkan, Metal, DX12, then GL); among software rasterisers
-/// (lavapipe, llvmpipe) GL, as fast as lavapipe or faster (up to 1.4x) in every run of
-/// `cargo bench -p panonav-sim --bench render` here.
-/// With `WGPU_BACKEND` set, the first adapter of that backend.
-fn pick_adapter(instance: &wgpu::Instance, forced: bool) -> Result<wgpu::Adapter, RenderError> {
-    let adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
-    if adapters.is_empty() {
-        return Err(RenderError::NoAdapter {
-            detail: "no adapter on any backend".into(),
-        });
-    }
-    let rank = |a: &wgpu::Adapter| {
-        let i = a.get_info();
-        let software = i.device_type == wgpu::DeviceType::Cpu;
-        let backend = match i.backend {
-            wgpu::Backend::Vulkan => 0,
-            wgpu::Backend::Metal | wgpu::Backend::Dx12 => 1,
-            wgpu::Backend::Gl => 2,
-            _ => 3,
-        };
-        if forced {
-            (0, backend)
-        } else if software {
-            (
-                1,
-                if i.backend == wgpu::Backend::Gl {
-                    0
-                } else {
-                    1 + backend
-                },
-            )
-        } else {
-            (0, backend)
-        }
-    };
-    Ok(adapters.into_iter().min_by_key(rank).expect("non-empty"))
-}
-
-/// Uploads an sRGB texture with its mip chain, capped at 2048 px: the file's own levels where
-/// it has them (Basis Universal, KTX2; the first one within the cap becomes level 0), the rest
-/// box-filtered on the CPU.
-fn upload_texture(
-    device: &wgpu::Device,
-    queue: &wgpu::Queue,
-    img: &image::RgbaImage,
-    file_mips: &[std::sync::Arc<image::RgbaImage>],
-) -> wgpu::TextureView {
-    // the file's chain from the first level within the cap
-    let mut stored: Vec<&image::RgbaImage> = std::iter::once(img)
-        .chain(file_mips.iter().map(|m| m.as_ref()))
-        .skip_while(|l| l.width().max(l.height()) > MAX_TEXTURE)
-        .collect();
-    let mut level = match stored.first() {
-        Some(l) => (*l).clone(),
-        None => img.clone(),
-    };
-    if !stored.is_empty() {
-        stored.remove(0);
-    }
-    let longest = level.width().max(level.height());
-    if longest > MAX_TEXTURE {
-        let s = MAX_TEXTURE as f32 / longest as f32;
-        level = image::imageops::resize(
-            &level,
-            ((level.width() as f32 * s) as u32).max(1),
-            ((level.height() as f32 * s) as u32).max(1),
-            image::imageops::FilterType::Triangle,
-        );
-    }
-    let mips = 32 - level.width().max(level.height()).leading_zeros();
-    let tex = device.create_texture(&wgpu::TextureDescriptor {
-        label: Some("base colour"),
-        size: wgpu::Extent3d {
-            width: level.width(),
-            height: level.height(),
-            depth_or_array_layers: 1,
-        },
-        mip_level_count: mips,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        // the sRGB bytes as they are: shader.wgsl works in sRGB space
-        format: wgpu::TextureFormat::Rgba8Unorm,
-        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-        view_formats: &[],
-    });
-    let mut stored = stored.into_iter();
-    for mip in 0..mips {
-        if mip > 0 {
-            let (nw, nh) = ((level.width() / 2).max(1), (level.height() / 2).max(1));
-            level = match stored.next() {
-                Some(l) if l.dimensions() == (nw, nh) => l.clone(),
-                _ => {
-                    // the file's chain ends (or never began): filter from here on
-                    stored = Vec::new().into_iter();
-                    image::imageops::resize(&level, nw, nh, image::imageops::FilterType::Triangle)
-                }
-            };
-        }
-        queue.write_texture(
-            wgpu::TexelCopyTextureInfo {
-                texture: &tex,
-                mip_level: mip,
-                origin: wgpu::Origin3d::ZERO,
-                aspect: wgpu::TextureAspect::All,
-            },
-            level.as_raw(),
-            wgpu::TexelCopyBufferLayout {
-                offset: 0,
-                bytes_per_row: Some(level.width() * 4),
-                rows_per_image: Some(level.height()),
-            },
-            wgpu::Extent3d {
-                width: level.width(),
-                height: level.height(),
-                depth_or_array_layers: 1,
-            },
-        );
-    }
-    tex.create_view(&Default::default())
 }

@@ -1,0 +1,122 @@
+//! Render targets and reading views back: the colour, instance-id and depth targets of a batch
+//! of views (texture arrays, one layer per view, kept per batch size), and turning the mapped
+//! bytes into [`RenderedView`]s.
+
+use super::pipelines::{COLOR_FORMAT, GT_FORMAT};
+use super::renderer::{align, Renderer};
+use image::RgbImage;
+
+/// One rendered view.
+#[derive(Debug, Clone)]
+pub struct RenderedView {
+    pub rgb: RgbImage,
+    /// Per-pixel object instance id (0 = no object), row-major, when ground truth was asked.
+    pub instance: Option<Vec<u32>>,
+    /// Per-pixel depth along the optical axis in metres (0 where nothing was hit).
+    pub depth: Option<Vec<f32>>,
+}
+
+pub(super) struct Targets {
+    pub(super) layers: u32,
+    /// Per layer: the views of colour, instance, depth-out and depth, made once (the depth
+    /// buffer lives on in its views).
+    pub(super) layer_views: Vec<[wgpu::TextureView; 4]>,
+    pub(super) color: wgpu::Texture,
+    pub(super) id: wgpu::Texture,
+    pub(super) depth_out: wgpu::Texture,
+    pub(super) color_buf: wgpu::Buffer,
+    pub(super) id_buf: wgpu::Buffer,
+    pub(super) depth_buf: wgpu::Buffer,
+}
+
+/// Drops the alpha byte of every RGBA texel of `src` into `dst` (RGB, 3/4 of its length).
+pub(super) fn rgba_to_rgb(src: &[u8], dst: &mut [u8]) {
+    // four texels at a time: 16 bytes in, 12 out (the compiler vectorises the fixed-size copies)
+    let mut s4 = src.chunks_exact(16);
+    let mut d4 = dst.chunks_exact_mut(12);
+    for (s, d) in (&mut s4).zip(&mut d4) {
+        d[0..3].copy_from_slice(&s[0..3]);
+        d[3..6].copy_from_slice(&s[4..7]);
+        d[6..9].copy_from_slice(&s[8..11]);
+        d[9..12].copy_from_slice(&s[12..15]);
+    }
+    for (s, d) in s4
+        .remainder()
+        .chunks_exact(4)
+        .zip(d4.into_remainder().chunks_exact_mut(3))
+    {
+        d.copy_from_slice(&s[..3]);
+    }
+}
+
+impl Renderer {
+    /// The index of the targets for a batch of `layers` views (made on first use).
+    pub(super) fn targets_for(&mut self, layers: u32) -> usize {
+        if let Some(i) = self.targets.iter().position(|t| t.layers == layers) {
+            return i;
+        }
+        let (w, h) = (self.intrinsics.width, self.intrinsics.height);
+        let tex = |label, format, extra: wgpu::TextureUsages| {
+            self.device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size: wgpu::Extent3d {
+                    width: w,
+                    height: h,
+                    depth_or_array_layers: layers,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT | extra,
+                view_formats: &[],
+            })
+        };
+        let row = align(w * 4, wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) as u64;
+        let buf = |label| {
+            self.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: row * h as u64 * layers as u64,
+                usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+                mapped_at_creation: false,
+            })
+        };
+        let color = tex("colour", COLOR_FORMAT, wgpu::TextureUsages::COPY_SRC);
+        let id = tex("instance", GT_FORMAT, wgpu::TextureUsages::COPY_SRC);
+        let depth_out = tex("depth out", GT_FORMAT, wgpu::TextureUsages::COPY_SRC);
+        let depth = tex(
+            "depth",
+            wgpu::TextureFormat::Depth32Float,
+            wgpu::TextureUsages::empty(),
+        );
+        let layer_view = |tex: &wgpu::Texture, layer: u32| {
+            tex.create_view(&wgpu::TextureViewDescriptor {
+                dimension: Some(wgpu::TextureViewDimension::D2),
+                base_array_layer: layer,
+                array_layer_count: Some(1),
+                ..Default::default()
+            })
+        };
+        let layer_views = (0..layers)
+            .map(|l| {
+                [
+                    layer_view(&color, l),
+                    layer_view(&id, l),
+                    layer_view(&depth_out, l),
+                    layer_view(&depth, l),
+                ]
+            })
+            .collect();
+        self.targets.push(Targets {
+            layers,
+            layer_views,
+            color,
+            id,
+            depth_out,
+            color_buf: buf("colour readback"),
+            id_buf: buf("instance readback"),
+            depth_buf: buf("depth readback"),
+        });
+        self.targets.len() - 1
+    }
+}
