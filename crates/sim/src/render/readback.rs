@@ -120,3 +120,21 @@ impl Renderer {
         self.targets.len() - 1
     }
 }
+
+/// One view's 4-byte texels (the bytes of a u32 / f32, in the host's byte order: the targets
+/// hold them least significant byte first, as every little-endian host reads them) from the
+/// mapped buffer `m`, whose row `y` is `rows(y)`.
+pub(super) fn read32<T: bytemuck::Pod>(
+    m: &[u8],
+    rows: impl Fn(usize) -> std::ops::Range<usize>,
+    h: usize,
+) -> Vec<T> {
+    let (first, last) = (rows(0), rows(h - 1));
+    if last.start - first.start == (h - 1) * first.len() {
+        // rows are contiguous: one copy
+        return bytemuck::pod_collect_to_vec(&m[first.start..last.end]);
+    }
+    (0..h)
+        .flat_map(|y| bytemuck::pod_collect_to_vec::<u8, T>(&m[rows(y)]))
+        .collect()
+}

@@ -14,7 +14,7 @@ use super::camera::CameraIntrinsics;
 use super::device::pick_adapter;
 use super::frustum::Frustum;
 use super::pipelines::{entry_point, CameraUniform, Shading, COLOR_FORMAT, GT_FORMAT};
-use super::readback::{rgba_to_rgb, RenderedView, Targets};
+use super::readback::{read32, rgba_to_rgb, RenderedView, Targets};
 use super::upload::{upload_texture, Draw, MaterialUniform, Vertex, CHUNK_TRIANGLES};
 use crate::scene::{AlphaMode, Scene, WrapMode};
 use bytemuck::Zeroable;
@@ -646,21 +646,6 @@ impl Renderer {
                 let mut rgb = RgbImage::new(w, h);
                 for (y, dst) in rgb.chunks_exact_mut(w as usize * 3).enumerate() {
                     rgba_to_rgb(&color[rows(y)], dst);
-                }
-                // 4-byte texels, little-endian, as u32 / f32
-                fn read32<T: bytemuck::Pod>(
-                    m: &[u8],
-                    rows: impl Fn(usize) -> std::ops::Range<usize>,
-                    h: usize,
-                ) -> Vec<T> {
-                    let (first, last) = (rows(0), rows(h - 1));
-                    if last.start - first.start == (h - 1) * first.len() {
-                        // rows are contiguous: one copy
-                        return bytemuck::pod_collect_to_vec(&m[first.start..last.end]);
-                    }
-                    (0..h)
-                        .flat_map(|y| bytemuck::pod_collect_to_vec::<u8, T>(&m[rows(y)]))
-                        .collect()
                 }
                 views.push(RenderedView {
                     rgb,

@@ -80,27 +80,15 @@ fn load_textures(
         .map(|b| b.as_ref().ok().map(|b| &b[..]))
         .collect();
     let decoded = parallel_map(&slices, |k, b| {
-        b.map(|b| decode_bytes(path, wanted[k], b, options))
+        b.map(|b| {
+            decode_bytes(path, wanted[k], b, options).and_then(|l| levels_of(path, wanted[k], l))
+        })
     });
+    // an image is its decoded levels, or why its bytes could not be read or decoded
     let mut levels: Vec<Option<Result<Levels, SceneError>>> = Vec::new();
     levels.resize_with(n_images, || None);
-    for ((k, &src), (b, d)) in wanted
-        .iter()
-        .enumerate()
-        .zip(bytes.into_iter().zip(decoded))
-    {
-        levels[src] = Some(match (b, d) {
-            (Err(e), _) => Err(e),
-            (Ok(_), Some(Ok(l))) => {
-                let mut l = l.into_iter().map(Arc::new);
-                match l.next() {
-                    Some(first) => Ok((first, l.collect())),
-                    None => Err(fmt_err(path, format!("images[{src}] decoded to no image"))),
-                }
-            }
-            (Ok(_), Some(Err(e))) => Err(e),
-            (Ok(_), None) => unreachable!("images[{}] has bytes", wanted[k]),
-        });
+    for ((&src, b), d) in wanted.iter().zip(bytes).zip(decoded) {
+        levels[src] = Some(d.unwrap_or_else(|| Err(b.err().expect("no bytes, so an error"))));
     }
     // 3. the textures, in file order
     let mut texture_slot = Vec::new();
@@ -129,6 +117,15 @@ fn load_textures(
         texture_slot.push(Some(scene.textures.len() - 1));
     }
     Ok(texture_slot)
+}
+
+/// The first decoded level and the smaller ones after it.
+fn levels_of(path: &Path, src: usize, levels: Vec<image::RgbaImage>) -> Result<Levels, SceneError> {
+    let mut l = levels.into_iter().map(Arc::new);
+    let first = l
+        .next()
+        .ok_or_else(|| fmt_err(path, format!("images[{src}] decoded to no image")))?;
+    Ok((first, l.collect()))
 }
 
 /// `f(k, item)` for every item, on up to 8 threads (the machine's cores), results in order.
