@@ -74,20 +74,7 @@ pub fn job_err(e: JobError) -> PyErr {
     }
 }
 
-/// An error's message followed by those of its causes, as `{e:#}` prints it in the CLI.
-pub fn with_causes(e: &dyn std::error::Error) -> String {
-    let mut out = e.to_string();
-    let mut cause = e.source();
-    while let Some(c) = cause {
-        let m = c.to_string();
-        if !out.contains(&m) {
-            out.push_str(": ");
-            out.push_str(&m);
-        }
-        cause = c.source();
-    }
-    out
-}
+pub use panonav_agent::with_causes;
 
 pub fn value_err(m: impl Into<String>) -> PyErr {
     PyValueError::new_err(m.into())

@@ -5,7 +5,7 @@
 //! against that dict.
 
 /// Navigable-grid cell size (m).
-pub const CELL: f32 = 0.05;
+pub const CELL: f32 = panonav_sim::NavGridOptions::DEFAULT_CELL_SIZE;
 /// Memory queue capacity n.
 pub const MEMORY: usize = panonav_memory::DEFAULT_CAPACITY;
 /// When memory enters the decision (the paper's: when the queue is full).

@@ -64,16 +64,16 @@ impl Embodiment {
         camera_link: &str,
         base_link: Option<&str>,
     ) -> Result<Self, EmbodimentError> {
-        let urdf_err = |detail: String| EmbodimentError::Urdf {
+        let urdf_err = |source: crate::error::BoxError| EmbodimentError::Urdf {
             path: path.to_path_buf(),
-            detail,
+            source,
         };
         let invalid = |detail: String| EmbodimentError::Invalid {
             path: path.to_path_buf(),
             detail,
         };
-        let text = std::fs::read_to_string(path).map_err(|e| urdf_err(e.to_string()))?;
-        let robot = urdf_rs::read_from_string(&text).map_err(|e| urdf_err(e.to_string()))?;
+        let text = std::fs::read_to_string(path).map_err(|e| urdf_err(e.into()))?;
+        let robot = urdf_rs::read_from_string(&text).map_err(|e| urdf_err(e.into()))?;
         let child_links: std::collections::HashSet<&str> =
             robot.joints.iter().map(|j| j.child.link.as_str()).collect();
         let base = match base_link {

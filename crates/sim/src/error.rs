@@ -2,6 +2,9 @@
 
 use std::path::PathBuf;
 
+/// An underlying error of any kind, kept as a cause (`#[source]`).
+pub type BoxError = Box<dyn std::error::Error + Send + Sync>;
+
 /// Loading or interpreting a scene failed.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
@@ -29,8 +32,24 @@ pub enum SceneError {
     UnknownTarget { target: String, available: String },
     #[error("objects sidecar {path}: {detail}")]
     Sidecar { path: PathBuf, detail: String },
-    #[error("cannot write {path}: {detail}")]
-    Write { path: PathBuf, detail: String },
+    #[error("cannot read the objects sidecar {path}: {source}")]
+    SidecarRead {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("objects sidecar {path} is not valid: {source} (expected {{\"objects\": [{{\"category\": .., \"node\" or \"box\": .., \"room\"?: ..}}], \"rooms\": [..]}})")]
+    SidecarJson {
+        path: PathBuf,
+        #[source]
+        source: serde_json::Error,
+    },
+    #[error("cannot write {path}: {source}")]
+    Write {
+        path: PathBuf,
+        #[source]
+        source: BoxError,
+    },
     #[error("cannot write {path}")]
     WriteFile {
         path: PathBuf,
@@ -55,9 +74,13 @@ pub enum SceneError {
 #[derive(Debug, thiserror::Error)]
 pub enum EmbodimentError {
     #[error(
-        "cannot read URDF {path}: {detail}. Check the file is a valid URDF (XML) robot description"
+        "cannot read URDF {path}: {source}. Check the file is a valid URDF (XML) robot description"
     )]
-    Urdf { path: PathBuf, detail: String },
+    Urdf {
+        path: PathBuf,
+        #[source]
+        source: BoxError,
+    },
     #[error("URDF {path}: {detail}")]
     Invalid { path: PathBuf, detail: String },
 }
@@ -84,6 +107,6 @@ pub enum NavError {
     },
     #[error("{0}")]
     NoFloor(String),
-    #[error("the navigable-grid cell size {0} m is not usable: give a finite size from {min} to {max} m (0.05 is the default)", min = crate::NavGridOptions::MIN_CELL_SIZE, max = crate::NavGridOptions::MAX_CELL_SIZE)]
+    #[error("the navigable-grid cell size {0} m is not usable: give a finite size from {min} to {max} m ({default} is the default)", min = crate::NavGridOptions::MIN_CELL_SIZE, max = crate::NavGridOptions::MAX_CELL_SIZE, default = crate::NavGridOptions::DEFAULT_CELL_SIZE)]
     BadCellSize(f32),
 }

@@ -27,12 +27,15 @@ impl NavGridOptions {
     pub const MIN_CELL_SIZE: f32 = 0.01;
     /// The largest usable cell edge (m): coarser cells cannot tell a door from a wall.
     pub const MAX_CELL_SIZE: f32 = 1.0;
+    /// The cell edge (m) unless one is given: 5 cm, fine enough for doorways at Habitat's
+    /// 0.18 m agent radius.
+    pub const DEFAULT_CELL_SIZE: f32 = 0.05;
 }
 
 impl Default for NavGridOptions {
     fn default() -> Self {
         Self {
-            cell_size: 0.05,
+            cell_size: Self::DEFAULT_CELL_SIZE,
             floor_y: 0.0,
         }
     }

@@ -2,8 +2,8 @@
 //! parses, model calls, memory, decisions, fallbacks, the goal of each decision and what its
 //! motion did, and the map of the path so far. The topics' JSON schemas live here too.
 
+use super::config::{EpisodeConfig, EpisodeReport};
 use super::decide::{DecisionFeedback, DecisionOutcome};
-use super::runner::{EpisodeConfig, EpisodeReport};
 use crate::controller::{GoalPlan, MoveReport};
 use crate::image_encoding::{encode_image, EncodeError};
 use crate::mcap_log::{EpisodeLog, LogError, PinholeCalibration};

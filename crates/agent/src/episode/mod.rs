@@ -1,6 +1,7 @@
 //! Episodes: observation building, decisions (LLM and heuristic) and the loop that runs them
 //! in the simulator.
 
+mod config;
 pub mod decide;
 pub mod failures;
 mod log;
@@ -9,11 +10,10 @@ mod runner;
 mod tally;
 
 pub use crate::controller::{turns_to, Turn};
+pub use config::{episode_metadata, EpisodeConfig, EpisodeReport, DEFAULT_MAX_STEPS};
 pub use decide::{
     Decider, DecisionFeedback, DecisionInput, DecisionMode, DecisionOutcome, HeuristicPlanner,
     LlmDecider,
 };
 pub use failures::{ModelFailureCounts, OnModelFailure};
-pub use runner::{
-    episode_metadata, run_episode, EpisodeConfig, EpisodeReport, Progress, DEFAULT_MAX_STEPS,
-};
+pub use runner::{run_episode, Progress};

@@ -93,6 +93,29 @@ pub(super) struct Tally {
 }
 
 impl Tally {
+    /// A parse that failed as a whole: a parse fallback (and a failed call when a model call
+    /// failed); its fallback event and the failed call.
+    pub(super) fn parse_failed(
+        &mut self,
+        step: usize,
+        e: &SceneParseError,
+    ) -> (serde_json::Value, Option<CallFailure>) {
+        self.counts.parse_fallbacks += 1;
+        let f = parse_error_failure(e);
+        if f.is_some() {
+            self.counts.failed_calls += 1;
+        }
+        let event = fallback_event(
+            step,
+            "no_parse",
+            f.as_ref().map(|f| f.purpose.as_str()),
+            None,
+            &e.to_string(),
+            self.policy,
+        );
+        (event, f)
+    }
+
     pub(super) fn failures(&mut self, failures: &[CallFailure]) {
         self.counts.failed_calls += failures.len();
         self.counts.retried_calls += failures.iter().filter(|f| f.retried).count();

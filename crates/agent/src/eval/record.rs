@@ -172,16 +172,25 @@ pub mod float {
 /// Why results could not be read or written.
 #[derive(Debug, thiserror::Error)]
 pub enum ResultsError {
-    #[error("cannot read results {path}: {detail}")]
-    Read { path: PathBuf, detail: String },
-    #[error("results {path}, line {line}: {detail}. Is this a results.jsonl of `panonav eval`?")]
+    #[error("cannot read results {path}: {source}")]
+    Read {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("results {path}, line {line}: {source}. Is this a results.jsonl of `panonav eval`?")]
     Parse {
         path: PathBuf,
         line: usize,
-        detail: String,
+        #[source]
+        source: serde_json::Error,
     },
-    #[error("cannot write {path}: {detail}")]
-    Write { path: PathBuf, detail: String },
+    #[error("cannot write {path}: {source}")]
+    Write {
+        path: PathBuf,
+        #[source]
+        source: panonav_sim::BoxError,
+    },
     #[error("no results at {path}: it does not exist, or holds no *.jsonl results file")]
     NoResults { path: PathBuf },
 }
@@ -332,12 +341,12 @@ impl ResultsWriter {
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir).map_err(|e| ResultsError::Write {
                 path: dir.to_path_buf(),
-                detail: e.to_string(),
+                source: e.into(),
             })?;
         }
         let err = |e: std::io::Error| ResultsError::Write {
             path: path.to_path_buf(),
-            detail: e.to_string(),
+            source: e.into(),
         };
         let mut file = std::fs::OpenOptions::new()
             .create(true)
@@ -361,15 +370,17 @@ impl ResultsWriter {
     }
 
     pub fn write(&mut self, r: &EpisodeRecord) -> Result<(), ResultsError> {
-        let err = |e: &dyn std::fmt::Display| ResultsError::Write {
+        let err = |e: panonav_sim::BoxError| ResultsError::Write {
             path: self.path.clone(),
-            detail: e.to_string(),
+            source: e,
         };
-        let mut line = serde_json::to_string(r).map_err(|e| err(&e))?;
+        let mut line = serde_json::to_string(r).map_err(|e| err(e.into()))?;
         line.push('\n');
         // one write per record: a crash leaves at most the last line cut off
-        self.file.write_all(line.as_bytes()).map_err(|e| err(&e))?;
-        self.file.flush().map_err(|e| err(&e))
+        self.file
+            .write_all(line.as_bytes())
+            .map_err(|e| err(e.into()))?;
+        self.file.flush().map_err(|e| err(e.into()))
     }
 }
 
@@ -415,9 +426,9 @@ pub fn read_results_checked(
     let mut out = Vec::new();
     let mut skipped = Vec::new();
     for f in files {
-        let bytes = std::fs::read(&f).map_err(|e| ResultsError::Read {
+        let bytes = std::fs::read(&f).map_err(|source| ResultsError::Read {
             path: f.clone(),
-            detail: e.to_string(),
+            source,
         })?;
         // a cut can fall inside a multi-byte character: read lossily, the line is skipped
         let text = String::from_utf8_lossy(&bytes);
@@ -433,11 +444,11 @@ pub fn read_results_checked(
                     line: i + 1,
                     detail: e.to_string(),
                 }),
-                Err(e) => {
+                Err(source) => {
                     return Err(ResultsError::Parse {
                         path: f.clone(),
                         line: i + 1,
-                        detail: e.to_string(),
+                        source,
                     })
                 }
             }
@@ -456,9 +467,9 @@ pub fn results_files(path: &Path) -> Result<Vec<PathBuf>, ResultsError> {
 
 fn collect_jsonl(path: &Path, out: &mut Vec<PathBuf>) -> Result<(), ResultsError> {
     if path.is_dir() {
-        let entries = std::fs::read_dir(path).map_err(|e| ResultsError::Read {
+        let entries = std::fs::read_dir(path).map_err(|source| ResultsError::Read {
             path: path.to_path_buf(),
-            detail: e.to_string(),
+            source,
         })?;
         for e in entries.flatten() {
             let p = e.path();

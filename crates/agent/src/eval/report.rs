@@ -25,8 +25,12 @@ pub enum ReportError {
     Results(#[from] ResultsError),
     #[error("no results under {0}: run `panonav eval` first")]
     Empty(PathBuf),
-    #[error("cannot write {path}: {detail}")]
-    Write { path: PathBuf, detail: String },
+    #[error("cannot write {path}: {source}")]
+    Write {
+        path: PathBuf,
+        #[source]
+        source: panonav_sim::BoxError,
+    },
 }
 
 /// Columns of a configuration's figure grid, and the side (px) of each cell.
@@ -51,9 +55,9 @@ pub fn write_report(results: &Path, out_md: &Path) -> Result<ReportSummary, Repo
     if records.is_empty() {
         return Err(ReportError::Empty(results.to_path_buf()));
     }
-    let werr = |path: &Path, e: &dyn std::fmt::Display| ReportError::Write {
+    let werr = |path: &Path, source: panonav_sim::BoxError| ReportError::Write {
         path: path.to_path_buf(),
-        detail: e.to_string(),
+        source,
     };
     let base = out_md.parent().unwrap_or(Path::new(".")).to_path_buf();
     let mut variants: Vec<String> = Vec::new();
@@ -162,7 +166,13 @@ pub fn write_report(results: &Path, out_md: &Path) -> Result<ReportSummary, Repo
         }
         let sim = sims.entry(r.scene.clone()).or_insert_with(|| {
             let scene = scene_of(&r.scene, false).ok()?;
-            Simulator::new(Arc::new(scene), Embodiment::default(), 0.05, None).ok()
+            Simulator::new(
+                Arc::new(scene),
+                Embodiment::default(),
+                crate::defaults::CELL,
+                None,
+            )
+            .ok()
         });
         let Some(sim) = sim.as_ref() else {
             details += &format!(
@@ -216,10 +226,10 @@ pub fn write_report(results: &Path, out_md: &Path) -> Result<ReportSummary, Repo
             },
         );
         let vdir = dir.join(file_stem(&r.variant));
-        std::fs::create_dir_all(&vdir).map_err(|e| werr(&vdir, &e))?;
+        std::fs::create_dir_all(&vdir).map_err(|e| werr(&vdir, e.into()))?;
         let png = vdir.join(format!("{}.png", file_stem(&r.episode_id)));
         img.save_with_format(&png, image::ImageFormat::Png)
-            .map_err(|e| werr(&png, &e))?;
+            .map_err(|e| werr(&png, e.into()))?;
         figures += 1;
         cells.entry(r.variant.clone()).or_default().push(GridCell {
             image: img,
@@ -267,7 +277,7 @@ pub fn write_report(results: &Path, out_md: &Path) -> Result<ReportSummary, Repo
         let vdir = dir.join(file_stem(v));
         let png = vdir.join("grid.png");
         grid.save_with_format(&png, image::ImageFormat::Png)
-            .map_err(|e| werr(&png, &e))?;
+            .map_err(|e| werr(&png, e.into()))?;
         let rel = png
             .strip_prefix(&base)
             .unwrap_or(&png)
@@ -280,7 +290,7 @@ pub fn write_report(results: &Path, out_md: &Path) -> Result<ReportSummary, Repo
         );
     }
     md += &details;
-    std::fs::write(out_md, &md).map_err(|e| werr(out_md, &e))?;
+    std::fs::write(out_md, &md).map_err(|e| werr(out_md, e.into()))?;
     Ok(ReportSummary {
         records: records.len(),
         figures,

@@ -231,7 +231,7 @@ impl Loaded {
             Some(start.y),
             limits,
         )
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| crate::with_causes(&e))?;
         if on(&sim) {
             self.levels.push(sim);
             return Ok(self.levels.len() - 1);
@@ -246,10 +246,12 @@ fn load_for(
     limits: &GridLimits,
     run: &RunOptions,
 ) -> Result<Loaded, String> {
-    let (scene, _) = load_scene_source(Some(&ep.scene), ep.z_up).map_err(|e| e.to_string())?;
+    let (scene, _) =
+        load_scene_source(Some(&ep.scene), ep.z_up).map_err(|e| crate::with_causes(&e))?;
     let e = run.embodiment(Embodiment::default());
-    let renderer = make_renderer(&scene, &e).map_err(|e| e.to_string())?;
-    let sim = Simulator::with_limits(scene, e, cell, None, limits).map_err(|e| e.to_string())?;
+    let renderer = make_renderer(&scene, &e).map_err(|e| crate::with_causes(&e))?;
+    let sim =
+        Simulator::with_limits(scene, e, cell, None, limits).map_err(|e| crate::with_causes(&e))?;
     Ok(Loaded {
         scene: ep.scene.clone(),
         levels: vec![sim],
@@ -333,7 +335,7 @@ fn run_job(
     };
     let start = match start {
         Ok(s) => s,
-        Err(e) => return fail(record, e.to_string()),
+        Err(e) => return fail(record, crate::with_causes(&e)),
     };
     if loaded.as_ref().is_none_or(|l| l.scene != ep.scene) {
         *loaded = None;
@@ -355,12 +357,12 @@ fn run_job(
     let sim = &mut levels[level];
     let goal = match ep.goal(sim, criterion) {
         Ok(g) => g,
-        Err(e) => return fail(record, e.to_string()),
+        Err(e) => return fail(record, crate::with_causes(&e)),
     };
     record.view_points = goal.view_points.len();
     record.view_point_source = Some(goal.view_point_source);
     if let Err(e) = sim.reset(start, Some(goal)) {
-        return fail(record, e.to_string());
+        return fail(record, crate::with_causes(&e));
     }
     let parts = build_agent(&opts.run, backends, &ep.object_category)?;
     let mut path = None;

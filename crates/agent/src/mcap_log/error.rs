@@ -44,10 +44,11 @@ pub enum LogError {
     },
     #[error("{0}")]
     BadInput(String),
-    #[error("cannot decode the {schema} message on {topic}: {detail}")]
+    #[error("cannot decode the {schema} message on {topic}: {source}")]
     Decode {
         topic: String,
         schema: String,
-        detail: String,
+        #[source]
+        source: panonav_sim::BoxError,
     },
 }

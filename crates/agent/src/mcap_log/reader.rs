@@ -54,7 +54,7 @@ impl LoggedMessage {
         M::decode(self.data.as_slice()).map_err(|e| LogError::Decode {
             topic: self.topic.clone(),
             schema: self.schema_name.clone(),
-            detail: e.to_string(),
+            source: e.into(),
         })
     }
 
@@ -63,7 +63,7 @@ impl LoggedMessage {
         serde_json::from_slice(&self.data).map_err(|e| LogError::Decode {
             topic: self.topic.clone(),
             schema: self.schema_name.clone(),
-            detail: e.to_string(),
+            source: e.into(),
         })
     }
 }

@@ -46,7 +46,7 @@ impl Default for SetSpec {
             episodes_per_house: 10,
             furnished: None,
             min_distance: 3.0,
-            cell: 0.05,
+            cell: crate::NavGridOptions::DEFAULT_CELL_SIZE,
         }
     }
 }
@@ -69,7 +69,7 @@ fn write_and_load(
     let scenes = dir.join("scenes");
     std::fs::create_dir_all(&scenes).map_err(|e| EpisodeSetError::Write {
         path: scenes.clone(),
-        detail: e.to_string(),
+        source: e.into(),
     })?;
     let path = scenes.join(format!("{name}.glb"));
     write_house(&scene, &path)?;
@@ -302,7 +302,7 @@ pub fn generate_into(
 ) -> Result<(EpisodeSet, PathBuf), EpisodeSetError> {
     std::fs::create_dir_all(dir).map_err(|e| EpisodeSetError::Write {
         path: dir.to_path_buf(),
-        detail: e.to_string(),
+        source: e.into(),
     })?;
     let set = if deadlock {
         generate_deadlock_set(spec.seed, dir, spec.cell)?

@@ -17,23 +17,23 @@ use std::path::{Path, PathBuf};
 
 /// Reads a JSON file, gzip-compressed or not (told by its first bytes).
 pub fn read_json(path: &Path) -> Result<Value, EpisodeSetError> {
-    let read_err = |detail: String| EpisodeSetError::Read {
+    let read_err = |source: crate::BoxError| EpisodeSetError::Read {
         path: path.to_path_buf(),
-        detail,
+        source,
     };
-    let bytes = std::fs::read(path).map_err(|e| read_err(e.to_string()))?;
+    let bytes = std::fs::read(path).map_err(|e| read_err(e.into()))?;
     let text = if bytes.starts_with(&[0x1f, 0x8b]) {
         let mut s = String::new();
         flate2::read::GzDecoder::new(&bytes[..])
             .read_to_string(&mut s)
-            .map_err(|e| read_err(format!("not a readable gzip file: {e}")))?;
+            .map_err(|e| read_err(format!("not a readable gzip file: {e}").into()))?;
         s
     } else {
         String::from_utf8(bytes).map_err(|_| read_err("not UTF-8 text".into()))?
     };
-    serde_json::from_str(&text).map_err(|e| EpisodeSetError::Invalid {
+    serde_json::from_str(&text).map_err(|source| EpisodeSetError::Json {
         path: path.to_path_buf(),
-        detail: format!("not JSON: {e}"),
+        source,
     })
 }
 
@@ -52,7 +52,7 @@ fn split_files(path: &Path) -> Result<Vec<PathBuf>, EpisodeSetError> {
         let mut names: Vec<PathBuf> = std::fs::read_dir(&content)
             .map_err(|e| EpisodeSetError::Read {
                 path: content.clone(),
-                detail: e.to_string(),
+                source: e.into(),
             })?
             .filter_map(|e| e.ok().map(|e| e.path()))
             .filter(|p| {
@@ -66,7 +66,7 @@ fn split_files(path: &Path) -> Result<Vec<PathBuf>, EpisodeSetError> {
     if files.is_empty() {
         return Err(EpisodeSetError::Read {
             path: path.to_path_buf(),
-            detail: "no SPLIT.json.gz and no content/*.json.gz here".into(),
+            source: "no SPLIT.json.gz and no content/*.json.gz here".into(),
         });
     }
     Ok(files)
@@ -268,7 +268,7 @@ fn write_gz(path: &Path, value: &Value) -> Result<(), EpisodeSetError> {
     use std::io::Write;
     let err = |e: std::io::Error| EpisodeSetError::Write {
         path: path.to_path_buf(),
-        detail: e.to_string(),
+        source: e.into(),
     };
     let file = std::fs::File::create(path).map_err(err)?;
     let mut gz = flate2::write::GzEncoder::new(file, flate2::Compression::default());
@@ -289,7 +289,7 @@ pub fn save(
 ) -> Result<(), EpisodeSetError> {
     let werr = |path: &Path, e: std::io::Error| EpisodeSetError::Write {
         path: path.to_path_buf(),
-        detail: e.to_string(),
+        source: e.into(),
     };
     let content = dir.join("content");
     std::fs::create_dir_all(&content).map_err(|e| werr(&content, e))?;

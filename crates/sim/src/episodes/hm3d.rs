@@ -62,9 +62,9 @@ pub fn export_objectnav_v2(
 ) -> Result<Hm3dSplit, EpisodeSetError> {
     let scenes_dir = out.join("scene_datasets");
     let root = scenes_dir.join("hm3d_v0.2");
-    let werr = |path: &Path, detail: String| EpisodeSetError::Write {
+    let werr = |path: &Path, source: crate::BoxError| EpisodeSetError::Write {
         path: path.to_path_buf(),
-        detail,
+        source,
     };
     let mut by_scene: BTreeMap<PathBuf, Vec<usize>> = BTreeMap::new();
     for (i, e) in set.episodes.iter().enumerate() {
@@ -77,8 +77,7 @@ pub fn export_objectnav_v2(
             ignore_dataset_config: true,
             ..Default::default()
         };
-        let mut scene =
-            load_scene(scene_path, &options).map_err(|e| werr(scene_path, e.to_string()))?;
+        let mut scene = load_scene(scene_path, &options).map_err(|e| werr(scene_path, e.into()))?;
         texture_structure(&mut scene, tile_texture(k as u32));
         let stem = scene_path
             .file_name()
@@ -87,7 +86,7 @@ pub fn export_objectnav_v2(
         let hash = scene_hash(&stem);
         let dir = root.join(split).join(format!("{:05}-{hash}", 800 + k));
         let written = write_hm3d_scene(&scene, &dir, &hash, textures, SemanticPaint::Texture)
-            .map_err(|e| werr(&dir, e.to_string()))?;
+            .map_err(|e| werr(&dir, e.into()))?;
         for &i in eps {
             let mut e = set.episodes[i].clone();
             e.scene = written.stage.clone();
@@ -106,7 +105,7 @@ pub fn export_objectnav_v2(
         stages.push(written.stage);
     }
     write_dataset_config(&root, &[format!("{split}/*/*.basis.glb")])
-        .map_err(|e| werr(&root, e.to_string()))?;
+        .map_err(|e| werr(&root, e.into()))?;
     let split_dir = out.join("objectnav_hm3d_v2").join(split);
     let hm3d_set = EpisodeSet {
         episodes,

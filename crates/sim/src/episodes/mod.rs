@@ -27,12 +27,26 @@ use std::path::{Path, PathBuf};
 /// Why an episode set could not be read or used.
 #[derive(Debug, thiserror::Error)]
 pub enum EpisodeSetError {
-    #[error("cannot read episode set {path}: {detail}")]
-    Read { path: PathBuf, detail: String },
+    #[error("cannot read episode set {path}: {source}")]
+    Read {
+        path: PathBuf,
+        #[source]
+        source: crate::BoxError,
+    },
     #[error("episode set {path} is not valid: {detail}")]
     Invalid { path: PathBuf, detail: String },
-    #[error("cannot write episode set {path}: {detail}")]
-    Write { path: PathBuf, detail: String },
+    #[error("episode set {path} is not valid: {source}")]
+    Json {
+        path: PathBuf,
+        #[source]
+        source: serde_json::Error,
+    },
+    #[error("cannot write episode set {path}: {source}")]
+    Write {
+        path: PathBuf,
+        #[source]
+        source: crate::BoxError,
+    },
     #[error("episode {episode}: {detail}")]
     Episode { episode: String, detail: String },
     /// Generating a set: the house, its file or its target.

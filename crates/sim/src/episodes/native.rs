@@ -37,7 +37,10 @@ pub fn from_value(path: &Path, value: serde_json::Value) -> Result<EpisodeSet, E
         path: path.to_path_buf(),
         detail,
     };
-    let file: File = serde_json::from_value(value).map_err(|e| invalid(e.to_string()))?;
+    let file: File = serde_json::from_value(value).map_err(|source| EpisodeSetError::Json {
+        path: path.to_path_buf(),
+        source,
+    })?;
     if !(1..=VERSION).contains(&file.version) {
         return Err(invalid(format!(
             "version {} is not supported (this build reads versions 1 to {VERSION})",
@@ -116,11 +119,11 @@ pub fn save(set: &EpisodeSet, path: &Path) -> Result<(), EpisodeSetError> {
     };
     let text = serde_json::to_string_pretty(&file).map_err(|e| EpisodeSetError::Write {
         path: path.to_path_buf(),
-        detail: e.to_string(),
+        source: e.into(),
     })?;
     std::fs::write(path, text).map_err(|e| EpisodeSetError::Write {
         path: path.to_path_buf(),
-        detail: e.to_string(),
+        source: e.into(),
     })
 }
 

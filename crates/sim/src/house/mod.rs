@@ -153,7 +153,7 @@ pub fn write_house(scene: &Scene, path: &Path) -> Result<(), SceneError> {
     let sp = crate::scene::sidecar_path(path);
     let text = serde_json::to_string_pretty(&sidecar).map_err(|e| SceneError::Write {
         path: sp.clone(),
-        detail: e.to_string(),
+        source: e.into(),
     })?;
     std::fs::write(&sp, text).map_err(|source| SceneError::WriteFile { path: sp, source })
 }

@@ -28,11 +28,11 @@ pub enum RenderError {
     #[error("no GPU or software renderer found ({detail}). On Debian/Ubuntu install the Mesa drivers: `apt-get install -y mesa-vulkan-drivers libvulkan1 libegl1 libgl1-mesa-dri` (lavapipe/llvmpipe run on the CPU), or set WGPU_BACKEND=gl / vulkan to pick one")]
     NoAdapter { detail: String },
     #[error("the graphics device could not be created: {0}")]
-    Device(String),
+    Device(#[source] wgpu::RequestDeviceError),
     #[error("{0}")]
     Limits(String),
     #[error("reading the rendered image back failed: {0}")]
-    Readback(String),
+    Readback(#[source] crate::BoxError),
 }
 
 /// The renderer of one scene.
@@ -118,7 +118,7 @@ impl Renderer {
             memory_hints: wgpu::MemoryHints::Performance,
             trace: Default::default(),
         }))
-        .map_err(|e| RenderError::Device(e.to_string()))?;
+        .map_err(RenderError::Device)?;
         let max_views = MAX_VIEWS.min(limits.max_texture_array_layers);
 
         // geometry, sorted by material so that each material is one draw
@@ -620,19 +620,17 @@ impl Renderer {
         }
         self.device
             .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| RenderError::Readback(e.to_string()))?;
+            .map_err(|e| RenderError::Readback(e.into()))?;
         for _ in 0..bufs.len() {
-            let (_, r) = rx
-                .recv()
-                .map_err(|e| RenderError::Readback(e.to_string()))?;
-            r.map_err(|e| RenderError::Readback(e.to_string()))?;
+            let (_, r) = rx.recv().map_err(|e| RenderError::Readback(e.into()))?;
+            r.map_err(|e| RenderError::Readback(e.into()))?;
         }
         let mut views = Vec::with_capacity(n as usize);
         {
             let map = |b: &wgpu::Buffer| {
                 b.slice(..)
                     .get_mapped_range()
-                    .map_err(|e| RenderError::Readback(format!("{e:?}")))
+                    .map_err(|e| RenderError::Readback(format!("{e:?}").into()))
             };
             let color = map(&t.color_buf)?;
             let ids = if gt { Some(map(&t.id_buf)?) } else { None };

@@ -83,14 +83,15 @@ pub(crate) fn detect_objects(
 ) -> Result<(), SceneError> {
     let sidecar = sidecar_path(path);
     if !ignore_sidecar && sidecar.exists() {
-        let text = std::fs::read_to_string(&sidecar).map_err(|e| SceneError::Sidecar {
+        let text = std::fs::read_to_string(&sidecar).map_err(|source| SceneError::SidecarRead {
             path: sidecar.clone(),
-            detail: e.to_string(),
+            source,
         })?;
-        let parsed: ObjectsSidecar = serde_json::from_str(&text).map_err(|e| SceneError::Sidecar {
-            path: sidecar.clone(),
-            detail: format!("{e} (expected {{\"objects\": [{{\"category\": .., \"node\" or \"box\": .., \"room\"?: ..}}], \"rooms\": [..]}})"),
-        })?;
+        let parsed: ObjectsSidecar =
+            serde_json::from_str(&text).map_err(|source| SceneError::SidecarJson {
+                path: sidecar.clone(),
+                source,
+            })?;
         return apply_sidecar(scene, &sidecar, &parsed);
     }
     // name detection: the highest node whose name names a category owns its subtree

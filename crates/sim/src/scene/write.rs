@@ -93,9 +93,9 @@ pub fn write_glb_with(
     path: &Path,
     options: &WriteOptions,
 ) -> Result<(), SceneError> {
-    let werr = |detail: String| SceneError::Write {
+    let werr = |source: crate::error::BoxError| SceneError::Write {
         path: path.to_path_buf(),
-        detail,
+        source,
     };
     let mut bin = Bin {
         data: Vec::new(),
@@ -129,15 +129,15 @@ pub fn write_glb_with(
                     t.image.height(),
                     image::ExtendedColorType::Rgba8,
                 )
-                .map_err(|e| werr(format!("PNG encode: {e}")))?;
+                .map_err(|e| werr(e.into()))?;
                 (png, "image/png")
             }
             TextureEncoding::Basis(codec) => (
-                encode_basis(&t.image, codec, true).map_err(|e| werr(e.to_string()))?,
+                encode_basis(&t.image, codec, true).map_err(|e| werr(e.into()))?,
                 "image/x-basis",
             ),
             TextureEncoding::Ktx2(codec) => (
-                encode_ktx2(&t.image, codec).map_err(|e| werr(e.to_string()))?,
+                encode_ktx2(&t.image, codec).map_err(|e| werr(e.into()))?,
                 "image/ktx2",
             ),
         };
@@ -282,7 +282,7 @@ pub fn write_glb_with(
     if !used.is_empty() {
         doc["extensionsUsed"] = json!(used);
     }
-    let mut json_bytes = serde_json::to_vec(&doc).map_err(|e| werr(e.to_string()))?;
+    let mut json_bytes = serde_json::to_vec(&doc).map_err(|e| werr(e.into()))?;
     while json_bytes.len() % 4 != 0 {
         json_bytes.push(b' ');
     }
