@@ -1129,19 +1129,23 @@ fn a_bad_sidecar_is_a_sidecar_error_that_says_what_is_wrong() {
         )
         .unwrap();
         let e = load(&path).unwrap_err();
-        match &e {
-            SceneError::Sidecar { path, detail } => {
-                assert!(path.ends_with("flat.objects.json"));
-                assert!(detail.contains(needle), "'{detail}' lacks '{needle}'");
-            }
-            other => panic!("expected Sidecar, got {other:?}"),
-        }
+        // a schema error keeps serde's error as its cause; a meaning error says it itself
+        let (SceneError::Sidecar { path, .. } | SceneError::SidecarJson { path, .. }) = &e else {
+            panic!("expected a sidecar error, got {e:?}");
+        };
+        assert!(path.ends_with("flat.objects.json"));
+        assert!(e.to_string().contains(needle), "'{e}' lacks '{needle}'");
     }
     std::fs::write(d.0.path().join("flat.objects.json"), b"{ not json").unwrap();
-    assert!(matches!(
-        load(&path).unwrap_err(),
-        SceneError::Sidecar { .. }
-    ));
+    let e = load(&path).unwrap_err();
+    assert!(
+        matches!(&e, SceneError::SidecarJson { .. }),
+        "expected SidecarJson, got {e:?}"
+    );
+    assert!(
+        std::error::Error::source(&e).is_some(),
+        "the JSON error is kept as the cause"
+    );
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -13,6 +13,25 @@ pub struct CameraIntrinsics {
 }
 
 impl CameraIntrinsics {
+    /// Images of at least 1 px and a field of view strictly between 0° and 180°: wgpu panics
+    /// on empty textures and the projection is NaN outside.
+    pub(super) fn check(&self) -> Result<(), super::renderer::RenderError> {
+        use super::renderer::RenderError;
+        if self.width == 0 || self.height == 0 {
+            return Err(RenderError::Limits(format!(
+                "{}x{} images: width and height must be at least 1 px",
+                self.width, self.height
+            )));
+        }
+        let hfov = self.hfov_deg;
+        if !(hfov.is_finite() && hfov > 0.0 && hfov < 180.0) {
+            return Err(RenderError::Limits(format!(
+                "horizontal field of view {hfov}°: must be above 0° and below 180°"
+            )));
+        }
+        Ok(())
+    }
+
     pub fn vfov_rad(&self) -> f32 {
         let t = (self.hfov_deg.to_radians() * 0.5).tan() * self.height as f32 / self.width as f32;
         2.0 * t.atan()

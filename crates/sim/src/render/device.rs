@@ -1,6 +1,55 @@
-//! Choosing the adapter the renderer runs on.
+//! Choosing the adapter the renderer runs on and opening its device.
 
+use super::camera::CameraIntrinsics;
 use super::renderer::RenderError;
+
+/// The device the renderer draws with, its queue, and what the adapter is and allows.
+pub(super) struct Gpu {
+    pub(super) device: wgpu::Device,
+    pub(super) queue: wgpu::Queue,
+    pub(super) info: wgpu::AdapterInfo,
+    pub(super) limits: wgpu::Limits,
+}
+
+/// Opens the device of [`pick_adapter`]'s adapter with all its limits; images larger than its
+/// textures allow are refused.
+pub(super) fn open_device(intrinsics: &CameraIntrinsics) -> Result<Gpu, RenderError> {
+    let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+    // no validation layers unless asked for (WGPU_VALIDATION=1, WGPU_DEBUG=1): they cost
+    // several times the frame time on software rasterisers
+    desc.flags = wgpu::InstanceFlags::empty().with_env();
+    let forced = wgpu::Backends::from_env();
+    desc.backends = forced.unwrap_or(
+        wgpu::Backends::VULKAN | wgpu::Backends::GL | wgpu::Backends::METAL | wgpu::Backends::DX12,
+    );
+    let instance = wgpu::Instance::new(desc);
+    let adapter = pick_adapter(&instance, forced.is_some())?;
+    let info = adapter.get_info();
+    let limits = adapter.limits();
+    if intrinsics.width > limits.max_texture_dimension_2d
+        || intrinsics.height > limits.max_texture_dimension_2d
+    {
+        return Err(RenderError::Limits(format!(
+            "{}x{} images exceed this adapter's {} px texture limit",
+            intrinsics.width, intrinsics.height, limits.max_texture_dimension_2d
+        )));
+    }
+    let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+        label: Some("panonav"),
+        required_features: wgpu::Features::empty(),
+        required_limits: limits.clone(),
+        experimental_features: Default::default(),
+        memory_hints: wgpu::MemoryHints::Performance,
+        trace: Default::default(),
+    }))
+    .map_err(RenderError::Device)?;
+    Ok(Gpu {
+        device,
+        queue,
+        info,
+        limits,
+    })
+}
 
 /// The adapter: a real GPU first (Vulkan, Metal, DX12, then GL); among software rasterisers
 /// (lavapipe, llvmpipe) GL, as fast as lavapipe or faster (up to 1.4x) in every run of

@@ -1,6 +1,8 @@
-//! The shading of a draw: the camera uniform, the target formats, and which fragment entry
-//! point of `shader.wgsl` draws a material ([`Shading`]).
+//! The shading of a draw: the bind group layouts, the camera uniform and its buffer, the
+//! target formats, which fragment entry point of `shader.wgsl` draws a material ([`Shading`]),
+//! and the render pipelines made from them.
 
+use super::upload::Vertex;
 use bytemuck::{Pod, Zeroable};
 
 #[repr(C)]
@@ -41,3 +43,176 @@ pub(super) const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8U
 
 /// The instance-id and depth targets: four bytes of a u32 / f32 per texel (see the shader).
 pub(super) const GT_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+
+/// The bind group layouts: group 0 the camera (one uniform, dynamic offset per view), group 1
+/// a material (uniform, base-colour texture, sampler).
+pub(super) struct BindLayouts {
+    pub(super) camera: wgpu::BindGroupLayout,
+    pub(super) material: wgpu::BindGroupLayout,
+}
+
+impl BindLayouts {
+    pub(super) fn new(device: &wgpu::Device) -> Self {
+        let camera_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("camera"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: true,
+                    min_binding_size: None,
+                },
+                count: None,
+            }],
+        });
+        let material_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("material"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 2,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
+            ],
+        });
+        Self {
+            camera: camera_layout,
+            material: material_layout,
+        }
+    }
+}
+
+/// The cameras' uniform buffer: one [`CameraUniform`] per view of a batch, `stride` bytes
+/// apart (the adapter's uniform offset alignment), bound with a dynamic offset.
+pub(super) struct CameraBuffer {
+    pub(super) buf: wgpu::Buffer,
+    pub(super) group: wgpu::BindGroup,
+    pub(super) stride: u64,
+}
+
+impl CameraBuffer {
+    pub(super) fn new(
+        device: &wgpu::Device,
+        camera_layout: &wgpu::BindGroupLayout,
+        limits: &wgpu::Limits,
+        max_views: u32,
+    ) -> Self {
+        let camera_stride = super::renderer::align(
+            std::mem::size_of::<CameraUniform>() as u32,
+            limits.min_uniform_buffer_offset_alignment,
+        ) as u64;
+        let camera_buf = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("cameras"),
+            size: camera_stride * max_views as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let camera_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("camera"),
+            layout: camera_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                    buffer: &camera_buf,
+                    offset: 0,
+                    size: wgpu::BufferSize::new(std::mem::size_of::<CameraUniform>() as u64),
+                }),
+            }],
+        });
+        Self {
+            buf: camera_buf,
+            group: camera_group,
+            stride: camera_stride,
+        }
+    }
+}
+
+/// The six render pipelines, `[ground truth][shading]`: colour only, or colour with the
+/// instance-id and depth targets; plain, textured or alpha-masked shading.
+pub(super) fn render_pipelines(
+    device: &wgpu::Device,
+    layouts: &BindLayouts,
+) -> [[wgpu::RenderPipeline; 3]; 2] {
+    let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("panonav shader"),
+        source: wgpu::ShaderSource::Wgsl(include_str!("shader.wgsl").into()),
+    });
+    let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some("panonav"),
+        bind_group_layouts: &[Some(&layouts.camera), Some(&layouts.material)],
+        immediate_size: 0,
+    });
+    let attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x2, 3 => Float32x4, 4 => Uint32];
+    let vlayout = wgpu::VertexBufferLayout {
+        array_stride: std::mem::size_of::<Vertex>() as u64,
+        step_mode: wgpu::VertexStepMode::Vertex,
+        attributes: &attrs,
+    };
+    let make_pipeline = |gt: bool, shading: Shading| {
+        let color_targets: Vec<Option<wgpu::ColorTargetState>> = if gt {
+            vec![
+                Some(COLOR_FORMAT.into()),
+                Some(GT_FORMAT.into()),
+                Some(GT_FORMAT.into()),
+            ]
+        } else {
+            vec![Some(COLOR_FORMAT.into())]
+        };
+        device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some(entry_point(gt, shading)),
+            layout: Some(&layout),
+            vertex: wgpu::VertexState {
+                module: &shader,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &[Some(vlayout.clone())],
+            },
+            primitive: wgpu::PrimitiveState {
+                topology: wgpu::PrimitiveTopology::TriangleList,
+                cull_mode: None,
+                ..Default::default()
+            },
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: wgpu::TextureFormat::Depth32Float,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::Less),
+                stencil: Default::default(),
+                bias: Default::default(),
+            }),
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &shader,
+                entry_point: Some(entry_point(gt, shading)),
+                compilation_options: Default::default(),
+                targets: &color_targets,
+            }),
+            multiview_mask: None,
+            cache: None,
+        })
+    };
+    let shadings =
+        |gt| [Shading::Plain, Shading::Textured, Shading::Masked].map(|s| make_pipeline(gt, s));
+    [shadings(false), shadings(true)]
+}

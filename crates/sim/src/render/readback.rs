@@ -3,7 +3,7 @@
 //! bytes into [`RenderedView`]s.
 
 use super::pipelines::{COLOR_FORMAT, GT_FORMAT};
-use super::renderer::{align, Renderer};
+use super::renderer::{align, RenderError, Renderer};
 use image::RgbImage;
 
 /// One rendered view.
@@ -46,6 +46,107 @@ pub(super) fn rgba_to_rgb(src: &[u8], dst: &mut [u8]) {
         .zip(d4.into_remainder().chunks_exact_mut(3))
     {
         d.copy_from_slice(&s[..3]);
+    }
+}
+
+impl Targets {
+    /// Copies the colour (and with `gt` the instance-id and depth) layers into the readback
+    /// buffers, rows padded to wgpu's copy alignment.
+    pub(super) fn copy_out(&self, enc: &mut wgpu::CommandEncoder, (w, h): (u32, u32), gt: bool) {
+        let (t, n) = (self, self.layers);
+        let row = align(w * 4, wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
+        let copy = |enc: &mut wgpu::CommandEncoder, tex: &wgpu::Texture, buf: &wgpu::Buffer| {
+            enc.copy_texture_to_buffer(
+                wgpu::TexelCopyTextureInfo {
+                    texture: tex,
+                    mip_level: 0,
+                    origin: wgpu::Origin3d::ZERO,
+                    aspect: wgpu::TextureAspect::All,
+                },
+                wgpu::TexelCopyBufferInfo {
+                    buffer: buf,
+                    layout: wgpu::TexelCopyBufferLayout {
+                        offset: 0,
+                        bytes_per_row: Some(row),
+                        rows_per_image: Some(h),
+                    },
+                },
+                wgpu::Extent3d {
+                    width: w,
+                    height: h,
+                    depth_or_array_layers: n,
+                },
+            );
+        };
+        copy(enc, &t.color, &t.color_buf);
+        if gt {
+            copy(enc, &t.id, &t.id_buf);
+            copy(enc, &t.depth_out, &t.depth_buf);
+        }
+    }
+
+    /// Maps the readback buffers once the copies are done and turns each layer into a
+    /// [`RenderedView`] (RGB without alpha; ids and depth from their bytes).
+    pub(super) fn read_views(
+        &self,
+        device: &wgpu::Device,
+        (w, h): (u32, u32),
+        gt: bool,
+    ) -> Result<Vec<RenderedView>, RenderError> {
+        let (t, n) = (self, self.layers);
+        let row = align(w * 4, wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
+        let bufs: Vec<&wgpu::Buffer> = if gt {
+            vec![&t.color_buf, &t.id_buf, &t.depth_buf]
+        } else {
+            vec![&t.color_buf]
+        };
+        let (tx, rx) = std::sync::mpsc::channel();
+        for (k, b) in bufs.iter().enumerate() {
+            let tx = tx.clone();
+            b.slice(..).map_async(wgpu::MapMode::Read, move |r| {
+                let _ = tx.send((k, r));
+            });
+        }
+        device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| RenderError::Readback(e.into()))?;
+        for _ in 0..bufs.len() {
+            let (_, r) = rx.recv().map_err(|e| RenderError::Readback(e.into()))?;
+            r.map_err(|e| RenderError::Readback(e.into()))?;
+        }
+        let mut views = Vec::with_capacity(n as usize);
+        {
+            let map = |b: &wgpu::Buffer| {
+                b.slice(..)
+                    .get_mapped_range()
+                    .map_err(|e| RenderError::Readback(format!("{e:?}").into()))
+            };
+            let color = map(&t.color_buf)?;
+            let ids = if gt { Some(map(&t.id_buf)?) } else { None };
+            let depth = if gt { Some(map(&t.depth_buf)?) } else { None };
+            let layer_bytes = (row * h) as usize;
+            for layer in 0..n as usize {
+                let rows = |y: usize| {
+                    let at = layer * layer_bytes + y * row as usize;
+                    at..at + w as usize * 4
+                };
+                let mut rgb = RgbImage::new(w, h);
+                for (y, dst) in rgb.chunks_exact_mut(w as usize * 3).enumerate() {
+                    rgba_to_rgb(&color[rows(y)], dst);
+                }
+                views.push(RenderedView {
+                    rgb,
+                    instance: ids.as_ref().map(|m| read32::<u32>(m, rows, h as usize)),
+                    depth: depth.as_ref().map(|m| read32::<f32>(m, rows, h as usize)),
+                });
+            }
+        }
+        t.color_buf.unmap();
+        if gt {
+            t.id_buf.unmap();
+            t.depth_buf.unmap();
+        }
+        Ok(views)
     }
 }
 

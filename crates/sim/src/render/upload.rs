@@ -2,7 +2,10 @@
 //! culling chunks with their world boxes ([`Draw`]), material uniforms, and textures with their
 //! mip chains.
 
+use super::pipelines::Shading;
+use crate::scene::{AlphaMode, Scene, WrapMode};
 use bytemuck::{Pod, Zeroable};
+use wgpu::util::DeviceExt;
 
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
@@ -35,6 +38,185 @@ pub(super) struct Draw {
 pub(super) const CHUNK_TRIANGLES: usize = 2048;
 
 pub(super) const MAX_TEXTURE: u32 = 2048;
+
+/// The scene's geometry on the device.
+pub(super) struct Geometry {
+    pub(super) vertex_buf: wgpu::Buffer,
+    pub(super) index_buf: wgpu::Buffer,
+    /// Index ranges in material order, each with its world box for frustum culling.
+    pub(super) draws: Vec<Draw>,
+}
+
+/// Uploads the vertices (with each primitive's instance id) and indices sorted by material, so
+/// that each material is one run of draws, cut into culling chunks of [`CHUNK_TRIANGLES`].
+pub(super) fn upload_geometry(device: &wgpu::Device, scene: &Scene) -> Geometry {
+    let n_mat = scene.materials.len();
+    let mut by_mat: Vec<Vec<usize>> = vec![Vec::new(); n_mat + 1];
+    for (pi, p) in scene.primitives.iter().enumerate() {
+        by_mat[p.material.filter(|&m| m < n_mat).unwrap_or(n_mat)].push(pi);
+    }
+    let mut vertices: Vec<Vertex> = Vec::new();
+    let mut indices: Vec<u32> = Vec::new();
+    let mut draws = Vec::new();
+    for (m, prims) in by_mat.iter().enumerate() {
+        for &pi in prims {
+            let p = &scene.primitives[pi];
+            let id = scene.primitive_object.get(pi).copied().unwrap_or(0);
+            let base = vertices.len() as u32;
+            for (k, pos) in p.positions.iter().enumerate() {
+                vertices.push(Vertex {
+                    pos: [pos.x, pos.y, pos.z],
+                    normal: p
+                        .normals
+                        .get(k)
+                        .map(|n| [n.x, n.y, n.z])
+                        .unwrap_or([0.0, 1.0, 0.0]),
+                    uv: p.uvs.as_ref().map(|u| u[k]).unwrap_or([0.0, 0.0]),
+                    color: p.colors.as_ref().map(|c| c[k]).unwrap_or([1.0; 4]),
+                    id,
+                });
+            }
+            for chunk in p.indices.chunks(CHUNK_TRIANGLES * 3) {
+                let first = indices.len() as u32;
+                let (mut min, mut max) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+                for &i in chunk {
+                    let q = p.positions[i as usize];
+                    for a in 0..3 {
+                        min[a] = min[a].min(q[a]);
+                        max[a] = max[a].max(q[a]);
+                    }
+                }
+                indices.extend(chunk.iter().map(|i| i + base));
+                draws.push(Draw {
+                    material: m,
+                    first,
+                    count: chunk.len() as u32,
+                    min,
+                    max,
+                });
+            }
+        }
+    }
+    if vertices.is_empty() {
+        vertices.push(Vertex::zeroed());
+        indices.extend_from_slice(&[0, 0, 0]);
+    }
+    let vertex_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("vertices"),
+        contents: bytemuck::cast_slice(&vertices),
+        usage: wgpu::BufferUsages::VERTEX,
+    });
+    let index_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("indices"),
+        contents: bytemuck::cast_slice(&indices),
+        usage: wgpu::BufferUsages::INDEX,
+    });
+    Geometry {
+        vertex_buf,
+        index_buf,
+        draws,
+    }
+}
+
+/// Each material's bind group (uniform, base-colour texture, sampler) and how it shades, in
+/// material order, the default material last (for primitives without one).
+pub(super) struct Materials {
+    pub(super) groups: Vec<wgpu::BindGroup>,
+    pub(super) shading: Vec<Shading>,
+}
+
+/// Uploads the textures (once per distinct image, mipmapped) and makes one bind group per
+/// material.
+pub(super) fn upload_materials(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    scene: &Scene,
+    material_layout: &wgpu::BindGroupLayout,
+) -> Materials {
+    let n_mat = scene.materials.len();
+    let white = image::RgbaImage::from_pixel(1, 1, image::Rgba([255, 255, 255, 255]));
+    // one upload per distinct image: textures showing the same image share its view
+    let mut uploaded: Vec<(&crate::scene::Texture, wgpu::TextureView)> = Vec::new();
+    let texture_views: Vec<wgpu::TextureView> = scene
+        .textures
+        .iter()
+        .map(|t| {
+            if let Some((_, v)) = uploaded.iter().find(|(u, _)| u.same_image(t)) {
+                return v.clone();
+            }
+            let v = upload_texture(device, queue, &t.image, &t.mips);
+            uploaded.push((t, v.clone()));
+            v
+        })
+        .collect();
+    let white_view = upload_texture(device, queue, &white, &[]);
+    let address = |w: WrapMode| match w {
+        WrapMode::Repeat => wgpu::AddressMode::Repeat,
+        WrapMode::MirroredRepeat => wgpu::AddressMode::MirrorRepeat,
+        WrapMode::ClampToEdge => wgpu::AddressMode::ClampToEdge,
+    };
+    let default_material = crate::scene::Material::default();
+    let mut material_groups = Vec::new();
+    let mut material_shading = Vec::new();
+    for m in 0..=n_mat {
+        let mat = scene.materials.get(m).unwrap_or(&default_material);
+        let tex = mat.base_color_texture.filter(|&t| t < texture_views.len());
+        let (wu, wv) = tex
+            .map(|t| (scene.textures[t].wrap_u, scene.textures[t].wrap_v))
+            .unwrap_or((WrapMode::Repeat, WrapMode::Repeat));
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("base colour"),
+            address_mode_u: address(wu),
+            address_mode_v: address(wv),
+            address_mode_w: wgpu::AddressMode::Repeat,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            mipmap_filter: wgpu::MipmapFilterMode::Linear,
+            ..Default::default()
+        });
+        let cutoff = match mat.alpha_mode {
+            AlphaMode::Mask(c) => c,
+            _ => -1.0,
+        };
+        let uniform = MaterialUniform {
+            color: mat.base_color,
+            params: [if mat.unlit { 1.0 } else { 0.0 }, cutoff, 0.0, 0.0],
+        };
+        let buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("material"),
+            contents: bytemuck::bytes_of(&uniform),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        material_shading.push(match (mat.alpha_mode, tex) {
+            (AlphaMode::Mask(_), _) => Shading::Masked,
+            (_, Some(_)) => Shading::Textured,
+            _ => Shading::Plain,
+        });
+        let view = tex.map(|t| &texture_views[t]).unwrap_or(&white_view);
+        material_groups.push(device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("material"),
+            layout: material_layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: buf.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::Sampler(&sampler),
+                },
+            ],
+        }));
+    }
+    Materials {
+        groups: material_groups,
+        shading: material_shading,
+    }
+}
 
 /// Uploads an sRGB texture with its mip chain, capped at 2048 px: the file's own levels where
 /// it has them (Basis Universal, KTX2; the first one within the cap becomes level 0), the rest
