@@ -2,7 +2,7 @@
 //! each room, floors and ceilings.
 
 use super::builder::{srgb, Builder};
-use super::furniture::ROOM_ORDER;
+use super::furniture::room_order;
 use super::{DOOR_H, DOOR_W, WALL_H, WALL_T};
 use nalgebra::Matrix4;
 use rand::Rng;
@@ -46,7 +46,7 @@ pub(super) fn lay_out(rng: &mut ChaCha8Rng, b: &mut Builder, k: usize) -> Layout
     let wall_m = b.material("wall", srgb(225, 218, 200));
     let ceiling_m = b.material("ceiling", srgb(245, 245, 245));
     let structure = b.node("structure");
-    let mut kinds: Vec<&str> = ROOM_ORDER.iter().copied().cycle().take(k).collect();
+    let mut kinds: Vec<&str> = room_order().cycle().take(k).collect();
     // the living room stays first; the rest are shuffled by the seed
     for i in (2..kinds.len()).rev() {
         let j = rng.random_range(1..=i);

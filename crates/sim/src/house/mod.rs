@@ -3,8 +3,8 @@
 //! real GLB assets (`--furniture DIR`). Seeded: the same seed gives the same house.
 //!
 //! `layout.rs` lays out the rooms, walls and doorways, `placement.rs` places the furniture,
-//! `furniture.rs` holds what each room holds and each category's box mesh, `builder.rs` builds
-//! the meshes (and places GLB assets).
+//! `furniture.rs` reads `furniture.json`, the data of what each room holds and each category's
+//! box mesh, `builder.rs` builds the meshes (and places GLB assets).
 
 mod builder;
 mod furniture;

@@ -2,7 +2,7 @@
 //! door approaches kept free, 0.5 m between items; the tv on the living room's cabinet; the
 //! deceptive house's relocated item.
 
-use super::furniture::{room_furniture, FurnitureItem, OBJECTNAV, ROOM_ORDER};
+use super::furniture::{room_furniture, room_order, FurnitureItem, OBJECTNAV};
 use super::layout::{Door, Rect, RoomRect};
 use super::{DOOR_W, WALL_T};
 use crate::scene::{canonical_category, Aabb};
@@ -52,7 +52,7 @@ pub(super) fn furnish(
         }
         let mut tv_wall: Option<(Matrix4<f32>, f32)> = None;
         // in list order: the ObjectNav categories come first in each room's list
-        let mut items: Vec<FurnitureItem> = room_furniture(kind).to_vec();
+        let mut items: Vec<FurnitureItem> = room_furniture(kind);
         if let Some((host, item)) = relocated {
             items.retain(|it| it.0 != item.0);
             if host == room_index {
@@ -111,11 +111,9 @@ fn relocation(
         return Ok(None);
     };
     let cat = canonical_category(category);
-    let item = ROOM_ORDER
-        .iter()
-        .flat_map(|k| room_furniture(k).iter())
+    let item = room_order()
+        .flat_map(room_furniture)
         .find(|it| it.0 == cat)
-        .copied()
         .ok_or_else(|| SceneError::Invalid {
             path: PathBuf::from("generated house"),
             detail: format!("cannot relocate '{category}': the generator places no such furniture"),
