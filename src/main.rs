@@ -27,18 +27,8 @@ const EXIT_MODEL_FAILURE: i32 = 3; // --on-model-failure abort ended the episode
 const EXIT_INTERRUPTED: i32 = 130; // SIGINT; SIGTERM gives 143, SIGHUP 129 (128 + the signal)
 
 fn main() {
-    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
-        // Mesa warns without it; a private folder keeps the output clean
-        let dir = std::env::temp_dir().join(format!("panonav-xdg-{}", std::process::id()));
-        if std::fs::create_dir_all(&dir).is_ok() {
-            #[cfg(unix)]
-            {
-                use std::os::unix::fs::PermissionsExt;
-                let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
-            }
-            std::env::set_var("XDG_RUNTIME_DIR", &dir);
-        }
-    }
+    // Mesa warns without it; a private folder keeps the output clean
+    panonav_sim::render::ensure_runtime_dir();
     let cli = Cli::parse();
     let quiet = match &cli.command {
         Command::Run(a) => a.quiet,

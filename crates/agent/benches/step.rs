@@ -154,16 +154,7 @@ fn sequential_step(m: &Arc<dyn ChatModel>, input: &PanoramaInput) -> Duration {
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     let reps = if quick { 2 } else { 5 };
-    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
-        let dir = std::env::temp_dir().join(format!("panonav-xdg-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700)).unwrap();
-        }
-        std::env::set_var("XDG_RUNTIME_DIR", &dir);
-    }
+    panonav_sim::render::ensure_runtime_dir();
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let scene = Arc::new(
         generate_house(&HouseSpec {

@@ -49,16 +49,7 @@ const SECRET: &str = "sk-panonav-test-6f1d2c9a8b7e4d3c";
 fn test_env() {
     static ONCE: OnceLock<()> = OnceLock::new();
     ONCE.get_or_init(|| {
-        if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
-            let xdg = std::env::temp_dir().join(format!("panonav-xdg-{}", std::process::id()));
-            std::fs::create_dir_all(&xdg).unwrap();
-            #[cfg(unix)]
-            {
-                use std::os::unix::fs::PermissionsExt;
-                std::fs::set_permissions(&xdg, std::fs::Permissions::from_mode(0o700)).unwrap();
-            }
-            std::env::set_var("XDG_RUNTIME_DIR", &xdg);
-        }
+        panonav_sim::render::ensure_runtime_dir();
         std::env::set_var(KEY_VAR, SECRET);
     });
 }

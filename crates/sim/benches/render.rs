@@ -132,17 +132,7 @@ fn child(scenes: &str) {
 }
 
 fn xdg_dir() -> PathBuf {
-    if let Some(d) = std::env::var_os("XDG_RUNTIME_DIR") {
-        return d.into();
-    }
-    let d = std::env::temp_dir().join(format!("panonav-xdg-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        std::fs::set_permissions(&d, std::fs::Permissions::from_mode(0o700)).unwrap();
-    }
-    d
+    panonav_sim::render::ensure_runtime_dir().unwrap_or_else(std::env::temp_dir)
 }
 
 /// Runs this binary as a child with `WGPU_BACKEND=backend`; its RESULT lines, or why it failed.

@@ -206,7 +206,7 @@ fn mean_abs(a: &image::RgbImage, b: &image::RgbImage) -> f64 {
 
 #[test]
 fn basis_and_ktx2_textured_scenes_render_as_the_png_copy_within_the_codecs_error() {
-    std::env::set_var("XDG_RUNTIME_DIR", std::env::temp_dir());
+    panonav_sim::render::ensure_runtime_dir();
     let native = house();
     let d = tempfile::tempdir().unwrap();
     let png = export(d.path(), &native, "PNGcopy0000", TextureEncoding::Png);

@@ -8,7 +8,7 @@ use panonav_sim::{AgentState, Embodiment, Scene, Simulator};
 use std::sync::Arc;
 
 fn setup() -> (Arc<Scene>, Renderer) {
-    std::env::set_var("XDG_RUNTIME_DIR", std::env::temp_dir());
+    panonav_sim::render::ensure_runtime_dir();
     let scene = Arc::new(
         generate_house(&HouseSpec {
             seed: 4,

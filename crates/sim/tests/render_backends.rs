@@ -51,9 +51,7 @@ fn wall_scene() -> Scene {
 
 #[test]
 fn vulkan_and_gl_both_render_depth_in_metres_and_instance_ids() {
-    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
-        std::env::set_var("XDG_RUNTIME_DIR", std::env::temp_dir());
-    }
+    panonav_sim::render::ensure_runtime_dir();
     let scene = wall_scene();
     let k = CameraIntrinsics {
         width: 160,

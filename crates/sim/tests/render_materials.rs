@@ -17,9 +17,7 @@ const K: CameraIntrinsics = CameraIntrinsics {
 };
 
 fn setup() {
-    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
-        std::env::set_var("XDG_RUNTIME_DIR", std::env::temp_dir());
-    }
+    panonav_sim::render::ensure_runtime_dir();
 }
 
 /// Adds a `half`-sized square at depth `z` (normal +z or -z), uv (0,0) top-left to (1,1),

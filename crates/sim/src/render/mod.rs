@@ -10,6 +10,7 @@ mod panorama;
 mod pipelines;
 mod readback;
 mod renderer;
+mod runtime_dir;
 mod upload;
 
 pub use camera::CameraIntrinsics;
@@ -17,3 +18,4 @@ pub use floor::floor_point;
 pub use panorama::{capture_panorama, Panorama, PanoramaView, ViewLayout};
 pub use readback::RenderedView;
 pub use renderer::{RenderError, Renderer};
+pub use runtime_dir::ensure_runtime_dir;
