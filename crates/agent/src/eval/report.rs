@@ -10,9 +10,7 @@ use super::summary::{
     backend_label, is_ground_truth, is_heuristic, protocol_of, summarize, summarize_by,
 };
 use crate::mcap_log::read_log;
-use crate::plot::{
-    draw_plot, figure_grid, scene_objects, scene_of, GridCell, PlotGoal, PlotInput, PlotStyle,
-};
+use crate::plot::{draw_plot, figure_grid, scene_of, GoalMarks, GridCell, PlotGoal, PlotStyle};
 use panonav_sim::{Embodiment, Simulator};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -198,9 +196,7 @@ pub fn write_report(results: &Path, out_md: &Path) -> Result<ReportSummary, Repo
                 .clone(),
         }
         .unwrap_or_default();
-        let targets = goal.aabbs();
-        let view_points: Vec<(f32, f32)> = goal.view_points.iter().map(|p| (p[0], p[1])).collect();
-        let objects = scene_objects(&sim.scene, &goal.category);
+        let marks = GoalMarks::new(&sim.scene, &goal);
         let path: Vec<(f32, f32)> = r.trajectory.iter().map(|p| (p[0], p[1])).collect();
         let path = if path.is_empty() {
             vec![(r.start[0], r.start[2])]
@@ -209,17 +205,14 @@ pub fn write_report(results: &Path, out_md: &Path) -> Result<ReportSummary, Repo
         };
         let decisions: Vec<(f32, f32)> = r.decision_points.iter().map(|p| (p[0], p[1])).collect();
         let (img, _) = draw_plot(
-            &PlotInput {
-                grid: &sim.grid,
-                objects: &objects,
-                targets: &targets,
-                view_points: &view_points,
-                path: &path,
-                start: (r.start[0], r.start[2]),
-                decisions: &decisions,
-                scene: r.scene.clone(),
-                target: r.category.clone(),
-            },
+            &marks.input(
+                &sim.grid,
+                &path,
+                (r.start[0], r.start[2]),
+                &decisions,
+                r.scene.clone(),
+                r.category.clone(),
+            ),
             &PlotStyle {
                 pixels_per_metre: 30.0,
                 ..Default::default()

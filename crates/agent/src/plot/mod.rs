@@ -20,7 +20,9 @@ mod source;
 pub use draw::{draw_figure, draw_plot, PlotInput, PlotObject};
 pub use figure::{Figure, Shape};
 pub use grid::{figure_grid, GridCell};
-pub use source::{progress_map, render_figure, render_plot, scene_objects, scene_of, PlotGoal};
+pub use source::{
+    progress_map, render_figure, render_plot, scene_objects, scene_of, GoalMarks, PlotGoal,
+};
 
 use crate::mcap_log::{read_log, LogError};
 use image::Rgb;

@@ -11,7 +11,8 @@ use nalgebra::Point3;
 use panonav_sim::house::{generate_house, HouseSpec};
 use panonav_sim::scene::UpAxis;
 use panonav_sim::{
-    load_scene, Aabb, AgentState, Embodiment, Goal, LoadOptions, Scene, Simulator, SuccessCriterion,
+    load_scene, Aabb, AgentState, Embodiment, Goal, LoadOptions, NavGrid, Scene, Simulator,
+    SuccessCriterion,
 };
 use std::path::Path;
 use std::sync::Arc;
@@ -183,25 +184,54 @@ pub fn render_figure(log: &ReadLog, style: &PlotStyle) -> Result<(Figure, PlotIn
         Some(j) => serde_json::from_str::<PlotGoal>(j).map_err(|e| bad("goal")(e.into()))?,
         None => PlotGoal::recompute(&sim, &target).unwrap_or_default(),
     };
-    let objects = scene_objects(&scene, &goal.category);
-    let targets = goal.aabbs();
-    let view_points: Vec<(f32, f32)> = goal.view_points.iter().map(|p| (p[0], p[1])).collect();
+    let marks = GoalMarks::new(&scene, &goal);
     let (fig, mut info) = draw_figure(
-        &PlotInput {
-            grid: &sim.grid,
-            objects: &objects,
-            targets: &targets,
-            view_points: &view_points,
-            path: &path,
-            start,
-            decisions: &decisions,
-            scene: source,
-            target,
-        },
+        &marks.input(&sim.grid, &path, start, &decisions, source, target),
         style,
     );
     info.truncated = log.truncated.clone();
     Ok((fig, info))
+}
+
+/// What a figure marks of a goal and its scene: the other objects, the goal's boxes and its
+/// view points.
+pub struct GoalMarks {
+    pub objects: Vec<PlotObject>,
+    pub targets: Vec<Aabb>,
+    pub view_points: Vec<(f32, f32)>,
+}
+
+impl GoalMarks {
+    pub fn new(scene: &Scene, goal: &PlotGoal) -> Self {
+        Self {
+            objects: scene_objects(scene, &goal.category),
+            targets: goal.aabbs(),
+            view_points: goal.view_points.iter().map(|p| (p[0], p[1])).collect(),
+        }
+    }
+
+    /// A figure's input: these marks over `grid`, with the path, start and decisions (x, z).
+    pub fn input<'a>(
+        &'a self,
+        grid: &'a NavGrid,
+        path: &'a [(f32, f32)],
+        start: (f32, f32),
+        decisions: &'a [(f32, f32)],
+        scene: String,
+        target: String,
+    ) -> PlotInput<'a> {
+        PlotInput {
+            grid,
+            objects: &self.objects,
+            targets: &self.targets,
+            view_points: &self.view_points,
+            path,
+            start,
+            decisions,
+            scene,
+            target,
+        }
+    }
 }
 
 /// The scene's objects other than the target's category, with their labels.
@@ -226,24 +256,19 @@ pub fn progress_map(
     decisions: &[[f32; 3]],
 ) -> RgbImage {
     let goal = sim.goal().map(PlotGoal::of).unwrap_or_default();
-    let objects = scene_objects(&sim.scene, &goal.category);
-    let targets = goal.aabbs();
-    let view_points: Vec<(f32, f32)> = goal.view_points.iter().map(|p| (p[0], p[1])).collect();
+    let marks = GoalMarks::new(&sim.scene, &goal);
     let path: Vec<(f32, f32)> = path.iter().map(|p| (p[0], p[2])).collect();
     let decisions: Vec<(f32, f32)> = decisions.iter().map(|p| (p[0], p[2])).collect();
     let s = sim.start_state().position;
     draw_plot(
-        &PlotInput {
-            grid: &sim.grid,
-            objects: &objects,
-            targets: &targets,
-            view_points: &view_points,
-            path: &path,
-            start: (s.x, s.z),
-            decisions: &decisions,
-            scene: sim.scene.source.display().to_string(),
-            target: target.to_string(),
-        },
+        &marks.input(
+            &sim.grid,
+            &path,
+            (s.x, s.z),
+            &decisions,
+            sim.scene.source.display().to_string(),
+            target.to_string(),
+        ),
         &PlotStyle {
             pixels_per_metre: 40.0,
             max_side: 640,
