@@ -549,11 +549,12 @@ pub fn run_eval_locked(
     let t0 = Instant::now();
     let total = jobs.len();
     std::thread::scope(|scope| {
+        let mut workers = Vec::new();
         for w in 0..opts.workers.min(total.max(1)) {
             let live = if w == 0 { opts.live.as_ref() } else { None };
             let (next, writer, results, first_error, failed, jobs) =
                 (&next, &writer, &results, &first_error, &failed, &jobs);
-            scope.spawn(move || {
+            workers.push(scope.spawn(move || {
                 let mut loaded: Option<Loaded> = None;
                 loop {
                     if stop.stop_requested() || failed.load(Ordering::SeqCst) {
@@ -607,7 +608,17 @@ pub fn run_eval_locked(
                         }
                     }
                 }
-            });
+            }));
+        }
+        // Each worker joined for real (pthread_join): the scope's own wait ends when the
+        // closures return, before a thread's thread-specific data is torn down, and the GL
+        // dispatch state Mesa's libglvnd keeps per thread was then freed while the process
+        // exited, freeing it too (`double free or corruption` after an interrupted two-worker
+        // eval, about 1 run in 75 under load).
+        for w in workers {
+            if let Err(panic) = w.join() {
+                std::panic::resume_unwind(panic);
+            }
         }
     });
     if let Some(e) = first_error.into_inner().unwrap() {
