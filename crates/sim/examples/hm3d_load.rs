@@ -1,8 +1,9 @@
 //! Load time and memory of an HM3D-format scene of 300k+ triangles with Basis textures.
 //!
-//! `cargo run --release -p panonav-sim --example hm3d_load -- write DIR` writes a generated
-//! house whose surfaces are subdivided into a scan-like mesh (each structure triangle split
-//! into 1024), textured with four 1024x1024 ETC1S `.basis` textures, in HM3D v0.2's files
+//! `cargo run --release -p panonav-sim --example hm3d_load -- write DIR [ROOMS [LEVELS]]` writes
+//! a generated house of ROOMS rooms (default 6, at most 12) whose surfaces are subdivided into a
+//! scan-like mesh (each structure triangle split into 4^LEVELS, default 5: 1024; 6 rooms at 5
+//! levels are 333k triangles, 12 rooms 702k, 6 rooms at 6 levels 1.33M), textured with four 1024x1024 ETC1S `.basis` textures, in HM3D v0.2's files
 //! (`DIR/hm3d_v0.2/val/00800-LoadTest000/`, the dataset config, semantic mesh and descriptor);
 //! `... -- load DIR` loads it as `panonav` does (config, textures, semantic annotation) and
 //! prints the time, triangles and textures; `load-geometry DIR` loads the stage alone.
@@ -53,16 +54,25 @@ fn subdivide(p: &Primitive, levels: u32) -> Primitive {
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let (Some(cmd), Some(dir)) = (args.get(1), args.get(2)) else {
-        eprintln!("usage: hm3d_load write|load|load-geometry DIR");
+        eprintln!("usage: hm3d_load write DIR [ROOMS [LEVELS]] | load DIR | load-geometry DIR");
         std::process::exit(2);
     };
     let dir = PathBuf::from(dir);
     let stage = dir.join("hm3d_v0.2/val/00800-LoadTest000/LoadTest000.basis.glb");
     match cmd.as_str() {
         "write" => {
+            let arg = |i: usize, default: usize, what: &str| match args.get(i).map(|r| r.parse()) {
+                None => default,
+                Some(Ok(r)) if r > 0 => r,
+                Some(_) => {
+                    eprintln!("{what} must be a positive number");
+                    std::process::exit(2);
+                }
+            };
+            let (rooms, levels) = (arg(3, 6, "ROOMS"), arg(4, 5, "LEVELS") as u32);
             let mut s = generate_house(&HouseSpec {
                 seed: 11,
-                rooms: 6,
+                rooms,
                 furniture_dir: None,
                 relocate: None,
             })
@@ -87,7 +97,7 @@ fn main() {
                 if s.primitive_object[pi] == 0 {
                     p.material = Some(textured[k % textured.len()]);
                     k += 1;
-                    *p = subdivide(p, 5);
+                    *p = subdivide(p, levels);
                 }
             }
             let t0 = Instant::now();
