@@ -31,7 +31,8 @@ pub fn scene_err(e: SimSceneError) -> PyErr {
         }
         SimSceneError::Io { .. }
         | SimSceneError::Write { .. }
-        | SimSceneError::WriteFile { .. } => PyOSError::new_err(with_causes(&e)),
+        | SimSceneError::WriteFile { .. }
+        | SimSceneError::EncodeTexture { .. } => PyOSError::new_err(with_causes(&e)),
         SimSceneError::UnknownTarget { .. } => PyValueError::new_err(e.to_string()),
         _ => SceneError::new_err(e.to_string()),
     }

@@ -131,16 +131,11 @@ fn child(scenes: &str) {
     }
 }
 
-fn xdg_dir() -> PathBuf {
-    panonav_sim::render::ensure_runtime_dir().unwrap_or_else(std::env::temp_dir)
-}
-
 /// Runs this binary as a child with `WGPU_BACKEND=backend`; its RESULT lines, or why it failed.
 fn run_backend(backend: &str, scenes: &str) -> Result<Vec<Value>, String> {
     let exe = std::env::current_exe().map_err(|e| e.to_string())?;
     let out = Command::new(exe)
         .env("WGPU_BACKEND", backend)
-        .env("XDG_RUNTIME_DIR", xdg_dir())
         .env("PANONAV_RENDER_CHILD_SCENES", scenes)
         .output()
         .map_err(|e| format!("cannot start the child: {e}"))?;
@@ -271,6 +266,8 @@ struct BenchScene {
 }
 
 fn main() {
+    // the children inherit it
+    panonav_sim::render::ensure_runtime_dir();
     if let Ok(scenes) = std::env::var("PANONAV_RENDER_CHILD_SCENES") {
         child(&scenes);
         return;

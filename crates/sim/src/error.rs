@@ -50,6 +50,13 @@ pub enum SceneError {
         #[source]
         source: BoxError,
     },
+    #[error("cannot write {path}: encoding a texture as {format} failed: {source}")]
+    EncodeTexture {
+        path: PathBuf,
+        format: &'static str,
+        #[source]
+        source: BoxError,
+    },
     #[error("cannot write {path}")]
     WriteFile {
         path: PathBuf,

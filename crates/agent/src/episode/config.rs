@@ -93,6 +93,7 @@ pub struct EpisodeReport {
     pub decision_points: Vec<[f32; 3]>,
 }
 
+/// The `episode` metadata record of a log: scene source, target, parser, decider, the config,
 /// start and embodiment as JSON, and the navigable grid's cell size and floor height (what
 /// [`crate::plot::plot_episode`] needs to rebuild the map), and the goal's boxes and view
 /// points (`goal`, a [`crate::plot::PlotGoal`]). Call after `reset`.

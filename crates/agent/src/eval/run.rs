@@ -615,10 +615,9 @@ pub fn run_eval_locked(
         // dispatch state Mesa's libglvnd keeps per thread was then freed while the process
         // exited, freeing it too (`double free or corruption` after an interrupted two-worker
         // eval, about 1 run in 75 under load).
-        for w in workers {
-            if let Err(panic) = w.join() {
-                std::panic::resume_unwind(panic);
-            }
+        let panics: Vec<_> = workers.into_iter().filter_map(|w| w.join().err()).collect();
+        if let Some(panic) = panics.into_iter().next() {
+            std::panic::resume_unwind(panic);
         }
     });
     if let Some(e) = first_error.into_inner().unwrap() {

@@ -35,7 +35,7 @@ pub enum EpisodeSetError {
     },
     #[error("episode set {path} is not valid: {detail}")]
     Invalid { path: PathBuf, detail: String },
-    #[error("episode set {path} is not valid: {source}")]
+    #[error("episode set {path} is not valid JSON of an episode set: {source}")]
     Json {
         path: PathBuf,
         #[source]

@@ -21,8 +21,8 @@ pub(super) fn room_order() -> impl Iterator<Item = &'static str> + Clone {
     catalog().room_order.iter().map(String::as_str)
 }
 
-/// What a room of `kind` holds, ObjectNav's categories first; a kind the data does not list
-/// holds what "other" does (a dining room).
+/// What a room of `kind` holds, in the order it is placed; a kind the data does not list holds
+/// what "other" does (a dining room).
 pub(super) fn room_furniture(kind: &str) -> Vec<FurnitureItem> {
     let rooms = &catalog().rooms;
     rooms

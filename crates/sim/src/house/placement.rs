@@ -51,7 +51,7 @@ pub(super) fn furnish(
             ));
         }
         let mut tv_wall: Option<(Matrix4<f32>, f32)> = None;
-        // in list order: the ObjectNav categories come first in each room's list
+        // in list order (an earlier item gets the better wall spot)
         let mut items: Vec<FurnitureItem> = room_furniture(kind);
         if let Some((host, item)) = relocated {
             items.retain(|it| it.0 != item.0);

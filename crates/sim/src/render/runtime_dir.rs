@@ -5,8 +5,9 @@
 use std::path::PathBuf;
 
 /// Sets `XDG_RUNTIME_DIR` to the private folder unless it is set; the folder in use, or `None`
-/// when none could be made (then Mesa only warns). Call it before any thread starts: setting
-/// an environment variable while other threads read the environment is not safe.
+/// when none could be made (then Mesa only warns; elsewhere than Linux it is never made). Call
+/// it before other threads start: setting an environment variable while other threads read
+/// the environment is not safe (the tests, which cannot, call it before their first renderer).
 pub fn ensure_runtime_dir() -> Option<PathBuf> {
     if let Some(d) = std::env::var_os("XDG_RUNTIME_DIR") {
         return Some(d.into());
@@ -16,13 +17,14 @@ pub fn ensure_runtime_dir() -> Option<PathBuf> {
     Some(dir)
 }
 
-#[cfg(unix)]
+#[cfg(target_os = "linux")]
 fn private_dir() -> Option<PathBuf> {
-    use std::os::unix::fs::{MetadataExt, PermissionsExt};
-    // the user id from the process's own /proc entry (Linux), no libc call needed
+    use std::os::unix::fs::{DirBuilderExt, MetadataExt, PermissionsExt};
+    // the user id from the process's own /proc entry, no libc call needed
     let uid = std::fs::metadata("/proc/self").ok()?.uid();
     let dir = std::env::temp_dir().join(format!("panonav-xdg-{uid}"));
-    match std::fs::create_dir(&dir) {
+    // made private from the start (no window in which others could write into it)
+    match std::fs::DirBuilder::new().mode(0o700).create(&dir) {
         Ok(()) => {}
         Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {}
         Err(_) => return None,
@@ -36,14 +38,14 @@ fn private_dir() -> Option<PathBuf> {
     Some(dir)
 }
 
-#[cfg(not(unix))]
+#[cfg(not(target_os = "linux"))]
 fn private_dir() -> Option<PathBuf> {
     None
 }
 
 #[cfg(test)]
 mod tests {
-    #[cfg(unix)]
+    #[cfg(target_os = "linux")]
     #[test]
     fn the_folder_is_the_users_own_and_private() {
         use std::os::unix::fs::{MetadataExt, PermissionsExt};

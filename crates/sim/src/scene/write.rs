@@ -97,6 +97,13 @@ pub fn write_glb_with(
         path: path.to_path_buf(),
         source,
     };
+    let encode_err = |format: &'static str| {
+        move |source: crate::error::BoxError| SceneError::EncodeTexture {
+            path: path.to_path_buf(),
+            format,
+            source,
+        }
+    };
     let mut bin = Bin {
         data: Vec::new(),
         views: Vec::new(),
@@ -129,15 +136,16 @@ pub fn write_glb_with(
                     t.image.height(),
                     image::ExtendedColorType::Rgba8,
                 )
-                .map_err(|e| werr(e.into()))?;
+                .map_err(|e| encode_err("PNG")(e.into()))?;
                 (png, "image/png")
             }
             TextureEncoding::Basis(codec) => (
-                encode_basis(&t.image, codec, true).map_err(|e| werr(e.into()))?,
+                encode_basis(&t.image, codec, true)
+                    .map_err(|e| encode_err("Basis Universal")(e.into()))?,
                 "image/x-basis",
             ),
             TextureEncoding::Ktx2(codec) => (
-                encode_ktx2(&t.image, codec).map_err(|e| werr(e.into()))?,
+                encode_ktx2(&t.image, codec).map_err(|e| encode_err("KTX2")(e.into()))?,
                 "image/ktx2",
             ),
         };
