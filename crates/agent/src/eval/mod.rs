@@ -8,6 +8,7 @@ pub mod lock;
 pub mod record;
 pub mod report;
 pub mod run;
+mod scene_cache;
 pub mod suite;
 pub mod summary;
 

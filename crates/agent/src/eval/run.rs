@@ -6,6 +6,7 @@ use super::lock::{LockError, ResultsLock};
 use super::record::{
     file_stem, read_results, EpisodeRecord, EscapeRule, ResultsError, ResultsWriter,
 };
+use super::scene_cache::SceneCache;
 use crate::episode::episode_metadata;
 use crate::job::{open_log, run_logged, JobError};
 use crate::live::LiveTap;
@@ -245,9 +246,13 @@ fn load_for(
     cell: f32,
     limits: &GridLimits,
     run: &RunOptions,
+    scenes: &SceneCache,
 ) -> Result<Loaded, String> {
-    let (scene, _) =
-        load_scene_source(Some(&ep.scene), ep.z_up).map_err(|e| crate::with_causes(&e))?;
+    let scene = scenes.get(&ep.scene, ep.z_up, || {
+        load_scene_source(Some(&ep.scene), ep.z_up)
+            .map(|(s, _)| s)
+            .map_err(|e| crate::with_causes(&e))
+    })?;
     let e = run.embodiment(Embodiment::default());
     let renderer = make_renderer(&scene, &e).map_err(|e| crate::with_causes(&e))?;
     let sim =
@@ -268,6 +273,7 @@ fn run_job(
     opts: &EvalOptions,
     backends: &Backends,
     loaded: &mut Option<Loaded>,
+    scenes: &SceneCache,
     stop: &dyn StopSignal,
     live: Option<&LiveTap>,
 ) -> Result<Option<EpisodeRecord>, EvalError> {
@@ -339,7 +345,7 @@ fn run_job(
     };
     if loaded.as_ref().is_none_or(|l| l.scene != ep.scene) {
         *loaded = None;
-        match load_for(ep, opts.cell, &opts.grid_limits, &opts.run) {
+        match load_for(ep, opts.cell, &opts.grid_limits, &opts.run, scenes) {
             Ok(l) => *loaded = Some(l),
             Err(e) => return fail(record, e),
         }
@@ -546,14 +552,22 @@ pub fn run_eval_locked(
     let results: Mutex<Vec<(usize, EpisodeRecord)>> = Mutex::new(Vec::new());
     let first_error: Mutex<Option<EvalError>> = Mutex::new(None);
     let failed = AtomicBool::new(false);
+    let scene_cache = SceneCache::default();
     let t0 = Instant::now();
     let total = jobs.len();
     std::thread::scope(|scope| {
         let mut workers = Vec::new();
         for w in 0..opts.workers.min(total.max(1)) {
             let live = if w == 0 { opts.live.as_ref() } else { None };
-            let (next, writer, results, first_error, failed, jobs) =
-                (&next, &writer, &results, &first_error, &failed, &jobs);
+            let (next, writer, results, first_error, failed, jobs, scenes) = (
+                &next,
+                &writer,
+                &results,
+                &first_error,
+                &failed,
+                &jobs,
+                &scene_cache,
+            );
             workers.push(scope.spawn(move || {
                 let mut loaded: Option<Loaded> = None;
                 loop {
@@ -571,6 +585,7 @@ pub fn run_eval_locked(
                         opts,
                         backends,
                         &mut loaded,
+                        scenes,
                         stop,
                         live,
                     ) {
