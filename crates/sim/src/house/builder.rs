@@ -148,22 +148,39 @@ pub(super) fn asset_catalog(dir: &Path) -> Result<HashMap<String, PathBuf>, Scen
     Ok(out)
 }
 
+/// The asset files a house places, each read once however many copies the house has.
+#[derive(Default)]
+pub(super) struct Assets {
+    loaded: HashMap<PathBuf, Scene>,
+}
+
+impl Assets {
+    fn get(&mut self, path: &Path) -> Result<&Scene, SceneError> {
+        if !self.loaded.contains_key(path) {
+            let asset = load_scene(
+                path,
+                &LoadOptions {
+                    ignore_sidecar: true,
+                    ..Default::default()
+                },
+            )?;
+            self.loaded.insert(path.to_path_buf(), asset);
+        }
+        Ok(&self.loaded[path])
+    }
+}
+
 /// Places a GLB asset in the item's slot: scaled to fit the slot's footprint (keeping its
 /// proportions; assets that are not real-size are scaled to the slot height), standing on the
 /// floor, its +Z front facing into the room.
 pub(super) fn add_asset(
     b: &mut Builder,
+    assets: &mut Assets,
     node: usize,
     path: &Path,
     item: &Placed,
 ) -> Result<(), SceneError> {
-    let asset = load_scene(
-        path,
-        &LoadOptions {
-            ignore_sidecar: true,
-            ..Default::default()
-        },
-    )?;
+    let asset = assets.get(path)?;
     let bb = asset.bounds();
     let ext = bb.extents();
     // real-size assets keep their scale; toy-scale ones (height far from the slot's) are

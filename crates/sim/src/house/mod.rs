@@ -13,7 +13,7 @@ mod placement;
 
 use crate::scene::{canonical_category, Aabb, ObjectInstance, Room, Scene};
 use crate::SceneError;
-use builder::{add_asset, asset_catalog, Builder};
+use builder::{add_asset, asset_catalog, Assets, Builder};
 use furniture::furniture_boxes;
 use layout::{lay_out, Layout, RoomRect};
 use nalgebra::Point3;
@@ -71,10 +71,11 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
         None => HashMap::new(),
     };
     let placed = furnish(&mut rng, &rooms, &doors, spec.relocate.as_deref())?;
+    let mut assets = Assets::default();
     for item in &placed {
         let node = b.node(&item.name);
         if let Some(asset) = catalog.get(&item.category) {
-            add_asset(&mut b, node, asset, item)?;
+            add_asset(&mut b, &mut assets, node, asset, item)?;
         } else {
             for (min, max, part, color) in furniture_boxes(&item.category, item.w, item.d, item.h) {
                 let mat = b.material(&format!("{}_{part}", item.category), color);
