@@ -182,18 +182,13 @@ fn the_foxglove_descriptors_match_upstream() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(out.status.success(), "{text}");
-    // every Foxglove type the log writes, and the ones they nest
-    for t in [
-        "foxglove.CompressedImage",
-        "foxglove.FrameTransform",
-        "foxglove.PoseInFrame",
-        "foxglove.PosesInFrame",
-        "foxglove.CameraCalibration",
-        "foxglove.Log",
-        "foxglove.Pose",
-        "foxglove.Vector3",
-        "foxglove.Quaternion",
-    ] {
+    // every Foxglove type the log's descriptors describe (those it writes and the ones they
+    // nest); google.protobuf.Timestamp is not Foxglove's to compare
+    let foxglove = panonav_agent::mcap_log::descriptors::SCHEMAS
+        .iter()
+        .filter(|t| t.starts_with("foxglove."));
+    assert_eq!(foxglove.clone().count(), 9, "the nine Foxglove types");
+    for t in foxglove {
         assert!(text.contains(t), "{t} was not compared: {text}");
     }
 }

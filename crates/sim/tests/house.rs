@@ -1,11 +1,12 @@
 //! The shared CC0 furniture (every file loads with its category) and houses generated from it:
 //! complete, connected and walkable.
 
+mod common;
+
 use panonav_sim::house::{generate_house, HouseSpec};
 use panonav_sim::{
-    load_scene, Action, Embodiment, LoadOptions, Scene, SceneError, Simulator, SuccessCriterion,
+    load_scene, Embodiment, LoadOptions, Scene, SceneError, Simulator, SuccessCriterion,
 };
-use rand::{Rng, SeedableRng};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -14,10 +15,7 @@ fn load(path: &Path) -> Result<Scene, SceneError> {
 }
 
 fn furniture_root() -> PathBuf {
-    let p = PathBuf::from(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../../shared/assets/furniture"
-    ));
+    let p = common::shared_dir("assets/furniture");
     assert!(
         p.join("kenney").is_dir() && p.join("catalog").is_dir(),
         "the shared furniture assets are missing: expected {}/{{kenney,catalog}}/*.glb \
@@ -251,29 +249,7 @@ fn check_house_with_assets(
     let mut sim = sim;
     let start = sim.sample_start(seed, None, 0.0).unwrap();
     sim.reset(start, None).unwrap();
-    let e = sim.embodiment.clone();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed + 100);
-    let (mut moved, mut blocked) = (0, 0);
-    for i in 0..2000 {
-        let a = match rng.random_range(0..10) {
-            0..=5 => Action::MoveAhead,
-            6 | 7 => Action::TurnLeft,
-            _ => Action::TurnRight,
-        };
-        let out = sim.step(a);
-        assert!(
-            sim.world.body_is_clear(&out.state.position, &e),
-            "step {i}: inside geometry at {:?}",
-            out.state.position
-        );
-        if a == Action::MoveAhead {
-            if out.collided {
-                blocked += 1
-            } else {
-                moved += 1
-            }
-        }
-    }
+    let (moved, blocked) = common::random_walk(&mut sim, seed + 100, 2000);
     assert!(
         moved > 200 && blocked > 20,
         "moved {moved}, blocked {blocked}"

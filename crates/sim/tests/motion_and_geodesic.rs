@@ -1,10 +1,11 @@
 //! Behaviour a user relies on: walls block, turning is exact, geodesics are right, SPL is right.
 
+mod common;
+
 use nalgebra::Point3;
 use panonav_sim::house::{generate_house, HouseSpec};
 use panonav_sim::scene::{Material, Primitive, Scene, SceneNode};
 use panonav_sim::{Action, AgentState, Embodiment, Simulator, SuccessCriterion};
-use rand::{Rng, SeedableRng};
 use std::sync::Arc;
 
 fn house_sim(seed: u64, rooms: usize) -> Simulator {
@@ -23,30 +24,7 @@ fn no_pose_is_ever_inside_geometry_over_10000_random_actions() {
     let mut sim = house_sim(7, 4);
     let start = sim.sample_start(1, None, 0.0).unwrap();
     sim.reset(start, None).unwrap();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(42);
-    let mut blocked = 0;
-    let mut moved = 0;
-    let e = sim.embodiment.clone();
-    for _ in 0..10_000 {
-        let a = match rng.random_range(0..10) {
-            0..=5 => Action::MoveAhead,
-            6 | 7 => Action::TurnLeft,
-            _ => Action::TurnRight,
-        };
-        let out = sim.step(a);
-        assert!(
-            sim.world.body_is_clear(&out.state.position, &e),
-            "inside geometry at {:?}",
-            out.state.position
-        );
-        if a == Action::MoveAhead {
-            if out.collided {
-                blocked += 1;
-            } else {
-                moved += 1;
-            }
-        }
-    }
+    let (moved, blocked) = common::random_walk(&mut sim, 42, 10_000);
     assert!(
         blocked > 100,
         "a random walk in a house must hit walls ({blocked})"
