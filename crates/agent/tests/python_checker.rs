@@ -86,19 +86,17 @@ fn write(log: &mut EpisodeLog) {
     .unwrap();
 }
 
-fn check(python: &str, file: &Path) {
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/check_mcap.py");
+/// Runs the checker script `script` (in `tests/`) on `file` with `args`: whether it passed,
+/// and its stdout and stderr.
+fn run_checker(python: &str, script: &str, file: &Path, args: &[&str]) -> (bool, String) {
     let out = Command::new(python)
-        .arg(script)
+        .arg(
+            Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("tests")
+                .join(script),
+        )
         .arg(file)
-        .args([
-            "--expect",
-            "/tf=4",
-            "--expect",
-            "/decision=4",
-            "--expect",
-            "/camera/calibration=1",
-        ])
+        .args(args)
         .output()
         .unwrap();
     let text = format!(
@@ -106,11 +104,24 @@ fn check(python: &str, file: &Path) {
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr)
     );
-    assert!(
-        out.status.success(),
-        "check_mcap.py failed on {}:\n{text}",
-        file.display()
+    (out.status.success(), text)
+}
+
+fn check(python: &str, file: &Path) {
+    let (ok, text) = run_checker(
+        python,
+        "check_mcap.py",
+        file,
+        &[
+            "--expect",
+            "/tf=4",
+            "--expect",
+            "/decision=4",
+            "--expect",
+            "/camera/calibration=1",
+        ],
     );
+    assert!(ok, "check_mcap.py failed on {}:\n{text}", file.display());
     assert!(
         text.contains("OK: 29 messages in 8 topics decoded"),
         "{text}"
@@ -150,12 +161,8 @@ fn the_checker_rejects_a_cut_file() {
     let bytes = std::fs::read(&full).unwrap();
     let cut = dir.path().join("cut.mcap");
     std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
-    let out = Command::new(python)
-        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/check_mcap.py"))
-        .arg(&cut)
-        .output()
-        .unwrap();
-    assert!(!out.status.success(), "a half file must fail the check");
+    let (ok, _) = run_checker(python, "check_mcap.py", &cut, &[]);
+    assert!(!ok, "a half file must fail the check");
 }
 
 #[test]
@@ -168,20 +175,8 @@ fn the_foxglove_descriptors_match_upstream() {
     let mut log = EpisodeLog::create(&path).unwrap();
     write(&mut log);
     log.finish().unwrap();
-    let out = Command::new(python)
-        .arg(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/tests/check_foxglove_schemas.py"
-        ))
-        .arg(&path)
-        .output()
-        .unwrap();
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert!(out.status.success(), "{text}");
+    let (ok, text) = run_checker(python, "check_foxglove_schemas.py", &path, &[]);
+    assert!(ok, "{text}");
     // every Foxglove type the log's descriptors describe (those it writes and the ones they
     // nest); google.protobuf.Timestamp is not Foxglove's to compare
     let foxglove = panonav_agent::mcap_log::descriptors::SCHEMAS

@@ -231,19 +231,11 @@ fn check_house_with_assets(
     let sim =
         Simulator::new(Arc::new(scene), Embodiment::default(), 0.05, Some(0.0)).expect("simulator");
     // connected: floor-level cells form one component
-    let floor: Vec<usize> = (0..sim.grid.free.len())
-        .filter(|&c| sim.grid.free[c] && sim.grid.ground[c].abs() < 0.05)
-        .collect();
-    assert!(floor.len() > 1000, "navigable floor: {} cells", floor.len());
-    let main = sim.grid.components_by_size()[0].0;
-    let in_main = floor
-        .iter()
-        .filter(|&&c| sim.grid.component[c] == main)
-        .count();
+    let (floor, in_main) = common::floor_connectivity(&sim);
+    assert!(floor > 1000, "navigable floor: {floor} cells");
     assert!(
-        in_main as f32 > 0.95 * floor.len() as f32,
-        "rooms connected: {in_main} of {} floor cells in the main component",
-        floor.len()
+        in_main as f32 > 0.95 * floor as f32,
+        "rooms connected: {in_main} of {floor} floor cells in the main component"
     );
     // a random walk never ends up inside the furniture or walls
     let mut sim = sim;

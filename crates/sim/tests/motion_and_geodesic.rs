@@ -246,18 +246,10 @@ fn generated_houses_hold_the_six_objectnav_categories_and_are_connected() {
         assert!(cats.contains(&c.to_string()), "house lacks {c}: {cats:?}");
     }
     // every floor-level cell (not furniture tops) is in one component: doors connect the rooms
-    let floor: Vec<usize> = (0..sim.grid.free.len())
-        .filter(|&c| sim.grid.free[c] && sim.grid.ground[c].abs() < 0.05)
-        .collect();
-    let main = sim.grid.components_by_size()[0].0;
-    let in_main = floor
-        .iter()
-        .filter(|&&c| sim.grid.component[c] == main)
-        .count();
+    let (floor, in_main) = common::floor_connectivity(&sim);
     assert!(
-        in_main as f32 > 0.97 * floor.len() as f32,
-        "rooms must be connected by doors: {in_main} of {}",
-        floor.len()
+        in_main as f32 > 0.97 * floor as f32,
+        "rooms must be connected by doors: {in_main} of {floor}"
     );
     for c in ["sofa", "bed", "toilet", "tv", "plant", "chair"] {
         let g = sim.make_goal(c, SuccessCriterion::default()).unwrap();

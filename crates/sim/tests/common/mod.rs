@@ -7,6 +7,19 @@ use panonav_sim::{Action, Simulator};
 use rand::{Rng, SeedableRng};
 use std::path::{Path, PathBuf};
 
+/// The navigable cells at floor level (ground within 5 cm of 0, not furniture tops) and how
+/// many of them lie in the grid's largest component (rooms joined by their doors).
+#[allow(dead_code)]
+pub fn floor_connectivity(sim: &Simulator) -> (usize, usize) {
+    let g = &sim.grid;
+    let floor: Vec<usize> = (0..g.free.len())
+        .filter(|&c| g.free[c] && g.ground[c].abs() < 0.05)
+        .collect();
+    let main = g.components_by_size()[0].0;
+    let in_main = floor.iter().filter(|&&c| g.component[c] == main).count();
+    (floor.len(), in_main)
+}
+
 /// `steps` random actions from the simulator's pose (6 in 10 MoveAhead, the rest turns, from a
 /// ChaCha8 stream seeded with `seed`), asserting after each that the body is not inside
 /// geometry; the MoveAheads that moved and that were blocked.
