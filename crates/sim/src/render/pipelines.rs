@@ -25,6 +25,25 @@ pub(super) enum Shading {
     Masked = 2,
 }
 
+/// Which faces of a material's triangles are drawn: glTF's `doubleSided`. A single-sided
+/// material (glTF's default) is seen from the front only, as the glTF specification, pyrender
+/// and habitat-sim draw it; its back faces are dropped before they are rasterised, which on a
+/// software rasteriser saves the fragments of every closed mesh's far side.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Sides {
+    /// Back faces culled (counter-clockwise is the front, as in glTF).
+    Front = 0,
+    /// Both faces drawn and lit alike.
+    Both = 1,
+}
+
+/// How a material is drawn: its fragment entry point and the faces it shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) struct Look {
+    pub(super) shading: Shading,
+    pub(super) sides: Sides,
+}
+
 /// The fragment entry point of `shader.wgsl` for a pipeline.
 pub(super) fn entry_point(ground_truth: bool, shading: Shading) -> &'static str {
     match (ground_truth, shading) {
@@ -42,7 +61,7 @@ pub(super) fn entry_point(ground_truth: bool, shading: Shading) -> &'static str 
 pub(super) const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 
 /// The instance-id and depth targets: four bytes of a u32 / f32 per texel (see the shader).
-pub(super) const GT_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+pub(super) const GT_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rg32Uint;
 
 /// The bind group layouts: group 0 the camera (one uniform, dynamic offset per view), group 1
 /// a material (uniform, base-colour texture, sampler).
@@ -149,12 +168,19 @@ impl CameraBuffer {
     }
 }
 
-/// The six render pipelines, `[ground truth][shading]`: colour only, or colour with the
-/// instance-id and depth targets; plain, textured or alpha-masked shading.
-pub(super) fn render_pipelines(
-    device: &wgpu::Device,
-    layouts: &BindLayouts,
-) -> [[wgpu::RenderPipeline; 3]; 2] {
+/// The twelve render pipelines, `[ground truth][shading][sides]`: colour only, or colour with
+/// the ground-truth target; plain, textured or alpha-masked shading; front faces or both.
+pub(super) struct Pipelines([[[wgpu::RenderPipeline; 2]; 3]; 2]);
+
+impl Pipelines {
+    /// The pipeline that draws a material of `look`, with or without ground truth.
+    pub(super) fn get(&self, ground_truth: bool, look: Look) -> &wgpu::RenderPipeline {
+        &self.0[ground_truth as usize][look.shading as usize][look.sides as usize]
+    }
+}
+
+/// Makes the [`Pipelines`].
+pub(super) fn render_pipelines(device: &wgpu::Device, layouts: &BindLayouts) -> Pipelines {
     let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some("panonav shader"),
         source: wgpu::ShaderSource::Wgsl(include_str!("shader.wgsl").into()),
@@ -170,13 +196,9 @@ pub(super) fn render_pipelines(
         step_mode: wgpu::VertexStepMode::Vertex,
         attributes: &attrs,
     };
-    let make_pipeline = |gt: bool, shading: Shading| {
+    let make_pipeline = |gt: bool, shading: Shading, sides: Sides| {
         let color_targets: Vec<Option<wgpu::ColorTargetState>> = if gt {
-            vec![
-                Some(COLOR_FORMAT.into()),
-                Some(GT_FORMAT.into()),
-                Some(GT_FORMAT.into()),
-            ]
+            vec![Some(COLOR_FORMAT.into()), Some(GT_FORMAT.into())]
         } else {
             vec![Some(COLOR_FORMAT.into())]
         };
@@ -191,7 +213,11 @@ pub(super) fn render_pipelines(
             },
             primitive: wgpu::PrimitiveState {
                 topology: wgpu::PrimitiveTopology::TriangleList,
-                cull_mode: None,
+                front_face: wgpu::FrontFace::Ccw,
+                cull_mode: match sides {
+                    Sides::Front => Some(wgpu::Face::Back),
+                    Sides::Both => None,
+                },
                 ..Default::default()
             },
             depth_stencil: Some(wgpu::DepthStencilState {
@@ -212,7 +238,9 @@ pub(super) fn render_pipelines(
             cache: None,
         })
     };
-    let shadings =
-        |gt| [Shading::Plain, Shading::Textured, Shading::Masked].map(|s| make_pipeline(gt, s));
-    [shadings(false), shadings(true)]
+    let shadings = |gt| {
+        [Shading::Plain, Shading::Textured, Shading::Masked]
+            .map(|s| [Sides::Front, Sides::Both].map(|f| make_pipeline(gt, s, f)))
+    };
+    Pipelines([shadings(false), shadings(true)])
 }

@@ -16,7 +16,9 @@
 use super::camera::CameraIntrinsics;
 use super::device::open_device;
 use super::frustum::Frustum;
-use super::pipelines::{render_pipelines, BindLayouts, CameraBuffer, CameraUniform, Shading};
+use super::pipelines::{
+    render_pipelines, BindLayouts, CameraBuffer, CameraUniform, Look, Pipelines,
+};
 use super::readback::{RenderedView, Targets};
 use super::upload::{upload_geometry, upload_materials, Draw};
 use crate::scene::Scene;
@@ -48,14 +50,13 @@ pub struct Renderer {
     /// Index ranges in material order, each with its world box for frustum culling.
     draws: Vec<Draw>,
     material_groups: Vec<wgpu::BindGroup>,
-    /// Per material: which fragment entry point draws it.
-    material_shading: Vec<Shading>,
+    /// Per material: which fragment entry point draws it, and which faces.
+    material_looks: Vec<Look>,
     camera_buf: wgpu::Buffer,
     camera_group: wgpu::BindGroup,
     camera_stride: u64,
     max_views: u32,
-    /// `[ground truth][shading]`: the fragment entry points of `shader.wgsl`.
-    pipelines: [[wgpu::RenderPipeline; 3]; 2],
+    pipelines: Pipelines,
     /// Render targets by batch size (a panorama's 6 views, an approach look's 1 view, ...),
     /// made on first use and kept: episodes alternate between sizes.
     pub(super) targets: Vec<Targets>,
@@ -101,7 +102,7 @@ impl Renderer {
             index_buf: geometry.index_buf,
             draws: geometry.draws,
             material_groups: materials.groups,
-            material_shading: materials.shading,
+            material_looks: materials.looks,
             camera_buf: cameras.buf,
             camera_group: cameras.group,
             camera_stride: cameras.stride,
@@ -208,7 +209,7 @@ impl Renderer {
         clip_from_world: &Matrix4<f32>,
         gt: bool,
     ) {
-        let [cv, iv, dv, zv] = &t.layer_views[layer];
+        let [cv, gv, zv] = &t.layer_views[layer];
         let att = |v| {
             Some(wgpu::RenderPassColorAttachment {
                 view: v,
@@ -230,8 +231,7 @@ impl Renderer {
             },
         })];
         if gt {
-            colors.push(att(iv));
-            colors.push(att(dv));
+            colors.push(att(gv));
         }
         let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("view"),
@@ -258,13 +258,13 @@ impl Renderer {
         // the visible ranges, neighbours of one material merged into one draw
         let frustum = Frustum::from_clip_from_world(clip_from_world);
         let mut bound: Option<usize> = None;
-        let mut pipeline: Option<Shading> = None;
+        let mut pipeline: Option<Look> = None;
         let mut run: Option<(usize, u32, u32)> = None;
         let mut flush = |pass: &mut wgpu::RenderPass, run: (usize, u32, u32)| {
-            let shading = self.material_shading[run.0];
-            if pipeline != Some(shading) {
-                pass.set_pipeline(&self.pipelines[gt as usize][shading as usize]);
-                pipeline = Some(shading);
+            let look = self.material_looks[run.0];
+            if pipeline != Some(look) {
+                pass.set_pipeline(self.pipelines.get(gt, look));
+                pipeline = Some(look);
             }
             if bound != Some(run.0) {
                 pass.set_bind_group(1, &self.material_groups[run.0], &[]);

@@ -124,15 +124,13 @@ fn fs_color_masked(i: VOut) -> @location(0) vec4<f32> {
 // through a per-texel conversion (R32Float is not renderable on GLES at all).
 struct GtOut {
     @location(0) color: vec4<f32>,
-    @location(1) id: vec4<f32>,
-    @location(2) depth: vec4<f32>,
+    @location(1) gt: vec2<u32>,
 };
 
 fn ground_truth(i: VOut, color: vec4<f32>) -> GtOut {
     var o: GtOut;
     o.color = color;
-    o.id = unpack4x8unorm(i.id);
-    o.depth = unpack4x8unorm(bitcast<u32>(i.axial));
+    o.gt = vec2<u32>(i.id, bitcast<u32>(i.axial));
     return o;
 }
 

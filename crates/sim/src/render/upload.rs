@@ -2,7 +2,7 @@
 //! culling chunks with their world boxes ([`Draw`]), material uniforms, and textures with their
 //! mip chains.
 
-use super::pipelines::Shading;
+use super::pipelines::{Look, Shading, Sides};
 use crate::scene::{AlphaMode, Scene, WrapMode};
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
@@ -118,11 +118,11 @@ pub(super) fn upload_geometry(device: &wgpu::Device, scene: &Scene) -> Geometry 
     }
 }
 
-/// Each material's bind group (uniform, base-colour texture, sampler) and how it shades, in
+/// Each material's bind group (uniform, base-colour texture, sampler) and how it is drawn, in
 /// material order, the default material last (for primitives without one).
 pub(super) struct Materials {
     pub(super) groups: Vec<wgpu::BindGroup>,
-    pub(super) shading: Vec<Shading>,
+    pub(super) looks: Vec<Look>,
 }
 
 /// Uploads the textures (once per distinct image, mipmapped) and makes one bind group per
@@ -157,7 +157,7 @@ pub(super) fn upload_materials(
     };
     let default_material = crate::scene::Material::default();
     let mut material_groups = Vec::new();
-    let mut material_shading = Vec::new();
+    let mut material_looks = Vec::new();
     for m in 0..=n_mat {
         let mat = scene.materials.get(m).unwrap_or(&default_material);
         let tex = mat.base_color_texture.filter(|&t| t < texture_views.len());
@@ -187,10 +187,17 @@ pub(super) fn upload_materials(
             contents: bytemuck::bytes_of(&uniform),
             usage: wgpu::BufferUsages::UNIFORM,
         });
-        material_shading.push(match (mat.alpha_mode, tex) {
-            (AlphaMode::Mask(_), _) => Shading::Masked,
-            (_, Some(_)) => Shading::Textured,
-            _ => Shading::Plain,
+        material_looks.push(Look {
+            shading: match (mat.alpha_mode, tex) {
+                (AlphaMode::Mask(_), _) => Shading::Masked,
+                (_, Some(_)) => Shading::Textured,
+                _ => Shading::Plain,
+            },
+            sides: if mat.double_sided {
+                Sides::Both
+            } else {
+                Sides::Front
+            },
         });
         let view = tex.map(|t| &texture_views[t]).unwrap_or(&white_view);
         material_groups.push(device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -214,7 +221,7 @@ pub(super) fn upload_materials(
     }
     Materials {
         groups: material_groups,
-        shading: material_shading,
+        looks: material_looks,
     }
 }
 
