@@ -1,7 +1,8 @@
 //! Materials as glTF defines them, checked in rendered pixels: a base-colour texture shows its
 //! own sRGB bytes, a colour factor scales it, vertex colours tint, an alpha mask cuts holes that
 //! show what is behind, mipmaps turn a minified checkerboard into its mean instead of noise,
-//! and a face lit from behind looks the same as from the front.
+//! a face lit from behind looks the same as from the front, and a single-sided face is seen
+//! from its front only.
 //!
 //! Every scene is quads in front of a camera at the origin looking along -z (glTF convention).
 
@@ -306,4 +307,31 @@ fn a_face_seen_from_behind_is_lit_like_its_front_and_as_documented() {
         close(got, [want_oblique; 3], 2) && got[0] < px(&f, 80, 60)[0],
         "oblique face {got:?}, expected {want_oblique} (face-on {want})"
     );
+}
+
+#[test]
+fn a_single_sided_face_is_seen_from_its_front_only_and_a_double_sided_one_from_both_sides() {
+    // glTF: counter-clockwise is the front; `doubleSided: false` (the default) culls the back
+    let red = unlit([1.0, 0.0, 0.0, 1.0], None);
+    let seen = |double_sided: bool, towards_camera: bool| {
+        let mut s = Scene::default();
+        s.materials.push(Material {
+            double_sided,
+            ..red.clone()
+        });
+        quad(&mut s, -2.0, 5.0, 0, 7, 1.0);
+        if !towards_camera {
+            // the same quad wound the other way: its back faces the camera
+            s.primitives[0].indices = vec![0, 2, 1, 0, 3, 2];
+        }
+        let v = render(&s);
+        let centre = (60 * K.width + 80) as usize;
+        (px(&v, 80, 60), v.instance.expect("ids")[centre])
+    };
+    assert_eq!(seen(false, true), ([255, 0, 0], 7), "single-sided, front");
+    assert_eq!(seen(true, true), ([255, 0, 0], 7), "double-sided, front");
+    assert_eq!(seen(true, false), ([255, 0, 0], 7), "double-sided, back");
+    let (rgb, id) = seen(false, false);
+    assert_eq!(id, 0, "single-sided, back: culled, nothing hit");
+    assert_ne!(rgb, [255, 0, 0], "single-sided, back: the background shows");
 }

@@ -60,7 +60,8 @@ pub(super) fn entry_point(ground_truth: bool, shading: Shading) -> &'static str 
 /// format, encoded per pixel, rendered 2.5x slower on llvmpipe).
 pub(super) const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 
-/// The instance-id and depth targets: four bytes of a u32 / f32 per texel (see the shader).
+/// The ground-truth target: per texel the instance id and the bits of the f32 depth, two u32
+/// (see the shader).
 pub(super) const GT_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rg32Uint;
 
 /// The bind group layouts: group 0 the camera (one uniform, dynamic offset per view), group 1

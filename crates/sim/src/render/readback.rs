@@ -1,6 +1,6 @@
-//! Render targets and reading views back: the colour, instance-id and depth targets of a batch
-//! of views (texture arrays, one layer per view, kept per batch size), and turning the mapped
-//! bytes into [`RenderedView`]s.
+//! Render targets and reading views back: the colour and ground-truth (instance id + depth)
+//! targets of a batch of views (texture arrays, one layer per view, kept per batch size), and
+//! turning the mapped bytes into [`RenderedView`]s.
 
 use super::pipelines::{COLOR_FORMAT, GT_FORMAT};
 use super::renderer::{align, RenderError, Renderer};
@@ -18,7 +18,7 @@ pub struct RenderedView {
 
 pub(super) struct Targets {
     pub(super) layers: u32,
-    /// Per layer: the views of colour, instance, depth-out and depth, made once (the depth
+    /// Per layer: the views of colour, ground truth and depth, made once (the depth
     /// buffer lives on in its views).
     pub(super) layer_views: Vec<[wgpu::TextureView; 3]>,
     pub(super) color: wgpu::Texture,
@@ -49,7 +49,7 @@ pub(super) fn rgba_to_rgb(src: &[u8], dst: &mut Vec<u8>) {
 }
 
 impl Targets {
-    /// Copies the colour (and with `gt` the instance-id and depth) layers into the readback
+    /// Copies the colour (and with `gt` the ground-truth) layers into the readback
     /// buffers, rows padded to wgpu's copy alignment.
     pub(super) fn copy_out(&self, enc: &mut wgpu::CommandEncoder, (w, h): (u32, u32), gt: bool) {
         let (t, n) = (self, self.layers);

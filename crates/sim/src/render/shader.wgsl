@@ -1,6 +1,7 @@
 // PanoNav headless renderer: glTF base colour (factor x texture x vertex colour), alpha mask,
 // KHR_materials_unlit, and a fixed, stable lighting: ambient + a headlight along the camera's
-// optical axis + one directional light, both faces lit alike.
+// optical axis + one directional light, both faces of a double-sided material lit alike
+// (single-sided materials lose their back faces to the pipeline's culling).
 //
 // What a software rasteriser (llvmpipe) would pay for per pixel is done per vertex or on the
 // CPU, which made the bundled house's panorama about 4x faster on llvmpipe:
@@ -118,10 +119,10 @@ fn fs_color_masked(i: VOut) -> @location(0) vec4<f32> {
     return masked(textured(i));
 }
 
-// The instance id and the bits of the f32 depth, each as the four bytes of an Rgba8Unorm
-// texel (least significant byte in red): a byte b written as b / 255 is stored as b exactly,
-// and software rasterisers read an Rgba8 target back with a plain copy where R32Uint went
-// through a per-texel conversion (R32Float is not renderable on GLES at all).
+// The ground-truth target (Rg32Uint): the instance id and the bits of the f32 depth, one
+// texel of two u32. One 8-byte target instead of two 4-byte ones: a software rasteriser
+// clears, writes and reads back one target less per view (the two Rgba8 targets before cost
+// the furnished house's panorama 4-6 ms more), and both backends copy it out as plain bytes.
 struct GtOut {
     @location(0) color: vec4<f32>,
     @location(1) gt: vec2<u32>,
