@@ -114,8 +114,7 @@ impl Targets {
             let (_, r) = rx.recv().map_err(|e| RenderError::Readback(e.into()))?;
             r.map_err(|e| RenderError::Readback(e.into()))?;
         }
-        let mut views = Vec::with_capacity(n as usize);
-        {
+        let views = {
             let map = |b: &wgpu::Buffer| {
                 b.slice(..)
                     .get_mapped_range()
@@ -123,26 +122,54 @@ impl Targets {
             };
             let color = map(&t.color_buf)?;
             let truth = if gt { Some(map(&t.gt_buf)?) } else { None };
-            for layer in 0..n as usize {
-                let mut rgb = Vec::with_capacity(w as usize * h as usize * 3);
-                for row in layer_rows(&color, layer, (w, h), 4) {
-                    rgba_to_rgb(row, &mut rgb);
+            let (color, truth): (&[u8], Option<&[u8]>) = (&color, truth.as_deref());
+            // the outputs are allocated here, on the calling thread: memory a helper thread
+            // allocated would come from its own arena and fault in page by page each time
+            let texels = w as usize * h as usize;
+            let mut views: Vec<RenderedView> = (0..n)
+                .map(|_| RenderedView {
+                    rgb: RgbImage::new(0, 0),
+                    instance: gt.then(|| Vec::with_capacity(texels)),
+                    depth: gt.then(|| Vec::with_capacity(texels)),
+                })
+                .collect();
+            let mut rgbs: Vec<Vec<u8>> = (0..n).map(|_| Vec::with_capacity(texels * 3)).collect();
+            let fill = |layer: usize, rgb: &mut Vec<u8>, view: &mut RenderedView| {
+                for row in layer_rows(color, layer, (w, h), 4) {
+                    rgba_to_rgb(row, rgb);
                 }
-                let rgb = RgbImage::from_raw(w, h, rgb).expect("w x h RGB texels");
-                let (instance, depth) = match &truth {
-                    Some(m) => {
-                        let (ids, depth) = split_ground_truth(layer_rows(m, layer, (w, h), 8));
-                        (Some(ids), Some(depth))
-                    }
-                    None => (None, None),
-                };
-                views.push(RenderedView {
-                    rgb,
-                    instance,
-                    depth,
-                });
+                if let (Some(m), Some(ids), Some(depth)) =
+                    (truth, view.instance.as_mut(), view.depth.as_mut())
+                {
+                    split_ground_truth(layer_rows(m, layer, (w, h), 8), ids, depth);
+                }
+            };
+            // the copy-out runs after the draw, when the rasteriser's threads are idle: the
+            // first half of the layers on a helper thread, the rest here
+            let half = if n > 1 && parallel() {
+                n as usize / 2
+            } else {
+                0
+            };
+            let (rgb_a, rgb_b) = rgbs.split_at_mut(half);
+            let (views_a, views_b) = views.split_at_mut(half);
+            std::thread::scope(|s| {
+                if half > 0 {
+                    s.spawn(|| {
+                        for (k, (rgb, v)) in rgb_a.iter_mut().zip(views_a.iter_mut()).enumerate() {
+                            fill(k, rgb, v);
+                        }
+                    });
+                }
+                for (k, (rgb, v)) in rgb_b.iter_mut().zip(views_b.iter_mut()).enumerate() {
+                    fill(half + k, rgb, v);
+                }
+            });
+            for (v, rgb) in views.iter_mut().zip(rgbs) {
+                v.rgb = RgbImage::from_raw(w, h, rgb).expect("w x h RGB texels");
             }
-        }
+            views
+        };
         t.color_buf.unmap();
         if gt {
             t.gt_buf.unmap();
@@ -234,10 +261,14 @@ pub(super) fn layer_rows(
         .map(move |r| &r[..(w * texel) as usize])
 }
 
-/// The instance ids and depths of the ground-truth target's rows: each texel is a pair of
-/// u32 (the id, the bits of the f32 depth) in the host's byte order.
-pub(super) fn split_ground_truth<'a>(rows: impl Iterator<Item = &'a [u8]>) -> (Vec<u32>, Vec<f32>) {
-    let (mut ids, mut depth) = (Vec::new(), Vec::new());
+/// Appends the instance ids and depths of the ground-truth target's rows to `ids` and
+/// `depth`: each texel is a pair of u32 (the id, the bits of the f32 depth) in the host's byte
+/// order.
+pub(super) fn split_ground_truth<'a>(
+    rows: impl Iterator<Item = &'a [u8]>,
+    ids: &mut Vec<u32>,
+    depth: &mut Vec<f32>,
+) {
     for row in rows {
         let copied;
         // the mapped rows are 256-byte aligned; the copy is for a buffer that would not be
@@ -251,7 +282,12 @@ pub(super) fn split_ground_truth<'a>(rows: impl Iterator<Item = &'a [u8]>) -> (V
         ids.extend(pairs.iter().map(|p| p[0]));
         depth.extend(pairs.iter().map(|p| f32::from_bits(p[1])));
     }
-    (ids, depth)
+}
+
+/// Whether the copy-out may use a second thread (more than one core).
+fn parallel() -> bool {
+    static CORES: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get())) > 1
 }
 
 #[cfg(test)]
@@ -289,7 +325,8 @@ mod tests {
                 }
             }
         }
-        let (ids, depth) = split_ground_truth(layer_rows(&m, 1, (w, h), 8));
+        let (mut ids, mut depth) = (Vec::new(), Vec::new());
+        split_ground_truth(layer_rows(&m, 1, (w, h), 8), &mut ids, &mut depth);
         assert_eq!(ids, [100, 101, 102, 110, 111, 112]);
         assert_eq!(depth, [50.0, 50.5, 51.0, 55.0, 55.5, 56.0]);
     }
