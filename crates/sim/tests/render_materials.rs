@@ -2,7 +2,7 @@
 //! own sRGB bytes, a colour factor scales it, vertex colours tint, an alpha mask cuts holes that
 //! show what is behind, mipmaps turn a minified checkerboard into its mean instead of noise,
 //! a face lit from behind looks the same as from the front, and a single-sided face is seen
-//! from its front only.
+//! from its front only; what one view drew never shows in the next one's ground truth.
 //!
 //! Every scene is quads in front of a camera at the origin looking along -z (glTF convention).
 
@@ -334,4 +334,30 @@ fn a_single_sided_face_is_seen_from_its_front_only_and_a_double_sided_one_from_b
     let (rgb, id) = seen(false, false);
     assert_eq!(id, 0, "single-sided, back: culled, nothing hit");
     assert_ne!(rgb, [255, 0, 0], "single-sided, back: the background shows");
+}
+
+#[test]
+fn pixels_nothing_hits_have_no_id_and_no_depth_after_a_view_that_hit_everywhere() {
+    // the same renderer (and targets) for both views: what the first view drew must not leak
+    // into the second one's ground truth
+    let mut s = Scene::default();
+    s.materials.push(unlit([0.2, 0.9, 0.2, 1.0], None));
+    quad(&mut s, -2.0, 50.0, 0, 9, 1.0);
+    setup();
+    let mut r = Renderer::new(&s, K).expect("a renderer (Mesa lavapipe/llvmpipe in CI)");
+    let facing = r.render(&[Isometry3::identity()], true).expect("render");
+    let ids = facing[0].instance.as_ref().expect("ids");
+    assert!(ids.iter().all(|&i| i == 9), "the quad fills the view");
+    let away = Isometry3::rotation(Vector3::y() * std::f32::consts::PI);
+    for views in [vec![away], vec![away, Isometry3::identity()]] {
+        let v = r.render(&views, true).expect("render").remove(0);
+        let (ids, depth) = (v.instance.as_ref(), v.depth.as_ref());
+        assert!(ids.expect("ids").iter().all(|&i| i == 0), "no id behind");
+        assert!(
+            depth.expect("depth").iter().all(|&d| d == 0.0),
+            "no depth behind"
+        );
+        let quad_colour = px(&facing[0], 80, 60);
+        assert_ne!(px(&v, 80, 60), quad_colour, "the background, not the quad");
+    }
 }

@@ -141,7 +141,12 @@ impl Targets {
                 if let (Some(m), Some(ids), Some(depth)) =
                     (truth, view.instance.as_mut(), view.depth.as_mut())
                 {
-                    split_ground_truth(layer_rows(m, layer, (w, h), 8), ids, depth);
+                    split_ground_truth(
+                        layer_rows(m, layer, (w, h), 8),
+                        layer_rows(color, layer, (w, h), 4),
+                        ids,
+                        depth,
+                    );
                 }
             };
             // the copy-out runs after the draw, when the rasteriser's threads are idle: the
@@ -263,13 +268,16 @@ pub(super) fn layer_rows(
 
 /// Appends the instance ids and depths of the ground-truth target's rows to `ids` and
 /// `depth`: each texel is a pair of u32 (the id, the bits of the f32 depth) in the host's byte
-/// order.
+/// order. The target is not cleared between views (clearing it cost more than this check):
+/// where the colour rows' alpha is 0 nothing was drawn, and the id and depth are 0 whatever
+/// the texel holds.
 pub(super) fn split_ground_truth<'a>(
     rows: impl Iterator<Item = &'a [u8]>,
+    color_rows: impl Iterator<Item = &'a [u8]>,
     ids: &mut Vec<u32>,
     depth: &mut Vec<f32>,
 ) {
-    for row in rows {
+    for (row, color) in rows.zip(color_rows) {
         let copied;
         // the mapped rows are 256-byte aligned; the copy is for a buffer that would not be
         let pairs: &[[u32; 2]] = match bytemuck::try_cast_slice(row) {
@@ -279,8 +287,19 @@ pub(super) fn split_ground_truth<'a>(
                 &copied
             }
         };
-        ids.extend(pairs.iter().map(|p| p[0]));
-        depth.extend(pairs.iter().map(|p| f32::from_bits(p[1])));
+        let drawn = || color.chunks_exact(4).map(|c| c[3] != 0);
+        ids.extend(
+            pairs
+                .iter()
+                .zip(drawn())
+                .map(|(p, d)| if d { p[0] } else { 0 }),
+        );
+        depth.extend(
+            pairs
+                .iter()
+                .zip(drawn())
+                .map(|(p, d)| if d { f32::from_bits(p[1]) } else { 0.0 }),
+        );
     }
 }
 
@@ -310,7 +329,7 @@ mod tests {
     }
 
     #[test]
-    fn ground_truth_rows_skip_the_padding() {
+    fn ground_truth_rows_skip_the_padding_and_are_empty_where_nothing_was_drawn() {
         // 3 x 2 texels of 8 bytes: rows of 24 bytes padded to 256, two layers
         let (w, h) = (3u32, 2u32);
         let row = 256usize;
@@ -325,9 +344,19 @@ mod tests {
                 }
             }
         }
+        // colour rows (4-byte texels, padded too): alpha 0 where nothing was drawn
+        let mut color = vec![0xEEu8; row * h as usize * 2];
+        for (k, alpha) in [255u8, 255, 0, 255, 0, 255].into_iter().enumerate() {
+            color[(h as usize + k / 3) * row + (k % 3) * 4 + 3] = alpha;
+        }
         let (mut ids, mut depth) = (Vec::new(), Vec::new());
-        split_ground_truth(layer_rows(&m, 1, (w, h), 8), &mut ids, &mut depth);
-        assert_eq!(ids, [100, 101, 102, 110, 111, 112]);
-        assert_eq!(depth, [50.0, 50.5, 51.0, 55.0, 55.5, 56.0]);
+        split_ground_truth(
+            layer_rows(&m, 1, (w, h), 8),
+            layer_rows(&color, 1, (w, h), 4),
+            &mut ids,
+            &mut depth,
+        );
+        assert_eq!(ids, [100, 101, 0, 110, 0, 112]);
+        assert_eq!(depth, [50.0, 50.5, 0.0, 55.0, 0.0, 56.0]);
     }
 }

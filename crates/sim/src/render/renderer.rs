@@ -85,12 +85,13 @@ impl Renderer {
         let cameras = CameraBuffer::new(device, &layouts.camera, &gpu.limits, max_views);
         let pipelines = render_pipelines(device, &layouts);
         // the sky / outside colour: a neutral grey-blue, as the sRGB bytes the target holds
-        // (linear 0.45, 0.5, 0.56)
+        // (linear 0.45, 0.5, 0.56); alpha 0 marks the pixels nothing was drawn on (every
+        // shading writes alpha 1), which is how the ground truth, never cleared, is read
         let clear = wgpu::Color {
             r: 0.7014,
             g: 0.7354,
             b: 0.7736,
-            a: 1.0,
+            a: 0.0,
         };
         Ok(Renderer {
             _begin: super::lifecycle::Begin,
@@ -210,17 +211,6 @@ impl Renderer {
         gt: bool,
     ) {
         let [cv, gv, zv] = &t.layer_views[layer];
-        let att = |v| {
-            Some(wgpu::RenderPassColorAttachment {
-                view: v,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                    store: wgpu::StoreOp::Store,
-                },
-            })
-        };
         let mut colors = vec![Some(wgpu::RenderPassColorAttachment {
             view: cv,
             depth_slice: None,
@@ -231,7 +221,17 @@ impl Renderer {
             },
         })];
         if gt {
-            colors.push(att(gv));
+            // not cleared: a texel is this view's where the colour's alpha says something was
+            // drawn, and is read as "nothing hit" elsewhere (`split_ground_truth`)
+            colors.push(Some(wgpu::RenderPassColorAttachment {
+                view: gv,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Load,
+                    store: wgpu::StoreOp::Store,
+                },
+            }));
         }
         let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("view"),
