@@ -120,9 +120,9 @@ fn fs_color_masked(i: VOut) -> @location(0) vec4<f32> {
 }
 
 // The ground-truth target (Rg32Uint): the instance id and the bits of the f32 depth, one
-// texel of two u32. One 8-byte target instead of two 4-byte ones: a software rasteriser
-// clears, writes and reads back one target less per view (the two Rgba8 targets before cost
-// the furnished house's panorama 4-6 ms more), and both backends copy it out as plain bytes.
+// texel of two u32. One 8-byte target instead of two 4-byte ones: a software rasteriser writes
+// and reads back one target less per view, and both backends copy it out as plain bytes. It is
+// never cleared: the colour's alpha (0 where nothing was drawn) masks it (`readback.rs`).
 struct GtOut {
     @location(0) color: vec4<f32>,
     @location(1) gt: vec2<u32>,
