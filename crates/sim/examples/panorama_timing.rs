@@ -1,16 +1,19 @@
 //! Renders a panorama repeatedly and prints the time per panorama (RGB, and with the
 //! ground-truth passes), for the bundled house or a GLB given as the first argument.
-//! `cargo run --release -p panonav-sim --example panorama_timing [-- scene.glb [runs [rgb|gt]]]`
-//! (`WGPU_BACKEND=gl|vulkan` picks the backend).
+//! `cargo run --release -p panonav-sim --example panorama_timing [-- scene.glb [runs [rgb|gt|both
+//! [poses|walk]]]]` (`WGPU_BACKEND=gl|vulkan` picks the backend). `poses` (the default) cycles
+//! through 4 sampled start poses; `walk` renders as an episode does, a panorama every 4
+//! collision-checked random steps (moves and turns) from the first start.
 
 use panonav_sim::house::{generate_house, HouseSpec};
 use panonav_sim::render::{capture_panorama, CameraIntrinsics, Renderer, ViewLayout};
-use panonav_sim::{load_scene, Embodiment, LoadOptions, Simulator};
+use panonav_sim::{load_scene, Action, Embodiment, LoadOptions, Simulator};
 use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
 
 fn main() {
+    panonav_sim::render::ensure_runtime_dir();
     let args: Vec<String> = std::env::args().skip(1).collect();
     let scene = match args.first() {
         Some(p) => load_scene(Path::new(p), &LoadOptions::default()).expect("scene"),
@@ -19,7 +22,7 @@ fn main() {
     let runs: usize = args.get(1).and_then(|r| r.parse().ok()).unwrap_or(15);
     let scene = Arc::new(scene);
     let e = Embodiment::default();
-    let sim = Simulator::new(scene.clone(), e.clone(), 0.05, None).expect("simulator");
+    let mut sim = Simulator::new(scene.clone(), e.clone(), 0.05, None).expect("simulator");
     let starts: Vec<_> = (0..4)
         .map(|k| sim.sample_start(k + 1, None, 0.0).expect("start"))
         .collect();
@@ -42,13 +45,33 @@ fn main() {
         Some("gt") => &[true],
         _ => &[false, true],
     };
+    let walk = args.get(3).map(String::as_str) == Some("walk");
+    let mut rng = 0x9E37_79B9_7F4A_7C15u64;
     for &gt in modes {
         let mut times = Vec::new();
         let c0 = cpu_ms();
         for k in 0..runs + 2 {
-            let s = &starts[k % starts.len()];
+            let s = if walk {
+                if k == 0 {
+                    sim.reset(starts[0].clone(), None).expect("start");
+                }
+                for _ in 0..4 {
+                    // xorshift: 60 % forward, 20 % each turn
+                    rng ^= rng << 13;
+                    rng ^= rng >> 7;
+                    rng ^= rng << 17;
+                    sim.step(match rng % 10 {
+                        0..=5 => Action::MoveAhead,
+                        6 | 7 => Action::TurnLeft,
+                        _ => Action::TurnRight,
+                    });
+                }
+                sim.state().clone()
+            } else {
+                starts[k % starts.len()].clone()
+            };
             let t = Instant::now();
-            let p = capture_panorama(&mut r, s, &e, ViewLayout::Full(6), gt).expect("render");
+            let p = capture_panorama(&mut r, &s, &e, ViewLayout::Full(6), gt).expect("render");
             if k >= 2 {
                 times.push(t.elapsed().as_secs_f64() * 1e3);
             }
@@ -57,10 +80,11 @@ fn main() {
         times.sort_by(|a, b| a.total_cmp(b));
         let cpu = (cpu_ms() - c0) / (runs + 2) as f64;
         println!(
-            "ground truth {gt}: median {:.1} ms, min {:.1} ms, max {:.1} ms over {runs} panoramas at 4 poses; cpu {cpu:.1} ms per panorama (all threads)",
+            "ground truth {gt}: median {:.1} ms, min {:.1} ms, max {:.1} ms over {runs} panoramas {}; cpu {cpu:.1} ms per panorama (all threads)",
             times[times.len() / 2],
             times[0],
-            times[times.len() - 1]
+            times[times.len() - 1],
+            if walk { "along a random walk" } else { "at 4 poses" }
         );
     }
 }
