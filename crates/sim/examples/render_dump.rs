@@ -1,24 +1,31 @@
 //! Renders the six-view panoramas (with ground truth) of a scene at sampled start poses and
 //! writes each view's raw bytes (`NNN-V.rgb`, `.ids` u32, `.depth` f32, little-endian) to a
 //! folder, so that two builds of the renderer can be compared pixel by pixel.
-//! `cargo run --release -p panonav-sim --example render_dump -- scene.glb POSES OUT_DIR`
-//! (`WGPU_BACKEND=gl|vulkan` picks the backend).
+//! `cargo run --release -p panonav-sim --example render_dump -- scene.glb POSES OUT_DIR [walk]`
+//! (`WGPU_BACKEND=gl|vulkan` picks the backend); `walk`: the poses are a collision-checked
+//! random walk from the first start, a panorama every 4 steps (as an episode renders), instead
+//! of sampled starts.
 
 use panonav_sim::render::{capture_panorama, CameraIntrinsics, Renderer, ViewLayout};
-use panonav_sim::{load_scene, Embodiment, LoadOptions, Simulator};
+use panonav_sim::{load_scene, Action, Embodiment, LoadOptions, Simulator};
 use std::path::Path;
 use std::sync::Arc;
 
 fn main() {
+    panonav_sim::render::ensure_runtime_dir();
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let [glb, poses, out] = &args[..] else {
-        eprintln!("usage: render_dump SCENE.glb POSES OUT_DIR");
-        std::process::exit(2);
+    let (glb, poses, out, walk) = match &args[..] {
+        [g, p, o] => (g, p, o, false),
+        [g, p, o, w] if w == "walk" => (g, p, o, true),
+        _ => {
+            eprintln!("usage: render_dump SCENE.glb POSES OUT_DIR [walk]");
+            std::process::exit(2);
+        }
     };
     let poses: u64 = poses.parse().expect("POSES is a number");
     let scene = Arc::new(load_scene(Path::new(glb), &LoadOptions::default()).expect("scene"));
     let e = Embodiment::default();
-    let sim = Simulator::new(scene.clone(), e.clone(), 0.05, None).expect("simulator");
+    let mut sim = Simulator::new(scene.clone(), e.clone(), 0.05, None).expect("simulator");
     let mut r = Renderer::new(
         &scene,
         CameraIntrinsics {
@@ -30,8 +37,28 @@ fn main() {
     .expect("renderer");
     let out = Path::new(out);
     std::fs::create_dir_all(out).expect("output folder");
+    let mut rng = 0x9E37_79B9_7F4A_7C15u64;
     for k in 0..poses {
-        let s = sim.sample_start(k + 1, None, 0.0).expect("start");
+        let s = if walk {
+            if k == 0 {
+                let start = sim.sample_start(1, None, 0.0).expect("start");
+                sim.reset(start, None).expect("start");
+            }
+            for _ in 0..4 {
+                // xorshift: 60 % forward, 20 % each turn
+                rng ^= rng << 13;
+                rng ^= rng >> 7;
+                rng ^= rng << 17;
+                sim.step(match rng % 10 {
+                    0..=5 => Action::MoveAhead,
+                    6 | 7 => Action::TurnLeft,
+                    _ => Action::TurnRight,
+                });
+            }
+            sim.state().clone()
+        } else {
+            sim.sample_start(k + 1, None, 0.0).expect("start")
+        };
         let p = capture_panorama(&mut r, &s, &e, ViewLayout::Full(6), true).expect("render");
         for (v, pv) in p.views.iter().enumerate() {
             let view = &pv.view;
