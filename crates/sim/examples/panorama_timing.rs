@@ -53,7 +53,7 @@ fn main() {
         for k in 0..runs + 2 {
             let s = if walk {
                 if k == 0 {
-                    sim.reset(starts[0].clone(), None).expect("start");
+                    sim.reset(starts[0], None).expect("start");
                 }
                 for _ in 0..4 {
                     // xorshift: 60 % forward, 20 % each turn
@@ -66,9 +66,9 @@ fn main() {
                         _ => Action::TurnRight,
                     });
                 }
-                sim.state().clone()
+                *sim.state()
             } else {
-                starts[k % starts.len()].clone()
+                starts[k % starts.len()]
             };
             let t = Instant::now();
             let p = capture_panorama(&mut r, &s, &e, ViewLayout::Full(6), gt).expect("render");

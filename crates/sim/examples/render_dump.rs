@@ -55,7 +55,7 @@ fn main() {
                     _ => Action::TurnRight,
                 });
             }
-            sim.state().clone()
+            *sim.state()
         } else {
             sim.sample_start(k + 1, None, 0.0).expect("start")
         };

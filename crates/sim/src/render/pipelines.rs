@@ -180,12 +180,20 @@ impl Pipelines {
     }
 }
 
-/// Makes the [`Pipelines`].
-pub(super) fn render_pipelines(device: &wgpu::Device, layouts: &BindLayouts) -> Pipelines {
-    let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+/// The module of `shader.wgsl`.
+pub(super) fn shader_module(device: &wgpu::Device) -> wgpu::ShaderModule {
+    device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some("panonav shader"),
         source: wgpu::ShaderSource::Wgsl(include_str!("shader.wgsl").into()),
-    });
+    })
+}
+
+/// Makes the [`Pipelines`].
+pub(super) fn render_pipelines(
+    device: &wgpu::Device,
+    layouts: &BindLayouts,
+    shader: &wgpu::ShaderModule,
+) -> Pipelines {
     let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
         label: Some("panonav"),
         bind_group_layouts: &[Some(&layouts.camera), Some(&layouts.material)],
@@ -207,7 +215,7 @@ pub(super) fn render_pipelines(device: &wgpu::Device, layouts: &BindLayouts) -> 
             label: Some(entry_point(gt, shading)),
             layout: Some(&layout),
             vertex: wgpu::VertexState {
-                module: &shader,
+                module: shader,
                 entry_point: Some("vs_main"),
                 compilation_options: Default::default(),
                 buffers: &[Some(vlayout.clone())],
@@ -230,7 +238,7 @@ pub(super) fn render_pipelines(device: &wgpu::Device, layouts: &BindLayouts) -> 
             }),
             multisample: Default::default(),
             fragment: Some(wgpu::FragmentState {
-                module: &shader,
+                module: shader,
                 entry_point: Some(entry_point(gt, shading)),
                 compilation_options: Default::default(),
                 targets: &color_targets,

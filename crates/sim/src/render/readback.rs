@@ -18,6 +18,9 @@ pub struct RenderedView {
 
 pub(super) struct Targets {
     pub(super) layers: u32,
+    /// Per chunk: whether a view of the last occlusion-culled batch of this size showed it
+    /// (a panorama's history is not a single look's).
+    pub(super) seen_last: Vec<bool>,
     /// Per layer: the views of colour, ground truth and depth, made once (the depth
     /// buffer lives on in its views).
     pub(super) layer_views: Vec<[wgpu::TextureView; 3]>,
@@ -241,6 +244,7 @@ impl Renderer {
             .collect();
         self.targets.push(Targets {
             layers,
+            seen_last: vec![false; self.draws.len()],
             layer_views,
             color,
             gt: gtt,

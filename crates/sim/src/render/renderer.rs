@@ -6,7 +6,7 @@
 //! `upload.rs` holds the geometry, chunk, texture and material uploads, `pipelines.rs` the bind
 //! group layouts, camera uniform and buffer, target formats, shading entry points and the
 //! pipelines, `readback.rs` the render targets and the copy back into [`RenderedView`]s,
-//! `camera.rs` the camera model.
+//! `occlusion.rs` the occlusion test of large scenes, `camera.rs` the camera model.
 //!
 //! Backend: a real GPU first; on CPU-only machines GL/EGL (llvmpipe), then Vulkan (lavapipe);
 //! `WGPU_BACKEND` (`vulkan`, `gl`, ...) overrides. The bytes read back are 8-bit sRGB as
@@ -16,8 +16,9 @@
 use super::camera::CameraIntrinsics;
 use super::device::open_device;
 use super::frustum::Frustum;
+use super::occlusion::{Occlusion, Queried, ViewPlan, MIN_FAR_TRIANGLES};
 use super::pipelines::{
-    render_pipelines, BindLayouts, CameraBuffer, CameraUniform, Look, Pipelines,
+    render_pipelines, shader_module, BindLayouts, CameraBuffer, CameraUniform, Look, Pipelines,
 };
 use super::readback::{RenderedView, Targets};
 use super::upload::{upload_geometry, upload_materials, Draw};
@@ -48,7 +49,7 @@ pub struct Renderer {
     vertex_buf: wgpu::Buffer,
     index_buf: wgpu::Buffer,
     /// Index ranges in material order, each with its world box for frustum culling.
-    draws: Vec<Draw>,
+    pub(super) draws: Vec<Draw>,
     material_groups: Vec<wgpu::BindGroup>,
     /// Per material: which fragment entry point draws it, and which faces.
     material_looks: Vec<Look>,
@@ -57,6 +58,12 @@ pub struct Renderer {
     camera_stride: u64,
     max_views: u32,
     pipelines: Pipelines,
+    /// The occlusion test of large scenes' far chunks.
+    occlusion: Occlusion,
+    /// Whether batches with many far triangles are occlusion-culled (on by default).
+    occlusion_culling: bool,
+    /// What the last batch's occlusion test culled, if it ran.
+    last_occlusion: Option<OcclusionStats>,
     /// Render targets by batch size (a panorama's 6 views, an approach look's 1 view, ...),
     /// made on first use and kept: episodes alternate between sizes.
     pub(super) targets: Vec<Targets>,
@@ -83,7 +90,9 @@ impl Renderer {
         let layouts = BindLayouts::new(device);
         let materials = upload_materials(device, &gpu.queue, scene, &layouts.material);
         let cameras = CameraBuffer::new(device, &layouts.camera, &gpu.limits, max_views);
-        let pipelines = render_pipelines(device, &layouts);
+        let shader = shader_module(device);
+        let pipelines = render_pipelines(device, &layouts, &shader);
+        let occlusion = Occlusion::new(device, &layouts, &shader, &geometry.draws);
         // the sky / outside colour: a neutral grey-blue, as the sRGB bytes the target holds
         // (linear 0.45, 0.5, 0.56); alpha 0 marks the pixels nothing was drawn on (every
         // shading writes alpha 1), which is how the ground truth, never cleared, is read
@@ -109,6 +118,9 @@ impl Renderer {
             camera_stride: cameras.stride,
             max_views,
             pipelines,
+            occlusion,
+            occlusion_culling: true,
+            last_occlusion: None,
             targets: Vec::new(),
             clear,
             _end: super::lifecycle::End,
@@ -132,6 +144,18 @@ impl Renderer {
         self.intrinsics
     }
 
+    /// Turns occlusion culling of large scenes on (the default) or off. The pictures are the
+    /// same either way, up to which of two coplanar surfaces wins a depth tie.
+    pub fn set_occlusion_culling(&mut self, on: bool) {
+        self.occlusion_culling = on;
+    }
+
+    /// What the occlusion test of the last [`Renderer::render`] batch culled, or `None` where
+    /// the batch drew every chunk in its views' frusta (few far triangles, or culling off).
+    pub fn last_occlusion(&self) -> Option<OcclusionStats> {
+        self.last_occlusion
+    }
+
     /// Renders one view per camera pose (`world_from_camera`, glTF camera convention); with
     /// `ground_truth` also the instance-id and depth images, from the same draw.
     pub fn render(
@@ -149,8 +173,11 @@ impl Renderer {
         Ok(out)
     }
 
-    /// One batch of at most `max_views` views: camera uniforms, one render pass per view (its
-    /// frustum's chunks), the copy into the readback buffers, and the views read back.
+    /// One batch of at most `max_views` views: camera uniforms, each view's plan (the chunks
+    /// its frustum keeps, near and far), one render pass per view, the copy into the readback
+    /// buffers, and the views read back. Where the far chunks are many, each view draws its
+    /// near chunks and tests the far ones' boxes first, then draws the far chunks that showed
+    /// a sample (`occlusion.rs`).
     fn render_batch(
         &mut self,
         cams: &[Isometry3<f32>],
@@ -159,19 +186,80 @@ impl Renderer {
         let n = cams.len() as u32;
         let targets = self.targets_for(n);
         let clip_from_world = self.write_cameras(cams);
+        let plans: Vec<ViewPlan> = clip_from_world
+            .iter()
+            .zip(cams)
+            .map(|(m, c)| {
+                let eye = c.translation.vector;
+                ViewPlan::new(
+                    &self.draws,
+                    &Frustum::from_clip_from_world(m),
+                    [eye.x, eye.y, eye.z],
+                    &self.targets[targets].seen_last,
+                )
+            })
+            .collect();
+        let far: u64 = plans.iter().map(|p| p.far_triangles(&self.draws)).sum();
         let t = &self.targets[targets];
-        let mut enc = self
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("panorama"),
+        let encoder = |label| {
+            self.device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) })
+        };
+        let mut enc = encoder("panorama");
+        let mut seen_now = None;
+        let mut stats = None;
+        if far < MIN_FAR_TRIANGLES || !self.occlusion_culling {
+            for (layer, plan) in plans.iter().enumerate() {
+                let mut pass = self.begin_view(&mut enc, t, layer, gt, Phase::Only);
+                self.draw_chunks(&mut pass, &plan.all(), gt);
+            }
+        } else {
+            let (queried, queries) = Occlusion::assign(&plans);
+            for (layer, (plan, [recent, far])) in plans.iter().zip(&queried).enumerate() {
+                let mut pass = self.begin_view(&mut enc, t, layer, gt, Phase::Near);
+                self.draw_chunks(&mut pass, &plan.near, gt);
+                self.draw_counted(&mut pass, recent, gt);
+                self.occlusion.encode_tests(&mut pass, far, gt);
+            }
+            self.occlusion.resolve(&mut enc, queries);
+            self.queue.submit(Some(enc.finish()));
+            let seen = self.occlusion.read(&self.device, queries)?;
+            let shows = |q: Option<u32>| q.is_none_or(|q| seen[q as usize]);
+            let mut now_seen = vec![false; self.draws.len()];
+            for [recent, far] in &queried {
+                for &(k, q) in recent.iter().chain(far) {
+                    now_seen[k] |= shows(q);
+                }
+            }
+            seen_now = Some(now_seen);
+            let culled = (queried.iter().flat_map(|[_, far]| far))
+                .filter(|&&(_, q)| !shows(q))
+                .map(|&(k, _)| self.draws[k].count as u64 / 3)
+                .sum();
+            stats = Some(OcclusionStats {
+                far_triangles: far,
+                culled_triangles: culled,
             });
-        for (layer, clip_from_world) in clip_from_world.iter().enumerate() {
-            self.encode_view(&mut enc, t, layer, clip_from_world, gt);
+            enc = encoder("panorama, far chunks");
+            for (layer, [_, far]) in queried.iter().enumerate() {
+                let shown: Vec<usize> = far
+                    .iter()
+                    .filter(|&&(_, q)| shows(q))
+                    .map(|&(k, _)| k)
+                    .collect();
+                let mut pass = self.begin_view(&mut enc, t, layer, gt, Phase::Far);
+                self.draw_chunks(&mut pass, &shown, gt);
+            }
         }
         let size = (self.intrinsics.width, self.intrinsics.height);
         t.copy_out(&mut enc, size, gt);
         self.queue.submit(Some(enc.finish()));
-        t.read_views(&self.device, size, gt)
+        let views = t.read_views(&self.device, size, gt);
+        if let Some(seen) = seen_now {
+            self.targets[targets].seen_last = seen;
+        }
+        self.last_occlusion = stats;
+        views
     }
 
     /// Writes each view's camera uniform (view-projection, eye, forward, light) into the
@@ -200,38 +288,37 @@ impl Renderer {
         clip_from_world
     }
 
-    /// The render pass of view `layer`: clear its targets, then draw the chunks its frustum
-    /// keeps, neighbouring chunks of one material merged into one draw.
-    fn encode_view(
+    /// The render pass of view `layer`: in [`Phase::Only`] and [`Phase::Near`] it clears the
+    /// colour and depth (the ground truth is never cleared: see `split_ground_truth`), in
+    /// [`Phase::Far`] it goes on from the near pass; the depth is kept between the two.
+    fn begin_view<'e>(
         &self,
-        enc: &mut wgpu::CommandEncoder,
+        enc: &'e mut wgpu::CommandEncoder,
         t: &Targets,
         layer: usize,
-        clip_from_world: &Matrix4<f32>,
         gt: bool,
-    ) {
+        phase: Phase,
+    ) -> wgpu::RenderPass<'e> {
         let [cv, gv, zv] = &t.layer_views[layer];
-        let mut colors = vec![Some(wgpu::RenderPassColorAttachment {
-            view: cv,
-            depth_slice: None,
-            resolve_target: None,
-            ops: wgpu::Operations {
-                load: wgpu::LoadOp::Clear(self.clear),
-                store: wgpu::StoreOp::Store,
-            },
-        })];
-        if gt {
-            // not cleared: a texel is this view's where the colour's alpha says something was
-            // drawn, and is read as "nothing hit" elsewhere (`split_ground_truth`)
-            colors.push(Some(wgpu::RenderPassColorAttachment {
-                view: gv,
+        let first = phase != Phase::Far;
+        let color = |view, clear: wgpu::Color, cleared: bool| {
+            Some(wgpu::RenderPassColorAttachment {
+                view,
                 depth_slice: None,
                 resolve_target: None,
                 ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Load,
+                    load: if cleared {
+                        wgpu::LoadOp::Clear(clear)
+                    } else {
+                        wgpu::LoadOp::Load
+                    },
                     store: wgpu::StoreOp::Store,
                 },
-            }));
+            })
+        };
+        let mut colors = vec![color(cv, self.clear, first)];
+        if gt {
+            colors.push(color(gv, wgpu::Color::TRANSPARENT, false));
         }
         let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("view"),
@@ -239,13 +326,21 @@ impl Renderer {
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                 view: zv,
                 depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(1.0),
-                    store: wgpu::StoreOp::Discard,
+                    load: if first {
+                        wgpu::LoadOp::Clear(1.0)
+                    } else {
+                        wgpu::LoadOp::Load
+                    },
+                    store: if phase == Phase::Near {
+                        wgpu::StoreOp::Store
+                    } else {
+                        wgpu::StoreOp::Discard
+                    },
                 }),
                 stencil_ops: None,
             }),
             timestamp_writes: None,
-            occlusion_query_set: None,
+            occlusion_query_set: (phase == Phase::Near).then_some(&self.occlusion.queries),
             multiview_mask: None,
         });
         pass.set_bind_group(
@@ -253,10 +348,27 @@ impl Renderer {
             &self.camera_group,
             &[(layer as u64 * self.camera_stride) as u32],
         );
+        pass
+    }
+
+    /// Draws each chunk of `chunks` on its own, inside its query where it has one.
+    fn draw_counted(&self, pass: &mut wgpu::RenderPass, chunks: &Queried, gt: bool) {
+        for &(k, q) in chunks {
+            if let Some(q) = q {
+                pass.begin_occlusion_query(q);
+            }
+            self.draw_chunks(pass, &[k], gt);
+            if q.is_some() {
+                pass.end_occlusion_query();
+            }
+        }
+    }
+
+    /// Draws the chunks `chunks` (indices into `draws`, ascending), neighbouring chunks of one
+    /// material merged into one draw.
+    fn draw_chunks(&self, pass: &mut wgpu::RenderPass, chunks: &[usize], gt: bool) {
         pass.set_vertex_buffer(0, self.vertex_buf.slice(..));
         pass.set_index_buffer(self.index_buf.slice(..), wgpu::IndexFormat::Uint32);
-        // the visible ranges, neighbours of one material merged into one draw
-        let frustum = Frustum::from_clip_from_world(clip_from_world);
         let mut bound: Option<usize> = None;
         let mut pipeline: Option<Look> = None;
         let mut run: Option<(usize, u32, u32)> = None;
@@ -272,24 +384,39 @@ impl Renderer {
             }
             pass.draw_indexed(run.1..run.1 + run.2, 0, 0..1);
         };
-        for d in self
-            .draws
-            .iter()
-            .filter(|d| frustum.intersects_box(&d.min, &d.max))
-        {
+        for d in chunks.iter().map(|&k| &self.draws[k]) {
             run = match run {
                 Some((m, first, count)) if m == d.material && first + count == d.first => {
                     Some((m, first, count + d.count))
                 }
                 Some(r) => {
-                    flush(&mut pass, r);
+                    flush(pass, r);
                     Some((d.material, d.first, d.count))
                 }
                 None => Some((d.material, d.first, d.count)),
             };
         }
         if let Some(r) = run {
-            flush(&mut pass, r);
+            flush(pass, r);
         }
     }
+}
+
+/// What one batch's occlusion test did: the triangles of the chunks beyond the near ones in its
+/// views' frusta (summed over the views) and how many of them it left out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct OcclusionStats {
+    pub far_triangles: u64,
+    pub culled_triangles: u64,
+}
+
+/// Which pass of a view [`Renderer::begin_view`] begins.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Phase {
+    /// The view's only pass: every chunk its frustum keeps.
+    Only,
+    /// The near chunks and the far chunks' occlusion tests.
+    Near,
+    /// The far chunks that passed their test, over the near pass.
+    Far,
 }

@@ -149,3 +149,21 @@ fn fs_ground_truth_textured(i: VOut) -> GtOut {
 fn fs_ground_truth_masked(i: VOut) -> GtOut {
     return ground_truth(i, masked(textured(i)));
 }
+
+// Occlusion-test boxes (`occlusion.rs`): a unit-cube corner stretched over a chunk's world box
+// (one instance per box), drawn with every write masked off under an occlusion query.
+struct TestBoxIn {
+    @location(0) corner: vec3<f32>,
+    @location(1) lo: vec3<f32>,
+    @location(2) hi: vec3<f32>,
+};
+
+@vertex
+fn vs_test_box(b: TestBoxIn) -> @builtin(position) vec4<f32> {
+    return cam.view_proj * vec4<f32>(mix(b.lo, b.hi, b.corner), 1.0);
+}
+
+@fragment
+fn fs_test_box() -> @location(0) vec4<f32> {
+    return vec4<f32>(0.0);
+}

@@ -1,0 +1,112 @@
+//! Occlusion culling of large scenes: a dense mesh half hidden behind a wall loses its hidden
+//! half to the test, and the pictures (colour, instance ids, depth) are exactly the ones drawing
+//! everything gives, on the first render and on the later ones that start from what the last
+//! one saw.
+
+use nalgebra::{Isometry3, Point3, Vector3};
+use panonav_sim::render::{CameraIntrinsics, RenderedView, Renderer};
+use panonav_sim::scene::{Material, Primitive, Scene, SceneNode};
+
+const K: CameraIntrinsics = CameraIntrinsics {
+    width: 160,
+    height: 120,
+    hfov_deg: 79.0,
+};
+
+fn unlit(rgb: [f32; 3]) -> Material {
+    Material {
+        base_color: [rgb[0], rgb[1], rgb[2], 1.0],
+        unlit: true,
+        ..Default::default()
+    }
+}
+
+/// A grid of `cols x rows` quads in the plane z = `z` over x in `[x0, x1]`, y in `[y0, y1]`,
+/// facing +z, its triangles column by column (each culling chunk a vertical strip).
+fn grid(z: f32, (x0, x1): (f32, f32), (y0, y1): (f32, f32), cols: u32, rows: u32) -> Primitive {
+    let mut positions = Vec::new();
+    for i in 0..=cols {
+        for j in 0..=rows {
+            let x = x0 + (x1 - x0) * i as f32 / cols as f32;
+            let y = y0 + (y1 - y0) * j as f32 / rows as f32;
+            positions.push(Point3::new(x, y, z));
+        }
+    }
+    let at = |i: u32, j: u32| i * (rows + 1) + j;
+    let mut indices = Vec::new();
+    for i in 0..cols {
+        for j in 0..rows {
+            let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+            indices.extend_from_slice(&[a, b, c, a, c, d]);
+        }
+    }
+    let n = positions.len();
+    Primitive {
+        positions,
+        normals: vec![Vector3::z(); n],
+        indices,
+        node: 0,
+        ..Default::default()
+    }
+}
+
+/// A wall 1.5 m ahead covering the left half of the view (a near chunk: an occluder), and
+/// 8 m ahead a 160k-triangle grid across the whole view.
+fn scene() -> Scene {
+    let mut s = Scene::default();
+    s.nodes.push(SceneNode {
+        name: "root".into(),
+        parent: None,
+        world_from_node: nalgebra::Matrix4::identity(),
+    });
+    s.materials.push(unlit([0.8, 0.2, 0.2]));
+    s.materials.push(unlit([0.2, 0.3, 0.9]));
+    let mut wall = grid(-1.5, (-5.0, 0.0), (-5.0, 5.0), 1, 1);
+    wall.material = Some(0);
+    let mut dense = grid(-8.0, (-7.0, 7.0), (-5.5, 5.5), 400, 200);
+    dense.material = Some(1);
+    s.primitives = vec![wall, dense];
+    s.primitive_object = vec![1, 2];
+    s
+}
+
+fn render(r: &mut Renderer) -> RenderedView {
+    r.render(&[Isometry3::identity()], true)
+        .expect("render")
+        .remove(0)
+}
+
+fn same(a: &RenderedView, b: &RenderedView) -> bool {
+    a.rgb == b.rgb && a.instance == b.instance && a.depth == b.depth
+}
+
+#[test]
+fn the_hidden_half_of_a_dense_mesh_is_culled_and_the_picture_is_unchanged() {
+    panonav_sim::render::ensure_runtime_dir();
+    let s = scene();
+    assert_eq!(s.triangle_count(), 160_002);
+    let mut r = Renderer::new(&s, K).expect("a renderer (Mesa lavapipe/llvmpipe in CI)");
+    r.set_occlusion_culling(false);
+    let full = render(&mut r);
+    assert_eq!(r.last_occlusion(), None, "culling off");
+    // the wall on the left, the grid on the right
+    let ids = full.instance.as_ref().expect("ids");
+    assert_eq!(ids[60 * 160 + 20], 1, "wall at the left");
+    assert_eq!(ids[60 * 160 + 140], 2, "grid at the right");
+
+    r.set_occlusion_culling(true);
+    for k in 0..3 {
+        let culled = render(&mut r);
+        let stats = r
+            .last_occlusion()
+            .expect("a 160k-triangle far mesh is tested");
+        assert!(
+            stats.culled_triangles > 40_000 && stats.culled_triangles < stats.far_triangles,
+            "render {k}: the hidden half culled, the visible half drawn: {stats:?}"
+        );
+        assert!(
+            same(&culled, &full),
+            "render {k}: the culled picture differs from the full one"
+        );
+    }
+}
