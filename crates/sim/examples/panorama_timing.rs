@@ -5,9 +5,11 @@
 //! through 4 sampled start poses; `walk` renders as an episode does, a panorama every 4
 //! collision-checked random steps (moves and turns) from the first start.
 
+mod common;
+
 use panonav_sim::house::{generate_house, HouseSpec};
-use panonav_sim::render::{capture_panorama, CameraIntrinsics, Renderer, ViewLayout};
-use panonav_sim::{load_scene, Action, Embodiment, LoadOptions, Simulator};
+use panonav_sim::render::{capture_panorama, ViewLayout};
+use panonav_sim::{load_scene, Embodiment, LoadOptions, Simulator};
 use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
@@ -26,15 +28,7 @@ fn main() {
     let starts: Vec<_> = (0..4)
         .map(|k| sim.sample_start(k + 1, None, 0.0).expect("start"))
         .collect();
-    let mut r = Renderer::new(
-        &scene,
-        CameraIntrinsics {
-            width: 640,
-            height: 480,
-            hfov_deg: 79.0,
-        },
-    )
-    .expect("renderer");
+    let mut r = common::renderer(&scene);
     println!(
         "{} triangles, {}",
         scene.triangle_count(),
@@ -46,7 +40,7 @@ fn main() {
         _ => &[false, true],
     };
     let walk = args.get(3).map(String::as_str) == Some("walk");
-    let mut rng = 0x9E37_79B9_7F4A_7C15u64;
+    let mut walker = common::Walk::new();
     for &gt in modes {
         let mut times = Vec::new();
         let c0 = cpu_ms();
@@ -55,18 +49,7 @@ fn main() {
                 if k == 0 {
                     sim.reset(starts[0], None).expect("start");
                 }
-                for _ in 0..4 {
-                    // xorshift: 60 % forward, 20 % each turn
-                    rng ^= rng << 13;
-                    rng ^= rng >> 7;
-                    rng ^= rng << 17;
-                    sim.step(match rng % 10 {
-                        0..=5 => Action::MoveAhead,
-                        6 | 7 => Action::TurnLeft,
-                        _ => Action::TurnRight,
-                    });
-                }
-                *sim.state()
+                walker.next(&mut sim)
             } else {
                 starts[k % starts.len()]
             };

@@ -6,8 +6,10 @@
 //! random walk from the first start, a panorama every 4 steps (as an episode renders), instead
 //! of sampled starts.
 
-use panonav_sim::render::{capture_panorama, CameraIntrinsics, Renderer, ViewLayout};
-use panonav_sim::{load_scene, Action, Embodiment, LoadOptions, Simulator};
+mod common;
+
+use panonav_sim::render::{capture_panorama, ViewLayout};
+use panonav_sim::{load_scene, Embodiment, LoadOptions, Simulator};
 use std::path::Path;
 use std::sync::Arc;
 
@@ -26,36 +28,17 @@ fn main() {
     let scene = Arc::new(load_scene(Path::new(glb), &LoadOptions::default()).expect("scene"));
     let e = Embodiment::default();
     let mut sim = Simulator::new(scene.clone(), e.clone(), 0.05, None).expect("simulator");
-    let mut r = Renderer::new(
-        &scene,
-        CameraIntrinsics {
-            width: 640,
-            height: 480,
-            hfov_deg: 79.0,
-        },
-    )
-    .expect("renderer");
+    let mut r = common::renderer(&scene);
     let out = Path::new(out);
     std::fs::create_dir_all(out).expect("output folder");
-    let mut rng = 0x9E37_79B9_7F4A_7C15u64;
+    let mut walker = common::Walk::new();
     for k in 0..poses {
         let s = if walk {
             if k == 0 {
                 let start = sim.sample_start(1, None, 0.0).expect("start");
                 sim.reset(start, None).expect("start");
             }
-            for _ in 0..4 {
-                // xorshift: 60 % forward, 20 % each turn
-                rng ^= rng << 13;
-                rng ^= rng >> 7;
-                rng ^= rng << 17;
-                sim.step(match rng % 10 {
-                    0..=5 => Action::MoveAhead,
-                    6 | 7 => Action::TurnLeft,
-                    _ => Action::TurnRight,
-                });
-            }
-            *sim.state()
+            walker.next(&mut sim)
         } else {
             sim.sample_start(k + 1, None, 0.0).expect("start")
         };

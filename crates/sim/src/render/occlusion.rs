@@ -331,13 +331,7 @@ fn box_pipeline(
             cull_mode: None,
             ..Default::default()
         },
-        depth_stencil: Some(wgpu::DepthStencilState {
-            format: wgpu::TextureFormat::Depth32Float,
-            depth_write_enabled: Some(false),
-            depth_compare: Some(wgpu::CompareFunction::Less),
-            stencil: Default::default(),
-            bias: Default::default(),
-        }),
+        depth_stencil: Some(super::pipelines::depth_test(false)),
         multisample: Default::default(),
         fragment: Some(wgpu::FragmentState {
             module: shader,

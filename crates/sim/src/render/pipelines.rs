@@ -180,6 +180,18 @@ impl Pipelines {
     }
 }
 
+/// The depth test every pipeline uses (nearer wins, Depth32Float); `write`: whether what passes
+/// is written (scene draws) or only counted (occlusion-test boxes).
+pub(super) fn depth_test(write: bool) -> wgpu::DepthStencilState {
+    wgpu::DepthStencilState {
+        format: wgpu::TextureFormat::Depth32Float,
+        depth_write_enabled: Some(write),
+        depth_compare: Some(wgpu::CompareFunction::Less),
+        stencil: Default::default(),
+        bias: Default::default(),
+    }
+}
+
 /// The module of `shader.wgsl`.
 pub(super) fn shader_module(device: &wgpu::Device) -> wgpu::ShaderModule {
     device.create_shader_module(wgpu::ShaderModuleDescriptor {
@@ -229,13 +241,7 @@ pub(super) fn render_pipelines(
                 },
                 ..Default::default()
             },
-            depth_stencil: Some(wgpu::DepthStencilState {
-                format: wgpu::TextureFormat::Depth32Float,
-                depth_write_enabled: Some(true),
-                depth_compare: Some(wgpu::CompareFunction::Less),
-                stencil: Default::default(),
-                bias: Default::default(),
-            }),
+            depth_stencil: Some(depth_test(true)),
             multisample: Default::default(),
             fragment: Some(wgpu::FragmentState {
                 module: shader,
