@@ -97,7 +97,8 @@ impl SceneSource {
 impl SceneSource {
     /// [`Self::simulator`], with the navigable grid on the floor of `start` when it gives a
     /// height (`x,y,z`) whose floor is not the one the grid maps (an upper storey): the floor
-    /// under the point, found by a ray down from half an agent height above it.
+    /// under the point, found by a ray down from half an agent height above it. The scene is
+    /// loaded and its collision world built once; only the grid is built again.
     pub fn simulator_at(
         &self,
         embodiment: Embodiment,
@@ -122,14 +123,7 @@ impl SceneSource {
         if mapped {
             return Ok((scene, sim));
         }
-        let upper = Simulator::with_limits(
-            scene.clone(),
-            sim.embodiment.clone(),
-            self.cell,
-            Some(floor),
-            &self.grid_limits,
-        )?;
-        Ok((scene, upper))
+        Ok((scene, sim.on_floor(floor)))
     }
 }
 

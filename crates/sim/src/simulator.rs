@@ -131,19 +131,44 @@ impl Simulator {
             Some(y) if y.is_finite() => y,
             _ => estimate_floor_y(&world, &extent.bounds),
         };
+        Ok(Self::on_world(
+            scene, world, extent, embodiment, cell_size, floor,
+        ))
+    }
+
+    /// A fresh simulator (no goal, nothing walked) on the same scene, collision world, extent
+    /// and embodiment, with the navigable grid built on the floor at `floor_y` instead: another
+    /// storey, without loading or building the collision world again.
+    pub fn on_floor(&self, floor_y: f32) -> Self {
+        Self::on_world(
+            self.scene.clone(),
+            self.world.clone(),
+            self.extent.clone(),
+            self.embodiment.clone(),
+            self.grid.cell_size,
+            floor_y,
+        )
+    }
+
+    /// The navigable grid on `floor_y` over `extent`, and the simulator around it.
+    fn on_world(
+        scene: Arc<Scene>,
+        world: Arc<CollisionWorld>,
+        extent: GridExtent,
+        embodiment: Embodiment,
+        cell_size: f32,
+        floor_y: f32,
+    ) -> Self {
         let grid = Arc::new(NavGrid::build(
             &world,
             &extent.bounds,
             &embodiment,
-            &NavGridOptions {
-                cell_size,
-                floor_y: floor,
-            },
+            &NavGridOptions { cell_size, floor_y },
         ));
         let mut warnings = scene.warnings.clone();
         warnings.extend(extent.warning.clone());
-        let start = AgentState::new(Point3::new(0.0, floor, 0.0), 0.0);
-        Ok(Self {
+        let start = AgentState::new(Point3::new(0.0, floor_y, 0.0), 0.0);
+        Self {
             scene,
             world,
             grid,
@@ -158,10 +183,9 @@ impl Simulator {
             collisions: 0,
             called_stop: false,
             shortest: f32::INFINITY,
-        })
+        }
     }
 
-    /// What loading and grid building repaired or left out, for the user.
     pub fn warnings(&self) -> &[String] {
         &self.warnings
     }
