@@ -6,7 +6,8 @@
 //! backend as a child process (`WGPU_BACKEND=vulkan`, then `WGPU_BACKEND=gl`) so that each
 //! backend gets a fresh process; with `WGPU_BACKEND` already set it measures only that one.
 //! Each child renders the same six camera poses (median of 20 panoramas after 3 warm-up
-//! panoramas), RGB only and with the ground-truth passes (instance ids + depth) on.
+//! panoramas), RGB only and with the ground-truth passes (instance ids + depth) on, the two
+//! alternating; the ground truth's ratio is the median of the 20 per-pair ratios.
 //! Then it runs `benches/pyrender_panorama.py` on the same GLBs and poses (pyrender's
 //! OffscreenRenderer, `PYOPENGL_PLATFORM=egl` unless set, falling back to osmesa) and prints
 //! pyrender_ms / panonav_ms. Needs `pip install pyrender trimesh PyOpenGL`; without it the
@@ -72,22 +73,34 @@ fn child(scenes: &str) {
             }
         };
         let init_ms = t.elapsed().as_secs_f64() * 1e3;
-        let mut measure = |gt: bool| {
-            for _ in 0..WARMUP {
-                capture_panorama(&mut r, &state, &e, ViewLayout::Full(6), gt).unwrap();
-            }
-            let mut ms = Vec::new();
-            let mut last = None;
-            for _ in 0..RUNS {
-                let t = Instant::now();
-                let p = capture_panorama(&mut r, &state, &e, ViewLayout::Full(6), gt).unwrap();
-                ms.push(t.elapsed().as_secs_f64() * 1e3);
-                last = Some(p);
-            }
-            (ms, last.unwrap())
+        // RGB and ground-truth panoramas alternate (which comes first alternates too), so that
+        // the ratio compares panoramas taken moments apart on this shared, noisy machine: the
+        // ratio printed is the median of the per-pair ratios
+        let mut render = |gt: bool| {
+            let t = Instant::now();
+            let p = capture_panorama(&mut r, &state, &e, ViewLayout::Full(6), gt).unwrap();
+            (t.elapsed().as_secs_f64() * 1e3, p)
         };
-        let (rgb_ms, rgb) = measure(false);
-        let (gt_ms, gt) = measure(true);
+        for _ in 0..WARMUP {
+            render(false);
+            render(true);
+        }
+        let (mut rgb_ms, mut gt_ms) = (Vec::new(), Vec::new());
+        let (mut rgb, mut gt) = (None, None);
+        for k in 0..RUNS {
+            for gt_pass in [k % 2 == 1, k % 2 == 0] {
+                let (ms, p) = render(gt_pass);
+                if gt_pass {
+                    gt_ms.push(ms);
+                    gt = Some(p);
+                } else {
+                    rgb_ms.push(ms);
+                    rgb = Some(p);
+                }
+            }
+        }
+        let (rgb, gt) = (rgb.unwrap(), gt.unwrap());
+        let pair_ratios: Vec<f64> = gt_ms.iter().zip(&rgb_ms).map(|(g, c)| g / c).collect();
         let (w, h) = (e.image_width as usize, e.image_height as usize);
         let centre_depth: Vec<f32> = gt
             .views
@@ -122,6 +135,7 @@ fn child(scenes: &str) {
                 "rgb_ms_p90": percentile(&rgb_ms, 0.9),
                 "gt_ms_median": median(&gt_ms),
                 "gt_ms_p90": percentile(&gt_ms, 0.9),
+                "gt_ratio_median": median(&pair_ratios),
                 "runs": RUNS,
                 "centre_depth_m": centre_depth,
                 "covered_fraction": covered,
@@ -411,12 +425,14 @@ fn main() {
                         }
                         _ => ("- (informative)".to_string(), "-"),
                     };
+                    // the median of per-pair ratios (see `child`), not a ratio of medians
+                    let ratio = f(v, "gt_ratio_median");
                     let gt_goal = match s.max_gt_ratio {
                         Some(max) => (
-                            format!("≤ {max:.1}x RGB [issue 16]: {:.2}x", gt / rgb),
-                            verdict(gt / rgb <= max),
+                            format!("≤ {max:.1}x RGB [issue 16]: {ratio:.2}x"),
+                            verdict(ratio <= max),
                         ),
-                        None => (format!("- ({:.2}x RGB)", gt / rgb), "-"),
+                        None => (format!("- ({ratio:.2}x RGB)"), "-"),
                     };
                     for (kind, m, p90, (goal, verdict_s)) in [
                         ("RGB", rgb, f(v, "rgb_ms_p90"), rgb_goal),
