@@ -4,6 +4,7 @@
 //! [poses|walk]]]]` (`WGPU_BACKEND=gl|vulkan` picks the backend). `poses` (the default) cycles
 //! through 4 sampled start poses; `walk` renders as an episode does, a panorama every 4
 //! collision-checked random steps (moves and turns) from the first start.
+//! `PANONAV_OCCLUSION=off` turns the occlusion culling of large scenes off (to compare).
 
 mod common;
 

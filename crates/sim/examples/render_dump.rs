@@ -4,7 +4,7 @@
 //! `cargo run --release -p panonav-sim --example render_dump -- scene.glb POSES OUT_DIR [walk]`
 //! (`WGPU_BACKEND=gl|vulkan` picks the backend); `walk`: the poses are a collision-checked
 //! random walk from the first start, a panorama every 4 steps (as an episode renders), instead
-//! of sampled starts.
+//! of sampled starts. `PANONAV_OCCLUSION=off` turns the occlusion culling of large scenes off.
 
 mod common;
 

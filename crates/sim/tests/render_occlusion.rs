@@ -1,7 +1,8 @@
 //! Occlusion culling of large scenes: a dense mesh half hidden behind a wall loses its hidden
 //! half to the test, and the pictures (colour, instance ids, depth) are exactly the ones drawing
-//! everything gives, on the first render and on the later ones that start from what the last
-//! one saw.
+//! everything gives: on the first render (which has no history and draws everything, counting
+//! what it shows), on the later ones that start from what the last one saw, and after the
+//! camera jumps (history dropped, then rebuilt).
 
 use nalgebra::{Isometry3, Point3, Vector3};
 use panonav_sim::render::{CameraIntrinsics, RenderedView, Renderer};
@@ -70,10 +71,14 @@ fn scene() -> Scene {
     s
 }
 
-fn render(r: &mut Renderer) -> RenderedView {
-    r.render(&[Isometry3::identity()], true)
+fn render_at(r: &mut Renderer, world_from_camera: Isometry3<f32>) -> RenderedView {
+    r.render(&[world_from_camera], true)
         .expect("render")
         .remove(0)
+}
+
+fn render(r: &mut Renderer) -> RenderedView {
+    render_at(r, Isometry3::identity())
 }
 
 fn same(a: &RenderedView, b: &RenderedView) -> bool {
@@ -95,6 +100,13 @@ fn the_hidden_half_of_a_dense_mesh_is_culled_and_the_picture_is_unchanged() {
     assert_eq!(ids[60 * 160 + 140], 2, "grid at the right");
 
     r.set_occlusion_culling(true);
+    let first = render(&mut r);
+    assert_eq!(
+        r.last_occlusion(),
+        None,
+        "the first render has no history: it draws everything and counts what it shows"
+    );
+    assert!(same(&first, &full), "the first culled render differs");
     for k in 0..3 {
         let culled = render(&mut r);
         let stats = r
@@ -109,4 +121,30 @@ fn the_hidden_half_of_a_dense_mesh_is_culled_and_the_picture_is_unchanged() {
             "render {k}: the culled picture differs from the full one"
         );
     }
+
+    // 3.5 m back (more than the 3 m a history is kept for): the wall, far now, still hides the
+    // mesh's left half; the history is dropped, the picture is still the full one
+    let moved = Isometry3::translation(0.0, 0.0, 3.5);
+    r.set_occlusion_culling(false);
+    let full_moved = render_at(&mut r, moved);
+    r.set_occlusion_culling(true);
+    // the history is the last culled batch's: the full render above did not replace it
+    let jumped = render_at(&mut r, moved);
+    assert_eq!(r.last_occlusion(), None, "a jump drops the history");
+    assert!(
+        same(&jumped, &full_moved),
+        "the picture after the jump differs"
+    );
+    let again = render_at(&mut r, moved);
+    let stats = r
+        .last_occlusion()
+        .expect("the history is rebuilt at the new pose");
+    assert!(
+        stats.culled_triangles > 40_000 && stats.culled_triangles < stats.far_triangles,
+        "culled again from what the jump's render saw: {stats:?}"
+    );
+    assert!(
+        same(&again, &full_moved),
+        "the picture at the new pose differs"
+    );
 }

@@ -5,9 +5,10 @@ use panonav_sim::render::{CameraIntrinsics, Renderer};
 use panonav_sim::scene::Scene;
 use panonav_sim::{Action, AgentState, Simulator};
 
-/// A renderer of 640x480 views with a 79° horizontal field of view.
+/// A renderer of 640x480 views with a 79° horizontal field of view; `PANONAV_OCCLUSION=off`
+/// turns its occlusion culling of large scenes off (to compare).
 pub fn renderer(scene: &Scene) -> Renderer {
-    Renderer::new(
+    let mut r = Renderer::new(
         scene,
         CameraIntrinsics {
             width: 640,
@@ -15,7 +16,9 @@ pub fn renderer(scene: &Scene) -> Renderer {
             hfov_deg: 79.0,
         },
     )
-    .expect("renderer")
+    .expect("renderer");
+    r.set_occlusion_culling(std::env::var("PANONAV_OCCLUSION").map_or(true, |v| v != "off"));
+    r
 }
 
 /// A collision-checked random walk, a panorama pose every 4 steps (60 % forward, 20 % each

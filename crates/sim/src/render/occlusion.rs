@@ -11,9 +11,12 @@
 //!
 //! The test costs a round trip (the first pass must finish before the second is recorded), so
 //! it is only used where much geometry lies beyond the near chunks: when a batch's far chunks
-//! hold at least [`MIN_FAR_TRIANGLES`] triangles (summed over its views). Measured on the
-//! HM3D-format scene (GL): along a random walk, a panorama every 4 steps, 124–130 → 72–74 ms
-//! RGB; jumping between distant poses, where the history does not help, 12–19 % slower.
+//! hold at least [`MIN_FAR_TRIANGLES`] triangles (summed over its views), and only with a
+//! history to go on: a batch without one (the first of its size, or one whose camera moved
+//! more than [`JUMP_M`]) draws everything in one pass and counts what its far chunks show
+//! ([`History`]). Measured on the HM3D-format scene (GL): along a random walk, a panorama every
+//! 4 steps, 124–130 → 72–74 ms RGB; jumping between distant poses every panorama 3–6 % slower
+//! than drawing everything (18–22 % before jumps dropped the history).
 
 use super::frustum::Frustum;
 use super::pipelines::BindLayouts;
@@ -30,6 +33,10 @@ pub(super) const NEAR_M: f32 = 2.0;
 /// over the views).
 pub(super) const MIN_FAR_TRIANGLES: u64 = 150_000;
 
+/// A batch whose first camera stands farther than this (m) from where the last culled batch of
+/// its size stood does not use that batch's history (see [`History`]).
+pub(super) const JUMP_M: f32 = 3.0;
+
 /// Test boxes are the chunk boxes grown by this much (m), so that a box's faces are strictly
 /// in front of the triangles inside it, never tied with them in depth.
 const BOX_MARGIN_M: f32 = 0.01;
@@ -43,6 +50,55 @@ const MAX_QUERIES: u32 = wgpu::QUERY_SET_MAX_QUERIES;
 struct TestBox {
     lo: [f32; 3],
     hi: [f32; 3],
+}
+
+/// What the last culled batch of one size showed, and where its first camera stood. A batch
+/// without a usable history (the first of its size, or one whose camera jumped more than
+/// [`JUMP_M`]) gains nothing from the test (from a history-less test: 3–35 % of the far
+/// triangles culled, slower everywhere; after a jump, 18–22 % slower than drawing everything
+/// on the HM3D-format scene), so it draws every chunk in one pass instead, the chunks beyond
+/// the near ones each inside a query: what they showed is the next batch's history.
+pub(super) struct History {
+    /// Per chunk: whether a view of that batch showed it (a panorama's history is not a single
+    /// look's).
+    pub(super) seen: Vec<bool>,
+    eye: Option<[f32; 3]>,
+}
+
+impl History {
+    /// No history yet, for `chunks` chunks.
+    pub(super) fn new(chunks: usize) -> Self {
+        Self {
+            seen: vec![false; chunks],
+            eye: None,
+        }
+    }
+
+    /// Whether a batch whose first camera is at `eye` may use this history.
+    pub(super) fn usable_at(&self, eye: [f32; 3]) -> bool {
+        self.eye.is_some_and(|e| {
+            let d2: f32 = (0..3).map(|a| (e[a] - eye[a]) * (e[a] - eye[a])).sum();
+            d2 <= JUMP_M * JUMP_M
+        })
+    }
+
+    /// The history of a batch whose first camera was at `eye`: per chunk, whether any of its
+    /// views showed it (`queried`, each chunk's query if it had one, and `samples`, whether each
+    /// query saw a sample; a chunk drawn without a query counts as shown).
+    pub(super) fn record(&mut self, queried: &[[Queried; 2]], samples: &[bool], eye: [f32; 3]) {
+        self.seen.fill(false);
+        for [recent, far] in queried {
+            for &(k, q) in recent.iter().chain(far) {
+                self.seen[k] |= shows(samples, q);
+            }
+        }
+        self.eye = Some(eye);
+    }
+}
+
+/// Whether a chunk counted by query `q` (`None`: drawn without one) showed a sample.
+pub(super) fn shows(samples: &[bool], q: Option<u32>) -> bool {
+    q.is_none_or(|q| samples[q as usize])
 }
 
 /// What a view draws: the chunks near its camera, those some view of the last batch showed

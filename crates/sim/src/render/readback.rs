@@ -18,9 +18,8 @@ pub struct RenderedView {
 
 pub(super) struct Targets {
     pub(super) layers: u32,
-    /// Per chunk: whether a view of the last occlusion-culled batch of this size showed it
-    /// (a panorama's history is not a single look's).
-    pub(super) seen_last: Vec<bool>,
+    /// What the last occlusion-culled batch of this size showed.
+    pub(super) history: super::occlusion::History,
     /// Per layer: the views of colour, ground truth and depth, made once (the depth
     /// buffer lives on in its views).
     pub(super) layer_views: Vec<[wgpu::TextureView; 3]>,
@@ -244,7 +243,7 @@ impl Renderer {
             .collect();
         self.targets.push(Targets {
             layers,
-            seen_last: vec![false; self.draws.len()],
+            history: super::occlusion::History::new(self.draws.len()),
             layer_views,
             color,
             gt: gtt,

@@ -16,7 +16,7 @@
 use super::camera::CameraIntrinsics;
 use super::device::open_device;
 use super::frustum::Frustum;
-use super::occlusion::{Occlusion, Queried, ViewPlan, MIN_FAR_TRIANGLES};
+use super::occlusion::{shows, Occlusion, Queried, ViewPlan, MIN_FAR_TRIANGLES};
 use super::pipelines::{
     render_pipelines, shader_module, BindLayouts, CameraBuffer, CameraUniform, Look, Pipelines,
 };
@@ -151,7 +151,9 @@ impl Renderer {
     }
 
     /// What the occlusion test of the last [`Renderer::render`] batch culled, or `None` where
-    /// the batch drew every chunk in its views' frusta (few far triangles, or culling off).
+    /// the batch drew every chunk in its views' frusta: few far triangles, culling off, or no
+    /// history to go on (the first batch of its size, or the camera moved more than 3 m since
+    /// the last culled one; such a batch counts what its far chunks show for the next).
     pub fn last_occlusion(&self) -> Option<OcclusionStats> {
         self.last_occlusion
     }
@@ -177,7 +179,8 @@ impl Renderer {
     /// its frustum keeps, near and far), one render pass per view, the copy into the readback
     /// buffers, and the views read back. Where the far chunks are many, each view draws its
     /// near chunks and tests the far ones' boxes first, then draws the far chunks that showed
-    /// a sample (`occlusion.rs`).
+    /// a sample; without a history to go on, it draws everything, counting what the far chunks
+    /// show for the next batch (`occlusion.rs`).
     fn render_batch(
         &mut self,
         cams: &[Isometry3<f32>],
@@ -186,16 +189,20 @@ impl Renderer {
         let n = cams.len() as u32;
         let targets = self.targets_for(n);
         let clip_from_world = self.write_cameras(cams);
+        let eye_of = |c: &Isometry3<f32>| {
+            let v = c.translation.vector;
+            [v.x, v.y, v.z]
+        };
+        let first_eye = cams.first().map(eye_of).unwrap_or_default();
         let plans: Vec<ViewPlan> = clip_from_world
             .iter()
             .zip(cams)
             .map(|(m, c)| {
-                let eye = c.translation.vector;
                 ViewPlan::new(
                     &self.draws,
                     &Frustum::from_clip_from_world(m),
-                    [eye.x, eye.y, eye.z],
-                    &self.targets[targets].seen_last,
+                    eye_of(c),
+                    &self.targets[targets].history.seen,
                 )
             })
             .collect();
@@ -206,13 +213,27 @@ impl Renderer {
                 .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) })
         };
         let mut enc = encoder("panorama");
-        let mut seen_now = None;
+        // the queries whose results become the next batch's history, and their results where
+        // they are read before the views
+        let mut counted: Option<(Vec<[Queried; 2]>, u32)> = None;
+        let mut samples = None;
         let mut stats = None;
         if far < MIN_FAR_TRIANGLES || !self.occlusion_culling {
             for (layer, plan) in plans.iter().enumerate() {
                 let mut pass = self.begin_view(&mut enc, t, layer, gt, Phase::Only);
                 self.draw_chunks(&mut pass, &plan.all(), gt);
             }
+        } else if !t.history.usable_at(first_eye) {
+            // no history to go on: everything drawn, the far chunks counted for the next batch
+            let (queried, queries) = Occlusion::assign(&plans);
+            for (layer, (plan, [recent, far])) in plans.iter().zip(&queried).enumerate() {
+                let mut pass = self.begin_view(&mut enc, t, layer, gt, Phase::Counted);
+                self.draw_chunks(&mut pass, &plan.near, gt);
+                self.draw_counted(&mut pass, recent, gt);
+                self.draw_counted(&mut pass, far, gt);
+            }
+            self.occlusion.resolve(&mut enc, queries);
+            counted = Some((queried, queries));
         } else {
             let (queried, queries) = Occlusion::assign(&plans);
             for (layer, (plan, [recent, far])) in plans.iter().zip(&queried).enumerate() {
@@ -224,16 +245,8 @@ impl Renderer {
             self.occlusion.resolve(&mut enc, queries);
             self.queue.submit(Some(enc.finish()));
             let seen = self.occlusion.read(&self.device, queries)?;
-            let shows = |q: Option<u32>| q.is_none_or(|q| seen[q as usize]);
-            let mut now_seen = vec![false; self.draws.len()];
-            for [recent, far] in &queried {
-                for &(k, q) in recent.iter().chain(far) {
-                    now_seen[k] |= shows(q);
-                }
-            }
-            seen_now = Some(now_seen);
             let culled = (queried.iter().flat_map(|[_, far]| far))
-                .filter(|&&(_, q)| !shows(q))
+                .filter(|&&(_, q)| !shows(&seen, q))
                 .map(|&(k, _)| self.draws[k].count as u64 / 3)
                 .sum();
             stats = Some(OcclusionStats {
@@ -244,22 +257,30 @@ impl Renderer {
             for (layer, [_, far]) in queried.iter().enumerate() {
                 let shown: Vec<usize> = far
                     .iter()
-                    .filter(|&&(_, q)| shows(q))
+                    .filter(|&&(_, q)| shows(&seen, q))
                     .map(|&(k, _)| k)
                     .collect();
                 let mut pass = self.begin_view(&mut enc, t, layer, gt, Phase::Far);
                 self.draw_chunks(&mut pass, &shown, gt);
             }
+            samples = Some(seen);
+            counted = Some((queried, queries));
         }
         let size = (self.intrinsics.width, self.intrinsics.height);
         t.copy_out(&mut enc, size, gt);
         self.queue.submit(Some(enc.finish()));
-        let views = t.read_views(&self.device, size, gt);
-        if let Some(seen) = seen_now {
-            self.targets[targets].seen_last = seen;
+        let views = t.read_views(&self.device, size, gt)?;
+        if let Some((queried, queries)) = counted {
+            let samples = match samples {
+                Some(s) => s,
+                None => self.occlusion.read(&self.device, queries)?,
+            };
+            self.targets[targets]
+                .history
+                .record(&queried, &samples, first_eye);
         }
         self.last_occlusion = stats;
-        views
+        Ok(views)
     }
 
     /// Writes each view's camera uniform (view-projection, eye, forward, light) into the
@@ -340,7 +361,8 @@ impl Renderer {
                 stencil_ops: None,
             }),
             timestamp_writes: None,
-            occlusion_query_set: (phase == Phase::Near).then_some(&self.occlusion.queries),
+            occlusion_query_set: matches!(phase, Phase::Near | Phase::Counted)
+                .then_some(&self.occlusion.queries),
             multiview_mask: None,
         });
         pass.set_bind_group(
@@ -419,4 +441,7 @@ enum Phase {
     Near,
     /// The far chunks that passed their test, over the near pass.
     Far,
+    /// Every chunk its frustum keeps, those beyond the near ones each inside a query (a batch
+    /// without a usable history: `occlusion::History`).
+    Counted,
 }
