@@ -15,7 +15,7 @@
 //! history to go on: a batch without one (the first of its size, or one whose camera moved
 //! more than [`JUMP_M`]) draws everything in one pass and counts what its far chunks show
 //! ([`History`]). Measured on the HM3D-format scene (GL): along a random walk, a panorama every
-//! 4 steps, 124–130 → 72–74 ms RGB; jumping between distant poses every panorama 3–6 % slower
+//! 4 steps, 124–130 → 72–74 ms RGB; jumping between distant poses every panorama 3–7 % slower
 //! than drawing everything (18–22 % before jumps dropped the history).
 
 use super::frustum::Frustum;
