@@ -47,20 +47,10 @@ fn main() {
             let view = &pv.view;
             let name = |ext: &str| out.join(format!("{k:03}-{v}.{ext}"));
             std::fs::write(name("rgb"), view.rgb.as_raw()).expect("write");
-            let ids: Vec<u8> = view
-                .instance
-                .iter()
-                .flatten()
-                .flat_map(|i| i.to_le_bytes())
-                .collect();
-            let depth: Vec<u8> = view
-                .depth
-                .iter()
-                .flatten()
-                .flat_map(|d| d.to_le_bytes())
-                .collect();
-            std::fs::write(name("ids"), ids).expect("write");
-            std::fs::write(name("depth"), depth).expect("write");
+            let ids = view.instance.iter().flatten().map(|i| i.to_le_bytes());
+            let depth = view.depth.iter().flatten().map(|d| d.to_le_bytes());
+            std::fs::write(name("ids"), ids.flatten().collect::<Vec<u8>>()).expect("write");
+            std::fs::write(name("depth"), depth.flatten().collect::<Vec<u8>>()).expect("write");
         }
     }
     println!("{poses} panoramas of {glb} written to {}", out.display());

@@ -108,18 +108,7 @@ fn the_hidden_half_of_a_dense_mesh_is_culled_and_the_picture_is_unchanged() {
     );
     assert!(same(&first, &full), "the first culled render differs");
     for k in 0..3 {
-        let culled = render(&mut r);
-        let stats = r
-            .last_occlusion()
-            .expect("a 160k-triangle far mesh is tested");
-        assert!(
-            stats.culled_triangles > 40_000 && stats.culled_triangles < stats.far_triangles,
-            "render {k}: the hidden half culled, the visible half drawn: {stats:?}"
-        );
-        assert!(
-            same(&culled, &full),
-            "render {k}: the culled picture differs from the full one"
-        );
+        culls_the_hidden_half(&mut r, Isometry3::identity(), &full, &format!("render {k}"));
     }
 
     // 3.5 m back (more than the 3 m a history is kept for): the wall, far now, still hides the
@@ -135,16 +124,28 @@ fn the_hidden_half_of_a_dense_mesh_is_culled_and_the_picture_is_unchanged() {
         same(&jumped, &full_moved),
         "the picture after the jump differs"
     );
-    let again = render_at(&mut r, moved);
+    // the history is rebuilt from what the jump's render saw
+    culls_the_hidden_half(&mut r, moved, &full_moved, "after the jump");
+}
+
+/// Renders at `world_from_camera` and checks that the test culled a part of the far mesh, not
+/// all of it (the wall hides half), and that the picture is `full`, the unculled one.
+fn culls_the_hidden_half(
+    r: &mut Renderer,
+    world_from_camera: Isometry3<f32>,
+    full: &RenderedView,
+    what: &str,
+) {
+    let culled = render_at(r, world_from_camera);
     let stats = r
         .last_occlusion()
-        .expect("the history is rebuilt at the new pose");
+        .unwrap_or_else(|| panic!("{what}: the 160k-triangle far mesh is tested"));
     assert!(
         stats.culled_triangles > 40_000 && stats.culled_triangles < stats.far_triangles,
-        "culled again from what the jump's render saw: {stats:?}"
+        "{what}: the hidden half culled, the visible half drawn: {stats:?}"
     );
     assert!(
-        same(&again, &full_moved),
-        "the picture at the new pose differs"
+        same(&culled, full),
+        "{what}: the culled picture differs from the full one"
     );
 }
