@@ -325,7 +325,7 @@ impl Occlusion {
         let seen = {
             let bytes = slice
                 .get_mapped_range()
-                .map_err(|e| RenderError::Readback(format!("{e:?}").into()))?;
+                .map_err(|e| RenderError::Readback(e.into()))?;
             bytes
                 .chunks_exact(8)
                 .map(|c| u64::from_le_bytes(c.try_into().expect("8 bytes")) != 0)

@@ -120,7 +120,7 @@ impl Targets {
             let map = |b: &wgpu::Buffer| {
                 b.slice(..)
                     .get_mapped_range()
-                    .map_err(|e| RenderError::Readback(format!("{e:?}").into()))
+                    .map_err(|e| RenderError::Readback(e.into()))
             };
             let color = map(&t.color_buf)?;
             let truth = if gt { Some(map(&t.gt_buf)?) } else { None };
