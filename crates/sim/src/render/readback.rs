@@ -32,8 +32,8 @@ pub(super) struct Targets {
 /// Appends the RGB bytes of the RGBA texels of `src` to `dst`, dropping the alpha bytes.
 pub(super) fn rgba_to_rgb(src: &[u8], dst: &mut Vec<u8>) {
     // four texels at a time, as two little-endian words: 16 bytes in, 12 out, by shifts and
-    // masks (about 5x faster than copying three bytes at a time; the copy-out runs on one
-    // core after the draw, so it is on the panorama's critical path)
+    // masks (about 5x faster than copying three bytes at a time; the copy-out runs after the
+    // draw, so it is on the panorama's critical path)
     let mut s4 = src.chunks_exact(16);
     for s in &mut s4 {
         let word = |k: usize| u64::from_le_bytes(s[k..k + 8].try_into().expect("8 bytes"));

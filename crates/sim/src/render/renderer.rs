@@ -208,69 +208,28 @@ impl Renderer {
             .collect();
         let far: u64 = plans.iter().map(|p| p.far_triangles(&self.draws)).sum();
         let t = &self.targets[targets];
-        let encoder = |label| {
-            self.device
-                .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) })
-        };
-        let mut enc = encoder("panorama");
-        // the queries whose results become the next batch's history, and their results where
-        // they are read before the views
-        let mut counted: Option<(Vec<[Queried; 2]>, u32)> = None;
-        let mut samples = None;
+        let mut enc = self.encoder("panorama");
         let mut stats = None;
-        if far < MIN_FAR_TRIANGLES || !self.occlusion_culling {
-            for (layer, plan) in plans.iter().enumerate() {
-                let mut pass = self.begin_view(&mut enc, t, layer, gt, Phase::Only);
-                self.draw_chunks(&mut pass, &plan.all(), gt);
-            }
+        // the queries whose results become the next batch's history, with their results where
+        // the test read them already
+        let counted = if far < MIN_FAR_TRIANGLES || !self.occlusion_culling {
+            self.encode_all(&mut enc, t, &plans, gt);
+            None
         } else if !t.history.usable_at(first_eye) {
-            // no history to go on: everything drawn, the far chunks counted for the next batch
-            let (queried, queries) = Occlusion::assign(&plans);
-            for (layer, (plan, [recent, far])) in plans.iter().zip(&queried).enumerate() {
-                let mut pass = self.begin_view(&mut enc, t, layer, gt, Phase::Counted);
-                self.draw_chunks(&mut pass, &plan.near, gt);
-                self.draw_counted(&mut pass, recent, gt);
-                self.draw_counted(&mut pass, far, gt);
-            }
-            self.occlusion.resolve(&mut enc, queries);
-            counted = Some((queried, queries));
+            Some((self.encode_counting(&mut enc, t, &plans, gt), None))
         } else {
-            let (queried, queries) = Occlusion::assign(&plans);
-            for (layer, (plan, [recent, far])) in plans.iter().zip(&queried).enumerate() {
-                let mut pass = self.begin_view(&mut enc, t, layer, gt, Phase::Near);
-                self.draw_chunks(&mut pass, &plan.near, gt);
-                self.draw_counted(&mut pass, recent, gt);
-                self.occlusion.encode_tests(&mut pass, far, gt);
-            }
-            self.occlusion.resolve(&mut enc, queries);
-            self.queue.submit(Some(enc.finish()));
-            let seen = self.occlusion.read(&self.device, queries)?;
-            let culled = (queried.iter().flat_map(|[_, far]| far))
-                .filter(|&&(_, q)| !shows(&seen, q))
-                .map(|&(k, _)| self.draws[k].count as u64 / 3)
-                .sum();
+            let (queried, seen, culled) = self.encode_culled(&mut enc, t, &plans, gt)?;
             stats = Some(OcclusionStats {
                 far_triangles: far,
                 culled_triangles: culled,
             });
-            enc = encoder("panorama, far chunks");
-            for (layer, [_, far]) in queried.iter().enumerate() {
-                let shown: Vec<usize> = far
-                    .iter()
-                    .filter(|&&(_, q)| shows(&seen, q))
-                    .map(|&(k, _)| k)
-                    .collect();
-                let mut pass = self.begin_view(&mut enc, t, layer, gt, Phase::Far);
-                self.draw_chunks(&mut pass, &shown, gt);
-            }
-            samples = Some(seen);
-            counted = Some((queried, queries));
-        }
+            Some((queried, Some(seen)))
+        };
         let size = (self.intrinsics.width, self.intrinsics.height);
         t.copy_out(&mut enc, size, gt);
         self.queue.submit(Some(enc.finish()));
         let views = t.read_views(&self.device, size, gt)?;
-        if let Some((queried, queries)) = counted {
+        if let Some(((queried, queries), samples)) = counted {
             let samples = match samples {
                 Some(s) => s,
                 None => self.occlusion.read(&self.device, queries)?,
@@ -281,6 +240,84 @@ impl Renderer {
         }
         self.last_occlusion = stats;
         Ok(views)
+    }
+
+    fn encoder(&self, label: &str) -> wgpu::CommandEncoder {
+        self.device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) })
+    }
+
+    /// Each view draws every chunk its frustum keeps (no occlusion test).
+    fn encode_all(
+        &self,
+        enc: &mut wgpu::CommandEncoder,
+        t: &Targets,
+        plans: &[ViewPlan],
+        gt: bool,
+    ) {
+        for (layer, plan) in plans.iter().enumerate() {
+            let mut pass = self.begin_view(enc, t, layer, gt, Phase::Only);
+            self.draw_chunks(&mut pass, &plan.all(), gt);
+        }
+    }
+
+    /// A batch without a usable history: each view draws every chunk its frustum keeps, the
+    /// near ones first, the others each counted by a query (resolved into the readback buffer
+    /// with this encoder); the queries, for the next batch's history.
+    fn encode_counting(
+        &self,
+        enc: &mut wgpu::CommandEncoder,
+        t: &Targets,
+        plans: &[ViewPlan],
+        gt: bool,
+    ) -> (Vec<[Queried; 2]>, u32) {
+        let (queried, queries) = Occlusion::assign(plans);
+        for (layer, (plan, [recent, far])) in plans.iter().zip(&queried).enumerate() {
+            let mut pass = self.begin_view(enc, t, layer, gt, Phase::Counted);
+            self.draw_chunks(&mut pass, &plan.near, gt);
+            self.draw_counted(&mut pass, recent, gt);
+            self.draw_counted(&mut pass, far, gt);
+        }
+        self.occlusion.resolve(enc, queries);
+        (queried, queries)
+    }
+
+    /// The occlusion test: each view draws its near and recent chunks and tests the far ones'
+    /// boxes; `enc` is submitted and the results read back (the round trip), then `enc` becomes
+    /// a fresh encoder in which each view draws the far chunks whose box showed a sample. The
+    /// queries, whether each saw a sample, and the far triangles left out.
+    fn encode_culled(
+        &self,
+        enc: &mut wgpu::CommandEncoder,
+        t: &Targets,
+        plans: &[ViewPlan],
+        gt: bool,
+    ) -> Result<((Vec<[Queried; 2]>, u32), Vec<bool>, u64), RenderError> {
+        let (queried, queries) = Occlusion::assign(plans);
+        for (layer, (plan, [recent, far])) in plans.iter().zip(&queried).enumerate() {
+            let mut pass = self.begin_view(enc, t, layer, gt, Phase::Near);
+            self.draw_chunks(&mut pass, &plan.near, gt);
+            self.draw_counted(&mut pass, recent, gt);
+            self.occlusion.encode_tests(&mut pass, far, gt);
+        }
+        self.occlusion.resolve(enc, queries);
+        let near_pass = std::mem::replace(enc, self.encoder("panorama, far chunks"));
+        self.queue.submit(Some(near_pass.finish()));
+        let seen = self.occlusion.read(&self.device, queries)?;
+        let culled = (queried.iter().flat_map(|[_, far]| far))
+            .filter(|&&(_, q)| !shows(&seen, q))
+            .map(|&(k, _)| self.draws[k].count as u64 / 3)
+            .sum();
+        for (layer, [_, far]) in queried.iter().enumerate() {
+            let shown: Vec<usize> = far
+                .iter()
+                .filter(|&&(_, q)| shows(&seen, q))
+                .map(|&(k, _)| k)
+                .collect();
+            let mut pass = self.begin_view(enc, t, layer, gt, Phase::Far);
+            self.draw_chunks(&mut pass, &shown, gt);
+        }
+        Ok(((queried, queries), seen, culled))
     }
 
     /// Writes each view's camera uniform (view-projection, eye, forward, light) into the
@@ -309,9 +346,10 @@ impl Renderer {
         clip_from_world
     }
 
-    /// The render pass of view `layer`: in [`Phase::Only`] and [`Phase::Near`] it clears the
-    /// colour and depth (the ground truth is never cleared: see `split_ground_truth`), in
-    /// [`Phase::Far`] it goes on from the near pass; the depth is kept between the two.
+    /// The render pass of view `layer`: in [`Phase::Only`], [`Phase::Near`] and
+    /// [`Phase::Counted`] it clears the colour and depth (the ground truth is never cleared:
+    /// see `split_ground_truth`), in [`Phase::Far`] it goes on from the near pass, whose depth
+    /// is kept for it; the near and counted passes carry the occlusion queries.
     fn begin_view<'e>(
         &self,
         enc: &'e mut wgpu::CommandEncoder,
