@@ -158,6 +158,9 @@ impl ViewPlan {
 /// Chunks with the query that counts their samples, if any.
 pub(super) type Queried = Vec<(usize, Option<u32>)>;
 
+/// Per view, its recent and far chunks with their queries; and how many queries are used.
+pub(super) type Assignment = (Vec<[Queried; 2]>, u32);
+
 /// The test's device objects: the unit cube, one box per chunk, the depth-only box pipelines
 /// (`[ground truth]`, matching the view passes' targets), the query set and its buffers.
 pub(super) struct Occlusion {
@@ -252,7 +255,7 @@ impl Occlusion {
     /// Assigns queries to the views' recent and far chunks in order, as many as the query set
     /// holds: per view and kind, `(chunk, Some(query))` for a counted chunk and `(chunk, None)`
     /// for one drawn uncounted.
-    pub(super) fn assign(plans: &[ViewPlan]) -> (Vec<[Queried; 2]>, u32) {
+    pub(super) fn assign(plans: &[ViewPlan]) -> Assignment {
         let mut next = 0u32;
         let mut assign = |chunks: &[usize]| -> Queried {
             chunks

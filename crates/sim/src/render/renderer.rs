@@ -16,7 +16,7 @@
 use super::camera::CameraIntrinsics;
 use super::device::open_device;
 use super::frustum::Frustum;
-use super::occlusion::{shows, Occlusion, Queried, ViewPlan, MIN_FAR_TRIANGLES};
+use super::occlusion::{shows, Assignment, Occlusion, Queried, ViewPlan, MIN_FAR_TRIANGLES};
 use super::pipelines::{
     render_pipelines, shader_module, BindLayouts, CameraBuffer, CameraUniform, Look, Pipelines,
 };
@@ -270,7 +270,7 @@ impl Renderer {
         t: &Targets,
         plans: &[ViewPlan],
         gt: bool,
-    ) -> (Vec<[Queried; 2]>, u32) {
+    ) -> Assignment {
         let (queried, queries) = Occlusion::assign(plans);
         for (layer, (plan, [recent, far])) in plans.iter().zip(&queried).enumerate() {
             let mut pass = self.begin_view(enc, t, layer, gt, Phase::Counted);
@@ -292,7 +292,7 @@ impl Renderer {
         t: &Targets,
         plans: &[ViewPlan],
         gt: bool,
-    ) -> Result<((Vec<[Queried; 2]>, u32), Vec<bool>, u64), RenderError> {
+    ) -> Result<(Assignment, Vec<bool>, u64), RenderError> {
         let (queried, queries) = Occlusion::assign(plans);
         for (layer, (plan, [recent, far])) in plans.iter().zip(&queried).enumerate() {
             let mut pass = self.begin_view(enc, t, layer, gt, Phase::Near);
