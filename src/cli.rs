@@ -114,6 +114,9 @@ fn live_addr(s: &str) -> Result<SocketAddr, String> {
 fn live_wait(s: &str) -> Result<f32, String> {
     limits::LIVE_WAIT_SECS.parse(s)
 }
+fn live_max_viewers(s: &str) -> Result<usize, String> {
+    limits::LIVE_MAX_VIEWERS.parse_usize(s)
+}
 fn plot_format(s: &str) -> Result<PlotFormat, String> {
     s.parse()
 }
@@ -398,8 +401,10 @@ pub struct LiveArgs {
     /// ws://ADDR in Foxglove or Lichtblick (the same channels as --log; `panonav layout`
     /// prints a layout for them); `eval` streams the episodes of its first worker, one after
     /// the other. ADDR is HOST:PORT or PORT [default: 127.0.0.1:8765, this machine only]. A
-    /// slow or stalled viewer never slows the episode: its oldest messages are dropped, and
-    /// counted in the summary.
+    /// slow or stalled viewer never slows the episode: while it is behind, messages that a
+    /// newer one of the same topic replaces are left out for it (the latest view of every
+    /// camera stays), counted per viewer in the summary. Viewers get a Close frame (1000) when
+    /// the run ends; the live view shuts down within 2 s.
     #[arg(
         long,
         value_name = "ADDR",
@@ -412,6 +417,11 @@ pub struct LiveArgs {
     /// episode starts.
     #[arg(long, value_name = "SECS", requires = "live", value_parser = live_wait, allow_negative_numbers = true)]
     pub live_wait: Option<f32>,
+    /// With --live: connections served at once, handshaking or connected (1 to 1000); more
+    /// are answered HTTP 503 with the reason.
+    #[arg(long, value_name = "N", requires = "live", value_parser = live_max_viewers,
+          default_value_t = panonav_agent::live::DEFAULT_MAX_VIEWERS)]
+    pub live_max_viewers: usize,
 }
 
 #[derive(Args, Debug)]

@@ -162,7 +162,10 @@ fn start_live(a: &cli::LiveArgs, quiet: bool) -> Result<Option<LiveServer>> {
     let Some(addr) = a.live else {
         return Ok(None);
     };
-    let server = LiveServer::start(LiveOptions::new(addr))?;
+    let server = LiveServer::start(LiveOptions {
+        max_viewers: a.live_max_viewers,
+        ..LiveOptions::new(addr)
+    })?;
     let a_ = server.addr();
     // printed even with --quiet: the viewer needs it
     eprintln!("live     ws://{a_}  (Foxglove or Lichtblick: Open connection, Foxglove WebSocket)");
@@ -224,7 +227,11 @@ fn run(args: RunArgs) -> Result<i32> {
         print::episode_report(report);
     }
     if let Some(server) = live {
-        eprintln!("live     {}", server.shutdown());
+        // a signal now cuts the viewers' drain short
+        eprintln!(
+            "live     {}",
+            server.shutdown_unless(&|| stop.stop_requested())
+        );
     }
     if let Some(s) = &outcome.log {
         eprintln!(
@@ -362,7 +369,10 @@ fn eval_cmd(cmd: cli::EvalCommand) -> Result<i32> {
     }
     println!("{}", summaries.summary.to_markdown());
     if let Some(server) = live {
-        eprintln!("live     {}", server.shutdown());
+        eprintln!(
+            "live     {}",
+            server.shutdown_unless(&|| stop.stop_requested())
+        );
     }
     let secs = t0.elapsed().as_secs_f64();
     let hours = secs / 3600.0;

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 mod common;
 
-use common::{panonav, wait_until};
+use common::{live_address, panonav, stderr_lines, wait_until};
 
 fn shared(rel: &str) -> PathBuf {
     let p = PathBuf::from(concat!(
@@ -856,44 +856,6 @@ fn plot_writes_a_png_and_an_svg_figure_of_a_run() {
         ],
         &["png or svg"],
     );
-}
-
-/// Reads `child`'s stderr on a thread; the lines so far.
-fn stderr_lines(child: &mut std::process::Child) -> std::sync::Arc<std::sync::Mutex<Vec<String>>> {
-    use std::io::BufRead;
-    let lines = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
-    let err = child.stderr.take().unwrap();
-    let l = lines.clone();
-    std::thread::spawn(move || {
-        for line in std::io::BufReader::new(err).lines().map_while(Result::ok) {
-            l.lock().unwrap().push(line);
-        }
-    });
-    lines
-}
-
-/// The address a `--live` child prints on stderr ("live     ws://ADDR ...").
-fn live_address(
-    child: &mut std::process::Child,
-    lines: &std::sync::Mutex<Vec<String>>,
-) -> std::net::SocketAddr {
-    let addr = |l: &Vec<String>| {
-        l.iter().find_map(|s| {
-            let rest = s.strip_prefix("live     ws://")?;
-            rest.split_whitespace()
-                .next()?
-                .parse::<std::net::SocketAddr>()
-                .ok()
-        })
-    };
-    wait_until(
-        child,
-        std::time::Duration::from_secs(60),
-        "the live address",
-        || addr(&lines.lock().unwrap()).is_some(),
-    );
-    let a = addr(&lines.lock().unwrap()).unwrap();
-    a
 }
 
 #[test]

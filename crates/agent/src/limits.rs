@@ -289,6 +289,12 @@ pub const LIVE_WAIT_SECS: FloatLimit = FloatLimit {
     max: 3600.0,
     unit: " s",
 };
+/// Connections the live view serves at once (`--live-max-viewers`).
+pub const LIVE_MAX_VIEWERS: IntLimit = IntLimit {
+    what: "the live view's connection cap",
+    min: 1,
+    max: 1000,
+};
 
 /// Views of the agent's panorama: 6 (the paper) or 3 (left, ahead, right: the ablation).
 pub fn agent_views(v: u64) -> Result<u8, String> {

@@ -5,94 +5,15 @@
 
 mod common;
 
-use common::xdg;
-use panonav_agent::episode::{run_episode, EpisodeConfig, EpisodeReport, HeuristicPlanner};
+use common::live::{episode, serial, server, world};
 use panonav_agent::live::{LiveOptions, LiveServer};
 use panonav_agent::mcap_log::foxglove::{CameraCalibration, CompressedImage, FrameTransform};
 use panonav_agent::mcap_log::EpisodeLog;
 use panonav_agent::testing::{LiveClient, Received};
-use panonav_panorama::parser::GroundTruthParser;
-use panonav_sim::house::{generate_house, HouseSpec};
-use panonav_sim::render::{CameraIntrinsics, Renderer};
-use panonav_sim::{AgentState, Embodiment, Goal, Simulator, SuccessCriterion};
+use panonav_sim::Embodiment;
 use std::collections::BTreeSet;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::time::{Duration, Instant};
-
-struct World {
-    sim: Simulator,
-    renderer: Renderer,
-    start: AgentState,
-    goal: Goal,
-}
-
-/// The offline episode of the episode tests: house seed 1 with 3 rooms, six decisions.
-fn world() -> World {
-    xdg();
-    let scene = Arc::new(
-        generate_house(&HouseSpec {
-            seed: 1,
-            rooms: 3,
-            furniture_dir: None,
-            relocate: None,
-        })
-        .unwrap(),
-    );
-    let e = Embodiment::default();
-    let sim = Simulator::new(scene.clone(), e.clone(), 0.05, Some(0.0)).unwrap();
-    let goal = sim.make_goal("sofa", SuccessCriterion::default()).unwrap();
-    let start = sim.sample_start(0, Some(&goal), 2.0).unwrap();
-    let renderer = Renderer::new(
-        &scene,
-        CameraIntrinsics {
-            width: e.image_width,
-            height: e.image_height,
-            hfov_deg: e.hfov_deg,
-        },
-    )
-    .expect("a renderer (Mesa lavapipe)");
-    World {
-        sim,
-        renderer,
-        start,
-        goal,
-    }
-}
-
-/// Runs the episode from its start, publishing through `log`; its report and wall time.
-fn episode(w: &mut World, log: Option<&mut EpisodeLog>) -> (EpisodeReport, Duration) {
-    w.sim.reset(w.start, Some(w.goal.clone())).unwrap();
-    let config = EpisodeConfig {
-        max_steps: 200,
-        rig_360: true,
-        ..Default::default()
-    };
-    let t0 = Instant::now();
-    let r = run_episode(
-        &mut w.sim,
-        &mut w.renderer,
-        &GroundTruthParser::default(),
-        &HeuristicPlanner::default(),
-        &config,
-        log,
-        &AtomicBool::new(false),
-        &mut |_| {},
-    )
-    .unwrap();
-    (r, t0.elapsed())
-}
-
-/// The tests of this file run one at a time: the timing test measures episodes, and the others'
-/// episodes on the same two cores would be what it measured.
-fn serial() -> std::sync::MutexGuard<'static, ()> {
-    static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
-    SERIAL.lock().unwrap_or_else(|p| p.into_inner())
-}
-
-fn server() -> LiveServer {
-    LiveServer::start(LiveOptions::new("127.0.0.1:0".parse().unwrap())).unwrap()
-}
 
 #[test]
 fn a_viewer_receives_views_dots_poses_decisions_and_memory_while_the_episode_runs() {
@@ -351,12 +272,13 @@ fn a_viewer_that_never_reads_does_not_slow_the_episode() {
         client.subscribe_all().unwrap();
         assert!(client.channels.len() >= 20, "{}", client.channels.len());
         std::thread::sleep(Duration::from_millis(100)); // the subscription is in
-        let (d0, p0) = (server.stats().dropped, server.stats().publish_nanos);
+        let left_out = |s: &panonav_agent::live::LiveStats| s.dropped + s.superseded;
+        let (d0, p0) = (left_out(&server.stats()), server.stats().publish_nanos);
         let mut log = EpisodeLog::live_only(tap.clone());
         let wall = episode(&mut w, Some(&mut log)).1;
         log.finish().unwrap();
         stalled.push(wall);
-        dropped.push(server.stats().dropped - d0);
+        dropped.push(left_out(&server.stats()) - d0);
         share.push(publishing(p0).as_secs_f64() / wall.as_secs_f64());
         drop(client);
     }
@@ -378,8 +300,10 @@ fn a_viewer_that_never_reads_does_not_slow_the_episode() {
             .map(|s| format!("{:.2}%", 100.0 * s))
             .collect::<Vec<_>>()
     );
-    // it was really stalled: its backlog overflowed and was dropped, not queued without bound
-    assert!(dropped.iter().all(|&d| d > 0), "{dropped:?}");
+    // it was really stalled: its backlog overflowed and was left out, not queued without bound
+    // (a run can fit in the kernel's loopback socket buffers, which the server fills without
+    // waiting; not all of them)
+    assert!(dropped.iter().sum::<u64>() > 0, "{dropped:?}");
     // all a viewer can cost the episode is the publishing on its thread (the rest of the
     // episode is the same code with or without viewers, and the stalled viewer's writer thread
     // sleeps in its socket): under 5% of the episode, with a viewer that never reads

@@ -4,25 +4,42 @@
 //! to `ws://127.0.0.1:8765` shows the six views, dot images, transforms, pose, trajectory,
 //! parses, decisions and memory as the episode runs.
 //!
-//! [`LiveServer::start`] binds the address and serves clients on threads of its own; the episode
-//! publishes through a [`LiveTap`] (attached to an [`crate::mcap_log::EpisodeLog`], which
-//! forwards every message it writes). Publishing never waits for a client: each client has a
-//! bounded backlog ([`LiveOptions::client_backlog`] messages, [`LiveOptions::client_bytes`]
-//! bytes) from which the oldest data messages are dropped, and counted, when the client reads
-//! too slowly or not at all; its writer thread is the only one that blocks on its socket. The
-//! last message of each topic (of `/tf`, each child frame's) is kept and sent to a client when
-//! it subscribes, so a viewer that connects late still gets the camera calibrations, the static
-//! camera transforms and the latest views.
+//! [`LiveServer::start`] binds the address and serves viewers on threads of its own; the
+//! episode publishes through a [`LiveTap`] (attached to an [`crate::mcap_log::EpisodeLog`],
+//! which forwards every message it writes). The episode never waits for a viewer: publishing
+//! takes one lock that no viewer's thread holds across a socket call or a client's message, and
+//! queues each message for the subscribed viewers in O(1). A viewer that falls behind loses
+//! superseded messages first (the latest of every topic stays queued: [`outbox`]), counted per
+//! viewer. Everything a stranger on the port can make the server hold is bounded: the whole
+//! handshake ([`HANDSHAKE_DEADLINE`], [`handshake::MAX_REQUEST_HEAD`]), a client message or
+//! frame ([`MAX_CLIENT_MESSAGE`]), the connections ([`LiveOptions::max_viewers`], refused with
+//! `503` over it), each viewer's queue ([`LiveOptions::client_backlog`] messages,
+//! [`LiveOptions::client_bytes`] bytes, plus one write batch in the socket's buffer), and
+//! shutdown ([`LiveServer::SHUTDOWN_BOUND`]); each connection's thread ends with it. A request
+//! that is not a WebSocket upgrade gets an HTTP 400 with a sentence; a session ends with a
+//! Close frame (1000 when the episode or evaluation ends).
 //!
-//! Wire format (ws-protocol): JSON text messages `serverInfo`, `advertise` (channels with their
-//! schemas: protobuf descriptor sets base64-encoded, JSON schemas as text) from the server;
-//! `subscribe`/`unsubscribe` from clients; binary `MessageData` frames: opcode 0x01, the
-//! subscription id (u32 LE), the log time (u64 LE, ns since the episode's start) and the
-//! message bytes.
+//! The last message of each topic (of `/tf`, each child frame's) is kept and sent to a viewer
+//! when it subscribes, so a viewer that connects late still gets the camera calibrations, the
+//! static camera transforms and the latest views.
+//!
+//! Wire format (ws-protocol's `foxglove.websocket.v1`; the Foxglove SDK's `foxglove.sdk.v1` is
+//! the same message set under a new name, which its server negotiates alone): JSON text
+//! messages `serverInfo`, `advertise` (channels with their schemas: protobuf descriptor sets
+//! base64-encoded, JSON schemas as text) from the server; `subscribe`/`unsubscribe` from
+//! viewers; binary `MessageData` frames: opcode 0x01, the subscription id (u32 LE), the log
+//! time (u64 LE, ns since the episode's start) and the message bytes.
 
+mod handshake;
+mod outbox;
+mod registry;
+mod session;
 mod server;
 
-pub use server::{LiveServer, LiveTap};
+pub use handshake::MAX_REQUEST_HEAD;
+pub use outbox::ViewerCounts;
+pub use registry::{LiveTap, ViewerReport};
+pub use server::LiveServer;
 
 use std::net::SocketAddr;
 
@@ -33,8 +50,22 @@ use std::net::SocketAddr;
 /// it in the viewer with Layouts, Import from file.
 pub const LAYOUT_JSON: &str = include_str!("../../assets/foxglove-layout.json");
 
-/// The subprotocols the server negotiates, preferred first.
+/// The subprotocols the server negotiates, preferred first. Both name the same messages (the
+/// Foxglove SDK's server speaks ws-protocol's v1 set under `foxglove.sdk.v1`); the Foxglove app
+/// and Lichtblick (since its PR #819) offer `foxglove.sdk.v1`, Lichtblick and the npm
+/// `@foxglove/ws-protocol` client `foxglove.websocket.v1`.
 pub const SUBPROTOCOLS: &[&str] = &["foxglove.sdk.v1", "foxglove.websocket.v1"];
+
+/// A connection must complete its HTTP upgrade request within this time, or it is answered
+/// `408` and closed (a slowloris handshake cannot hold a thread or the shutdown).
+pub const HANDSHAKE_DEADLINE: std::time::Duration = std::time::Duration::from_secs(3);
+
+/// The largest message (and frame) a viewer may send: a `subscribe` to every channel of an
+/// episode is about 2 KiB. A larger one ends the session with close code 1009.
+pub const MAX_CLIENT_MESSAGE: usize = 256 << 10;
+
+/// The default of [`LiveOptions::max_viewers`] (`--live-max-viewers`).
+pub const DEFAULT_MAX_VIEWERS: usize = 16;
 
 /// The default address: loopback only, Foxglove's default port.
 pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
@@ -43,18 +74,22 @@ pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct LiveOptions {
     pub addr: SocketAddr,
-    /// Data messages waiting for one client before its oldest are dropped.
+    /// Data messages waiting for one viewer beyond which it is behind: its superseded messages
+    /// are dropped, then its oldest.
     pub client_backlog: usize,
-    /// Bytes of data messages waiting for one client before its oldest are dropped.
+    /// Bytes of data messages waiting for one viewer beyond which it is behind (the same).
     pub client_bytes: usize,
+    /// Connections served at once, handshaking or connected; more are answered `503`.
+    pub max_viewers: usize,
 }
 
 impl LiveOptions {
     pub fn new(addr: SocketAddr) -> Self {
         Self {
             addr,
-            client_backlog: 64,
+            client_backlog: 4096,
             client_bytes: 32 << 20,
+            max_viewers: DEFAULT_MAX_VIEWERS,
         }
     }
 }
@@ -82,34 +117,67 @@ fn bind_hint(e: &std::io::Error) -> &'static str {
 }
 
 /// What the live view did, for the summary line.
-#[derive(Debug, Default, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Default, Clone, PartialEq, Eq, serde::Serialize)]
 pub struct LiveStats {
     /// Messages the episode published.
     pub published: u64,
-    /// Message frames written to clients (over all clients).
+    /// Message frames written to viewers (over all viewers).
     pub sent: u64,
-    /// Messages dropped from a client's backlog because it read too slowly (over all clients).
+    /// Messages left out for a viewer behind because a newer one of the same topic replaced
+    /// them (over all viewers).
+    pub superseded: u64,
+    /// Messages left out for a viewer behind with no newer one of their topic (over all).
     pub dropped: u64,
-    /// Clients that connected.
+    /// Connections that were served (handshake attempted).
     pub clients: u64,
-    /// Time the episode spent publishing (copying, latching, queueing for clients), in ns:
+    /// Connections refused over the cap.
+    pub refused: u64,
+    /// Time the episode spent publishing (copying, latching, queueing for viewers), in ns:
     /// all the live view can cost the episode's thread, with or without viewers.
     pub publish_nanos: u64,
+    /// Each viewer's session (the first 64).
+    pub viewers: Vec<ViewerReport>,
 }
 
 impl std::fmt::Display for LiveStats {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "{} messages published ({:.1} ms), {} sent to {} client(s), {} dropped for slow \
-             clients",
+            "{} messages published ({:.1} ms), {} sent to {} client(s), {} superseded and {} \
+             dropped for viewers behind",
             self.published,
             self.publish_nanos as f64 / 1e6,
             self.sent,
-            self.clients,
+            self.viewers.len(),
+            self.superseded,
             self.dropped
-        )
+        )?;
+        if self.refused > 0 {
+            write!(f, ", {} connections refused over the cap", self.refused)?;
+        }
+        for v in self.viewers.iter().take(8) {
+            write!(
+                f,
+                "\n         viewer {} {} ({}): {} sent, {} superseded, {} dropped; {}",
+                v.id,
+                v.peer,
+                v.subprotocol,
+                v.counts.sent,
+                v.counts.superseded,
+                v.counts.dropped,
+                v.end
+            )?;
+        }
+        if self.viewers.len() > 8 {
+            write!(f, "\n         ... {} more viewers", self.viewers.len() - 8)?;
+        }
+        Ok(())
     }
+}
+
+fn lock<T>(m: &std::sync::Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    // a panicking viewer thread must not take the episode down with it
+    m.lock().unwrap_or_else(|p| p.into_inner())
 }
 
 /// Parses `--live`'s value: `HOST:PORT`, `[V6]:PORT` or a bare `PORT` (on 127.0.0.1).

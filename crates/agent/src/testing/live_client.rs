@@ -48,6 +48,9 @@ pub enum LiveClientError {
     Io(#[from] std::io::Error),
     #[error("protocol: {0}")]
     Protocol(String),
+    /// The server sent a Close frame (its code, if it gave one, and reason).
+    #[error("closed by the server ({code:?}: {reason})")]
+    Closed { code: Option<u16>, reason: String },
 }
 
 /// A connected client.
@@ -201,8 +204,11 @@ impl LiveClient {
                         data: b[13..].to_vec(),
                     }));
                 }
-                Message::Close(_) => {
-                    return Err(LiveClientError::Protocol("closed by the server".into()))
+                Message::Close(f) => {
+                    return Err(LiveClientError::Closed {
+                        code: f.as_ref().map(|f| u16::from(f.code)),
+                        reason: f.map(|f| f.reason.to_string()).unwrap_or_default(),
+                    })
                 }
                 _ => {}
             }
