@@ -27,7 +27,9 @@ pub fn wait_until(child: &mut Child, limit: Duration, what: &str, ready: impl Fn
 }
 
 /// Reads `child`'s stderr on a thread; the lines so far.
-pub fn stderr_lines(child: &mut std::process::Child) -> std::sync::Arc<std::sync::Mutex<Vec<String>>> {
+pub fn stderr_lines(
+    child: &mut std::process::Child,
+) -> std::sync::Arc<std::sync::Mutex<Vec<String>>> {
     use std::io::BufRead;
     let lines = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
     let err = child.stderr.take().unwrap();

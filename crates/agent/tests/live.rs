@@ -272,7 +272,7 @@ fn a_viewer_that_never_reads_does_not_slow_the_episode() {
         client.subscribe_all().unwrap();
         assert!(client.channels.len() >= 20, "{}", client.channels.len());
         std::thread::sleep(Duration::from_millis(100)); // the subscription is in
-        let left_out = |s: &panonav_agent::live::LiveStats| s.dropped + s.superseded;
+        let left_out = |s: &panonav_agent::live::LiveStats| s.dropped + s.superseded + s.unsent;
         let (d0, p0) = (left_out(&server.stats()), server.stats().publish_nanos);
         let mut log = EpisodeLog::live_only(tap.clone());
         let wall = episode(&mut w, Some(&mut log)).1;

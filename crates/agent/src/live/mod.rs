@@ -33,8 +33,8 @@
 mod handshake;
 mod outbox;
 mod registry;
-mod session;
 mod server;
+mod session;
 
 pub use handshake::MAX_REQUEST_HEAD;
 pub use outbox::ViewerCounts;
@@ -128,6 +128,8 @@ pub struct LiveStats {
     pub superseded: u64,
     /// Messages left out for a viewer behind with no newer one of their topic (over all).
     pub dropped: u64,
+    /// Messages still queued for a viewer when its session closed (over all).
+    pub unsent: u64,
     /// Connections that were served (handshake attempted).
     pub clients: u64,
     /// Connections refused over the cap.
@@ -144,13 +146,14 @@ impl std::fmt::Display for LiveStats {
         write!(
             f,
             "{} messages published ({:.1} ms), {} sent to {} client(s), {} superseded and {} \
-             dropped for viewers behind",
+             dropped for viewers behind, {} unsent at close",
             self.published,
             self.publish_nanos as f64 / 1e6,
             self.sent,
             self.viewers.len(),
             self.superseded,
-            self.dropped
+            self.dropped,
+            self.unsent
         )?;
         if self.refused > 0 {
             write!(f, ", {} connections refused over the cap", self.refused)?;
@@ -158,13 +161,14 @@ impl std::fmt::Display for LiveStats {
         for v in self.viewers.iter().take(8) {
             write!(
                 f,
-                "\n         viewer {} {} ({}): {} sent, {} superseded, {} dropped; {}",
+                "\n         viewer {} {} ({}): {} sent, {} superseded, {} dropped, {} unsent; {}",
                 v.id,
                 v.peer,
                 v.subprotocol,
                 v.counts.sent,
                 v.counts.superseded,
                 v.counts.dropped,
+                v.counts.unsent,
                 v.end
             )?;
         }

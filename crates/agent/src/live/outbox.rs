@@ -1,13 +1,21 @@
-//! One viewer's outbox: the control messages (JSON text, few, never dropped) and the data
-//! messages waiting to be written to it, bounded in messages and bytes. When a viewer falls
-//! behind (its queue over either bound), a queued message that a newer message of the same
-//! topic (of `/tf`, the same child frame) has replaced is dropped first, as *superseded*: the
-//! viewer still gets the latest view of every camera and the latest state of every topic. Only
-//! when the distinct topics alone are over the bound are the oldest messages dropped, as
-//! *dropped*. Both are counted per viewer.
+//! One viewer's outbox, in two halves: the [`Inlet`] the episode's thread pushes into (a
+//! lock-free channel send: publishing never waits for a viewer's thread, even one that the
+//! scheduler stopped while it worked on its queue) and the [`Outbox`] its own thread owns,
+//! where the messages are bounded in number and bytes. The viewer's thread moves what
+//! arrived into the outbox every time round its loop (at least every 10 ms, whether its
+//! socket takes data or not), so the channel holds only what was published since; a push
+//! never wakes it (it polls), so publishing costs the episode a channel send per viewer.
+//!
+//! When a viewer falls behind (its outbox over either bound), a queued message that a newer
+//! message of the same topic (of `/tf`, the same child frame) has replaced is dropped first,
+//! as *superseded*: the viewer still gets the latest view of every camera and the latest state
+//! of every topic. Only when the distinct topics alone are over the bound are the oldest
+//! messages dropped, as *dropped*. Both are counted per viewer.
 
 use std::collections::{HashSet, VecDeque};
-use std::sync::{Arc, Condvar, Mutex};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::mpsc::{self, Receiver, Sender};
+use std::sync::Arc;
 use std::time::Duration;
 
 /// A topic as the conflation sees it: the channel and, for `/tf`, the child frame.
@@ -41,21 +49,42 @@ pub struct ViewerCounts {
     /// Messages left out with no newer one of their topic queued (its queue held only distinct
     /// topics over the bound).
     pub dropped: u64,
+    /// Messages still queued when the session closed (a viewer that stopped reading).
+    pub unsent: u64,
 }
 
+enum Item {
+    Control(String),
+    Data(Pending),
+    Close(Closing),
+}
+
+/// The counts both halves see.
 #[derive(Default)]
-struct Queue {
+struct Counters {
+    /// Messages pushed and not yet written or left out.
+    waiting: AtomicUsize,
+    sent: AtomicU64,
+    superseded: AtomicU64,
+    dropped: AtomicU64,
+    unsent: AtomicU64,
+    closing: AtomicBool,
+}
+
+/// The episode's half: cheap, never blocks.
+pub(super) struct Inlet {
+    tx: Sender<Item>,
+    counters: Arc<Counters>,
+}
+
+/// The viewer thread's half.
+pub(super) struct Outbox {
+    rx: Receiver<Item>,
+    counters: Arc<Counters>,
     control: VecDeque<String>,
     data: VecDeque<Pending>,
     data_bytes: usize,
     closing: Option<Closing>,
-    counts: ViewerCounts,
-}
-
-/// A viewer's outbox; the episode's thread pushes, the viewer's thread takes.
-pub(super) struct Outbox {
-    queue: Mutex<Queue>,
-    ready: Condvar,
     max_messages: usize,
     max_bytes: usize,
 }
@@ -73,159 +102,208 @@ impl Batch {
     }
 }
 
-impl Outbox {
-    pub fn new(max_messages: usize, max_bytes: usize) -> Self {
-        Self {
-            queue: Mutex::new(Queue::default()),
-            ready: Condvar::new(),
-            max_messages: max_messages.max(1),
-            max_bytes: max_bytes.max(1),
+impl Inlet {
+    fn send(&self, item: Item) {
+        if self.counters.closing.load(Ordering::Relaxed) {
+            return;
+        }
+        self.counters.waiting.fetch_add(1, Ordering::Relaxed);
+        if self.tx.send(item).is_err() {
+            // the viewer's thread is gone
+            self.counters.waiting.fetch_sub(1, Ordering::Relaxed);
         }
     }
 
-    fn lock(&self) -> std::sync::MutexGuard<'_, Queue> {
-        super::lock(&self.queue)
+    /// Queues a control message (never dropped).
+    pub fn push_control(&self, text: String) {
+        self.send(Item::Control(text));
     }
 
-    /// Queues a control message (never dropped). Ignored once the outbox is closing.
-    pub fn push_control(&self, text: String) {
-        let mut q = self.lock();
-        if q.closing.is_none() {
-            let was_empty = q.control.is_empty() && q.data.is_empty();
-            q.control.push_back(text);
-            drop(q);
-            if was_empty {
-                self.ready.notify_one();
+    /// Queues a data message.
+    pub fn push_data(&self, p: Pending) {
+        self.send(Item::Data(p));
+    }
+
+    /// Asks the viewer's thread to close; nothing pushed after this is queued. The first
+    /// reason given stands.
+    pub fn close(&self, why: Closing) {
+        if !self.counters.closing.swap(true, Ordering::Relaxed) {
+            let _ = self.tx.send(Item::Close(why));
+        }
+    }
+
+    /// Messages pushed and not yet written or left out.
+    pub fn waiting(&self) -> usize {
+        self.counters.waiting.load(Ordering::Relaxed)
+    }
+
+    pub fn counts(&self) -> ViewerCounts {
+        ViewerCounts {
+            sent: self.counters.sent.load(Ordering::Relaxed),
+            superseded: self.counters.superseded.load(Ordering::Relaxed),
+            dropped: self.counters.dropped.load(Ordering::Relaxed),
+            unsent: self.counters.unsent.load(Ordering::Relaxed),
+        }
+    }
+}
+
+impl Outbox {
+    /// An outbox bounded to `max_messages` data messages and `max_bytes` of them, and its
+    /// inlet.
+    pub fn new(max_messages: usize, max_bytes: usize) -> (Inlet, Outbox) {
+        let (tx, rx) = mpsc::channel();
+        let counters = Arc::new(Counters::default());
+        (
+            Inlet {
+                tx,
+                counters: counters.clone(),
+            },
+            Outbox {
+                rx,
+                counters,
+                control: VecDeque::new(),
+                data: VecDeque::new(),
+                data_bytes: 0,
+                closing: None,
+                max_messages: max_messages.max(1),
+                max_bytes: max_bytes.max(1),
+            },
+        )
+    }
+
+    /// Moves what arrived into the queue, applying the bounds.
+    fn pump(&mut self) {
+        while let Ok(item) = self.rx.try_recv() {
+            self.put(item);
+        }
+    }
+
+    fn put(&mut self, item: Item) {
+        match item {
+            Item::Control(t) => self.control.push_back(t),
+            Item::Data(p) => self.put_data(p),
+            Item::Close(why) => {
+                self.closing.get_or_insert(why);
             }
         }
     }
 
     /// Queues a data message; if that puts the queue over its bounds, what it supersedes goes
     /// first, then the oldest. O(1) unless the queue is over its bounds, then O(queue).
-    pub fn push_data(&self, p: Pending) {
-        let mut q = self.lock();
-        if q.closing.is_some() {
-            return;
+    fn put_data(&mut self, p: Pending) {
+        self.data_bytes += p.payload.len();
+        self.data.push_back(p);
+        if self.over() {
+            let n = self.supersede();
+            self.left_out(n, &self.counters.superseded);
         }
-        // the viewer's thread waits only on an empty queue (or polls): waking it for every
-        // message would put a context switch on the episode's thread per viewer and message
-        let was_empty = q.control.is_empty() && q.data.is_empty();
-        q.data_bytes += p.payload.len();
-        q.data.push_back(p);
-        if self.over(&q) {
-            supersede(&mut q);
-        }
-        while q.data.len() > 1 && self.over(&q) {
-            if let Some(old) = q.data.pop_front() {
-                q.data_bytes -= old.payload.len();
-                q.counts.dropped += 1;
+        let mut dropped = 0;
+        while self.data.len() > 1 && self.over() {
+            if let Some(old) = self.data.pop_front() {
+                self.data_bytes -= old.payload.len();
+                dropped += 1;
             }
         }
-        drop(q);
-        if was_empty {
-            self.ready.notify_one();
+        self.left_out(dropped, &self.counters.dropped);
+    }
+
+    fn left_out(&self, n: u64, counter: &AtomicU64) {
+        if n > 0 {
+            counter.fetch_add(n, Ordering::Relaxed);
+            self.counters
+                .waiting
+                .fetch_sub(n as usize, Ordering::Relaxed);
         }
     }
 
-    fn over(&self, q: &Queue) -> bool {
-        q.data.len() > self.max_messages || q.data_bytes > self.max_bytes
+    fn over(&self) -> bool {
+        self.data.len() > self.max_messages || self.data_bytes > self.max_bytes
     }
 
-    /// Waits up to `timeout` for something to write (or the close), then takes the control
+    /// Drops every queued data message that a later one of the same topic replaces; how many.
+    fn supersede(&mut self) -> u64 {
+        let mut seen: HashSet<&TopicKey> = HashSet::with_capacity(self.data.len());
+        let mut keep = Vec::with_capacity(self.data.len());
+        for p in self.data.iter().rev() {
+            keep.push(seen.insert(&p.key));
+        }
+        keep.reverse();
+        let (mut i, mut removed, mut bytes) = (0, 0u64, self.data_bytes);
+        self.data.retain(|p| {
+            let k = keep[i];
+            i += 1;
+            if !k {
+                removed += 1;
+                bytes -= p.payload.len();
+            }
+            k
+        });
+        self.data_bytes = bytes;
+        removed
+    }
+
+    /// Sleeps `timeout` if nothing waits to be written (or closes), then takes the control
     /// messages and up to `max_data` data messages (at most `max_data_bytes` of them, at least
     /// one).
-    pub fn take(&self, timeout: Duration, max_data: usize, max_data_bytes: usize) -> Batch {
-        let mut q = self.lock();
-        if q.control.is_empty() && q.data.is_empty() && q.closing.is_none() {
-            q = self
-                .ready
-                .wait_timeout(q, timeout)
-                .map(|(g, _)| g)
-                .unwrap_or_else(|p| p.into_inner().0);
+    pub fn take(&mut self, timeout: Duration, max_data: usize, max_data_bytes: usize) -> Batch {
+        self.pump();
+        if self.control.is_empty() && self.data.is_empty() && self.closing.is_none() {
+            // a sleep, not a wait on the channel: a push never wakes this thread, so that
+            // publishing never hands the episode's core to a viewer (on two cores, each wake
+            // preempted the episode's thread inside its publish)
+            std::thread::sleep(timeout);
+            self.pump();
         }
-        let control: Vec<String> = q.control.drain(..).collect();
+        let control: Vec<String> = self.control.drain(..).collect();
         let mut data = Vec::new();
         let mut bytes = 0usize;
         while data.len() < max_data {
-            let Some(front) = q.data.front() else { break };
+            let Some(front) = self.data.front() else {
+                break;
+            };
             if !data.is_empty() && bytes + front.payload.len() > max_data_bytes {
                 break;
             }
-            let p = q.data.pop_front().expect("front exists");
+            let p = self.data.pop_front().expect("front exists");
             bytes += p.payload.len();
-            q.data_bytes -= p.payload.len();
+            self.data_bytes -= p.payload.len();
             data.push(p);
         }
-        q.counts.sent += data.len() as u64;
+        let taken = control.len() + data.len();
+        self.counters
+            .sent
+            .fetch_add(data.len() as u64, Ordering::Relaxed);
+        self.counters.waiting.fetch_sub(taken, Ordering::Relaxed);
         Batch {
             control,
             data,
-            closing: q.closing,
+            closing: self.closing,
         }
     }
 
-    /// Waits up to `timeout` without taking anything (the viewer's thread while its socket
-    /// cannot take more): a close wakes it.
-    pub fn wait_closing(&self, timeout: Duration) -> Option<Closing> {
-        let q = self.lock();
-        if q.closing.is_some() {
-            return q.closing;
+    /// Sleeps `timeout` without taking anything (the viewer's thread while its socket cannot
+    /// take more: pushes do not wake it), then moves what arrived into the queue; the close,
+    /// if one was asked for.
+    pub fn wait_closing(&mut self, timeout: Duration) -> Option<Closing> {
+        if self.closing.is_none() {
+            std::thread::sleep(timeout);
+            self.pump();
         }
-        let (q, _) = self
-            .ready
-            .wait_timeout(q, timeout)
-            .unwrap_or_else(|p| p.into_inner());
-        q.closing
+        self.closing
     }
 
-    /// Asks the viewer's thread to close; what is still queued is left out (and counted as
-    /// dropped). The first reason given stands.
-    pub fn close(&self, why: Closing) {
-        let mut q = self.lock();
-        if q.closing.is_none() {
-            q.closing = Some(why);
-        }
-        let left = q.data.len() as u64;
-        q.counts.dropped += left;
-        q.data.clear();
-        q.data_bytes = 0;
-        drop(q);
-        self.ready.notify_all();
+    /// The session is over: what is still queued is counted as unsent.
+    pub fn finish(&mut self) {
+        self.counters.closing.store(true, Ordering::Relaxed);
+        self.pump();
+        let left = self.data.len() as u64;
+        self.left_out(left, &self.counters.unsent);
+        let control = self.control.len();
+        self.counters.waiting.fetch_sub(control, Ordering::Relaxed);
+        self.data.clear();
+        self.control.clear();
+        self.data_bytes = 0;
     }
-
-    /// Messages waiting (control and data).
-    pub fn waiting(&self) -> usize {
-        let q = self.lock();
-        q.control.len() + q.data.len()
-    }
-
-    pub fn counts(&self) -> ViewerCounts {
-        self.lock().counts
-    }
-}
-
-/// Drops every queued data message that a later one of the same topic replaces.
-fn supersede(q: &mut Queue) {
-    let mut seen: HashSet<&TopicKey> = HashSet::with_capacity(q.data.len());
-    let mut keep = Vec::with_capacity(q.data.len());
-    for p in q.data.iter().rev() {
-        keep.push(seen.insert(&p.key));
-    }
-    keep.reverse();
-    let mut i = 0;
-    let mut removed = 0u64;
-    let mut bytes = q.data_bytes;
-    q.data.retain(|p| {
-        let k = keep[i];
-        i += 1;
-        if !k {
-            removed += 1;
-            bytes -= p.payload.len();
-        }
-        k
-    });
-    q.data_bytes = bytes;
-    q.counts.superseded += removed;
 }
 
 #[cfg(test)]
@@ -241,7 +319,7 @@ mod tests {
         }
     }
 
-    fn drain(o: &Outbox) -> Vec<(u32, u64)> {
+    fn drain(o: &mut Outbox) -> Vec<(u32, u64)> {
         o.take(Duration::ZERO, usize::MAX, usize::MAX)
             .data
             .iter()
@@ -251,39 +329,43 @@ mod tests {
 
     #[test]
     fn a_viewer_within_its_bounds_loses_nothing() {
-        let o = Outbox::new(8, 1 << 20);
+        let (inlet, mut o) = Outbox::new(8, 1 << 20);
         for t in 0..8 {
-            o.push_data(msg(1, "", t, 10));
+            inlet.push_data(msg(1, "", t, 10));
         }
-        assert_eq!(drain(&o).len(), 8);
-        assert_eq!(o.counts().superseded + o.counts().dropped, 0);
+        assert_eq!(inlet.waiting(), 8);
+        assert_eq!(drain(&mut o).len(), 8);
+        assert_eq!(inlet.waiting(), 0);
+        assert_eq!(inlet.counts().superseded + inlet.counts().dropped, 0);
     }
 
     #[test]
     fn a_viewer_behind_keeps_the_latest_message_of_every_topic() {
         // six cameras, each publishing four times; room for 8 messages
-        let o = Outbox::new(8, 1 << 20);
+        let (inlet, mut o) = Outbox::new(8, 1 << 20);
         for t in 0..4 {
             for cam in 1..=6 {
-                o.push_data(msg(cam, "", t, 100));
+                inlet.push_data(msg(cam, "", t, 100));
             }
         }
-        let got = drain(&o);
+        let got = drain(&mut o);
         for cam in 1..=6 {
             assert!(got.contains(&(cam, 3)), "camera {cam}'s last view: {got:?}");
         }
         assert!(got.len() <= 8);
         // nothing was dropped without a newer message of its topic
-        assert_eq!(o.counts().dropped, 0);
-        assert_eq!(o.counts().superseded, 24 - got.len() as u64);
+        let c = inlet.counts();
+        assert_eq!(c.dropped, 0);
+        assert_eq!(c.superseded, 24 - got.len() as u64);
+        assert_eq!(inlet.waiting(), 0);
     }
 
     #[test]
     fn tf_child_frames_are_separate_topics() {
-        let o = Outbox::new(2, 1 << 20);
-        o.push_data(msg(1, "cam1", 0, 1));
-        o.push_data(msg(1, "cam2", 0, 1));
-        o.push_data(msg(1, "cam1", 1, 1));
+        let (inlet, mut o) = Outbox::new(2, 1 << 20);
+        inlet.push_data(msg(1, "cam1", 0, 1));
+        inlet.push_data(msg(1, "cam2", 0, 1));
+        inlet.push_data(msg(1, "cam1", 1, 1));
         let got = o.take(Duration::ZERO, 10, usize::MAX).data;
         let frames: Vec<&str> = got.iter().map(|p| &*p.key.1).collect();
         assert_eq!(frames, ["cam2", "cam1"]);
@@ -292,28 +374,31 @@ mod tests {
 
     #[test]
     fn only_distinct_topics_over_the_bound_drop_the_oldest_and_count_it() {
-        let o = Outbox::new(100, 250);
+        let (inlet, mut o) = Outbox::new(100, 250);
         for cam in 1..=4 {
-            o.push_data(msg(cam, "", 0, 100));
+            inlet.push_data(msg(cam, "", 0, 100));
         }
-        let got = drain(&o);
+        let got = drain(&mut o);
         assert_eq!(got, [(3, 0), (4, 0)]);
-        assert_eq!(o.counts().dropped, 2);
+        assert_eq!(inlet.counts().dropped, 2);
         // one message larger than the whole budget still goes through
-        o.push_data(msg(9, "", 1, 1000));
-        assert_eq!(drain(&o), [(9, 1)]);
+        inlet.push_data(msg(9, "", 1, 1000));
+        assert_eq!(drain(&mut o), [(9, 1)]);
     }
 
     #[test]
-    fn closing_stops_queueing_and_wakes_the_writer() {
-        let o = Arc::new(Outbox::new(8, 1 << 20));
-        let o2 = o.clone();
-        let t = std::thread::spawn(move || o2.wait_closing(Duration::from_secs(10)));
+    fn closing_wakes_the_writer_and_stops_queueing() {
+        let (inlet, mut o) = Outbox::new(8, 1 << 20);
+        let t = std::thread::spawn(move || loop {
+            if let Some(c) = o.take(Duration::from_millis(5), 8, 1 << 20).closing {
+                return c;
+            }
+        });
         std::thread::sleep(Duration::from_millis(20));
-        o.close(Closing::Ended);
-        assert_eq!(t.join().unwrap(), Some(Closing::Ended));
-        o.push_data(msg(1, "", 0, 1));
-        o.push_control("x".into());
-        assert_eq!(o.waiting(), 0);
+        inlet.close(Closing::Ended);
+        assert_eq!(t.join().unwrap(), Closing::Ended);
+        inlet.push_data(msg(1, "", 0, 1));
+        inlet.push_control("x".into());
+        assert_eq!(inlet.waiting(), 0);
     }
 }

@@ -3,7 +3,7 @@
 //! work per viewer (never across a socket call or a client's message): [`LiveTap`] publishes
 //! through it from the episode's thread, a viewer's own thread takes snapshots of it.
 
-use super::outbox::{Outbox, Pending, ViewerCounts};
+use super::outbox::{Inlet, Pending, ViewerCounts};
 use super::LiveStats;
 use crate::mcap_log::foxglove::FrameTransform;
 use base64::Engine as _;
@@ -39,7 +39,7 @@ pub(super) struct Viewer {
     pub id: u64,
     pub peer: String,
     pub subprotocol: &'static str,
-    pub outbox: Outbox,
+    pub outbox: Inlet,
     /// channel id → subscription id
     pub subscriptions: Mutex<HashMap<u32, u32>>,
 }
@@ -140,6 +140,7 @@ impl Shared {
         ended.1.sent += counts.sent;
         ended.1.superseded += counts.superseded;
         ended.1.dropped += counts.dropped;
+        ended.1.unsent += counts.unsent;
         ended.2 += 1;
         if ended.0.len() < REPORTS_KEPT {
             ended.0.push(ViewerReport {
@@ -157,25 +158,28 @@ impl Shared {
         self.reg().viewers.clone()
     }
 
-    /// Subscribes `viewer` to `channel` and queues what the channel latched, in one step
-    /// under the lock, so that no message published meanwhile is missed or comes twice.
-    /// O(the channel's latched messages): one, or one per `/tf` child frame. Whether the channel
-    /// exists.
-    pub fn subscribe(&self, viewer: &Viewer, channel: u32, subscription: u32) -> bool {
+    /// Subscribes `viewer` to each channel of `subscriptions` (channel id → subscription id;
+    /// unknown channels skipped) and queues what those channels latched, in one step under the
+    /// lock, so that no message published meanwhile is missed or comes twice. O(the channels
+    /// named, each at most once, and their latched messages: one each, or one per `/tf` child
+    /// frame), whatever the size of the viewer's message.
+    pub fn subscribe(&self, viewer: &Viewer, subscriptions: &BTreeMap<u32, u32>) {
         let reg = self.reg();
-        if channel == 0 || channel as usize > reg.channels.len() {
-            return false;
+        let mut subs = super::lock(&viewer.subscriptions);
+        for (&channel, &subscription) in subscriptions {
+            if channel == 0 || channel as usize > reg.channels.len() {
+                continue;
+            }
+            subs.insert(channel, subscription);
+            for (k, (t_ns, payload)) in reg.latched.get(&channel).into_iter().flatten() {
+                viewer.outbox.push_data(Pending {
+                    subscription,
+                    key: (channel, k.clone()),
+                    t_ns: *t_ns,
+                    payload: payload.clone(),
+                });
+            }
         }
-        super::lock(&viewer.subscriptions).insert(channel, subscription);
-        for (k, (t_ns, payload)) in reg.latched.get(&channel).into_iter().flatten() {
-            viewer.outbox.push_data(Pending {
-                subscription,
-                key: (channel, k.clone()),
-                t_ns: *t_ns,
-                payload: payload.clone(),
-            });
-        }
-        true
     }
 
     pub fn stats(&self) -> LiveStats {
@@ -188,6 +192,7 @@ impl Shared {
             totals.sent += c.sent;
             totals.superseded += c.superseded;
             totals.dropped += c.dropped;
+            totals.unsent += c.unsent;
             if viewers.len() < REPORTS_KEPT {
                 viewers.push(ViewerReport {
                     id: v.id,
@@ -204,6 +209,7 @@ impl Shared {
             sent: totals.sent,
             superseded: totals.superseded,
             dropped: totals.dropped,
+            unsent: totals.unsent,
             clients: self.connections_seen.load(Ordering::Relaxed)
                 - self.refused.load(Ordering::Relaxed),
             refused: self.refused.load(Ordering::Relaxed),
@@ -242,7 +248,10 @@ impl LiveTap {
             return id;
         }
         let id = reg.channels.len() as u32 + 1;
-        let schema = if matches!(schema_encoding, "protobuf" | "flatbuffer" | "ros2msg-binary") {
+        let schema = if matches!(
+            schema_encoding,
+            "protobuf" | "flatbuffer" | "ros2msg-binary"
+        ) {
             base64::engine::general_purpose::STANDARD.encode(schema)
         } else {
             String::from_utf8_lossy(schema).into_owned()

@@ -172,7 +172,10 @@ impl LiveServer {
         // what is still open now is cut off: every socket call of a session returns at once
         let (open, threads): (Vec<TcpStream>, Vec<JoinHandle<()>>) = {
             let mut c = super::lock(&self.connections);
-            (c.open.drain().map(|(_, s)| s).collect(), c.threads.drain(..).collect())
+            (
+                c.open.drain().map(|(_, s)| s).collect(),
+                c.threads.drain(..).collect(),
+            )
         };
         for s in open {
             let _ = s.shutdown(std::net::Shutdown::Both);

@@ -20,8 +20,9 @@ use tungstenite::protocol::frame::coding::CloseCode;
 use tungstenite::protocol::{CloseFrame, Role, WebSocketConfig};
 use tungstenite::{Error as WsError, Message, WebSocket};
 
-/// How long a session's thread waits for work before it reads the socket again.
-const POLL: Duration = Duration::from_millis(20);
+/// How long a session's thread sleeps when it has nothing to write, before it looks at its
+/// outbox and reads the socket again: what a viewer's latency can add.
+const POLL: Duration = Duration::from_millis(10);
 /// Data messages (and bytes) moved from the outbox into the socket's buffer at a time.
 const BATCH_MESSAGES: usize = 32;
 const BATCH_BYTES: usize = 4 << 20;
@@ -58,18 +59,26 @@ pub(super) fn serve(mut stream: TcpStream, id: u64, peer: String, shared: Arc<Sh
         Role::Server,
         Some(config),
     );
+    let (inlet, mut outbox) =
+        Outbox::new(shared.options.client_backlog, shared.options.client_bytes);
     let viewer = Arc::new(Viewer {
         id,
         peer,
         subprotocol: upgrade.subprotocol,
-        outbox: Outbox::new(shared.options.client_backlog, shared.options.client_bytes),
+        outbox: inlet,
         subscriptions: Mutex::new(HashMap::new()),
     });
     let Some(viewer) = shared.join(viewer) else {
-        close_handshake(&mut ws, CloseCode::Away, "the live view is closing", Readable::Yes);
+        close_handshake(
+            &mut ws,
+            CloseCode::Away,
+            "the live view is closing",
+            Readable::Yes,
+        );
         return;
     };
-    let end = run(&mut ws, &viewer, &shared);
+    let end = run(&mut ws, &mut outbox, &viewer, &shared);
+    outbox.finish();
     let description = match end {
         End::Server(code, reason, readable) => {
             close_handshake(&mut ws, code, reason, readable);
@@ -111,7 +120,12 @@ fn would_block(r: Result<(), WsError>) -> bool {
     matches!(r, Err(WsError::Io(ref e)) if e.kind() == std::io::ErrorKind::WouldBlock)
 }
 
-fn run(ws: &mut WebSocket<TcpStream>, viewer: &Viewer, shared: &Shared) -> End {
+fn run(
+    ws: &mut WebSocket<TcpStream>,
+    outbox: &mut Outbox,
+    viewer: &Viewer,
+    shared: &Shared,
+) -> End {
     // whether tungstenite's buffer still holds what was written: then nothing more goes in
     let mut unflushed = false;
     loop {
@@ -124,11 +138,11 @@ fn run(ws: &mut WebSocket<TcpStream>, viewer: &Viewer, shared: &Shared) -> End {
         }
         if unflushed {
             // the viewer is not reading: wait, but wake for a close
-            if let Some(c) = viewer.outbox.wait_closing(POLL) {
+            if let Some(c) = outbox.wait_closing(POLL) {
                 return closing(c);
             }
         } else {
-            let batch = viewer.outbox.take(POLL, BATCH_MESSAGES, BATCH_BYTES);
+            let batch = outbox.take(POLL, BATCH_MESSAGES, BATCH_BYTES);
             if let Some(c) = batch.closing {
                 return closing(c);
             }
@@ -274,6 +288,10 @@ fn on_text(text: &str, viewer: &Viewer, shared: &Shared) {
     };
     match v.get("op").and_then(|o| o.as_str()) {
         Some("subscribe") => {
+            // each channel once (the last subscription naming it, as a repeated subscribe
+            // replaces the earlier one), so that the work under the registry's lock is bounded
+            // by the channels, not by the message
+            let mut wanted = std::collections::BTreeMap::new();
             for s in v
                 .get("subscriptions")
                 .and_then(|s| s.as_array())
@@ -286,12 +304,12 @@ fn on_text(text: &str, viewer: &Viewer, shared: &Shared) {
                 ) else {
                     continue;
                 };
-                let (Ok(sub), Ok(ch)) = (u32::try_from(sub), u32::try_from(ch)) else {
-                    continue;
-                };
-                // what the channel last carried comes with it: a late viewer has it at once
-                shared.subscribe(viewer, ch, sub);
+                if let (Ok(sub), Ok(ch)) = (u32::try_from(sub), u32::try_from(ch)) {
+                    wanted.insert(ch, sub);
+                }
             }
+            // what the channels last carried comes with them: a late viewer has it at once
+            shared.subscribe(viewer, &wanted);
         }
         Some("unsubscribe") => {
             let ids: Vec<u64> = v

@@ -86,4 +86,3 @@ pub fn serial() -> std::sync::MutexGuard<'static, ()> {
 pub fn server() -> LiveServer {
     LiveServer::start(LiveOptions::new("127.0.0.1:0".parse().unwrap())).unwrap()
 }
-
