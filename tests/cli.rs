@@ -983,6 +983,10 @@ fn live_refuses_a_bad_or_busy_address_clearly() {
         &["not an address", "HOST:PORT"],
     );
     refused(&["run", "--live-wait", "5"], &["--live"]);
+    refused(
+        &["run", "--live", "--live-max-viewers", "0"],
+        &["the live view's connection cap must be an integer from 1 to 1000"],
+    );
     refused(&["run", "--live", "--live-wait", "-1"], &["from 0 to 3600"]);
     let busy = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     let port = busy.local_addr().unwrap().port();

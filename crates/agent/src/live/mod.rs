@@ -9,7 +9,7 @@
 //! which forwards every message it writes). The episode never waits for a viewer: publishing
 //! takes one lock that no viewer's thread holds across a socket call or a client's message, and
 //! queues each message for the subscribed viewers in O(1). A viewer that falls behind loses
-//! superseded messages first (the latest of every topic stays queued: [`outbox`]), counted per
+//! superseded messages first (the latest of every topic stays queued: `outbox.rs`), counted per
 //! viewer. Everything a stranger on the port can make the server hold is bounded: the whole
 //! handshake ([`HANDSHAKE_DEADLINE`], [`handshake::MAX_REQUEST_HEAD`]), a client message or
 //! frame ([`MAX_CLIENT_MESSAGE`]), the connections ([`LiveOptions::max_viewers`], refused with
