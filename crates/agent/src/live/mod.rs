@@ -51,9 +51,10 @@ use std::net::SocketAddr;
 pub const LAYOUT_JSON: &str = include_str!("../../assets/foxglove-layout.json");
 
 /// The subprotocols the server negotiates, preferred first. Both name the same messages (the
-/// Foxglove SDK's server speaks ws-protocol's v1 set under `foxglove.sdk.v1`); the Foxglove app
-/// and Lichtblick (since its PR #819) offer `foxglove.sdk.v1`, Lichtblick and the npm
-/// `@foxglove/ws-protocol` client `foxglove.websocket.v1`.
+/// Foxglove SDK's server speaks ws-protocol's v1 set under `foxglove.sdk.v1`, and accepts only
+/// that name, so the current Foxglove app offers it); Lichtblick (since its PR #819) offers
+/// both, `foxglove.websocket.v1` first; the npm `@foxglove/ws-protocol` client offers whatever
+/// its socket was opened with.
 pub const SUBPROTOCOLS: &[&str] = &["foxglove.sdk.v1", "foxglove.websocket.v1"];
 
 /// A connection must complete its HTTP upgrade request within this time, or it is answered
