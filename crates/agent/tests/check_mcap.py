@@ -3,10 +3,12 @@
 
 Reads the file twice: front to back (CRCs checked, Header first, Footer last) and through its
 index. Decodes EVERY message (Protobuf with mcap_protobuf's decoder, built from the descriptors stored
-in the file; JSON with json.loads), checks schema names and encodings, compares the summary's
+in the file; JSON with json.loads, then validated against the JSON Schema its channel declares,
+with the `jsonschema` package's validator for the schema's draft, the schema itself checked
+against its metaschema first), checks schema names and encodings, compares the summary's
 message count, prints the count per topic, and exits non-zero on any failure.
 
-    pip install mcap mcap-protobuf-support
+    pip install mcap mcap-protobuf-support jsonschema
     python crates/agent/tests/check_mcap.py FILE [--expect /topic=COUNT ...]
 """
 
@@ -20,8 +22,9 @@ try:
     from mcap.records import Footer, Header, Message
     from mcap.stream_reader import StreamReader
     from mcap_protobuf.decoder import DecoderFactory
+    import jsonschema
 except ImportError as e:  # pragma: no cover - environment problem, not a log problem
-    sys.exit(f"{e}: run `pip install mcap mcap-protobuf-support`")
+    sys.exit(f"{e}: run `pip install mcap mcap-protobuf-support jsonschema`")
 
 PROTOBUF_SCHEMAS = {
     "foxglove.CompressedImage",
@@ -60,6 +63,7 @@ def check(path, expect):
             failures.append("no summary section: the log was not finished")
         factory = DecoderFactory()
         decoders = {}
+        validators = {}
         for schema, channel, message in reader.iter_messages():
             topic = channel.topic
             counts[topic] += 1
@@ -92,11 +96,22 @@ def check(path, expect):
                 elif channel.message_encoding == "json":
                     if schema.encoding != "jsonschema":
                         raise ValueError(f"schema encoding {schema.encoding!r}, want 'jsonschema'")
-                    if not isinstance(json.loads(schema.data), dict):
-                        raise ValueError("the JSON Schema is not an object")
                     if not schema.name:
                         raise ValueError("empty schema name")
-                    json.loads(message.data)
+                    validator = validators.get(schema.id)
+                    if validator is None:
+                        declared = json.loads(schema.data)
+                        if not isinstance(declared, dict):
+                            raise ValueError("the JSON Schema is not an object")
+                        cls = jsonschema.validators.validator_for(declared)
+                        cls.check_schema(declared)
+                        validator = validators[schema.id] = cls(declared)
+                    record = json.loads(message.data)
+                    errors = sorted(validator.iter_errors(record), key=lambda e: list(e.path))
+                    if errors:
+                        raise ValueError("; ".join(
+                            f"at /{'/'.join(map(str, e.path))}: {e.message[:300]}"
+                            for e in errors[:3]))
                 else:
                     raise ValueError(f"unexpected message encoding {channel.message_encoding!r}")
             except Exception as e:  # noqa: BLE001 - every failure is reported, none hidden

@@ -4,13 +4,15 @@
 //! install mcap mcap-protobuf-support foxglove-schemas-protobuf`; without them the tests print a
 //! notice and pass, except under CI (env CI set), where they fail.
 
+mod common;
+
 use panonav_agent::mcap_log::{EpisodeLog, LogLevel, PinholeCalibration};
 use serde_json::json;
 use std::path::Path;
 use std::process::Command;
 
 fn python_with_mcap() -> Option<&'static str> {
-    python_with("import mcap, mcap_protobuf")
+    python_with("import mcap, mcap_protobuf, jsonschema")
 }
 
 /// `python3` where `imports` succeed; `None` (a notice) without them, a failure under CI.
@@ -26,8 +28,8 @@ fn python_with(imports: &str) -> Option<&'static str> {
     if std::env::var_os("CI").is_some() {
         panic!(
             "python3 with the test packages is missing under CI (`{imports}` failed): \
-             scripts/install-deps.sh --test must install mcap, mcap-protobuf-support and \
-             foxglove-schemas-protobuf"
+             scripts/install-deps.sh --test must install mcap, mcap-protobuf-support, \
+             jsonschema and foxglove-schemas-protobuf"
         );
     }
     eprintln!("notice: `{imports}` fails in python3; skipping");
@@ -146,6 +148,60 @@ fn official_python_reader_decodes_every_message() {
         write(&mut log);
     }
     check(python, &dropped);
+}
+
+#[test]
+fn every_json_message_of_an_episode_log_matches_the_schema_it_declares() {
+    let Some(python) = python_with_mcap() else {
+        return;
+    };
+    // the offline episode of the live tests (house seed 1, six decisions), logged to a file
+    let _serial = common::live::serial();
+    let mut w = common::live::world();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("episode.mcap");
+    let mut log = EpisodeLog::create(&path).unwrap();
+    common::live::episode(&mut w, Some(&mut log));
+    log.finish().unwrap();
+    let (ok, text) = run_checker(python, "check_mcap.py", &path, &[]);
+    assert!(ok, "check_mcap.py failed on the episode's log:\n{text}");
+    // the JSON topics of an episode were there to validate
+    for topic in [
+        "/panonav/decision",
+        "/panonav/parse",
+        "/panonav/memory",
+        "/panonav/goal",
+    ] {
+        assert!(
+            text.lines()
+                .any(|l| l.contains(&format!(" {topic}  [")) && l.contains("jsonschema/json")),
+            "{topic} not in the log: {text}"
+        );
+    }
+}
+
+#[test]
+fn the_checker_rejects_a_json_message_its_schema_does_not_allow() {
+    let Some(python) = python_with_mcap() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.mcap");
+    let mut log = EpisodeLog::create(&path).unwrap();
+    let schema = json!({"type": "object", "required": ["direction"],
+                        "properties": {"direction": {"type": "integer"}}});
+    log.log_json("/decision", 1, "panonav.Decision", &schema, &json!({"direction": 3}))
+        .unwrap();
+    log.log_json("/decision", 2, "panonav.Decision", &schema, &json!({"direction": "left"}))
+        .unwrap();
+    log.finish().unwrap();
+    let (ok, text) = run_checker(python, "check_mcap.py", &path, &[]);
+    assert!(!ok, "a message against its schema must fail the check: {text}");
+    assert!(
+        text.contains("/decision #2") && text.contains("is not of type 'integer'"),
+        "{text}"
+    );
+    assert!(!text.contains("/decision #1"), "{text}");
 }
 
 #[test]
