@@ -169,6 +169,11 @@ fn a_late_viewer_gets_the_calibrations_static_transforms_and_last_views() {
     assert!(got.iter().any(|m| m.topic == "/camera/1/image"));
     // the shipped layout shows only topics an episode publishes, and every view and dot image
     let advertised: BTreeSet<String> = client.channels.values().map(|c| c.topic.clone()).collect();
+    // the topics are named in one place: everything an episode publishes is there
+    let named_once = panonav_agent::episode::topics::all(&[1, 2, 3, 4, 5, 6]);
+    for t in &advertised {
+        assert!(named_once.contains(t), "{t} is not in episode::topics");
+    }
     let layout: serde_json::Value =
         serde_json::from_str(panonav_agent::live::LAYOUT_JSON).expect("the layout is JSON");
     let mut named = BTreeSet::new();

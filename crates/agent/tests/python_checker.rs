@@ -190,13 +190,28 @@ fn the_checker_rejects_a_json_message_its_schema_does_not_allow() {
     let mut log = EpisodeLog::create(&path).unwrap();
     let schema = json!({"type": "object", "required": ["direction"],
                         "properties": {"direction": {"type": "integer"}}});
-    log.log_json("/decision", 1, "panonav.Decision", &schema, &json!({"direction": 3}))
-        .unwrap();
-    log.log_json("/decision", 2, "panonav.Decision", &schema, &json!({"direction": "left"}))
-        .unwrap();
+    log.log_json(
+        "/decision",
+        1,
+        "panonav.Decision",
+        &schema,
+        &json!({"direction": 3}),
+    )
+    .unwrap();
+    log.log_json(
+        "/decision",
+        2,
+        "panonav.Decision",
+        &schema,
+        &json!({"direction": "left"}),
+    )
+    .unwrap();
     log.finish().unwrap();
     let (ok, text) = run_checker(python, "check_mcap.py", &path, &[]);
-    assert!(!ok, "a message against its schema must fail the check: {text}");
+    assert!(
+        !ok,
+        "a message against its schema must fail the check: {text}"
+    );
     assert!(
         text.contains("/decision #2") && text.contains("is not of type 'integer'"),
         "{text}"

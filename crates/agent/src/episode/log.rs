@@ -1,14 +1,16 @@
 //! What an episode writes to its log: poses and the camera frames, the views and dot images,
 //! parses, model calls, memory, decisions, fallbacks, the goal of each decision and what its
-//! motion did, and the map of the path so far. The topics' JSON schemas live here too.
+//! motion did, and the map of the path so far. The topics and their schemas are named in
+//! `topics.rs`.
 
 use super::config::{EpisodeConfig, EpisodeReport};
 use super::decide::{DecisionFeedback, DecisionOutcome};
+use super::topics::{self, camera_calibration, camera_dots, camera_image};
 use crate::controller::{GoalPlan, MoveReport};
 use crate::image_encoding::{encode_image, EncodeError};
 use crate::mcap_log::{EpisodeLog, LogError, PinholeCalibration};
 use panonav_memory::MemoryQueue;
-use panonav_panorama::answer::{GlobalSummary, LocalDescription};
+use panonav_panorama::answer::GlobalSummary;
 use panonav_panorama::parser::{CallRecord, ParsedPanorama};
 use panonav_sim::render::ViewLayout;
 use panonav_sim::{AgentState, Simulator};
@@ -31,12 +33,6 @@ pub(super) fn quat(s: &AgentState) -> [f64; 4] {
     [q.i as f64, q.j as f64, q.k as f64, q.w as f64]
 }
 
-pub(super) fn action_schema() -> serde_json::Value {
-    json!({"type": "object", "properties": {
-        "step": {"type": "integer"}, "action": {"type": "string"}, "collided": {"type": "boolean"},
-        "geodesic_to_goal_m": {"type": ["number", "null"]}}})
-}
-
 pub(super) fn log_pose(
     l: &mut EpisodeLog,
     t: u64,
@@ -48,11 +44,11 @@ pub(super) fn log_pose(
         s.position.y as f64,
         s.position.z as f64,
     ];
-    l.log_frame_transform("/tf", t, "world", "base_link", p, quat(s))?;
+    l.log_frame_transform(topics::TF, t, "world", "base_link", p, quat(s))?;
     let cam = s.world_from_camera(camera_height, 0.0);
     let q = cam.rotation;
     l.log_frame_transform(
-        "/tf",
+        topics::TF,
         t,
         "world",
         "camera",
@@ -63,7 +59,7 @@ pub(super) fn log_pose(
         ],
         [q.i as f64, q.j as f64, q.k as f64, q.w as f64],
     )?;
-    l.log_pose_in_frame("/agent/pose", t, "world", p, quat(s))?;
+    l.log_pose_in_frame(topics::AGENT_POSE, t, "world", p, quat(s))?;
     Ok(())
 }
 
@@ -83,13 +79,13 @@ pub(super) fn log_cameras(
     );
     for (d, angle) in layout.directions() {
         let frame = format!("camera_{d}");
-        l.log_camera_calibration(&format!("/camera/{d}/calibration"), 0, &frame, &cal)?;
+        l.log_camera_calibration(&camera_calibration(d), 0, &frame, &cal)?;
         // clockwise is a negative yaw; the glTF camera (y up, -z forward) to the optical frame
         // is half a turn about x
         let q = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -(angle as f64).to_radians())
             * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI);
         l.log_frame_transform(
-            "/tf",
+            topics::TF,
             0,
             "base_link",
             &frame,
@@ -100,64 +96,12 @@ pub(super) fn log_cameras(
     Ok(())
 }
 
-pub(super) fn parse_schema() -> serde_json::Value {
-    json!({"type": "object", "properties": {
-        "step": {"type": "integer"},
-        "source": {"type": "object"},
-        "locals": {"type": "array", "items": LocalDescription::json_schema(),
-            "description": "the available views' local descriptions"},
-        "global": {"anyOf": [GlobalSummary::json_schema(), {"type": "null"}],
-            "description": "null when the global summary's model call failed"},
-        "unavailable": {"type": "array", "items": {"type": "integer"},
-            "description": "directions whose local description failed"}}})
-}
-
-pub(super) fn call_schema() -> serde_json::Value {
-    json!({"type": "object", "properties": {
-        "purpose": {"type": "string"}, "prompt": {"type": "string"},
-        "raw_answer": {"type": "string"}, "seconds": {"type": "number"},
-        "prompt_tokens": {"type": ["integer", "null"]},
-        "completion_tokens": {"type": ["integer", "null"]},
-        "repaired": {"type": "boolean"}, "error": {"type": ["string", "null"]}}})
-}
-
-pub(super) fn approach_schema() -> serde_json::Value {
-    json!({"type": "object", "description": "the forward view parsed (decoupled mode) or asked about (one-step mode: found, reason) while approaching the target",
-        "properties": {
-        "step": {"type": "integer"},
-        "local": {"anyOf": [LocalDescription::json_schema(), {"type": "null"}]},
-        "error": {"type": ["string", "null"]},
-        "found": {"type": "boolean"},
-        "reason": {"type": "string"}}})
-}
-
-pub(super) fn fallback_schema() -> serde_json::Value {
-    json!({"type": "object",
-        "description": "a model failure and what was done instead (--on-model-failure)",
-        "properties": {
-        "step": {"type": "integer"},
-        "event": {"type": "string", "enum": ["retry", "view_unavailable", "no_global_summary",
-            "no_parse", "decision_fallback", "abort"]},
-        "purpose": {"type": ["string", "null"],
-            "description": "the failed call: local:<direction>, global, decision, onestep"},
-        "direction": {"type": ["integer", "null"],
-            "description": "the unavailable view, or the fallback decision's direction"},
-        "error": {"type": "string"},
-        "policy": {"type": "string", "description": "skip, retry:N or abort"}}})
-}
-
 pub(super) fn log_fallback(
     l: &mut EpisodeLog,
     t: u64,
     event: &serde_json::Value,
 ) -> Result<(), crate::AgentError> {
-    l.log_json(
-        "/panonav/fallback",
-        t,
-        "panonav.Fallback",
-        &fallback_schema(),
-        event,
-    )?;
+    topics::FALLBACK.log(l, t, event)?;
     Ok(())
 }
 
@@ -167,34 +111,9 @@ pub(super) fn log_calls(
     calls: &[CallRecord],
 ) -> Result<(), crate::AgentError> {
     for c in calls {
-        l.log_json(
-            "/panonav/model_call",
-            t,
-            "panonav.CallRecord",
-            &call_schema(),
-            c,
-        )?;
+        topics::MODEL_CALL.log(l, t, c)?;
     }
     Ok(())
-}
-
-pub(super) fn memory_schema() -> serde_json::Value {
-    json!({"type": "object", "properties": {
-        "step": {"type": "integer"}, "capacity": {"type": "integer"}, "full": {"type": "boolean"},
-        "used_in_decision": {"type": "boolean"},
-        "entries": {"type": "array", "items": GlobalSummary::json_schema()}}})
-}
-
-pub(super) fn decision_schema() -> serde_json::Value {
-    json!({"type": "object", "properties": {
-        "step": {"type": "integer"},
-        "direction": {"type": "integer", "minimum": 1, "maximum": 6},
-        "found": {"type": "boolean"}, "reason": {"type": "string"},
-        "fallback": {"type": ["string", "null"]},
-        "position": {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3,
-            "description": "agent position (x, y, z) in the world frame, metres"},
-        "yaw_rad": {"type": "number"},
-        "geodesic_to_goal_m": {"type": ["number", "null"]}}})
 }
 
 /// At each decision: the path so far (`/agent/path`, for the 3D panel) and the top-down map
@@ -221,9 +140,9 @@ pub(super) fn log_progress(
     trajectory: &[[f32; 3]],
     decision_points: &[[f32; 3]],
 ) -> Result<(), crate::AgentError> {
-    l.log_poses_in_frame("/agent/path", t, "world", &path_poses(trajectory))?;
+    l.log_poses_in_frame(topics::AGENT_PATH, t, "world", &path_poses(trajectory))?;
     let map = crate::plot::progress_map(sim, &config.target, trajectory, decision_points);
-    l.log_rgb_image("/map/topdown", t, "map", &map, None)?;
+    l.log_rgb_image(topics::MAP_TOPDOWN, t, "map", &map, None)?;
     Ok(())
 }
 
@@ -264,15 +183,13 @@ pub(super) fn log_step(
     for (d, (mime, rgb), (_, dots)) in encoded {
         let frame = format!("camera_{d}");
         let fmt = mime.trim_start_matches("image/");
-        l.log_compressed_image(&format!("/camera/{d}/image"), t, &frame, fmt, &rgb)?;
-        l.log_compressed_image(&format!("/camera/{d}/dots"), t, &frame, fmt, &dots)?;
+        l.log_compressed_image(&camera_image(d), t, &frame, fmt, &rgb)?;
+        l.log_compressed_image(&camera_dots(d), t, &frame, fmt, &dots)?;
     }
     if let Some(p) = parsed {
-        l.log_json(
-            "/panonav/parse",
+        topics::PARSE.log(
+            l,
             t,
-            "panonav.ParsedPanorama",
-            &parse_schema(),
             &json!({
             "step": sim.steps(), "source": p.source, "locals": p.locals, "global": p.global,
             "unavailable": p.unavailable}),
@@ -283,31 +200,18 @@ pub(super) fn log_step(
         .flat_map(|p| p.calls.iter())
         .chain(outcome.calls.iter())
     {
-        l.log_json(
-            "/panonav/model_call",
-            t,
-            "panonav.CallRecord",
-            &call_schema(),
-            c,
-        )?;
+        topics::MODEL_CALL.log(l, t, c)?;
     }
     let entries: Vec<&GlobalSummary> = memory.iter().collect();
-    l.log_json(
-        "/panonav/memory",
+    topics::MEMORY.log(
+        l,
         t,
-        "panonav.MemoryQueue",
-        &memory_schema(),
         &json!({
         "step": sim.steps(), "capacity": memory.capacity(), "full": memory.is_full(),
         "used_in_decision": outcome.used_memory, "entries": entries}),
     )?;
     let s = sim.state();
-    l.log_json(
-        "/panonav/decision",
-        t,
-        "panonav.Decision",
-        &decision_schema(),
-        &json!({
+    topics::DECISION.log(l, t, &json!({
         "step": sim.steps(), "direction": outcome.decision.direction, "found": outcome.decision.found,
         "reason": outcome.decision.reason, "fallback": outcome.fallback,
         "position": pos3(s), "yaw_rad": s.yaw,
@@ -323,14 +227,7 @@ pub(super) fn log_goal(
     step: usize,
     plan: &GoalPlan,
 ) -> Result<(), crate::AgentError> {
-    l.log_json(
-        "/panonav/goal",
-        t,
-        "panonav.Goal",
-        &json!({"type": "object", "description": "the floor goal of a decision: kind (approach, target, walkable, ahead), the goal pixel of the chosen view, the goal in the agent's frame at the decision ([right, ahead], m) and in the odometry frame",
-            "properties": {"step": {"type": "integer"}, "plan": {"type": "object"}}}),
-        &json!({"step": step, "plan": plan}),
-    )?;
+    topics::GOAL.log(l, t, &json!({"step": step, "plan": plan}))?;
     Ok(())
 }
 
@@ -341,13 +238,9 @@ pub(super) fn log_motion(
     step: usize,
     report: &MoveReport,
 ) -> Result<(), crate::AgentError> {
-    l.log_json(
-        "/panonav/motion",
+    topics::MOTION.log(
+        l,
         t,
-        "panonav.MoveReport",
-        &json!({"type": "object", "description": "how a decision's motion ended (arrived, blocked, over-budget, lost), its motions, bumps, distance walked and net displacement (dead reckoning), and whether it was stuck",
-            "properties": {"step": {"type": "integer"}, "report": {"type": "object"},
-                "stuck": {"type": "boolean"}}}),
         &json!({"step": step, "report": report, "stuck": report.stuck()}),
     )?;
     Ok(())
@@ -360,12 +253,9 @@ pub(super) fn log_feedback(
     step: usize,
     f: &DecisionFeedback,
 ) -> Result<(), crate::AgentError> {
-    l.log_json(
-        "/panonav/feedback",
+    topics::FEEDBACK.log(
+        l,
         t,
-        "panonav.Feedback",
-        &json!({"type": "object", "properties": {"step": {"type": "integer"},
-            "text": {"type": "string"}, "avoid": {"type": ["integer", "null"]}}}),
         &json!({"step": step, "text": f.text, "avoid": f.avoid}),
     )?;
     Ok(())
@@ -378,18 +268,12 @@ pub(super) fn log_result(
     report: &EpisodeReport,
 ) -> Result<(), crate::AgentError> {
     l.log_poses_in_frame(
-        "/agent/trajectory",
+        topics::AGENT_TRAJECTORY,
         t,
         "world",
         &path_poses(&report.trajectory),
     )?;
-    l.log_json(
-        "/panonav/result",
-        t,
-        "panonav.EpisodeReport",
-        &json!({"type": "object"}),
-        report,
-    )?;
+    topics::RESULT.log(l, t, report)?;
     let mut md = std::collections::BTreeMap::new();
     md.insert("success".into(), report.metrics.success.to_string());
     md.insert("spl".into(), format!("{:.4}", report.metrics.spl));

@@ -8,6 +8,7 @@ mod log;
 pub mod observation;
 mod runner;
 mod tally;
+pub mod topics;
 
 pub use crate::controller::{turns_to, Turn};
 pub use config::{episode_metadata, EpisodeConfig, EpisodeReport, DEFAULT_MAX_STEPS};

@@ -146,7 +146,10 @@ pub fn render_figure(log: &ReadLog, style: &PlotStyle) -> Result<(Figure, PlotIn
         })?;
 
     // the path: the final trajectory message, else the poses one by one
-    let mut path: Vec<(f32, f32)> = match log.on_topic("/agent/trajectory").last() {
+    let mut path: Vec<(f32, f32)> = match log
+        .on_topic(crate::episode::topics::AGENT_TRAJECTORY)
+        .last()
+    {
         Some(m) => m
             .decode::<PosesInFrame>()?
             .poses
@@ -156,7 +159,7 @@ pub fn render_figure(log: &ReadLog, style: &PlotStyle) -> Result<(Figure, PlotIn
         None => Vec::new(),
     };
     if path.is_empty() {
-        for m in log.on_topic("/agent/pose") {
+        for m in log.on_topic(crate::episode::topics::AGENT_POSE) {
             if let Some(v) = m.decode::<PoseInFrame>()?.pose.and_then(|p| p.position) {
                 path.push((v.x as f32, v.z as f32));
             }
@@ -173,7 +176,7 @@ pub fn render_figure(log: &ReadLog, style: &PlotStyle) -> Result<(Figure, PlotIn
         None => path[0],
     };
     let decisions: Vec<(f32, f32)> = log
-        .on_topic("/panonav/decision")
+        .on_topic(crate::episode::topics::DECISION.topic)
         .filter_map(|m| {
             let v = m.json().ok()?;
             let p = v.get("position")?.as_array()?;

@@ -5,6 +5,7 @@ use super::{Episode, Flow};
 use crate::controller::{Command, Motion, MoveReport};
 use crate::episode::decide::{note_on_memory, DecisionOutcome};
 use crate::episode::log::*;
+use crate::episode::topics;
 use panonav_panorama::parser::{PanoramaInput, ParsedPanorama};
 use panonav_sim::Action;
 use serde_json::json;
@@ -71,11 +72,9 @@ impl Episode<'_> {
         let geodesic = finite(self.sim.geodesic_to_goal(&out.state.position));
         if let Some(l) = self.log.as_deref_mut() {
             log_pose(l, t, &out.state, camera_height)?;
-            l.log_json(
-                "/panonav/action",
+            topics::ACTION.log(
+                l,
                 t,
-                "panonav.Action",
-                &action_schema(),
                 &json!({
                     "step": steps, "action": a.to_string(), "collided": out.collided,
                     "geodesic_to_goal_m": geodesic,

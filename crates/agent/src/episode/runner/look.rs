@@ -6,6 +6,7 @@ use crate::controller::{sightings, Sighting};
 use crate::episode::decide::{DecisionInput, DecisionMode};
 use crate::episode::log::*;
 use crate::episode::tally::*;
+use crate::episode::topics;
 use panonav_sim::render::ViewLayout;
 use serde_json::json;
 use std::time::Instant;
@@ -47,11 +48,9 @@ impl Episode<'_> {
             let t = self.t();
             if let Some(l) = self.log.as_deref_mut() {
                 log_calls(l, t, &out.calls)?;
-                l.log_json(
-                    "/panonav/approach",
+                topics::APPROACH.log(
+                    l,
                     t,
-                    "panonav.Approach",
-                    &approach_schema(),
                     &json!({"step": step, "local": null, "error": out.fallback,
                         "found": out.decision.found, "reason": out.decision.reason}),
                 )?;
@@ -111,13 +110,7 @@ impl Episode<'_> {
                 ),
                 Err(e) => (None, Some(e.to_string())),
             };
-            l.log_json(
-                "/panonav/approach",
-                t,
-                "panonav.Approach",
-                &approach_schema(),
-                &json!({"step": step, "local": local, "error": error}),
-            )?;
+            topics::APPROACH.log(l, t, &json!({"step": step, "local": local, "error": error}))?;
             for e in &events {
                 log_fallback(l, t, e)?;
             }

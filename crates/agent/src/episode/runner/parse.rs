@@ -5,6 +5,7 @@ use super::Episode;
 use crate::episode::decide::DecisionMode;
 use crate::episode::log::*;
 use crate::episode::tally::*;
+use crate::episode::topics;
 use panonav_panorama::parser::{PanoramaInput, ParsedPanorama};
 use serde_json::json;
 
@@ -39,14 +40,7 @@ impl Episode<'_> {
                 let t = self.t();
                 if let Some(l) = self.log.as_deref_mut() {
                     log_calls(l, t, err.calls())?;
-                    l.log_json(
-                        "/panonav/error",
-                        t,
-                        "panonav.Error",
-                        &json!({"type": "object", "properties": {
-                            "step": {"type": "integer"}, "error": {"type": "string"}}}),
-                        &json!({"step": step, "error": err.to_string()}),
-                    )?;
+                    topics::ERROR.log(l, t, &json!({"step": step, "error": err.to_string()}))?;
                     log_fallback(l, t, &event)?;
                 }
                 if let Some(f) = model_failure.and_then(|f| self.tally.abort_on(&[f])) {
