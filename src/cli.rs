@@ -202,17 +202,19 @@ pub struct LayoutArgs {
 pub enum EpisodesCommand {
     /// Generate seeded houses and episodes into a folder (OUT/episodes.json, OUT/scenes/).
     Gen {
+        /// Seed of the houses and episodes, 0 to 18446744073709551615.
         #[arg(long, default_value_t = 0, value_parser = seed, allow_negative_numbers = true)]
         seed: u64,
-        /// Procedural houses (4, 5, 6, 4, ... rooms).
+        /// Procedural houses (4, 5, 6, 4, ... rooms), 1 to 1000.
         #[arg(long, default_value_t = 5, value_parser = houses, allow_negative_numbers = true)]
         houses: usize,
+        /// Episodes per house, 1 to 10000.
         #[arg(long, default_value_t = 10, value_parser = episodes_per_house, allow_negative_numbers = true)]
         episodes_per_house: usize,
         /// Add one house furnished with the GLB furniture in this folder.
         #[arg(long, value_name = "DIR")]
         furnished: Option<PathBuf>,
-        /// Minimum geodesic start-to-goal distance (m).
+        /// Minimum geodesic start-to-goal distance (m), 0 to 1000.
         #[arg(long, default_value_t = defaults::MIN_DISTANCE, value_parser = min_distance, allow_negative_numbers = true)]
         min_distance: f32,
         /// Make the Deadlock Avoidance Test's deceptive episodes instead (5 episodes: start in
@@ -311,22 +313,25 @@ pub struct EvalRunArgs {
     #[arg(long)]
     pub deadlock_test: bool,
     /// Escape Rate where the start is in no annotated room: an escape is unsuccessful if the
-    /// agent ends within this distance (m) of its start (with rooms: in its start room).
+    /// agent ends within this distance (m) of its start (with rooms: in its start room), 0 to
+    /// 1000.
     #[arg(long, default_value_t = defaults::ESCAPE_RADIUS, value_parser = escape_radius, allow_negative_numbers = true)]
     pub escape_radius: f32,
     /// Folder that Habitat scene ids are relative to [default: the split's folder].
     #[arg(long)]
     pub scenes_dir: Option<PathBuf>,
-    /// Habitat's num_episode_sample: evaluate this many episodes, chosen as Habitat does.
+    /// Habitat's num_episode_sample: evaluate this many episodes, chosen as Habitat does, 1 to
+    /// 4294967295.
     #[arg(long, value_parser = episode_sample, allow_negative_numbers = true)]
     pub num_episode_sample: Option<usize>,
-    /// Habitat's seed (habitat.seed) for the episode sampling and order, 0 to 2^32-1.
+    /// Habitat's seed (habitat.seed) for the episode sampling and order, 0 to 4294967295
+    /// (2^32-1).
     #[arg(long, default_value_t = defaults::HABITAT_SEED, value_parser = habitat_seed, allow_negative_numbers = true)]
     pub habitat_seed: u64,
     /// Keep Habitat's file order (no shuffle, no grouping by scene).
     #[arg(long)]
     pub habitat_file_order: bool,
-    /// Largest horizontal side (m) of a scene's navigable grid (see `run --help`).
+    /// Largest horizontal side (m) of a scene's navigable grid, 1 to 100000 (see `run --help`).
     #[arg(
         long,
         default_value_t = GridLimits::DEFAULT_MAX_EXTENT,
@@ -368,8 +373,8 @@ pub struct SceneSource {
     /// The scene file is Z-up (rotated so that +Z becomes +Y).
     #[arg(long)]
     pub z_up: bool,
-    /// Largest horizontal side (m) the navigable grid may cover; isolated outlier vertices
-    /// beyond it are left out with a warning, a larger scene is an error.
+    /// Largest horizontal side (m) the navigable grid may cover, 1 to 100000; isolated outlier
+    /// vertices beyond it are left out with a warning, a larger scene is an error.
     #[arg(
         long,
         default_value_t = GridLimits::DEFAULT_MAX_EXTENT,
@@ -431,7 +436,7 @@ pub struct RunArgs {
     /// The object category to find (synonyms work: couch = sofa, television = tv).
     #[arg(long, default_value = defaults::TARGET)]
     pub target: String,
-    /// Seed of the random start pose (ignored with --start).
+    /// Seed of the random start pose (ignored with --start), 0 to 18446744073709551615.
     #[arg(long, default_value_t = 0, value_parser = seed, allow_negative_numbers = true)]
     pub seed: u64,
     /// Start position x,z (or x,y,z) in metres, instead of a random start; with a height, the
@@ -441,7 +446,7 @@ pub struct RunArgs {
     /// Start heading in degrees, -360 to 360 (0 looks along -Z, positive turns left).
     #[arg(long, default_value_t = 0.0, value_parser = yaw, allow_negative_numbers = true)]
     pub yaw: f32,
-    /// Minimum geodesic distance (m) of a random start from the goal.
+    /// Minimum geodesic distance (m) of a random start from the goal, 0 to 1000.
     #[arg(long, default_value_t = defaults::MIN_DISTANCE, value_parser = min_distance, allow_negative_numbers = true)]
     pub min_distance: f32,
     /// Write the whole episode to this MCAP file (open it in Foxglove or Rerun).
@@ -491,7 +496,7 @@ pub struct AgentArgs {
     #[arg(long, default_value_t = controller::DEFAULT_FORWARD_STEPS, value_parser = forward_steps, allow_negative_numbers = true)]
     pub forward_steps: usize,
     /// Stop this near (m) the found target's floor point (the bottom of its image box
-    /// projected onto the floor), above 0, at most 5.
+    /// projected onto the floor), above 0 and at most 5.
     #[arg(long, default_value_t = controller::DEFAULT_STOP_DISTANCE_M, value_parser = stop_distance, allow_negative_numbers = true)]
     pub stop_distance: f32,
     /// Exploration goals (a view's farthest free floor) are brought in to this distance (m),
@@ -504,8 +509,8 @@ pub struct AgentArgs {
     /// 1.0 m of the object that see it, on its storey.
     #[arg(long, value_name = "PROTOCOL", value_parser = success_protocol, conflicts_with = "success_distance")]
     pub success: Option<SuccessProtocol>,
-    /// Success distance (m), geodesic to a view point, instead of a named protocol; above 0,
-    /// at most 100.
+    /// Success distance (m), geodesic to a view point, instead of a named protocol; above 0
+    /// and at most 100.
     #[arg(long, value_parser = success_distance, allow_negative_numbers = true)]
     pub success_distance: Option<f32>,
     /// Slide along obstacles on a blocked move (Habitat's allow_sliding, which PixNav's
@@ -544,6 +549,7 @@ pub struct AgentArgs {
 pub enum SceneCommand {
     /// Generate a multi-room house as GLB (+ NAME.objects.json with objects and rooms).
     Gen {
+        /// Seed of the house's layout and furniture, 0 to 18446744073709551615.
         #[arg(long, default_value_t = 0, value_parser = seed, allow_negative_numbers = true)]
         seed: u64,
         /// Rooms, 1 to 12.
@@ -625,4 +631,98 @@ pub struct DotsArgs {
     /// Rows x columns of the lattice, each 1 to 30.
     #[arg(long, default_value = "6x6", value_parser = dot_grid)]
     pub grid: DotGrid,
+}
+
+#[cfg(test)]
+mod tests {
+    //! The help states every range of `limits`, as the flag's parser enforces it.
+    use super::Cli;
+    use clap::CommandFactory;
+    use panonav_agent::limits::{FLOAT_LIMITS, INT_LIMITS};
+
+    /// (command path and flag, its help text, the reason its parser gives for a huge value).
+    fn ranged_flags(cmd: &clap::Command, path: &[String], out: &mut Vec<(String, String, String)>) {
+        for a in cmd.get_arguments() {
+            let Some(long) = a.get_long() else { continue };
+            if !a.get_action().takes_values() {
+                continue;
+            }
+            let help = a
+                .get_long_help()
+                .or(a.get_help())
+                .map(|h| h.to_string())
+                .unwrap_or_default();
+            // a number out of every range, and the same inside the flags' compound values
+            for probe in ["99999999999999999999999", "retry:99999", "99999x1"] {
+                let mut argv: Vec<String> = path.to_vec();
+                argv.push(format!("--{long}"));
+                argv.push(probe.into());
+                let Err(e) = Cli::command().try_get_matches_from(&argv) else {
+                    continue;
+                };
+                if e.kind() != clap::error::ErrorKind::ValueValidation {
+                    continue;
+                }
+                let e = e.to_string();
+                if e.contains(" must be ") {
+                    out.push((argv[..argv.len() - 1].join(" "), help.clone(), e));
+                }
+            }
+        }
+        for sub in cmd.get_subcommands() {
+            let mut p = path.to_vec();
+            p.push(sub.get_name().to_string());
+            ranged_flags(sub, &p, out);
+        }
+    }
+
+    /// How the help must state a range: "MIN to MAX", or "above MIN and at most MAX".
+    fn range_in(reason: &str) -> String {
+        let r = reason
+            .split(" must be an integer from ")
+            .nth(1)
+            .or_else(|| reason.split(" must be a number from ").nth(1))
+            .map(|r| r.to_string())
+            .or_else(|| {
+                reason
+                    .split(" must be a number ")
+                    .nth(1)
+                    .map(|r| r.to_string())
+            })
+            .unwrap_or_default();
+        r.trim_end_matches(|c: char| !c.is_ascii_digit())
+            .to_string()
+    }
+
+    #[test]
+    fn the_help_states_every_range_that_limits_defines() {
+        let mut flags = Vec::new();
+        ranged_flags(&Cli::command(), &["panonav".to_string()], &mut flags);
+        assert!(flags.len() >= 20, "{flags:?}");
+        let mut silent = Vec::new();
+        for (flag, help, reason) in &flags {
+            let range = range_in(reason);
+            if range.is_empty() || !help.contains(&range) {
+                silent.push(format!(
+                    "{flag}: its help does not say `{range}`; help: {help}"
+                ));
+            }
+        }
+        assert!(silent.is_empty(), "{silent:#?}");
+        let reasons: Vec<&String> = flags.iter().map(|f| &f.2).collect();
+        let mut unused = Vec::new();
+        for reason in INT_LIMITS
+            .iter()
+            .map(|l| l.reason())
+            .chain(FLOAT_LIMITS.iter().map(|l| l.reason()))
+        {
+            if !reasons.iter().any(|r| r.contains(&reason)) {
+                unused.push(reason);
+            }
+        }
+        assert!(
+            unused.is_empty(),
+            "no flag checks these ranges: {unused:#?}"
+        );
+    }
 }

@@ -19,7 +19,8 @@ pub struct IntLimit {
 }
 
 impl IntLimit {
-    fn reason(&self) -> String {
+    /// Why a value is refused: what it is and its range.
+    pub fn reason(&self) -> String {
         format!(
             "{} must be an integer from {} to {}",
             self.what, self.min, self.max
@@ -72,7 +73,8 @@ pub struct FloatLimit {
 }
 
 impl FloatLimit {
-    fn reason(&self) -> String {
+    /// Why a value is refused: what it is and its range.
+    pub fn reason(&self) -> String {
         if self.min_open {
             format!(
                 "{} must be a number above {} and at most {}{}",
@@ -295,6 +297,40 @@ pub const LIVE_MAX_VIEWERS: IntLimit = IntLimit {
     min: 1,
     max: 1000,
 };
+
+/// Every integer range above, for the test that the CLI's help states each one.
+pub const INT_LIMITS: &[IntLimit] = &[
+    MEMORY,
+    MAX_STEPS,
+    GOAL_STEPS,
+    FORWARD_STEPS,
+    MODEL_FAILURE_RETRIES,
+    REPEATS,
+    WORKERS,
+    RENDER_VIEWS,
+    IMAGE_SIDE,
+    ROOMS,
+    HOUSES,
+    EPISODES_PER_HOUSE,
+    EPISODE_SAMPLE,
+    SEED,
+    HABITAT_SEED,
+    LIVE_MAX_VIEWERS,
+];
+
+/// Every float range above, likewise.
+pub const FLOAT_LIMITS: &[FloatLimit] = &[
+    CELL,
+    MAX_EXTENT,
+    STOP_DISTANCE,
+    MAX_GOAL,
+    YAW_DEG,
+    HFOV_DEG,
+    SUCCESS_DISTANCE,
+    MIN_DISTANCE,
+    ESCAPE_RADIUS,
+    LIVE_WAIT_SECS,
+];
 
 /// Views of the agent's panorama: 6 (the paper) or 3 (left, ahead, right: the ablation).
 pub fn agent_views(v: u64) -> Result<u8, String> {
