@@ -1,7 +1,6 @@
 //! Every command-line definition of `panonav`, in one place.
 
 use clap::{Args, Parser, Subcommand};
-use panonav_agent::controller;
 use panonav_agent::defaults;
 use panonav_agent::episode::OnModelFailure;
 use panonav_agent::eval::{Ablation, Shard};
@@ -334,7 +333,7 @@ pub struct EvalRunArgs {
     /// Largest horizontal side (m) of a scene's navigable grid, 1 to 100000 (see `run --help`).
     #[arg(
         long,
-        default_value_t = GridLimits::DEFAULT_MAX_EXTENT,
+        default_value_t = defaults::MAX_EXTENT,
         value_parser = max_extent,
         allow_negative_numbers = true
     )]
@@ -377,7 +376,7 @@ pub struct SceneSource {
     /// vertices beyond it are left out with a warning, a larger scene is an error.
     #[arg(
         long,
-        default_value_t = GridLimits::DEFAULT_MAX_EXTENT,
+        default_value_t = defaults::MAX_EXTENT,
         value_parser = max_extent,
         allow_negative_numbers = true
     )]
@@ -487,21 +486,21 @@ pub struct AgentArgs {
     pub rig_360: bool,
     /// The controller's motions (turns, steps, bumps) per exploration goal, 1 to 10000
     /// (PixNav's policy: 64 per pixel goal).
-    #[arg(long, default_value_t = controller::DEFAULT_GOAL_STEPS, value_parser = goal_steps, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::GOAL_STEPS, value_parser = goal_steps, allow_negative_numbers = true)]
     pub goal_steps: usize,
     /// The controller's motions per approach to a found target, 1 to 10000.
-    #[arg(long, default_value_t = controller::DEFAULT_APPROACH_STEPS, value_parser = goal_steps, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::APPROACH_STEPS, value_parser = goal_steps, allow_negative_numbers = true)]
     pub approach_steps: usize,
     /// Forward steps towards a view that shows no free floor, 1 to 1000.
-    #[arg(long, default_value_t = controller::DEFAULT_FORWARD_STEPS, value_parser = forward_steps, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::FORWARD_STEPS, value_parser = forward_steps, allow_negative_numbers = true)]
     pub forward_steps: usize,
     /// Stop this near (m) the found target's floor point (the bottom of its image box
     /// projected onto the floor), above 0 and at most 5.
-    #[arg(long, default_value_t = controller::DEFAULT_STOP_DISTANCE_M, value_parser = stop_distance, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::STOP_DISTANCE, value_parser = stop_distance, allow_negative_numbers = true)]
     pub stop_distance: f32,
     /// Exploration goals (a view's farthest free floor) are brought in to this distance (m),
     /// 0.25 to 100.
-    #[arg(long, default_value_t = controller::DEFAULT_MAX_GOAL_M, value_parser = max_goal, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::MAX_GOAL, value_parser = max_goal, allow_negative_numbers = true)]
     pub max_goal: f32,
     /// Success protocol: habitat (Stop within 0.1 m geodesic of a view point, Habitat's
     /// ObjectNav) or pixnav (within 1.0 m, PixNav's evaluation) [default: habitat on Habitat
@@ -541,7 +540,7 @@ pub struct AgentArgs {
     /// summary, or the decision is the fallback; counted and logged), retry:N (asked again up
     /// to N more times, 1 to 10, then skip) or abort (the episode ends there: an error record in
     /// eval, exit 3 in run).
-    #[arg(long, value_name = "skip|retry:N|abort", default_value = "skip", value_parser = on_model_failure)]
+    #[arg(long, value_name = "skip|retry:N|abort", default_value = defaults::ON_MODEL_FAILURE, value_parser = on_model_failure)]
     pub on_model_failure: OnModelFailure,
 }
 

@@ -10,8 +10,8 @@ pub const CELL: f32 = panonav_sim::NavGridOptions::DEFAULT_CELL_SIZE;
 pub const MEMORY: usize = panonav_memory::DEFAULT_CAPACITY;
 /// When memory enters the decision (the paper's: when the queue is full).
 pub const MEMORY_POLICY: panonav_memory::MemoryPolicy = panonav_memory::MemoryPolicy::WhenFull;
-/// Step budget of an episode.
-pub const MAX_STEPS: usize = crate::episode::DEFAULT_MAX_STEPS;
+/// Step budget of an episode (Habitat ObjectNav's 500).
+pub const MAX_STEPS: usize = 500;
 /// Views per panorama (the paper's six).
 pub const VIEWS: u8 = 6;
 /// The object category `run` looks for.
@@ -32,13 +32,35 @@ pub const WORKERS: usize = 1;
 pub const OUT_DIR: &str = "eval-results";
 /// The label of a configuration evaluated without ablations.
 pub const VARIANT: &str = "default";
+/// What a model call that still fails after its repair retry does: `skip` (its part is left
+/// out of the parse, or the decision falls back), `retry:N` or `abort`.
+pub const ON_MODEL_FAILURE: &str = "skip";
+/// Largest horizontal side (m) a navigable grid may cover.
+pub const MAX_EXTENT: f32 = panonav_sim::GridLimits::DEFAULT_MAX_EXTENT;
+
+// The controller's budgets (`crate::controller::ControllerConfig`).
+
+/// PixNav's policy runs a pixel goal for at most 64 steps (its history length); the same
+/// budget per goal here.
+pub const GOAL_STEPS: usize = 64;
+/// An approach that has not stopped after this many motions (going round furniture that
+/// hides the target) gives the decision back: a new panorama from there does better.
+pub const APPROACH_STEPS: usize = 24;
+/// Forward steps towards a view that shows no free floor.
+pub const FORWARD_STEPS: usize = 6;
+/// 0.6 m from the front of the object: inside Habitat's 1.0 m view-point radius with room for
+/// the estimate's error.
+pub const STOP_DISTANCE: f32 = 0.6;
+/// Exploration goals are brought in to 2.5 m (about ten steps): tried at 2, 2.5, 3, 4 and 6 m
+/// on the 60-episode generated set, 2.5 m gave the best SPL (see the README's controller
+/// section for the figures and the held-out set).
+pub const MAX_GOAL: f32 = 2.5;
 
 /// The defaults above by the option names of the wheel (`panonav.DEFAULTS`).
 pub fn table() -> Vec<(&'static str, serde_json::Value)> {
     use serde_json::json;
     // an f32 as the decimal it was written as (0.05, not 0.05000000074505806)
     let f = |x: f32| json!(x.to_string().parse::<f64>().unwrap_or(f64::NAN));
-    let c = crate::controller::ControllerConfig::default();
     vec![
         ("cell", f(CELL)),
         ("memory", json!(MEMORY)),
@@ -51,10 +73,10 @@ pub fn table() -> Vec<(&'static str, serde_json::Value)> {
         ("habitat_seed", json!(HABITAT_SEED)),
         ("workers", json!(WORKERS)),
         ("variant", json!(VARIANT)),
-        ("goal_steps", json!(c.goal_steps)),
-        ("approach_steps", json!(c.approach_steps)),
-        ("forward_steps", json!(c.forward_steps)),
-        ("stop_distance", f(c.stop_distance_m)),
-        ("max_goal", f(c.max_goal_m)),
+        ("goal_steps", json!(GOAL_STEPS)),
+        ("approach_steps", json!(APPROACH_STEPS)),
+        ("forward_steps", json!(FORWARD_STEPS)),
+        ("stop_distance", f(STOP_DISTANCE)),
+        ("max_goal", f(MAX_GOAL)),
     ]
 }

@@ -63,30 +63,17 @@ pub struct ControllerConfig {
     pub target_reach_m: f32,
 }
 
-/// PixNav's policy runs a pixel goal for at most 64 steps (its history length); the same
-/// budget per goal here.
-pub const DEFAULT_GOAL_STEPS: usize = 64;
-/// An approach that has not stopped after this many motions (going round furniture that
-/// hides the target) gives the decision back: a new panorama from there does better.
-pub const DEFAULT_APPROACH_STEPS: usize = 24;
-pub const DEFAULT_FORWARD_STEPS: usize = 6;
-/// 0.6 m from the front of the object: inside Habitat's 1.0 m view-point radius with room for
-/// the estimate's error.
-pub const DEFAULT_STOP_DISTANCE_M: f32 = 0.6;
-/// Exploration goals are brought in to 2.5 m (about ten steps): tried at 2, 2.5, 3, 4 and 6 m
-/// on the 60-episode generated set, 2.5 m gave the best SPL (see the README's controller
-/// section for the figures and the held-out set).
-pub const DEFAULT_MAX_GOAL_M: f32 = 2.5;
+use crate::defaults;
 
 impl Default for ControllerConfig {
     fn default() -> Self {
         Self {
-            goal_steps: DEFAULT_GOAL_STEPS,
-            approach_steps: DEFAULT_APPROACH_STEPS,
-            forward_steps: DEFAULT_FORWARD_STEPS,
-            stop_distance_m: DEFAULT_STOP_DISTANCE_M,
+            goal_steps: defaults::GOAL_STEPS,
+            approach_steps: defaults::APPROACH_STEPS,
+            forward_steps: defaults::FORWARD_STEPS,
+            stop_distance_m: defaults::STOP_DISTANCE,
             bump_stop_distance_m: 1.5,
-            max_goal_m: DEFAULT_MAX_GOAL_M,
+            max_goal_m: defaults::MAX_GOAL,
             explore_bump_steps: 4,
             arrive_m: 0.13,
             target_reach_m: 1.5,

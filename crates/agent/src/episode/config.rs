@@ -38,9 +38,6 @@ pub struct EpisodeConfig {
     pub on_model_failure: OnModelFailure,
 }
 
-/// The step budget of an episode (Habitat ObjectNav's 500).
-pub const DEFAULT_MAX_STEPS: usize = 500;
-
 impl Default for EpisodeConfig {
     fn default() -> Self {
         Self {
@@ -49,7 +46,7 @@ impl Default for EpisodeConfig {
             memory_capacity: crate::defaults::MEMORY,
             memory_policy: crate::defaults::MEMORY_POLICY,
             mode: DecisionMode::Decoupled,
-            max_steps: DEFAULT_MAX_STEPS,
+            max_steps: crate::defaults::MAX_STEPS,
             controller: ControllerConfig::default(),
             rig_360: false,
             grid: DotGrid::default(),

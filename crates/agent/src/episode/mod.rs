@@ -11,7 +11,7 @@ mod tally;
 pub mod topics;
 
 pub use crate::controller::{turns_to, Turn};
-pub use config::{episode_metadata, EpisodeConfig, EpisodeReport, DEFAULT_MAX_STEPS};
+pub use config::{episode_metadata, EpisodeConfig, EpisodeReport};
 pub use decide::{
     Decider, DecisionFeedback, DecisionInput, DecisionMode, DecisionOutcome, HeuristicPlanner,
     LlmDecider,
