@@ -1,9 +1,11 @@
-//! Data URLs of recently sent images, shared by a client's concurrent requests: the global
-//! summary request of a step carries the six views that the local requests encode at the same
-//! time, and waits for their encodings instead of repeating them.
+//! The images of model requests as data URLs ([`image_data_url`]), and a cache of recently sent
+//! ones, shared by a client's concurrent requests: the global summary request of a step carries
+//! the six views that the local requests encode at the same time, and waits for their encodings
+//! instead of repeating them.
 
 use super::config::ImageFormat;
-use super::request::image_data_url;
+use crate::image_encoding::encode_image;
+use base64::Engine as _;
 use image::RgbImage;
 use panonav_panorama::ModelError;
 use std::collections::VecDeque;
@@ -67,6 +69,20 @@ impl ImageCache {
         url.get_or_init(|| image_data_url(image, format, quality))
             .clone()
     }
+}
+
+/// `data:image/png;base64,...` or `data:image/jpeg;base64,...`.
+pub fn image_data_url(
+    img: &RgbImage,
+    format: ImageFormat,
+    jpeg_quality: u8,
+) -> Result<String, ModelError> {
+    let (mime, bytes) = encode_image(img, format, jpeg_quality)
+        .map_err(|e| ModelError::Backend(format!("the image for the model: {e}")))?;
+    Ok(format!(
+        "data:{mime};base64,{}",
+        base64::engine::general_purpose::STANDARD.encode(bytes)
+    ))
 }
 
 #[cfg(test)]

@@ -1,11 +1,8 @@
 //! The JSON body of a `/chat/completions` request: messages with text and data-URL image parts,
 //! sampling fields, the structured-output `response_format`, and the config's `extra` fields.
 
-use super::config::{ImageFormat, ModelConfig, StructuredOutput};
-use super::image_cache::ImageCache;
-use crate::image_encoding::encode_image;
-use base64::Engine as _;
-use image::RgbImage;
+use super::config::{ModelConfig, StructuredOutput};
+use super::image_cache::{image_data_url, ImageCache};
 use panonav_panorama::{ChatRequest, Message, ModelError, Part, ResponseSchema, Role};
 use serde_json::{json, Map, Value};
 
@@ -118,23 +115,13 @@ fn message_json(
     Ok(json!({ "role": role_name(m.role), "content": content }))
 }
 
-/// `data:image/png;base64,...` or `data:image/jpeg;base64,...`.
-pub fn image_data_url(
-    img: &RgbImage,
-    format: ImageFormat,
-    jpeg_quality: u8,
-) -> Result<String, ModelError> {
-    let (mime, bytes) = encode_image(img, format, jpeg_quality)
-        .map_err(|e| ModelError::Backend(format!("the image for the model: {e}")))?;
-    Ok(format!(
-        "data:{mime};base64,{}",
-        base64::engine::general_purpose::STANDARD.encode(bytes)
-    ))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::client::config::ImageFormat;
+    use crate::image_encoding::encode_image;
+    use base64::Engine as _;
+    use image::RgbImage;
     use crate::client::config::ServerFlavor;
     use std::sync::Arc;
 

@@ -8,34 +8,12 @@
 //! Content files are read in sorted order, as Habitat does, then [`super::sample`] picks and
 //! orders the episodes as Habitat's iterator would.
 
+use super::io::{read_json, relative_to};
 use super::sample::{habitat_order, HabitatSampling};
 use super::{EpisodeSet, EpisodeSetError, EpisodeSpec, GoalSpec};
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
-use std::io::Read;
 use std::path::{Path, PathBuf};
-
-/// Reads a JSON file, gzip-compressed or not (told by its first bytes).
-pub fn read_json(path: &Path) -> Result<Value, EpisodeSetError> {
-    let read_err = |source: crate::BoxError| EpisodeSetError::Read {
-        path: path.to_path_buf(),
-        source,
-    };
-    let bytes = std::fs::read(path).map_err(|e| read_err(e.into()))?;
-    let text = if bytes.starts_with(&[0x1f, 0x8b]) {
-        let mut s = String::new();
-        flate2::read::GzDecoder::new(&bytes[..])
-            .read_to_string(&mut s)
-            .map_err(|e| read_err(format!("not a readable gzip file: {e}").into()))?;
-        s
-    } else {
-        String::from_utf8(bytes).map_err(|_| read_err("not UTF-8 text".into()))?
-    };
-    serde_json::from_str(&text).map_err(|source| EpisodeSetError::Json {
-        path: path.to_path_buf(),
-        source,
-    })
-}
 
 /// The files of a split: the split file itself (if given) and its `content/*.json.gz`.
 fn split_files(path: &Path) -> Result<Vec<PathBuf>, EpisodeSetError> {
@@ -307,7 +285,7 @@ pub fn save(
         .collect();
     let mut by_scene: BTreeMap<String, Vec<&EpisodeSpec>> = BTreeMap::new();
     for e in &set.episodes {
-        let id = super::native::relative_to(&e.scene, scenes_dir)
+        let id = relative_to(&e.scene, scenes_dir)
             .to_string_lossy()
             .replace('\\', "/");
         by_scene.entry(id).or_default().push(e);

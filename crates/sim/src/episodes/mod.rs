@@ -13,6 +13,7 @@
 pub mod generate;
 pub mod habitat;
 pub mod hm3d;
+mod io;
 pub mod native;
 pub mod sample;
 
@@ -303,7 +304,7 @@ pub fn load_episode_set(
     if path.is_dir() {
         return habitat::load(path, scenes_dir, sampling);
     }
-    let value = habitat::read_json(path)?;
+    let value = io::read_json(path)?;
     if value.get("format").and_then(|f| f.as_str()) == Some(native::FORMAT) {
         native::from_value(path, value)
     } else if value.get("episodes").is_some() {

@@ -12,8 +12,9 @@
 //!
 //! Relative scene paths are relative to the file's folder.
 
+use super::io::{read_json, relative_to};
 use super::{EpisodeSet, EpisodeSetError, EpisodeSpec};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The `format` value that marks a native set.
 pub const FORMAT: &str = "panonav-episodes";
@@ -96,7 +97,7 @@ pub fn from_value(path: &Path, value: serde_json::Value) -> Result<EpisodeSet, E
 
 /// Reads a native set.
 pub fn load(path: &Path) -> Result<EpisodeSet, EpisodeSetError> {
-    from_value(path, super::habitat::read_json(path)?)
+    from_value(path, read_json(path)?)
 }
 
 /// Writes `set` to `path`, with scene paths relative to its folder where they lie below it.
@@ -125,13 +126,6 @@ pub fn save(set: &EpisodeSet, path: &Path) -> Result<(), EpisodeSetError> {
         path: path.to_path_buf(),
         source: e.into(),
     })
-}
-
-/// `p` relative to `base` when it lies below it.
-pub(crate) fn relative_to(p: &Path, base: &Path) -> PathBuf {
-    p.strip_prefix(base)
-        .map(Path::to_path_buf)
-        .unwrap_or_else(|_| p.to_path_buf())
 }
 
 #[cfg(test)]
