@@ -119,10 +119,10 @@ fn message_json(
 mod tests {
     use super::*;
     use crate::client::config::ImageFormat;
+    use crate::client::config::ServerFlavor;
     use crate::image_encoding::encode_image;
     use base64::Engine as _;
     use image::RgbImage;
-    use crate::client::config::ServerFlavor;
     use std::sync::Arc;
 
     fn img() -> Arc<RgbImage> {

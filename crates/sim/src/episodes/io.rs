@@ -34,4 +34,3 @@ pub(crate) fn relative_to(p: &Path, base: &Path) -> PathBuf {
         .map(Path::to_path_buf)
         .unwrap_or_else(|_| p.to_path_buf())
 }
-

@@ -1,6 +1,6 @@
 //! Scenes from boxes and quads, and GLB furniture assets placed into them.
 
-use super::placement::Placed;
+use super::parts::{Placed, Rect};
 use crate::scene::{
     categories_in_name, load_scene, LoadOptions, Material, Primitive, Scene, SceneNode,
 };
@@ -8,18 +8,6 @@ use crate::SceneError;
 use nalgebra::{Matrix4, Point3, Vector3};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
-
-pub(super) fn srgb(r: u8, g: u8, b: u8) -> [f32; 4] {
-    let f = |c: u8| {
-        let c = c as f32 / 255.0;
-        if c <= 0.04045 {
-            c / 12.92
-        } else {
-            ((c + 0.055) / 1.055).powf(2.4)
-        }
-    };
-    [f(r), f(g), f(b), 1.0]
-}
 
 /// Builds scenes from boxes.
 pub(super) struct Builder {
@@ -92,15 +80,8 @@ impl Builder {
         self.scene.primitives.push(prim);
     }
     /// An upward-facing floor or downward-facing ceiling quad over `rect` at height `y`.
-    pub(super) fn add_quad(
-        &mut self,
-        node: usize,
-        rect: &super::layout::Rect,
-        y: f32,
-        up: bool,
-        material: usize,
-    ) {
-        let super::layout::Rect { x0, z0, x1, z1 } = *rect;
+    pub(super) fn add_quad(&mut self, node: usize, rect: &Rect, y: f32, up: bool, material: usize) {
+        let Rect { x0, z0, x1, z1 } = *rect;
         let mut prim = Primitive {
             material: Some(material),
             node,

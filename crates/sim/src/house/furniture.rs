@@ -3,7 +3,7 @@
 //! procedural mesh as boxes whose corners are sums over the item's size ([`Coord`]). Read once;
 //! a unit test checks that every entry parses and every box is well formed.
 
-use super::builder::srgb;
+use super::parts::srgb;
 use std::sync::OnceLock;
 
 /// One piece of a room's furniture: category, footprint w x d, height (metres).

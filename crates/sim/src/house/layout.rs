@@ -1,21 +1,13 @@
 //! The house's layout: a grid of rooms in rows, the walls between them with a doorway into
 //! each room, floors and ceilings.
 
-use super::builder::{srgb, Builder};
+use super::builder::Builder;
 use super::furniture::room_order;
+use super::parts::{srgb, Rect};
 use super::{DOOR_H, DOOR_W, WALL_H, WALL_T};
 use nalgebra::Matrix4;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
-
-/// A floor rectangle: x from `x0` to `x1`, z from `z0` to `z1`.
-#[derive(Debug, Clone, Copy)]
-pub(super) struct Rect {
-    pub x0: f32,
-    pub z0: f32,
-    pub x1: f32,
-    pub z1: f32,
-}
 
 /// A room of the layout: its kind and its floor rectangle.
 pub(super) struct RoomRect {

@@ -9,6 +9,7 @@
 mod builder;
 mod furniture;
 mod layout;
+mod parts;
 mod placement;
 
 use crate::scene::{canonical_category, Aabb, ObjectInstance, Room, Scene};

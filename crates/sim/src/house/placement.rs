@@ -3,7 +3,8 @@
 //! deceptive house's relocated item.
 
 use super::furniture::{room_furniture, room_order, FurnitureItem, OBJECTNAV};
-use super::layout::{Door, Rect, RoomRect};
+use super::layout::{Door, RoomRect};
+use super::parts::{Placed, Rect};
 use super::{DOOR_W, WALL_T};
 use crate::scene::{canonical_category, Aabb};
 use crate::SceneError;
@@ -12,17 +13,6 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use std::collections::HashMap;
 use std::path::PathBuf;
-
-pub(super) struct Placed {
-    pub category: String,
-    pub name: String,
-    pub room: String,
-    /// world_from_item: item frame as in `furniture_boxes`
-    pub m: Matrix4<f32>,
-    pub w: f32,
-    pub d: f32,
-    pub h: f32,
-}
 
 /// Places the furniture of every room (in list order: the ObjectNav categories first), and
 /// `relocate`'s item in its host room; items that find no spot are left out.

@@ -15,8 +15,8 @@ pub struct CameraIntrinsics {
 impl CameraIntrinsics {
     /// Images of at least 1 px and a field of view strictly between 0° and 180°: wgpu panics
     /// on empty textures and the projection is NaN outside.
-    pub(super) fn check(&self) -> Result<(), super::renderer::RenderError> {
-        use super::renderer::RenderError;
+    pub(super) fn check(&self) -> Result<(), super::error::RenderError> {
+        use super::error::RenderError;
         if self.width == 0 || self.height == 0 {
             return Err(RenderError::Limits(format!(
                 "{}x{} images: width and height must be at least 1 px",

@@ -1,7 +1,7 @@
 //! Choosing the adapter the renderer runs on and opening its device.
 
 use super::camera::CameraIntrinsics;
-use super::renderer::RenderError;
+use super::error::RenderError;
 
 /// The device the renderer draws with, its queue, and what the adapter is and allows.
 pub(super) struct Gpu {

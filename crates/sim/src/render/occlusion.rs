@@ -309,8 +309,8 @@ impl Occlusion {
         &self,
         device: &wgpu::Device,
         count: u32,
-    ) -> Result<Vec<bool>, super::RenderError> {
-        use super::RenderError;
+    ) -> Result<Vec<bool>, super::error::RenderError> {
+        use super::error::RenderError;
         if count == 0 {
             return Ok(Vec::new());
         }

@@ -2,8 +2,18 @@
 //! target formats, which fragment entry point of `shader.wgsl` draws a material ([`Shading`]),
 //! and the render pipelines made from them.
 
-use super::upload::Vertex;
 use bytemuck::{Pod, Zeroable};
+
+/// A vertex as the pipelines read it (world space; the instance id for the ground truth).
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+pub(super) struct Vertex {
+    pub(super) pos: [f32; 3],
+    pub(super) normal: [f32; 3],
+    pub(super) uv: [f32; 2],
+    pub(super) color: [f32; 4],
+    pub(super) id: u32,
+}
 
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
@@ -139,7 +149,7 @@ impl CameraBuffer {
         limits: &wgpu::Limits,
         max_views: u32,
     ) -> Self {
-        let camera_stride = super::renderer::align(
+        let camera_stride = super::align::align(
             std::mem::size_of::<CameraUniform>() as u32,
             limits.min_uniform_buffer_offset_alignment,
         ) as u64;

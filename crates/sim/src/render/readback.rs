@@ -2,8 +2,8 @@
 //! targets of a batch of views (texture arrays, one layer per view, kept per batch size), and
 //! turning the mapped bytes into [`RenderedView`]s.
 
-use super::pipelines::{COLOR_FORMAT, GT_FORMAT};
-use super::renderer::{align, RenderError, Renderer};
+use super::align::align;
+use super::error::RenderError;
 use image::RgbImage;
 
 /// One rendered view.
@@ -182,75 +182,6 @@ impl Targets {
             t.gt_buf.unmap();
         }
         Ok(views)
-    }
-}
-
-impl Renderer {
-    /// The index of the targets for a batch of `layers` views (made on first use).
-    pub(super) fn targets_for(&mut self, layers: u32) -> usize {
-        if let Some(i) = self.targets.iter().position(|t| t.layers == layers) {
-            return i;
-        }
-        let (w, h) = (self.intrinsics.width, self.intrinsics.height);
-        let tex = |label, format, extra: wgpu::TextureUsages| {
-            self.device.create_texture(&wgpu::TextureDescriptor {
-                label: Some(label),
-                size: wgpu::Extent3d {
-                    width: w,
-                    height: h,
-                    depth_or_array_layers: layers,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT | extra,
-                view_formats: &[],
-            })
-        };
-        let buf = |label, texel: u32| {
-            let row = align(w * texel, wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) as u64;
-            self.device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some(label),
-                size: row * h as u64 * layers as u64,
-                usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-                mapped_at_creation: false,
-            })
-        };
-        let color = tex("colour", COLOR_FORMAT, wgpu::TextureUsages::COPY_SRC);
-        let gtt = tex("ground truth", GT_FORMAT, wgpu::TextureUsages::COPY_SRC);
-        let depth = tex(
-            "depth",
-            wgpu::TextureFormat::Depth32Float,
-            wgpu::TextureUsages::empty(),
-        );
-        let layer_view = |tex: &wgpu::Texture, layer: u32| {
-            tex.create_view(&wgpu::TextureViewDescriptor {
-                dimension: Some(wgpu::TextureViewDimension::D2),
-                base_array_layer: layer,
-                array_layer_count: Some(1),
-                ..Default::default()
-            })
-        };
-        let layer_views = (0..layers)
-            .map(|l| {
-                [
-                    layer_view(&color, l),
-                    layer_view(&gtt, l),
-                    layer_view(&depth, l),
-                ]
-            })
-            .collect();
-        self.targets.push(Targets {
-            layers,
-            history: super::occlusion::History::new(self.draws.len()),
-            layer_views,
-            color,
-            gt: gtt,
-            color_buf: buf("colour readback", 4),
-            gt_buf: buf("ground truth readback", 8),
-        });
-        self.targets.len() - 1
     }
 }
 

@@ -13,30 +13,22 @@
 //! everywhere else in PanoNav: the shader writes sRGB-encoded colour into a plain Rgba8Unorm
 //! target (see `shader.wgsl` for why).
 
+use super::align::align;
 use super::camera::CameraIntrinsics;
 use super::device::open_device;
+use super::error::RenderError;
 use super::frustum::Frustum;
-use super::occlusion::{shows, Assignment, Occlusion, Queried, ViewPlan, MIN_FAR_TRIANGLES};
+use super::occlusion::{
+    shows, Assignment, History, Occlusion, Queried, ViewPlan, MIN_FAR_TRIANGLES,
+};
 use super::pipelines::{
     render_pipelines, shader_module, BindLayouts, CameraBuffer, CameraUniform, Look, Pipelines,
+    COLOR_FORMAT, GT_FORMAT,
 };
 use super::readback::{RenderedView, Targets};
 use super::upload::{upload_geometry, upload_materials, Draw};
 use crate::scene::Scene;
 use nalgebra::{Isometry3, Matrix4, Vector3};
-
-/// Rendering failed.
-#[derive(Debug, thiserror::Error)]
-pub enum RenderError {
-    #[error("no GPU or software renderer found ({detail}). On Debian/Ubuntu install the Mesa drivers: `apt-get install -y mesa-vulkan-drivers libvulkan1 libegl1 libgl1-mesa-dri` (lavapipe/llvmpipe run on the CPU), or set WGPU_BACKEND=gl / vulkan to pick one")]
-    NoAdapter { detail: String },
-    #[error("the graphics device could not be created: {0}")]
-    Device(#[source] wgpu::RequestDeviceError),
-    #[error("{0}")]
-    Limits(String),
-    #[error("reading the rendered image back failed: {0}")]
-    Readback(#[source] crate::BoxError),
-}
 
 /// The renderer of one scene.
 pub struct Renderer {
@@ -73,10 +65,6 @@ pub struct Renderer {
 }
 
 const MAX_VIEWS: u32 = 16;
-
-pub(super) fn align(v: u32, a: u32) -> u32 {
-    v.div_ceil(a) * a
-}
 
 impl Renderer {
     /// Creates the device and uploads the scene (geometry, materials, mipmapped textures).
@@ -482,4 +470,73 @@ enum Phase {
     /// Every chunk its frustum keeps, those beyond the near ones each inside a query (a batch
     /// without a usable history: `occlusion::History`).
     Counted,
+}
+
+impl Renderer {
+    /// The index of the targets for a batch of `layers` views (made on first use).
+    pub(super) fn targets_for(&mut self, layers: u32) -> usize {
+        if let Some(i) = self.targets.iter().position(|t| t.layers == layers) {
+            return i;
+        }
+        let (w, h) = (self.intrinsics.width, self.intrinsics.height);
+        let tex = |label, format, extra: wgpu::TextureUsages| {
+            self.device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size: wgpu::Extent3d {
+                    width: w,
+                    height: h,
+                    depth_or_array_layers: layers,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT | extra,
+                view_formats: &[],
+            })
+        };
+        let buf = |label, texel: u32| {
+            let row = align(w * texel, wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) as u64;
+            self.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: row * h as u64 * layers as u64,
+                usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+                mapped_at_creation: false,
+            })
+        };
+        let color = tex("colour", COLOR_FORMAT, wgpu::TextureUsages::COPY_SRC);
+        let gtt = tex("ground truth", GT_FORMAT, wgpu::TextureUsages::COPY_SRC);
+        let depth = tex(
+            "depth",
+            wgpu::TextureFormat::Depth32Float,
+            wgpu::TextureUsages::empty(),
+        );
+        let layer_view = |tex: &wgpu::Texture, layer: u32| {
+            tex.create_view(&wgpu::TextureViewDescriptor {
+                dimension: Some(wgpu::TextureViewDimension::D2),
+                base_array_layer: layer,
+                array_layer_count: Some(1),
+                ..Default::default()
+            })
+        };
+        let layer_views = (0..layers)
+            .map(|l| {
+                [
+                    layer_view(&color, l),
+                    layer_view(&gtt, l),
+                    layer_view(&depth, l),
+                ]
+            })
+            .collect();
+        self.targets.push(Targets {
+            layers,
+            history: History::new(self.draws.len()),
+            layer_views,
+            color,
+            gt: gtt,
+            color_buf: buf("colour readback", 4),
+            gt_buf: buf("ground truth readback", 8),
+        });
+        self.targets.len() - 1
+    }
 }

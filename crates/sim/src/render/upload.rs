@@ -2,20 +2,10 @@
 //! culling chunks with their world boxes ([`Draw`]), material uniforms, and textures with their
 //! mip chains.
 
-use super::pipelines::{Look, Shading, Sides};
+use super::pipelines::{Look, Shading, Sides, Vertex};
 use crate::scene::{AlphaMode, Scene, WrapMode};
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
-
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-pub(super) struct Vertex {
-    pub(super) pos: [f32; 3],
-    pub(super) normal: [f32; 3],
-    pub(super) uv: [f32; 2],
-    pub(super) color: [f32; 4],
-    pub(super) id: u32,
-}
 
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
