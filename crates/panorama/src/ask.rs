@@ -2,8 +2,9 @@
 //! read (or fails the caller's check), recording every call.
 
 use crate::answer::{parse_answer, Answer, AnswerError};
+use crate::calls::CallRecord;
+pub use crate::calls::{CallFailure, FailureKind};
 use crate::model::{ChatModel, ChatRequest, ModelError};
-use crate::parser::CallRecord;
 use crate::prompts::{PromptError, PromptSet};
 use crate::requests::repair_request;
 
@@ -60,33 +61,6 @@ impl AskError {
             AskError::Prompt(_) => None,
         }
     }
-}
-
-/// What kind of failure a model call had.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum FailureKind {
-    /// The model call itself failed (HTTP error, timeout, unreachable server, ...).
-    Model,
-    /// The answer could not be read even after the repair retry.
-    Answer,
-    /// The repair prompt could not be built.
-    Prompt,
-}
-
-/// One failed attempt of a model call: an error, or an answer unreadable after its repair
-/// retry. A cancelled call ([`ModelError::Interrupted`]) is never one.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct CallFailure {
-    /// The call's purpose ("local:3", "global", "decision", "onestep").
-    pub purpose: String,
-    pub kind: FailureKind,
-    /// The error, as the log shows it.
-    pub error: String,
-    /// 0 for the first attempt, then 1, 2, ... for the re-asks of `--on-model-failure retry:N`.
-    pub attempt: u32,
-    /// The call was asked again after this failure (under `retry:N`).
-    pub retried: bool,
 }
 
 /// What [`ask_retrying`] got: the answer (or the last attempt's error, its calls moved into

@@ -6,6 +6,7 @@
 
 pub mod answer;
 pub mod ask;
+pub mod calls;
 pub mod categories;
 pub mod direction;
 pub mod dots;

@@ -266,9 +266,9 @@ pub(crate) fn distance(v: &Value) -> Option<Distance> {
     let from_metres = |m: f64| -> Option<Distance> {
         if !m.is_finite() || m < 0.0 {
             None
-        } else if m < crate::parser::NEAR_MAX_M as f64 {
+        } else if m < super::types::NEAR_MAX_M as f64 {
             Some(Distance::Near)
-        } else if m < crate::parser::MID_MAX_M as f64 {
+        } else if m < super::types::MID_MAX_M as f64 {
             Some(Distance::Mid)
         } else {
             Some(Distance::Far)

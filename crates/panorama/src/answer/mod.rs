@@ -7,4 +7,7 @@ mod schema;
 mod types;
 
 pub use parse::{parse_answer, parse_decision, Answer, AnswerError};
-pub use types::{Decision, Distance, Dot, GlobalSummary, LocalDescription, LocalObject, Relation};
+pub use types::{
+    distance_of, Decision, Distance, Dot, GlobalSummary, LocalDescription, LocalObject, Relation,
+    MID_MAX_M, NEAR_MAX_M,
+};

@@ -54,6 +54,22 @@ pub enum Distance {
     Far,
 }
 
+/// Objects nearer than this (median depth, metres) are "near".
+pub const NEAR_MAX_M: f32 = 1.5;
+/// Objects nearer than this (and not near) are "mid"; farther ones are "far".
+pub const MID_MAX_M: f32 = 3.5;
+
+/// Distance class of a depth in metres.
+pub fn distance_of(depth_m: f32) -> Distance {
+    if depth_m < NEAR_MAX_M {
+        Distance::Near
+    } else if depth_m < MID_MAX_M {
+        Distance::Mid
+    } else {
+        Distance::Far
+    }
+}
+
 impl Distance {
     pub fn as_str(self) -> &'static str {
         match self {

@@ -1,8 +1,8 @@
 //! Errors of scene parsing.
 
-use super::output::CallRecord;
 use crate::answer::AnswerError;
 use crate::ask::AskError;
+use crate::calls::CallRecord;
 use crate::model::ModelError;
 use crate::prompts::PromptError;
 

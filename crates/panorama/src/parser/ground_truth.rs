@@ -2,8 +2,9 @@
 //! ground truth instead of a model (an oracle for ablations and for tests of the rest of the
 //! pipeline). Its notes and descriptions say that they are ground truth.
 //!
-//! Rules: an object's distance is its median depth: near below [`NEAR_MAX_M`], mid below
-//! [`MID_MAX_M`], far otherwise; its dot is the nearest dot of its centroid; relations come
+//! Rules: an object's distance is its median depth: near below
+//! [`NEAR_MAX_M`](crate::answer::NEAR_MAX_M), mid below
+//! [`MID_MAX_M`](crate::answer::MID_MAX_M), far otherwise ([`distance_of`]); its dot is the nearest dot of its centroid; relations come
 //! from relative dot positions; the target likelihood is 1 when the target is visible and
 //! otherwise a co-occurrence prior (`priors.rs`); the information richness grows with the
 //! number of distinct objects and the openness; a view is explorable when its central band is
@@ -15,15 +16,11 @@ use super::{
     GroundTruthView, PanoramaInput, ParsedPanorama, ParserSource, SceneParseError, SceneParser,
     VisibleObject,
 };
-use crate::answer::{Distance, Dot, GlobalSummary, LocalDescription, LocalObject, Relation};
+use crate::answer::{distance_of, Dot, GlobalSummary, LocalDescription, LocalObject, Relation};
 use crate::categories::canonical_category;
 use crate::dots::{nearest_dot, DotGrid};
 use crate::priors::{canonical_room, co_occurrence, infer_room};
 
-/// Objects nearer than this (median depth, metres) are "near".
-pub const NEAR_MAX_M: f32 = 1.5;
-/// Objects nearer than this (and not near) are "mid"; farther ones are "far".
-pub const MID_MAX_M: f32 = 3.5;
 /// A view whose central band is deeper than this (metres) is explorable.
 pub const EXPLORABLE_MIN_M: f32 = 1.0;
 /// Free floor nearer than this (metres) is no walkable goal (the agent is standing on it).
@@ -34,17 +31,6 @@ const OPEN_FULL_M: f32 = 5.0;
 const OBJECT_PRIOR_WEIGHT: f32 = 0.8;
 /// The highest likelihood given when the target is not visible.
 const NOT_VISIBLE_MAX: f32 = 0.9;
-
-/// Distance class of a depth in metres.
-pub fn distance_of(depth_m: f32) -> Distance {
-    if depth_m < NEAR_MAX_M {
-        Distance::Near
-    } else if depth_m < MID_MAX_M {
-        Distance::Mid
-    } else {
-        Distance::Far
-    }
-}
 
 /// Builds parses from [`GroundTruthView`]s.
 #[derive(Debug, Clone)]
@@ -264,6 +250,7 @@ impl SceneParser for GroundTruthParser {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::answer::Distance;
     use crate::parser::ViewInput;
     use image::RgbImage;
     use std::sync::Arc;

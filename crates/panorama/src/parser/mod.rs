@@ -10,11 +10,13 @@ mod input;
 mod mllm;
 mod output;
 
+pub use crate::answer::{MID_MAX_M, NEAR_MAX_M};
+pub use crate::calls::CallRecord;
 pub use error::SceneParseError;
-pub use ground_truth::{GroundTruthParser, MID_MAX_M, NEAR_MAX_M};
+pub use ground_truth::GroundTruthParser;
 pub use input::{FloorDot, GroundTruthView, PanoramaInput, ViewInput, VisibleObject};
 pub use mllm::MllmParser;
-pub use output::{CallRecord, ParsedPanorama, ParserSource};
+pub use output::{ParsedPanorama, ParserSource};
 
 /// Turns one step's panorama into local descriptions and a global summary.
 pub trait SceneParser: Send + Sync {
