@@ -67,7 +67,7 @@ pub enum SceneError {
     DatasetConfig {
         scene: PathBuf,
         #[source]
-        source: crate::scene::hm3d::ConfigError,
+        source: ConfigError,
     },
     #[error("{source} (the semantic annotation of {scene}; use the <hash>.semantic.txt of HM3D-Semantics v0.2)")]
     Semantics {
@@ -114,6 +114,30 @@ pub enum NavError {
     },
     #[error("{0}")]
     NoFloor(String),
-    #[error("the navigable-grid cell size {0} m is not usable: give a finite size from {min} to {max} m ({default} is the default)", min = crate::NavGridOptions::MIN_CELL_SIZE, max = crate::NavGridOptions::MAX_CELL_SIZE, default = crate::NavGridOptions::DEFAULT_CELL_SIZE)]
-    BadCellSize(f32),
+    #[error("the navigable-grid cell size {size} m is not usable: give a finite size from {min} to {max} m ({default} is the default)")]
+    BadCellSize {
+        size: f32,
+        min: f32,
+        max: f32,
+        default: f32,
+    },
+}
+
+/// Why a scene dataset config (HM3D's `*.scene_dataset_config.json`) could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("cannot read the scene dataset config {path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("scene dataset config {path} is not valid JSON: {source}")]
+    Json {
+        path: PathBuf,
+        #[source]
+        source: serde_json::Error,
+    },
+    #[error("scene dataset config {path}: {detail}")]
+    Invalid { path: PathBuf, detail: String },
 }

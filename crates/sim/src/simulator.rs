@@ -123,7 +123,12 @@ impl Simulator {
         limits: &GridLimits,
     ) -> Result<Self, NavError> {
         if !(NavGridOptions::MIN_CELL_SIZE..=NavGridOptions::MAX_CELL_SIZE).contains(&cell_size) {
-            return Err(NavError::BadCellSize(cell_size));
+            return Err(NavError::BadCellSize {
+                size: cell_size,
+                min: NavGridOptions::MIN_CELL_SIZE,
+                max: NavGridOptions::MAX_CELL_SIZE,
+                default: NavGridOptions::DEFAULT_CELL_SIZE,
+            });
         }
         let extent = grid_extent(&scene, cell_size, limits)?;
         let world = Arc::new(CollisionWorld::new(&scene));

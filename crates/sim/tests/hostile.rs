@@ -342,7 +342,7 @@ fn unusable_cell_sizes_are_errors() {
     let scene = Arc::new(load_bytes("t.glb", &bytes).1.unwrap());
     for cell in [f32::NAN, 0.0, -0.05, 0.001, 5.0, f32::INFINITY] {
         let e = Simulator::new(scene.clone(), Embodiment::default(), cell, Some(0.0)).err();
-        assert!(matches!(e, Some(NavError::BadCellSize(_))), "{cell}");
+        assert!(matches!(e, Some(NavError::BadCellSize { .. })), "{cell}");
     }
 }
 

@@ -6,15 +6,15 @@
 
 pub mod basisu;
 mod categories;
+mod frame;
 mod gltf;
 pub mod hm3d;
 mod objects;
 mod write;
 
 pub use categories::{canonical_category, categories_in_name, CATEGORY_VOCABULARY};
-pub use gltf::{
-    load_scene, parse_scene_bytes, LoadLimits, LoadOptions, UpAxis, SUPPORTED_EXTENSIONS,
-};
+pub use frame::UpAxis;
+pub use gltf::{load_scene, parse_scene_bytes, LoadLimits, LoadOptions, SUPPORTED_EXTENSIONS};
 pub use objects::{sidecar_path, ObjectInstance, ObjectsSidecar, SidecarObject, SidecarRoom};
 pub use write::{write_glb, write_glb_with, TextureEncoding, WriteOptions};
 

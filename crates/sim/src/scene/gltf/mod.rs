@@ -27,6 +27,7 @@ mod meshopt;
 mod uri;
 mod views;
 
+use super::frame::UpAxis;
 use super::Scene;
 use crate::SceneError;
 use serde_json::Value;
@@ -42,16 +43,6 @@ pub const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_texture_basisu",
     "GOOGLE_texture_basis",
 ];
-
-/// Which axis of the file points up.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
-pub enum UpAxis {
-    /// glTF's convention.
-    #[default]
-    Y,
-    /// Z-up files (many CAD and robotics exports): rotated so that +Z becomes +Y.
-    Z,
-}
 
 /// Resource bounds of one load. The defaults admit any well-formed scene that fits in memory;
 /// they exist so that a small crafted file cannot ask for gigabytes.

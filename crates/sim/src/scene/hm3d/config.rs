@@ -13,7 +13,7 @@
 //! above (up to [`MAX_LEVELS`]); in the nearest folder with a match, a config that names
 //! semantics wins, then the first by name.
 
-use super::super::UpAxis;
+use crate::scene::frame::UpAxis;
 use serde_json::Value;
 use std::path::{Component, Path, PathBuf};
 
@@ -23,24 +23,7 @@ pub const MAX_LEVELS: usize = 4;
 /// The template Habitat replaces with the stage's base name.
 const NAME_TAG: &str = "%%CONFIG_NAME_AS_ASSET_FILENAME%%";
 
-/// Why a config could not be used.
-#[derive(Debug, thiserror::Error)]
-pub enum ConfigError {
-    #[error("cannot read the scene dataset config {path}: {source}")]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
-    #[error("scene dataset config {path} is not valid JSON: {source}")]
-    Json {
-        path: PathBuf,
-        #[source]
-        source: serde_json::Error,
-    },
-    #[error("scene dataset config {path}: {detail}")]
-    Invalid { path: PathBuf, detail: String },
-}
+pub use crate::error::ConfigError;
 
 /// What a config says about one stage file.
 #[derive(Debug, Clone, PartialEq)]

@@ -1,0 +1,11 @@
+//! The frame a scene file is written in.
+
+/// Which axis of the file points up.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub enum UpAxis {
+    /// glTF's convention.
+    #[default]
+    Y,
+    /// Z-up files (many CAD and robotics exports): rotated so that +Z becomes +Y.
+    Z,
+}
