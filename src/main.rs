@@ -258,10 +258,10 @@ fn run(args: RunArgs) -> Result<i32> {
     })
 }
 
-fn eval_cmd(cmd: cli::EvalCommand) -> Result<i32> {
-    use panonav_sim::episodes::{load_episode_set, sample::HabitatSampling};
-    match cmd.sub {
-        Some(EvalSub::Merge { inputs, output }) => {
+/// `eval merge` and `eval report`.
+fn eval_tool(sub: EvalSub) -> Result<i32> {
+    match sub {
+        EvalSub::Merge { inputs, output } => {
             let merged = eval::merge_into(&inputs, &output)?;
             println!("{}", merged.summary.to_markdown());
             eprintln!(
@@ -270,9 +270,9 @@ fn eval_cmd(cmd: cli::EvalCommand) -> Result<i32> {
                 inputs.len(),
                 merged.path.display()
             );
-            return Ok(0);
+            Ok(0)
         }
-        Some(EvalSub::Report { results, output }) => {
+        EvalSub::Report { results, output } => {
             let r = eval::write_report(&results, &output)?;
             eprintln!(
                 "wrote {} ({} records, {} trajectory figures)",
@@ -280,9 +280,52 @@ fn eval_cmd(cmd: cli::EvalCommand) -> Result<i32> {
                 r.records,
                 r.figures
             );
-            return Ok(0);
+            Ok(0)
         }
-        None => {}
+    }
+}
+
+/// What `eval` is about to run, and the ground-truth warning (printed whatever --quiet says).
+fn eval_header(
+    a: &cli::EvalRunArgs,
+    episodes: &std::path::Path,
+    n_episodes: usize,
+    suite: &EvalSuite,
+    backends: &Backends,
+) {
+    if !a.quiet {
+        eprintln!(
+            "episodes {} ({} episodes × {} runs{}), {} configuration(s), {} worker(s)",
+            episodes.display(),
+            n_episodes,
+            suite.base.repeats,
+            a.shard
+                .map(|s| format!(", shard {}/{}", s.index, s.count))
+                .unwrap_or_default(),
+            suite.variants(backends).len(),
+            a.workers
+        );
+        if backends.is_offline() {
+            eprintln!(
+                "backends offline default: GROUND-TRUTH parser + heuristic planner (not a model)"
+            );
+        }
+        eprintln!("on model failure {}", suite.base.run.on_model_failure);
+    }
+    // a model decides from the simulator's ground truth: say so, whatever --quiet says
+    if backends.mllm.is_none() && backends.llm.is_some() {
+        eprintln!(
+            "warning: the parser is the simulator's GROUND TRUTH (no --mllm-url / [mllm]) while \
+             a model decides: these results measure the decision model on perfect scene \
+             descriptions, not PanoNav's perception"
+        );
+    }
+}
+
+fn eval_cmd(cmd: cli::EvalCommand) -> Result<i32> {
+    use panonav_sim::episodes::{load_episode_set, sample::HabitatSampling};
+    if let Some(sub) = cmd.sub {
+        return eval_tool(sub);
     }
     let a = cmd.run;
     let episodes = a
@@ -328,33 +371,7 @@ fn eval_cmd(cmd: cli::EvalCommand) -> Result<i32> {
     // one evaluation at a time in a results folder: refused at once, naming the holder, while
     // another one runs there; held until the summary is written
     let lock = eval::ResultsLock::acquire(&a.out)?;
-    if !a.quiet {
-        eprintln!(
-            "episodes {} ({} episodes × {} runs{}), {} configuration(s), {} worker(s)",
-            episodes.display(),
-            set.episodes.len(),
-            suite.base.repeats,
-            a.shard
-                .map(|s| format!(", shard {}/{}", s.index, s.count))
-                .unwrap_or_default(),
-            suite.variants(&backends).len(),
-            a.workers
-        );
-        if backends.is_offline() {
-            eprintln!(
-                "backends offline default: GROUND-TRUTH parser + heuristic planner (not a model)"
-            );
-        }
-        eprintln!("on model failure {}", suite.base.run.on_model_failure);
-    }
-    // a model decides from the simulator's ground truth: say so, whatever --quiet says
-    if backends.mllm.is_none() && backends.llm.is_some() {
-        eprintln!(
-            "warning: the parser is the simulator's GROUND TRUTH (no --mllm-url / [mllm]) while \
-             a model decides: these results measure the decision model on perfect scene \
-             descriptions, not PanoNav's perception"
-        );
-    }
+    eval_header(&a, &episodes, set.episodes.len(), &suite, &backends);
     // bound before any episode: a bad or busy address is an error now
     let live = start_live(&a.live, a.quiet)?;
     suite.base.live = live.as_ref().map(LiveServer::tap);

@@ -501,24 +501,9 @@ pub fn run_eval(
     run_eval_locked(set, opts, backends, stop, progress, &lock)
 }
 
-/// [`run_eval`] under a lock the caller holds on `opts.out_dir` (to keep the folder across
-/// several runs, e.g. one per ablation variant, and the summary written after them).
-pub fn run_eval_locked(
-    set: &EpisodeSet,
-    opts: &EvalOptions,
-    backends: &Backends,
-    stop: &dyn StopSignal,
-    progress: &(dyn Fn(&EvalProgress) + Sync),
-    lock: &ResultsLock,
-) -> Result<Vec<EpisodeRecord>, EvalError> {
-    opts.validate()?;
-    if !lock.covers(&opts.out_dir) {
-        return Err(EvalError::Options(format!(
-            "the lock held is on {}, not on the results folder {}",
-            lock.dir().display(),
-            opts.out_dir.display()
-        )));
-    }
+/// The jobs (episode x repeat) of this shard that the results file does not hold yet, and
+/// how many it does.
+fn pending_jobs(set: &EpisodeSet, opts: &EvalOptions) -> Result<(Vec<Job>, usize), EvalError> {
     let done: HashSet<(String, String, usize)> = if opts.resume {
         read_results(&opts.results_path())?
             .into_iter()
@@ -545,6 +530,28 @@ pub fn run_eval_locked(
             jobs.push(Job { episode: i, repeat });
         }
     }
+    Ok((jobs, skipped))
+}
+
+/// [`run_eval`] under a lock the caller holds on `opts.out_dir` (to keep the folder across
+/// several runs, e.g. one per ablation variant, and the summary written after them).
+pub fn run_eval_locked(
+    set: &EpisodeSet,
+    opts: &EvalOptions,
+    backends: &Backends,
+    stop: &dyn StopSignal,
+    progress: &(dyn Fn(&EvalProgress) + Sync),
+    lock: &ResultsLock,
+) -> Result<Vec<EpisodeRecord>, EvalError> {
+    opts.validate()?;
+    if !lock.covers(&opts.out_dir) {
+        return Err(EvalError::Options(format!(
+            "the lock held is on {}, not on the results folder {}",
+            lock.dir().display(),
+            opts.out_dir.display()
+        )));
+    }
+    let (mut jobs, skipped) = pending_jobs(set, opts)?;
     // neighbours share a scene: a worker keeps its scene loaded between jobs
     jobs.sort_by_key(|j| (set.episodes[j.episode].scene.clone(), j.episode, j.repeat));
     let writer = Mutex::new(ResultsWriter::append(&opts.results_path())?);

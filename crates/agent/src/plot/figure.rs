@@ -230,26 +230,36 @@ fn svg_shape(s: &mut String, shape: &Shape) {
             scale,
             colour,
             halo,
-        } => {
-            let size = (GLYPH_H as u32 * scale) as f32 * 1.3;
-            let halo = halo
-                .map(|h| {
-                    format!(
-                        r#" stroke="{}" stroke-width="{:.1}" paint-order="stroke""#,
-                        hex(h),
-                        (*scale as f32) * 1.5
-                    )
-                })
-                .unwrap_or_default();
-            let _ = writeln!(
-                s,
-                r#"<text x="{x:.1}" y="{:.1}" font-family="DejaVu Sans, Helvetica, Arial, sans-serif" font-size="{size:.1}" fill="{}"{halo}>{}</text>"#,
-                y + (GLYPH_H as u32 * scale) as f32,
-                hex(*colour),
-                esc(text)
-            );
-        }
+        } => svg_text(s, (*x, *y), text, *scale, *colour, *halo),
     }
+}
+
+/// A label as SVG text (in the bitmap font's place and size), with its halo as a stroke.
+fn svg_text(
+    s: &mut String,
+    (x, y): (f32, f32),
+    text: &str,
+    scale: u32,
+    colour: Rgb<u8>,
+    halo: Option<Rgb<u8>>,
+) {
+    let size = (GLYPH_H as u32 * scale) as f32 * 1.3;
+    let halo = halo
+        .map(|h| {
+            format!(
+                r#" stroke="{}" stroke-width="{:.1}" paint-order="stroke""#,
+                hex(h),
+                (scale as f32) * 1.5
+            )
+        })
+        .unwrap_or_default();
+    let _ = writeln!(
+        s,
+        r#"<text x="{x:.1}" y="{:.1}" font-family="DejaVu Sans, Helvetica, Arial, sans-serif" font-size="{size:.1}" fill="{}"{halo}>{}</text>"#,
+        y + (GLYPH_H as u32 * scale) as f32,
+        hex(colour),
+        esc(text)
+    );
 }
 
 pub(crate) fn put(img: &mut RgbImage, x: i64, y: i64, c: Rgb<u8>) {

@@ -133,19 +133,16 @@ fn kvd() -> Vec<u8> {
     b
 }
 
-/// Encodes `img` as a KTX2 file for `KHR_texture_basisu` with a full mip chain: ETC1S as
-/// BasisLZ, UASTC with each level zstd-compressed.
-pub fn encode_ktx2(img: &RgbaImage, codec: BasisCodec) -> Result<Vec<u8>, EncodeError> {
-    let basis = encode_basis(img, codec, false)?;
-    let h = container::parse(&basis).map_err(EncodeError::Container)?;
-    let alpha = h.flags & container::FLAG_HAS_ALPHA_SLICES != 0;
-    let n_levels = h
-        .slices
-        .iter()
-        .filter(|s| s.image == 0)
-        .map(|s| s.level as usize + 1)
-        .max()
-        .unwrap_or(1);
+/// The KTX2 levels of a `.basis` file's slices (ETC1S: the RGB slice, then the alpha slice, of
+/// each level; UASTC: each level's slice) and, for ETC1S, the BasisLZ supercompression global
+/// data (the codebooks and each level's image descriptor).
+fn ktx2_levels(
+    basis: &[u8],
+    h: &container::BasisHeader,
+    codec: BasisCodec,
+    alpha: bool,
+    n_levels: usize,
+) -> Result<(Vec<Vec<u8>>, Vec<u8>), EncodeError> {
     let slice = |level: usize, alpha_slice: bool| -> Result<&[u8], EncodeError> {
         h.slices
             .iter()
@@ -201,6 +198,24 @@ pub fn encode_ktx2(img: &RgbaImage, codec: BasisCodec) -> Result<Vec<u8>, Encode
             }
         }
     }
+    Ok((levels, sgd))
+}
+
+/// Encodes `img` as a KTX2 file for `KHR_texture_basisu` with a full mip chain: ETC1S as
+/// BasisLZ, UASTC with each level zstd-compressed.
+pub fn encode_ktx2(img: &RgbaImage, codec: BasisCodec) -> Result<Vec<u8>, EncodeError> {
+    let basis = encode_basis(img, codec, false)?;
+    let h = container::parse(&basis).map_err(EncodeError::Container)?;
+    let alpha = h.flags & container::FLAG_HAS_ALPHA_SLICES != 0;
+    let n_levels = h
+        .slices
+        .iter()
+        .filter(|s| s.image == 0)
+        .map(|s| s.level as usize + 1)
+        .max()
+        .unwrap_or(1);
+    let (levels, sgd) = ktx2_levels(&basis, &h, codec, alpha, n_levels)?;
+    let mut levels = levels;
     let uncompressed: Vec<u64> = levels
         .iter()
         .map(|l| {

@@ -139,6 +139,40 @@ fn cell(p: &Point3<f32>) -> Cell {
     (f(p.x), f(p.y), f(p.z))
 }
 
+/// The rooms (regions) of an annotation: the box of each one's floors (a wall may run along
+/// several rooms), else of all its annotated surfaces.
+fn rooms(desc: &Descriptor, annotation_bounds: &[Aabb]) -> Vec<Room> {
+    // the box of each one's floors (a wall may run along several rooms), else of
+    // all its annotated surfaces
+    let mut regions: std::collections::BTreeMap<i32, (Aabb, Aabb)> = Default::default();
+    for (a, ann) in desc.annotations.iter().enumerate() {
+        if ann.region >= 0 && !annotation_bounds[a].is_empty() {
+            let (floor, all) = regions
+                .entry(ann.region)
+                .or_insert_with(|| (Aabb::empty(), Aabb::empty()));
+            *all = all.union(&annotation_bounds[a]);
+            if super::categories::mpcat40(&ann.raw_category) == Some("floor") {
+                *floor = floor.union(&annotation_bounds[a]);
+            }
+        }
+    }
+    regions
+        .into_iter()
+        .map(|(r, (floor, all))| Room {
+            name: region_name(r),
+            bounds: if floor.is_empty() {
+                all
+            } else {
+                // the floor's footprint, the height of everything in the room
+                Aabb::new(
+                    Point3::new(floor.min.x, all.min.y, floor.min.z),
+                    Point3::new(floor.max.x, all.max.y, floor.max.z),
+                )
+            },
+        })
+        .collect()
+}
+
 /// Labels `scene`'s triangles from `semantic` and `desc`: splits primitives per instance and
 /// fills `objects`, `primitive_object` and `rooms`.
 pub fn annotate(scene: &mut Scene, semantic: &Scene, desc: &Descriptor) -> AnnotationStats {
@@ -259,35 +293,7 @@ pub fn annotate(scene: &mut Scene, semantic: &Scene, desc: &Descriptor) -> Annot
         .map(|(_, g)| g.and_then(|a| object_of[a]).unwrap_or(0))
         .collect();
     scene.primitives = new_prims.into_iter().map(|(p, _)| p).collect();
-    // regions: the box of each one's floors (a wall may run along several rooms), else of
-    // all its annotated surfaces
-    let mut regions: std::collections::BTreeMap<i32, (Aabb, Aabb)> = Default::default();
-    for (a, ann) in desc.annotations.iter().enumerate() {
-        if ann.region >= 0 && !annotation_bounds[a].is_empty() {
-            let (floor, all) = regions
-                .entry(ann.region)
-                .or_insert_with(|| (Aabb::empty(), Aabb::empty()));
-            *all = all.union(&annotation_bounds[a]);
-            if super::categories::mpcat40(&ann.raw_category) == Some("floor") {
-                *floor = floor.union(&annotation_bounds[a]);
-            }
-        }
-    }
-    scene.rooms = regions
-        .into_iter()
-        .map(|(r, (floor, all))| Room {
-            name: region_name(r),
-            bounds: if floor.is_empty() {
-                all
-            } else {
-                // the floor's footprint, the height of everything in the room
-                Aabb::new(
-                    Point3::new(floor.min.x, all.min.y, floor.min.z),
-                    Point3::new(floor.max.x, all.max.y, floor.max.z),
-                )
-            },
-        })
-        .collect();
+    scene.rooms = rooms(desc, &annotation_bounds);
     stats
 }
 
