@@ -64,79 +64,8 @@ pub fn write_report(results: &Path, out_md: &Path) -> Result<ReportSummary, Repo
             variants.push(r.variant.clone());
         }
     }
-    let mut md = String::from("# PanoNav evaluation report\n\n");
-    md += &format!(
-        "{} episode runs from `{}`; configurations: {}. Backends: {}.\n\n",
-        records.len(),
-        results.display(),
-        variants.join(", "),
-        backends_line(&records)
-    );
-    let all: Vec<&EpisodeRecord> = records.iter().collect();
-    md += &format!("Success protocol: {}.\n\n", protocol_of(&all));
-    md += "SR and SPL in %; DTS is the distance to goal (Habitat's `distance_to_goal`: geodesic \
-           from where the episode ended to the nearest view point, m), DTS (f) its mean over \
-           failures, DTO (f) the paper's distance to the object (horizontal, to the nearest \
-           goal box) over failures; ER is the escape rate: an escape is unsuccessful if the \
-           agent ends in the annotated room it started in, or, where the start is in no \
-           annotated room, within the escape radius of its start";
-    if let Some(r) = records.first() {
-        md += &format!(" ({:.1} m here)", r.escape_radius);
-    }
-    md += ".\n\n";
-    if records
-        .iter()
-        .any(|r| is_ground_truth(&r.parser) || is_ground_truth(&r.decider))
-    {
-        md += "**GROUND TRUTH: the parser is the simulator's ground truth** (the offline \
-               default's, or chosen): it reads the simulator's annotations, not the images, so \
-               these figures measure the navigation loop, not a model";
-        if records
-            .iter()
-            .any(|r| is_ground_truth(&r.parser) && !is_heuristic(&r.decider))
-        {
-            md += ", even where a model decides";
-        }
-        md += ".\n\n";
-    }
-    let failures = summarize(&records).overall;
-    let f = &failures.model_failures;
-    if failures.model_calls > 0 || f.decision_fallbacks > 0 || f.parse_fallbacks > 0 {
-        md += &format!(
-            "Model failures in {} model calls: {f}.\n\n",
-            failures.model_calls
-        );
-    }
-    if variants.len() > 1 {
-        md += "## Configurations (ablation)\n\n";
-        md += &summarize_by(&records, "configuration", |r| r.variant.clone()).to_markdown();
-        md += "\n";
-    }
-    let deadlock: Vec<EpisodeRecord> = records
-        .iter()
-        .filter(|r| r.tags.iter().any(|t| DEADLOCK_TAGS.contains(&t.as_str())))
-        .cloned()
-        .collect();
-    if !deadlock.is_empty() {
-        md += "## Deadlock Avoidance Test\n\n";
-        md += &format!(
-            "{} deceptive episode runs (tags: {}).\n\n",
-            deadlock.len(),
-            DEADLOCK_TAGS.join(", ")
-        );
-        md += &summarize_by(&deadlock, "configuration", |r| r.variant.clone()).to_markdown();
-        md += "\n";
-    }
-    for v in &variants {
-        let recs: Vec<EpisodeRecord> = records
-            .iter()
-            .filter(|r| &r.variant == v)
-            .cloned()
-            .collect();
-        md += &format!("## {v}: by category\n\n");
-        md += &summarize(&recs).to_markdown();
-        md += "\n";
-    }
+    let mut md = report_header(&records, results, &variants);
+    md += &report_tables(&records, &variants);
     // figures: one per episode and configuration (the first repeat), and a grid of them per
     // configuration
     md += "## Trajectories\n\n";
@@ -146,8 +75,8 @@ pub fn write_report(results: &Path, out_md: &Path) -> Result<ReportSummary, Repo
            scene's other objects with their categories. A figure's view points are the \
            episode's own when its log was written (`--logs`), else computed again from the \
            scene (the caption says so).\n\n";
-    let mut sims: BTreeMap<String, Option<Simulator>> = BTreeMap::new();
-    let mut goals: BTreeMap<(String, String), Option<PlotGoal>> = BTreeMap::new();
+    let mut sims: Sims = BTreeMap::new();
+    let mut goals: Goals = BTreeMap::new();
     let mut figures = 0;
     let dir = base.join("trajectories");
     let mut cells: BTreeMap<String, Vec<GridCell>> = BTreeMap::new();
@@ -162,62 +91,13 @@ pub fn write_report(results: &Path, out_md: &Path) -> Result<ReportSummary, Repo
             );
             continue;
         }
-        let sim = sims.entry(r.scene.clone()).or_insert_with(|| {
-            let scene = scene_of(&r.scene, false).ok()?;
-            Simulator::new(
-                Arc::new(scene),
-                Embodiment::default(),
-                crate::defaults::CELL,
-                None,
-            )
-            .ok()
-        });
-        let Some(sim) = sim.as_ref() else {
-            details += &format!(
-                "- {} ({}): scene {} not readable, no figure\n",
-                r.episode_id, r.variant, r.scene
-            );
-            continue;
+        let (img, goal) = match episode_figure(r, &mut sims, &mut goals) {
+            Ok(f) => f,
+            Err(why) => {
+                details += &why;
+                continue;
+            }
         };
-        // the episode's own goal from its log, else the category's computed again
-        let logged = r
-            .log
-            .as_ref()
-            .and_then(|l| read_log(Path::new(l)).ok())
-            .and_then(|log| {
-                let j = log.metadata.get("episode")?.get("goal")?.clone();
-                serde_json::from_str::<PlotGoal>(&j).ok()
-            });
-        let goal = match logged {
-            Some(g) => Some(g),
-            None => goals
-                .entry((r.scene.clone(), r.category.clone()))
-                .or_insert_with(|| PlotGoal::recompute(sim, &r.category))
-                .clone(),
-        }
-        .unwrap_or_default();
-        let marks = GoalMarks::new(&sim.scene, &goal);
-        let path: Vec<(f32, f32)> = r.trajectory.iter().map(|p| (p[0], p[1])).collect();
-        let path = if path.is_empty() {
-            vec![(r.start[0], r.start[2])]
-        } else {
-            path
-        };
-        let decisions: Vec<(f32, f32)> = r.decision_points.iter().map(|p| (p[0], p[1])).collect();
-        let (img, _) = draw_plot(
-            &marks.input(
-                &sim.grid,
-                &path,
-                (r.start[0], r.start[2]),
-                &decisions,
-                r.scene.clone(),
-                r.category.clone(),
-            ),
-            &PlotStyle {
-                pixels_per_metre: 30.0,
-                ..Default::default()
-            },
-        );
         let vdir = dir.join(file_stem(&r.variant));
         std::fs::create_dir_all(&vdir).map_err(|e| werr(&vdir, e.into()))?;
         let png = vdir.join(format!("{}.png", file_stem(&r.episode_id)));
@@ -289,6 +169,161 @@ pub fn write_report(results: &Path, out_md: &Path) -> Result<ReportSummary, Repo
         figures,
         markdown: md,
     })
+}
+
+/// The report's opening: what was evaluated, under which protocol, the columns, the ground-truth
+/// label where it applies, and the model failures.
+fn report_header(records: &[EpisodeRecord], results: &Path, variants: &[String]) -> String {
+    let mut md = String::from("# PanoNav evaluation report\n\n");
+    md += &format!(
+        "{} episode runs from `{}`; configurations: {}. Backends: {}.\n\n",
+        records.len(),
+        results.display(),
+        variants.join(", "),
+        backends_line(records)
+    );
+    let all: Vec<&EpisodeRecord> = records.iter().collect();
+    md += &format!("Success protocol: {}.\n\n", protocol_of(&all));
+    md += "SR and SPL in %; DTS is the distance to goal (Habitat's `distance_to_goal`: geodesic \
+           from where the episode ended to the nearest view point, m), DTS (f) its mean over \
+           failures, DTO (f) the paper's distance to the object (horizontal, to the nearest \
+           goal box) over failures; ER is the escape rate: an escape is unsuccessful if the \
+           agent ends in the annotated room it started in, or, where the start is in no \
+           annotated room, within the escape radius of its start";
+    if let Some(r) = records.first() {
+        md += &format!(" ({:.1} m here)", r.escape_radius);
+    }
+    md += ".\n\n";
+    if records
+        .iter()
+        .any(|r| is_ground_truth(&r.parser) || is_ground_truth(&r.decider))
+    {
+        md += "**GROUND TRUTH: the parser is the simulator's ground truth** (the offline \
+               default's, or chosen): it reads the simulator's annotations, not the images, so \
+               these figures measure the navigation loop, not a model";
+        if records
+            .iter()
+            .any(|r| is_ground_truth(&r.parser) && !is_heuristic(&r.decider))
+        {
+            md += ", even where a model decides";
+        }
+        md += ".\n\n";
+    }
+    let failures = summarize(records).overall;
+    let f = &failures.model_failures;
+    if failures.model_calls > 0 || f.decision_fallbacks > 0 || f.parse_fallbacks > 0 {
+        md += &format!(
+            "Model failures in {} model calls: {f}.\n\n",
+            failures.model_calls
+        );
+    }
+    md
+}
+
+/// The tables: per configuration (an ablation), the Deadlock Avoidance Test's episodes, and
+/// each configuration by category.
+fn report_tables(records: &[EpisodeRecord], variants: &[String]) -> String {
+    let mut md = String::new();
+    if variants.len() > 1 {
+        md += "## Configurations (ablation)\n\n";
+        md += &summarize_by(records, "configuration", |r| r.variant.clone()).to_markdown();
+        md += "\n";
+    }
+    let deadlock: Vec<EpisodeRecord> = records
+        .iter()
+        .filter(|r| r.tags.iter().any(|t| DEADLOCK_TAGS.contains(&t.as_str())))
+        .cloned()
+        .collect();
+    if !deadlock.is_empty() {
+        md += "## Deadlock Avoidance Test\n\n";
+        md += &format!(
+            "{} deceptive episode runs (tags: {}).\n\n",
+            deadlock.len(),
+            DEADLOCK_TAGS.join(", ")
+        );
+        md += &summarize_by(&deadlock, "configuration", |r| r.variant.clone()).to_markdown();
+        md += "\n";
+    }
+    for v in variants {
+        let recs: Vec<EpisodeRecord> = records
+            .iter()
+            .filter(|r| &r.variant == v)
+            .cloned()
+            .collect();
+        md += &format!("## {v}: by category\n\n");
+        md += &summarize(&recs).to_markdown();
+        md += "\n";
+    }
+    md
+}
+
+/// Simulators by scene, and computed goals by scene and category, shared by the figures.
+type Sims = BTreeMap<String, Option<Simulator>>;
+type Goals = BTreeMap<(String, String), Option<PlotGoal>>;
+
+/// The figure of one record and the goal it shows (the episode's own from its log, else the
+/// category's computed again); a line for the report when there can be none.
+fn episode_figure(
+    r: &EpisodeRecord,
+    sims: &mut Sims,
+    goals: &mut Goals,
+) -> Result<(image::RgbImage, PlotGoal), String> {
+    let sim = sims.entry(r.scene.clone()).or_insert_with(|| {
+        let scene = scene_of(&r.scene, false).ok()?;
+        Simulator::new(
+            Arc::new(scene),
+            Embodiment::default(),
+            crate::defaults::CELL,
+            None,
+        )
+        .ok()
+    });
+    let Some(sim) = sim.as_ref() else {
+        return Err(format!(
+            "- {} ({}): scene {} not readable, no figure\n",
+            r.episode_id, r.variant, r.scene
+        ));
+    };
+    // the episode's own goal from its log, else the category's computed again
+    let logged = r
+        .log
+        .as_ref()
+        .and_then(|l| read_log(Path::new(l)).ok())
+        .and_then(|log| {
+            let j = log.metadata.get("episode")?.get("goal")?.clone();
+            serde_json::from_str::<PlotGoal>(&j).ok()
+        });
+    let goal = match logged {
+        Some(g) => Some(g),
+        None => goals
+            .entry((r.scene.clone(), r.category.clone()))
+            .or_insert_with(|| PlotGoal::recompute(sim, &r.category))
+            .clone(),
+    }
+    .unwrap_or_default();
+    let marks = GoalMarks::new(&sim.scene, &goal);
+    let path: Vec<(f32, f32)> = r.trajectory.iter().map(|p| (p[0], p[1])).collect();
+    let path = if path.is_empty() {
+        vec![(r.start[0], r.start[2])]
+    } else {
+        path
+    };
+    let decisions: Vec<(f32, f32)> = r.decision_points.iter().map(|p| (p[0], p[1])).collect();
+    let (img, _) = draw_plot(
+        &marks.input(
+            &sim.grid,
+            &path,
+            (r.start[0], r.start[2]),
+            &decisions,
+            r.scene.clone(),
+            r.category.clone(),
+        ),
+        &PlotStyle {
+            pixels_per_metre: 30.0,
+            ..Default::default()
+        },
+    );
+    Ok((img, goal))
 }
 
 fn backends_line(records: &[EpisodeRecord]) -> String {
