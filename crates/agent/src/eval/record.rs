@@ -1,7 +1,7 @@
 //! One result record per episode run, written as a line of JSONL the moment the episode ends
 //! (so that an interrupted evaluation loses nothing and resumes where it stopped).
 
-use crate::episode::ModelFailureCounts;
+use crate::episode::{EpisodeReport, ModelFailureCounts};
 use panonav_sim::{ShortestPathSource, SuccessCriterion, ViewPointSource};
 use std::collections::BTreeMap;
 use std::io::{Read, Seek, SeekFrom, Write};
@@ -322,6 +322,41 @@ pub struct EpisodeRecord {
 }
 
 impl EpisodeRecord {
+    /// Takes an episode's outcome from its report: metrics, counts, model use, backends, the
+    /// path (x, z) and decision points. The escape, the wall time and an abort's error are the
+    /// evaluation's to set.
+    pub(crate) fn apply_report(&mut self, report: &EpisodeReport) {
+        let m = &report.metrics;
+        self.success = m.success;
+        self.spl = m.spl;
+        let finite = |x: f32| x.is_finite().then_some(x);
+        self.distance_to_goal = finite(m.distance_to_goal);
+        self.distance_to_object = finite(m.distance_to_object);
+        self.shortest_path = m.shortest_path;
+        self.shortest_path_source = Some(m.shortest_path_source);
+        self.computed_shortest_path = m.computed_shortest_path;
+        self.path_length = m.path_length;
+        self.steps = m.steps;
+        self.decisions = report.decisions;
+        self.capture_turns = report.capture_turns;
+        self.collisions = m.collisions;
+        self.fallbacks = report.fallbacks;
+        self.model_failures = report.model_failures.clone();
+        self.called_stop = m.called_stop;
+        self.model_calls = report.model_calls;
+        self.prompt_tokens = report.prompt_tokens;
+        self.completion_tokens = report.completion_tokens;
+        self.model_seconds = report.model_seconds;
+        self.parser = report.parser.clone();
+        self.decider = report.decider.clone();
+        self.trajectory = report.trajectory.iter().map(|p| [p[0], p[2]]).collect();
+        self.decision_points = report
+            .decision_points
+            .iter()
+            .map(|p| [p[0], p[2]])
+            .collect();
+    }
+
     /// The key results are deduplicated and resumed by.
     pub fn key(&self) -> (String, String, usize) {
         (self.variant.clone(), self.episode_id.clone(), self.repeat)

@@ -264,33 +264,17 @@ fn load_for(
     })
 }
 
-/// Runs one job; scene, start and goal problems become a record with `error`.
-#[allow(clippy::too_many_arguments)]
-fn run_job(
+/// An episode's record before it runs: what the episode says, no outcome yet (an error record
+/// is this with `error` set).
+fn blank_record(
     ep: &EpisodeSpec,
     criterion: SuccessCriterion,
     repeat: usize,
     opts: &EvalOptions,
-    backends: &Backends,
-    loaded: &mut Option<Loaded>,
-    scenes: &SceneCache,
-    stop: &dyn StopSignal,
-    live: Option<&LiveTap>,
-) -> Result<Option<EpisodeRecord>, EvalError> {
-    let t0 = Instant::now();
-    // an unusable start (zero or non-finite quaternion, non-finite position) is this episode's
-    // error record, with the start as the episode gave it
-    let start = ep.start_state().map(|mut s| {
-        if opts.repeats > 1 {
-            s.yaw += repeat as f32 * std::f32::consts::TAU / opts.repeats as f32;
-        }
-        s
-    });
-    let (start_position, start_yaw_deg) = match &start {
-        Ok(s) => (s.position.into(), s.yaw.to_degrees()),
-        Err(_) => (ep.start_position, f32::NAN),
-    };
-    let mut record = EpisodeRecord {
+    start_position: [f32; 3],
+    start_yaw_deg: f32,
+) -> EpisodeRecord {
+    EpisodeRecord {
         episode_id: ep.episode_id.clone(),
         repeat,
         variant: opts.variant.clone(),
@@ -333,7 +317,36 @@ fn run_job(
         decision_points: Vec::new(),
         log: None,
         error: None,
+    }
+}
+
+/// Runs one job; scene, start and goal problems become a record with `error`.
+#[allow(clippy::too_many_arguments)]
+fn run_job(
+    ep: &EpisodeSpec,
+    criterion: SuccessCriterion,
+    repeat: usize,
+    opts: &EvalOptions,
+    backends: &Backends,
+    loaded: &mut Option<Loaded>,
+    scenes: &SceneCache,
+    stop: &dyn StopSignal,
+    live: Option<&LiveTap>,
+) -> Result<Option<EpisodeRecord>, EvalError> {
+    let t0 = Instant::now();
+    // an unusable start (zero or non-finite quaternion, non-finite position) is this episode's
+    // error record, with the start as the episode gave it
+    let start = ep.start_state().map(|mut s| {
+        if opts.repeats > 1 {
+            s.yaw += repeat as f32 * std::f32::consts::TAU / opts.repeats as f32;
+        }
+        s
+    });
+    let (start_position, start_yaw_deg) = match &start {
+        Ok(s) => (s.position.into(), s.yaw.to_degrees()),
+        Err(_) => (ep.start_position, f32::NAN),
     };
+    let mut record = blank_record(ep, criterion, repeat, opts, start_position, start_yaw_deg);
     let fail = |mut r: EpisodeRecord, e: String| {
         r.error = Some(e);
         r.wall_seconds = t0.elapsed().as_secs_f64();
@@ -403,7 +416,6 @@ fn run_job(
     if report.interrupted {
         return Ok(None); // not a result: the rerun (resume) runs it again
     }
-    let m = &report.metrics;
     let end = report.trajectory.last().copied().unwrap_or(record.start);
     let escape = escape_of(
         sim,
@@ -411,38 +423,11 @@ fn run_job(
         &end.into(),
         opts.escape_radius,
     );
-    record.success = m.success;
-    record.spl = m.spl;
-    let finite = |x: f32| x.is_finite().then_some(x);
-    record.distance_to_goal = finite(m.distance_to_goal);
-    record.distance_to_object = finite(m.distance_to_object);
-    record.shortest_path = m.shortest_path;
-    record.shortest_path_source = Some(m.shortest_path_source);
-    record.computed_shortest_path = m.computed_shortest_path;
-    record.path_length = m.path_length;
-    record.steps = m.steps;
-    record.decisions = report.decisions;
-    record.capture_turns = report.capture_turns;
-    record.collisions = m.collisions;
-    record.fallbacks = report.fallbacks;
-    record.model_failures = report.model_failures.clone();
-    record.called_stop = m.called_stop;
+    record.apply_report(&report);
     record.distance_from_start = escape.distance_from_start;
     record.escaped = escape.escaped;
     record.escape_rule = Some(escape.rule);
     record.start_room = escape.start_room;
-    record.model_calls = report.model_calls;
-    record.prompt_tokens = report.prompt_tokens;
-    record.completion_tokens = report.completion_tokens;
-    record.model_seconds = report.model_seconds;
-    record.parser = report.parser.clone();
-    record.decider = report.decider.clone();
-    record.trajectory = report.trajectory.iter().map(|p| [p[0], p[2]]).collect();
-    record.decision_points = report
-        .decision_points
-        .iter()
-        .map(|p| [p[0], p[2]])
-        .collect();
     record.wall_seconds = t0.elapsed().as_secs_f64();
     if let Some(why) = &report.aborted {
         // --on-model-failure abort: the episode is a failure, its record says which call failed
