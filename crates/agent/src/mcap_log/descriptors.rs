@@ -68,9 +68,10 @@ fn proto_file_of(schema: &str) -> Option<&'static str> {
 const TIMESTAMP: &str = "google/protobuf/timestamp.proto";
 const TS: &str = ".google.protobuf.Timestamp";
 
-fn proto_file(name: &str) -> FileDescriptorProto {
+/// The files of the timestamp and the geometry types the others nest.
+fn geometry_file(name: &str) -> (&'static str, &'static [&'static str], DescriptorProto) {
     use Type::*;
-    let (package, deps, message): (&str, &[&str], DescriptorProto) = match name {
+    match name {
         TIMESTAMP => (
             "google.protobuf",
             &[],
@@ -115,6 +116,51 @@ fn proto_file(name: &str) -> FileDescriptorProto {
                 ],
             ),
         ),
+        other => unreachable!("{other} is not a geometry file"),
+    }
+}
+
+/// `foxglove.Log`, with its nested `Level` enum.
+fn log_message() -> DescriptorProto {
+    use Type::*;
+    let mut log = message(
+        "Log",
+        vec![
+            msg("timestamp", 1, TS),
+            FieldDescriptorProto {
+                r#type: Some(Enum as i32),
+                type_name: Some(".foxglove.Log.Level".into()),
+                ..scalar("level", 2, Enum)
+            },
+            scalar("message", 3, String),
+            scalar("name", 4, String),
+            scalar("file", 5, String),
+            scalar("line", 6, Fixed32),
+        ],
+    );
+    log.enum_type.push(EnumDescriptorProto {
+        name: Some("Level".into()),
+        value: ["UNKNOWN", "DEBUG", "INFO", "WARNING", "ERROR", "FATAL"]
+            .iter()
+            .enumerate()
+            .map(|(i, n)| EnumValueDescriptorProto {
+                name: Some((*n).into()),
+                number: Some(i as i32),
+                options: None,
+            })
+            .collect(),
+        ..Default::default()
+    });
+    log
+}
+
+fn proto_file(name: &str) -> FileDescriptorProto {
+    use Type::*;
+    let (package, deps, message): (&str, &[&str], DescriptorProto) = match name {
+        TIMESTAMP
+        | "foxglove/Vector3.proto"
+        | "foxglove/Quaternion.proto"
+        | "foxglove/Pose.proto" => geometry_file(name),
         "foxglove/CompressedImage.proto" => (
             "foxglove",
             &[TIMESTAMP],
@@ -188,37 +234,7 @@ fn proto_file(name: &str) -> FileDescriptorProto {
                 ],
             ),
         ),
-        "foxglove/Log.proto" => {
-            let mut log = message(
-                "Log",
-                vec![
-                    msg("timestamp", 1, TS),
-                    FieldDescriptorProto {
-                        r#type: Some(Enum as i32),
-                        type_name: Some(".foxglove.Log.Level".into()),
-                        ..scalar("level", 2, Enum)
-                    },
-                    scalar("message", 3, String),
-                    scalar("name", 4, String),
-                    scalar("file", 5, String),
-                    scalar("line", 6, Fixed32),
-                ],
-            );
-            log.enum_type.push(EnumDescriptorProto {
-                name: Some("Level".into()),
-                value: ["UNKNOWN", "DEBUG", "INFO", "WARNING", "ERROR", "FATAL"]
-                    .iter()
-                    .enumerate()
-                    .map(|(i, n)| EnumValueDescriptorProto {
-                        name: Some((*n).into()),
-                        number: Some(i as i32),
-                        options: None,
-                    })
-                    .collect(),
-                ..Default::default()
-            });
-            ("foxglove", &[TIMESTAMP], log)
-        }
+        "foxglove/Log.proto" => ("foxglove", &[TIMESTAMP], log_message()),
         other => unreachable!("no descriptor for {other}: proto_file_of and proto_file disagree"),
     };
     FileDescriptorProto {
