@@ -97,6 +97,70 @@ pub fn write_glb_with(
         path: path.to_path_buf(),
         source,
     };
+    let mut bin = Bin {
+        data: Vec::new(),
+        views: Vec::new(),
+        accessors: Vec::new(),
+    };
+    let (images, textures) = textures_json(scene, options, &mut bin, path)?;
+    let samplers = samplers_json(scene);
+    let (materials, uses_unlit) = materials_json(scene);
+    let (meshes, nodes) = meshes_json(scene, options, &mut bin);
+    while !bin.data.len().is_multiple_of(4) {
+        bin.data.push(0);
+    }
+    let mut doc = json!({
+        "asset": {"version": "2.0", "generator": "panonav"},
+        "scene": 0,
+        "scenes": [{"nodes": (0..nodes.len()).collect::<Vec<_>>()}],
+        "nodes": nodes,
+        "meshes": meshes,
+        "materials": materials,
+        "accessors": bin.accessors,
+        "bufferViews": bin.views,
+        "buffers": [{"byteLength": bin.data.len()}],
+    });
+    if !images.is_empty() {
+        doc["images"] = json!(images);
+        doc["textures"] = json!(textures);
+        doc["samplers"] = json!(samplers);
+    }
+    let mut used = Vec::new();
+    if uses_unlit {
+        used.push("KHR_materials_unlit");
+    }
+    if !images.is_empty() {
+        match options.textures {
+            TextureEncoding::Png => {}
+            TextureEncoding::Basis(_) => used.push("GOOGLE_texture_basis"),
+            TextureEncoding::Ktx2(_) => {
+                used.push("KHR_texture_basisu");
+                doc["extensionsRequired"] = json!(["KHR_texture_basisu"]);
+            }
+        }
+    }
+    if !used.is_empty() {
+        doc["extensionsUsed"] = json!(used);
+    }
+    let out = glb_bytes(&doc, &bin.data).map_err(|e| werr(e.into()))?;
+    let io = |source| SceneError::WriteFile {
+        path: path.to_path_buf(),
+        source,
+    };
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(io)?;
+    }
+    std::fs::write(path, out).map_err(io)
+}
+
+/// The images (one per distinct image: furniture placed twice shares its textures) and the
+/// textures of `scene`, the images' bytes encoded into `bin`.
+fn textures_json(
+    scene: &Scene,
+    options: &WriteOptions,
+    bin: &mut Bin,
+    path: &Path,
+) -> Result<(Vec<Value>, Vec<Value>), SceneError> {
     let encode_err = |format: &'static str| {
         move |source: crate::error::BoxError| SceneError::EncodeTexture {
             path: path.to_path_buf(),
@@ -104,12 +168,6 @@ pub fn write_glb_with(
             source,
         }
     };
-    let mut bin = Bin {
-        data: Vec::new(),
-        views: Vec::new(),
-        accessors: Vec::new(),
-    };
-    // textures → images, one per distinct image (furniture placed twice shares its textures)
     let mut images = Vec::new();
     let mut textures = Vec::new();
     let mut written: Vec<(&super::Texture, usize)> = Vec::new();
@@ -155,7 +213,12 @@ pub fn write_glb_with(
         written.push((t, source));
         textures.push(texture_json(options.textures, source, textures.len()));
     }
-    let samplers: Vec<Value> = scene
+    Ok((images, textures))
+}
+
+/// One sampler per texture, in the same order: its wrap modes, trilinear filtering.
+fn samplers_json(scene: &Scene) -> Vec<Value> {
+    scene
         .textures
         .iter()
         .map(|t| {
@@ -166,7 +229,11 @@ pub fn write_glb_with(
             };
             json!({"magFilter": 9729, "minFilter": 9987, "wrapS": wrap(t.wrap_u), "wrapT": wrap(t.wrap_v)})
         })
-        .collect();
+        .collect()
+}
+
+/// The materials, and whether any of them uses `KHR_materials_unlit`.
+fn materials_json(scene: &Scene) -> (Vec<Value>, bool) {
     let mut uses_unlit = false;
     let materials: Vec<Value> = scene
         .materials
@@ -192,6 +259,12 @@ pub fn write_glb_with(
             v
         })
         .collect();
+    (materials, uses_unlit)
+}
+
+/// The meshes and nodes: primitives grouped by object name, else by node name, their
+/// attributes in the file's frame written into `bin`.
+fn meshes_json(scene: &Scene, options: &WriteOptions, bin: &mut Bin) -> (Vec<Value>, Vec<Value>) {
     // group primitives: by object name, else by node name
     let mut groups: BTreeMap<(u32, String), Vec<usize>> = BTreeMap::new();
     for (pi, prim) in scene.primitives.iter().enumerate() {
@@ -254,47 +327,16 @@ pub fn write_glb_with(
         meshes.push(json!({"name": name, "primitives": gl_prims}));
         nodes.push(json!({"name": name, "mesh": meshes.len() - 1}));
     }
-    while !bin.data.len().is_multiple_of(4) {
-        bin.data.push(0);
-    }
-    let mut doc = json!({
-        "asset": {"version": "2.0", "generator": "panonav"},
-        "scene": 0,
-        "scenes": [{"nodes": (0..nodes.len()).collect::<Vec<_>>()}],
-        "nodes": nodes,
-        "meshes": meshes,
-        "materials": materials,
-        "accessors": bin.accessors,
-        "bufferViews": bin.views,
-        "buffers": [{"byteLength": bin.data.len()}],
-    });
-    if !images.is_empty() {
-        doc["images"] = json!(images);
-        doc["textures"] = json!(textures);
-        doc["samplers"] = json!(samplers);
-    }
-    let mut used = Vec::new();
-    if uses_unlit {
-        used.push("KHR_materials_unlit");
-    }
-    if !images.is_empty() {
-        match options.textures {
-            TextureEncoding::Png => {}
-            TextureEncoding::Basis(_) => used.push("GOOGLE_texture_basis"),
-            TextureEncoding::Ktx2(_) => {
-                used.push("KHR_texture_basisu");
-                doc["extensionsRequired"] = json!(["KHR_texture_basisu"]);
-            }
-        }
-    }
-    if !used.is_empty() {
-        doc["extensionsUsed"] = json!(used);
-    }
-    let mut json_bytes = serde_json::to_vec(&doc).map_err(|e| werr(e.into()))?;
+    (meshes, nodes)
+}
+
+/// The GLB container: header, the JSON chunk (space-padded), the BIN chunk.
+fn glb_bytes(doc: &Value, data: &[u8]) -> Result<Vec<u8>, serde_json::Error> {
+    let mut json_bytes = serde_json::to_vec(doc)?;
     while json_bytes.len() % 4 != 0 {
         json_bytes.push(b' ');
     }
-    let total = 12 + 8 + json_bytes.len() + 8 + bin.data.len();
+    let total = 12 + 8 + json_bytes.len() + 8 + data.len();
     let mut out = Vec::with_capacity(total);
     out.extend_from_slice(b"glTF");
     out.extend_from_slice(&2u32.to_le_bytes());
@@ -302,17 +344,10 @@ pub fn write_glb_with(
     out.extend_from_slice(&(json_bytes.len() as u32).to_le_bytes());
     out.extend_from_slice(&0x4E4F_534Au32.to_le_bytes());
     out.extend_from_slice(&json_bytes);
-    out.extend_from_slice(&(bin.data.len() as u32).to_le_bytes());
+    out.extend_from_slice(&(data.len() as u32).to_le_bytes());
     out.extend_from_slice(&0x004E_4942u32.to_le_bytes());
-    out.extend_from_slice(&bin.data);
-    let io = |source| SceneError::WriteFile {
-        path: path.to_path_buf(),
-        source,
-    };
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(io)?;
-    }
-    std::fs::write(path, out).map_err(io)
+    out.extend_from_slice(data);
+    Ok(out)
 }
 
 /// A glTF texture showing image `source` with sampler `sampler` (one sampler per texture, in

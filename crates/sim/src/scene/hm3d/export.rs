@@ -160,44 +160,7 @@ pub fn write_hm3d_scene(
             up_axis: UpAxis::Z,
         },
     )?;
-    // annotations: each room's floor, walls, ceiling, then the objects
-    let mut entries: Vec<Entry> = Vec::new();
-    let mut structure = std::collections::HashMap::new();
-    for (ri, _) in scene.rooms.iter().enumerate() {
-        for kind in ["floor", "wall", "ceiling"] {
-            structure.insert((ri, kind), entries.len());
-            entries.push(Entry {
-                raw: kind.into(),
-                region: ri as i32,
-            });
-        }
-    }
-    // the room holding a point (its footprint, and its height give or take 0.5 m: storeys)
-    let room_index = |p: &Point3<f32>| {
-        scene.rooms.iter().position(|r| {
-            p.x >= r.bounds.min.x
-                && p.x <= r.bounds.max.x
-                && p.z >= r.bounds.min.z
-                && p.z <= r.bounds.max.z
-                && p.y >= r.bounds.min.y - 0.5
-                && p.y <= r.bounds.max.y + 0.5
-        })
-    };
-    let mut object_entry = Vec::new();
-    for o in &scene.objects {
-        let raw = RAW_NAMES
-            .iter()
-            .find(|(c, _)| *c == o.category)
-            .map(|(_, r)| r.to_string())
-            .unwrap_or_else(|| o.category.clone());
-        object_entry.push(entries.len());
-        entries.push(Entry {
-            raw,
-            region: room_index(&o.bounds.center())
-                .map(|r| r as i32)
-                .unwrap_or(-1),
-        });
-    }
+    let a = annotations(scene);
     // semantic mesh: one vertex per triangle corner, coloured with its annotation
     let mut sem = Scene {
         source: dir.join(format!("{hash}.semantic.glb")),
@@ -214,83 +177,14 @@ pub fn write_hm3d_scene(
         ..Default::default()
     };
     // the texture paint: an atlas of 4x4-texel blocks, one per annotation (and a black one)
-    let atlas_cells = ((entries.len() + 1) as f64).sqrt().ceil().max(1.0) as usize;
+    let atlas_cells = ((a.entries.len() + 1) as f64).sqrt().ceil().max(1.0) as usize;
     if paint == SemanticPaint::Texture {
-        let side = (atlas_cells * 4) as u32;
-        let atlas = image::RgbaImage::from_fn(side, side, |x, y| {
-            let slot = (y as usize / 4) * atlas_cells + x as usize / 4;
-            let c = if slot < entries.len() {
-                color_of(slot)
-            } else {
-                [0, 0, 0]
-            };
-            image::Rgba([c[0], c[1], c[2], 255])
-        });
-        sem.textures.push(super::super::Texture {
-            image: std::sync::Arc::new(atlas),
-            mips: Vec::new(),
-            wrap_u: super::super::WrapMode::ClampToEdge,
-            wrap_v: super::super::WrapMode::ClampToEdge,
-        });
+        sem.textures
+            .push(atlas_texture(a.entries.len(), atlas_cells));
         sem.materials[0].base_color_texture = Some(0);
     }
     for (pi, prim) in scene.primitives.iter().enumerate() {
-        let object = scene.primitive_object.get(pi).copied().unwrap_or(0);
-        let mut out = Primitive {
-            material: Some(0),
-            node: 0,
-            colors: (paint == SemanticPaint::VertexColors).then(Vec::new),
-            uvs: (paint == SemanticPaint::Texture).then(Vec::new),
-            ..Default::default()
-        };
-        for t in prim.indices.chunks_exact(3) {
-            let p: Vec<Point3<f32>> = t.iter().map(|&i| prim.positions[i as usize]).collect();
-            let c = Point3::from((p[0].coords + p[1].coords + p[2].coords) / 3.0);
-            let n = (p[1] - p[0]).cross(&(p[2] - p[0]));
-            let entry = if object > 0 {
-                object_entry.get(object as usize - 1).copied()
-            } else {
-                room_index(&c).and_then(|r| {
-                    let b = &scene.rooms[r].bounds;
-                    let kind = if n.norm() > 0.0 && n.y.abs() > 0.7 * n.norm() {
-                        if c.y < (b.min.y + b.max.y) / 2.0 {
-                            "floor"
-                        } else {
-                            "ceiling"
-                        }
-                    } else {
-                        "wall"
-                    };
-                    structure.get(&(r, kind)).copied()
-                })
-            };
-            let rgb = entry.map(color_of).unwrap_or([0, 0, 0]);
-            let lin = [
-                srgb_to_linear(rgb[0]),
-                srgb_to_linear(rgb[1]),
-                srgb_to_linear(rgb[2]),
-                1.0,
-            ];
-            // the texel block of the annotation (the last one: no annotation, black)
-            let slot = entry.unwrap_or(entries.len());
-            let uv = [
-                ((slot % atlas_cells) as f32 + 0.5) / atlas_cells as f32,
-                ((slot / atlas_cells) as f32 + 0.5) / atlas_cells as f32,
-            ];
-            for q in p {
-                out.indices.push(out.positions.len() as u32);
-                out.positions.push(q);
-                out.normals.push(if n.norm() > 0.0 {
-                    n.normalize()
-                } else {
-                    nalgebra::Vector3::y()
-                });
-                match paint {
-                    SemanticPaint::VertexColors => out.colors.as_mut().expect("set").push(lin),
-                    SemanticPaint::Texture => out.uvs.as_mut().expect("set").push(uv),
-                }
-            }
-        }
+        let out = semantic_primitive(scene, pi, prim, &a, paint, atlas_cells);
         if !out.indices.is_empty() {
             sem.primitives.push(out);
         }
@@ -305,7 +199,165 @@ pub fn write_hm3d_scene(
             up_axis: UpAxis::Z,
         },
     )?;
-    // descriptor: ids from 1 in entry order
+    let descriptor = dir.join(format!("{hash}.semantic.txt"));
+    std::fs::write(&descriptor, descriptor_text(&a.entries)).map_err(|e| werr(&descriptor, e))?;
+    Ok(Hm3dScene {
+        stage,
+        semantic_mesh,
+        descriptor,
+        object_ids: a.object_entry.iter().map(|&e| e as u32 + 1).collect(),
+    })
+}
+
+/// The annotations of a scene, in descriptor order (ids from 1): each room's floor, walls and
+/// ceiling, then the objects.
+struct Annotations {
+    entries: Vec<Entry>,
+    /// (room, "floor" | "wall" | "ceiling") → entry
+    structure: std::collections::HashMap<(usize, &'static str), usize>,
+    /// object (by index) → entry
+    object_entry: Vec<usize>,
+}
+
+fn annotations(scene: &Scene) -> Annotations {
+    let mut entries: Vec<Entry> = Vec::new();
+    let mut structure = std::collections::HashMap::new();
+    for (ri, _) in scene.rooms.iter().enumerate() {
+        for kind in ["floor", "wall", "ceiling"] {
+            structure.insert((ri, kind), entries.len());
+            entries.push(Entry {
+                raw: kind.into(),
+                region: ri as i32,
+            });
+        }
+    }
+    let mut object_entry = Vec::new();
+    for o in &scene.objects {
+        let raw = RAW_NAMES
+            .iter()
+            .find(|(c, _)| *c == o.category)
+            .map(|(_, r)| r.to_string())
+            .unwrap_or_else(|| o.category.clone());
+        object_entry.push(entries.len());
+        entries.push(Entry {
+            raw,
+            region: room_index(scene, &o.bounds.center())
+                .map(|r| r as i32)
+                .unwrap_or(-1),
+        });
+    }
+    Annotations {
+        entries,
+        structure,
+        object_entry,
+    }
+}
+
+/// The room holding a point (its footprint, and its height give or take 0.5 m: storeys).
+fn room_index(scene: &Scene, p: &Point3<f32>) -> Option<usize> {
+    scene.rooms.iter().position(|r| {
+        p.x >= r.bounds.min.x
+            && p.x <= r.bounds.max.x
+            && p.z >= r.bounds.min.z
+            && p.z <= r.bounds.max.z
+            && p.y >= r.bounds.min.y - 0.5
+            && p.y <= r.bounds.max.y + 0.5
+    })
+}
+
+/// The semantic texture: an atlas of `cells` x `cells` blocks of 4x4 texels, block `i` in
+/// annotation `i`'s colour, the rest black.
+fn atlas_texture(n_entries: usize, atlas_cells: usize) -> super::super::Texture {
+    let side = (atlas_cells * 4) as u32;
+    let atlas = image::RgbaImage::from_fn(side, side, |x, y| {
+        let slot = (y as usize / 4) * atlas_cells + x as usize / 4;
+        let c = if slot < n_entries {
+            color_of(slot)
+        } else {
+            [0, 0, 0]
+        };
+        image::Rgba([c[0], c[1], c[2], 255])
+    });
+    super::super::Texture {
+        image: std::sync::Arc::new(atlas),
+        mips: Vec::new(),
+        wrap_u: super::super::WrapMode::ClampToEdge,
+        wrap_v: super::super::WrapMode::ClampToEdge,
+    }
+}
+
+/// Primitive `pi` of the scene as the semantic mesh has it: one vertex per triangle corner,
+/// each triangle painted with its annotation (its object's, else its room's floor, wall or
+/// ceiling by its normal and height; black where it has none).
+fn semantic_primitive(
+    scene: &Scene,
+    pi: usize,
+    prim: &Primitive,
+    a: &Annotations,
+    paint: SemanticPaint,
+    atlas_cells: usize,
+) -> Primitive {
+    let object = scene.primitive_object.get(pi).copied().unwrap_or(0);
+    let mut out = Primitive {
+        material: Some(0),
+        node: 0,
+        colors: (paint == SemanticPaint::VertexColors).then(Vec::new),
+        uvs: (paint == SemanticPaint::Texture).then(Vec::new),
+        ..Default::default()
+    };
+    for t in prim.indices.chunks_exact(3) {
+        let p: Vec<Point3<f32>> = t.iter().map(|&i| prim.positions[i as usize]).collect();
+        let c = Point3::from((p[0].coords + p[1].coords + p[2].coords) / 3.0);
+        let n = (p[1] - p[0]).cross(&(p[2] - p[0]));
+        let entry = if object > 0 {
+            a.object_entry.get(object as usize - 1).copied()
+        } else {
+            room_index(scene, &c).and_then(|r| {
+                let b = &scene.rooms[r].bounds;
+                let kind = if n.norm() > 0.0 && n.y.abs() > 0.7 * n.norm() {
+                    if c.y < (b.min.y + b.max.y) / 2.0 {
+                        "floor"
+                    } else {
+                        "ceiling"
+                    }
+                } else {
+                    "wall"
+                };
+                a.structure.get(&(r, kind)).copied()
+            })
+        };
+        let rgb = entry.map(color_of).unwrap_or([0, 0, 0]);
+        let lin = [
+            srgb_to_linear(rgb[0]),
+            srgb_to_linear(rgb[1]),
+            srgb_to_linear(rgb[2]),
+            1.0,
+        ];
+        // the texel block of the annotation (the last one: no annotation, black)
+        let slot = entry.unwrap_or(a.entries.len());
+        let uv = [
+            ((slot % atlas_cells) as f32 + 0.5) / atlas_cells as f32,
+            ((slot / atlas_cells) as f32 + 0.5) / atlas_cells as f32,
+        ];
+        for q in p {
+            out.indices.push(out.positions.len() as u32);
+            out.positions.push(q);
+            out.normals.push(if n.norm() > 0.0 {
+                n.normalize()
+            } else {
+                nalgebra::Vector3::y()
+            });
+            match paint {
+                SemanticPaint::VertexColors => out.colors.as_mut().expect("set").push(lin),
+                SemanticPaint::Texture => out.uvs.as_mut().expect("set").push(uv),
+            }
+        }
+    }
+    out
+}
+
+/// The descriptor (`<hash>.semantic.txt`): ids from 1 in entry order, colour, raw name, region.
+fn descriptor_text(entries: &[Entry]) -> String {
     let mut txt = String::from("HM3D Semantic Annotations\n");
     for (i, e) in entries.iter().enumerate() {
         let c = color_of(i);
@@ -320,14 +372,7 @@ pub fn write_hm3d_scene(
             e.region
         );
     }
-    let descriptor = dir.join(format!("{hash}.semantic.txt"));
-    std::fs::write(&descriptor, txt).map_err(|e| werr(&descriptor, e))?;
-    Ok(Hm3dScene {
-        stage,
-        semantic_mesh,
-        descriptor,
-        object_ids: object_entry.iter().map(|&e| e as u32 + 1).collect(),
-    })
+    txt
 }
 
 /// Writes `root/hm3d_annotated_basis.scene_dataset_config.json` covering `stage_globs`
