@@ -76,35 +76,7 @@ pub(super) fn load_mesh(
                     .map(flush_tiny)
             })
             .collect();
-        let mut indices = match index_field(path, prim, "indices", &what)? {
-            Some(i) => Accessor::parse(doc, i)?.read_indices(doc)?,
-            None => (0..u32::try_from(n_verts).map_err(|_| {
-                invalid(
-                    path,
-                    format!("{what} has {n_verts} vertices, more than 2^32"),
-                )
-            })?)
-                .collect(),
-        };
-        if let Some(bad) = indices.iter().find(|&&i| i as usize >= n_verts) {
-            return Err(invalid(
-                path,
-                format!("{what} has index {bad} but only {n_verts} vertices"),
-            ));
-        }
-        indices = match mode {
-            5 => strip_to_list(&indices),
-            6 => fan_to_list(&indices),
-            _ => {
-                indices.truncate(indices.len() / 3 * 3);
-                indices
-            }
-        };
-        if flips {
-            for t in indices.chunks_exact_mut(3) {
-                t.swap(1, 2);
-            }
-        }
+        let mut indices = triangle_indices(doc, prim, mode, n_verts, flips, &what)?;
         // instancing can multiply a small file's geometry: the output draws on the budget too
         doc.take_output(
             (n_verts as u64)
@@ -131,23 +103,7 @@ pub(super) fn load_mesh(
                 ));
             }
         }
-        let normals = match attr("NORMAL")? {
-            Some(a) if a.ncomp == 3 && a.count == n_verts => a
-                .read_f32(doc)?
-                .chunks_exact(3)
-                .map(|v| {
-                    let w = normal_m * Vector3::new(v[0], v[1], v[2]);
-                    w.try_normalize(1e-12)
-                        .filter(|n| n.iter().all(|c| c.is_finite()))
-                        .unwrap_or(Vector3::y())
-                })
-                .collect::<Vec<_>>(),
-            Some(a) => {
-                a.expect(doc, &[3], &format!("{what}.NORMAL"))?;
-                Vec::new() // a count that does not match: computed below
-            }
-            None => Vec::new(),
-        };
+        let normals = read_normals(doc, attr("NORMAL")?, &normal_m, n_verts, &what)?;
         let normals = if normals.len() == n_verts {
             normals
         } else {
@@ -155,48 +111,15 @@ pub(super) fn load_mesh(
         };
         let info = material.and_then(|m| infos.get(m));
         let tex_coord = info.map(|i| i.tex_coord).unwrap_or(0);
-        let uvs = match attr(&format!("TEXCOORD_{tex_coord}"))? {
-            Some(a) => {
-                a.expect(doc, &[2], &format!("{what}.TEXCOORD_{tex_coord}"))?;
-                let m = info
-                    .map(|i| i.uv_transform)
-                    .unwrap_or_else(Matrix3::identity);
-                Some(
-                    a.read_f32(doc)?
-                        .chunks_exact(2)
-                        .map(|uv| {
-                            let v = m * Vector3::new(uv[0], uv[1], 1.0);
-                            let f = |x: f32| if x.is_finite() { x } else { 0.0 };
-                            [f(v.x), f(v.y)]
-                        })
-                        .collect::<Vec<_>>(),
-                )
-            }
-            None => None,
-        }
-        .filter(|u| u.len() == n_verts);
-        let colors = match attr("COLOR_0")? {
-            Some(a) => {
-                a.expect(doc, &[3, 4], &format!("{what}.COLOR_0"))?;
-                let nc = a.ncomp;
-                Some(
-                    a.read_f32(doc)?
-                        .chunks_exact(nc)
-                        .map(|c| {
-                            let f = |x: f32| if x.is_finite() { x } else { 1.0 };
-                            [
-                                f(c[0]),
-                                f(c[1]),
-                                f(c[2]),
-                                if nc == 4 { f(c[3]) } else { 1.0 },
-                            ]
-                        })
-                        .collect::<Vec<_>>(),
-                )
-            }
-            None => None,
-        }
-        .filter(|c| c.len() == n_verts);
+        let uvs = read_uvs(
+            doc,
+            attr(&format!("TEXCOORD_{tex_coord}"))?,
+            info,
+            tex_coord,
+            n_verts,
+            &what,
+        )?;
+        let colors = read_colors(doc, attr("COLOR_0")?, n_verts, &what)?;
         scene.primitives.push(Primitive {
             positions,
             normals,
@@ -208,6 +131,140 @@ pub(super) fn load_mesh(
         });
     }
     Ok(())
+}
+
+/// A primitive's triangles as an index list: its indices (or 0..n), each checked against the
+/// vertex count, strips and fans expanded, the winding flipped under a mirroring transform.
+fn triangle_indices(
+    doc: &Doc,
+    prim: &Value,
+    mode: u64,
+    n_verts: usize,
+    flips: bool,
+    what: &str,
+) -> Result<Vec<u32>, SceneError> {
+    let path = doc.path;
+    let mut indices = match index_field(path, prim, "indices", what)? {
+        Some(i) => Accessor::parse(doc, i)?.read_indices(doc)?,
+        None => (0..u32::try_from(n_verts).map_err(|_| {
+            invalid(
+                path,
+                format!("{what} has {n_verts} vertices, more than 2^32"),
+            )
+        })?)
+            .collect(),
+    };
+    if let Some(bad) = indices.iter().find(|&&i| i as usize >= n_verts) {
+        return Err(invalid(
+            path,
+            format!("{what} has index {bad} but only {n_verts} vertices"),
+        ));
+    }
+    indices = match mode {
+        5 => strip_to_list(&indices),
+        6 => fan_to_list(&indices),
+        _ => {
+            indices.truncate(indices.len() / 3 * 3);
+            indices
+        }
+    };
+    if flips {
+        for t in indices.chunks_exact_mut(3) {
+            t.swap(1, 2);
+        }
+    }
+    Ok(indices)
+}
+
+/// World-space unit normals, or none (to be computed) when the attribute is missing or its
+/// count does not match.
+fn read_normals(
+    doc: &Doc,
+    acc: Option<Accessor>,
+    normal_m: &Matrix3<f32>,
+    n_verts: usize,
+    what: &str,
+) -> Result<Vec<Vector3<f32>>, SceneError> {
+    Ok(match acc {
+        Some(a) if a.ncomp == 3 && a.count == n_verts => a
+            .read_f32(doc)?
+            .chunks_exact(3)
+            .map(|v| {
+                let w = normal_m * Vector3::new(v[0], v[1], v[2]);
+                w.try_normalize(1e-12)
+                    .filter(|n| n.iter().all(|c| c.is_finite()))
+                    .unwrap_or(Vector3::y())
+            })
+            .collect::<Vec<_>>(),
+        Some(a) => {
+            a.expect(doc, &[3], &format!("{what}.NORMAL"))?;
+            Vec::new() // a count that does not match: computed below
+        }
+        None => Vec::new(),
+    })
+}
+
+/// The material's texture coordinates through its UV transform (non-finite ones as 0), when
+/// there is one per vertex.
+fn read_uvs(
+    doc: &Doc,
+    acc: Option<Accessor>,
+    info: Option<&MaterialInfo>,
+    tex_coord: usize,
+    n_verts: usize,
+    what: &str,
+) -> Result<Option<Vec<[f32; 2]>>, SceneError> {
+    Ok(match acc {
+        Some(a) => {
+            a.expect(doc, &[2], &format!("{what}.TEXCOORD_{tex_coord}"))?;
+            let m = info
+                .map(|i| i.uv_transform)
+                .unwrap_or_else(Matrix3::identity);
+            Some(
+                a.read_f32(doc)?
+                    .chunks_exact(2)
+                    .map(|uv| {
+                        let v = m * Vector3::new(uv[0], uv[1], 1.0);
+                        let f = |x: f32| if x.is_finite() { x } else { 0.0 };
+                        [f(v.x), f(v.y)]
+                    })
+                    .collect::<Vec<_>>(),
+            )
+        }
+        None => None,
+    }
+    .filter(|u| u.len() == n_verts))
+}
+
+/// Vertex colours as RGBA (non-finite components as 1), when there is one per vertex.
+fn read_colors(
+    doc: &Doc,
+    acc: Option<Accessor>,
+    n_verts: usize,
+    what: &str,
+) -> Result<Option<Vec<[f32; 4]>>, SceneError> {
+    Ok(match acc {
+        Some(a) => {
+            a.expect(doc, &[3, 4], &format!("{what}.COLOR_0"))?;
+            let nc = a.ncomp;
+            Some(
+                a.read_f32(doc)?
+                    .chunks_exact(nc)
+                    .map(|c| {
+                        let f = |x: f32| if x.is_finite() { x } else { 1.0 };
+                        [
+                            f(c[0]),
+                            f(c[1]),
+                            f(c[2]),
+                            if nc == 4 { f(c[3]) } else { 1.0 },
+                        ]
+                    })
+                    .collect::<Vec<_>>(),
+            )
+        }
+        None => None,
+    }
+    .filter(|c| c.len() == n_verts))
 }
 
 /// Coordinates below 1e-20 m become 0: subnormal floats (a flipped bit) make the collision
