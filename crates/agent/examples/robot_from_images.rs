@@ -159,7 +159,14 @@ fn run() -> Result<i32, BoxError> {
             .unwrap_or_default()
     );
     println!("{} model calls; the robot would now:", d.calls.len());
-    let mut folder = Folder(dir);
+    drive(&mut agent, Folder(dir), &target)?;
+    Ok(0)
+}
+
+/// Follows the controller's commands for the decision: the moves printed, the looks ahead
+/// from the folder's forward view, until Stop or the decision is over.
+fn drive(agent: &mut RobotAgent, folder: Folder, target: &str) -> Result<(), BoxError> {
+    let mut folder = folder;
     for _ in 0..200 {
         match agent.next_command() {
             RobotCommand::Move(a) => {
@@ -190,5 +197,5 @@ fn run() -> Result<i32, BoxError> {
             }
         }
     }
-    Ok(0)
+    Ok(())
 }
