@@ -39,7 +39,7 @@ impl CallRecord {
     }
 }
 
-/// The text of a request for logs: each message as "[role]" then its parts, images as
+/// The text of a request for logs: each message as `[role]` then its parts, images as
 /// `<image>`.
 pub fn prompt_text(request: &ChatRequest) -> String {
     let mut out = String::new();
