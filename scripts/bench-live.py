@@ -144,6 +144,12 @@ def npm_viewer(port, timeout=90):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
 
 
+def viewer_result(v):
+    """The npm viewer's JSON report, once it has exited (None if it printed nothing)."""
+    out, _ = v.communicate(timeout=120)
+    return json.loads(out) if out else None
+
+
 def case_nolive(binary):
     t = time.time()
     cmd = ["/usr/bin/time", "-f", "MAXRSS_KB %M", binary, "run", "--target", "sofa", "--seed",
@@ -194,8 +200,7 @@ def case_slowloris(binary):
     t = time.time()
     r = finish(p, t)
     stop.set()
-    out, _ = v.communicate(timeout=120)
-    return r, json.loads(out) if out else None
+    return r, viewer_result(v)
 
 
 def case_oversize(binary):
@@ -219,8 +224,7 @@ def case_oversize(binary):
         th.start()
         senders.append(th)
     r = finish(p, t)
-    out, _ = v.communicate(timeout=120)
-    return r, json.loads(out) if out else None
+    return r, viewer_result(v)
 
 
 def case_fragments(binary):
@@ -242,8 +246,7 @@ def case_fragments(binary):
     for th in ths:
         th.start()
     r = finish(p, t)
-    out, _ = v.communicate(timeout=120)
-    return r, json.loads(out) if out else None
+    return r, viewer_result(v)
 
 
 def case_stalled100(binary):
