@@ -24,7 +24,22 @@ fn gz_json(path: &Path) -> serde_json::Value {
 #[test]
 fn an_objectnav_hm3d_v2_split_evaluates_end_to_end_and_scene_info_lists_its_semantics() {
     let dir = tempfile::tempdir().unwrap();
-    let set = dir.path().join("set");
+    let d = written_split(dir.path());
+    evaluated_as_the_native_set(dir.path(), &d);
+    scene_info_lists_the_semantics(&d.stage);
+}
+
+/// What `episodes to-hm3d` wrote from a generated 3-episode set.
+struct Hm3dSplit {
+    set: std::path::PathBuf,
+    hm3d: std::path::PathBuf,
+    split: std::path::PathBuf,
+    stage: std::path::PathBuf,
+}
+
+/// A generated set written as HM3D's files, with a download's layout and names checked.
+fn written_split(dir: &Path) -> Hm3dSplit {
+    let set = dir.join("set");
     let out = panonav()
         .args([
             "episodes",
@@ -41,7 +56,7 @@ fn an_objectnav_hm3d_v2_split_evaluates_end_to_end_and_scene_info_lists_its_sema
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", stderr(&out));
-    let hm3d = dir.path().join("data");
+    let hm3d = dir.join("data");
     let out = panonav()
         .args(["episodes", "to-hm3d"])
         .arg(set.join("episodes.json"))
@@ -94,21 +109,53 @@ fn an_objectnav_hm3d_v2_split_evaluates_end_to_end_and_scene_info_lists_its_sema
         .unwrap()
         .iter()
         .all(|e| cats.contains(&e["object_category"].as_str().unwrap())));
-    // the evaluation, with the offline default (ground-truth parser, heuristic planner)
-    let res = dir.path().join("res");
+    Hm3dSplit {
+        set,
+        hm3d,
+        split,
+        stage,
+    }
+}
+
+/// The records of `eval` with `args` into `dir/name`.
+fn eval_records(
+    dir: &Path,
+    name: &str,
+    args: &[&std::ffi::OsStr],
+) -> (Vec<serde_json::Value>, String) {
+    let res = dir.join(name);
     let out = panonav()
         .arg("eval")
-        .arg(&split)
-        .arg("--scenes-dir")
-        .arg(hm3d.join("scene_datasets"))
+        .args(args)
         .arg("--out")
         .arg(&res)
-        .args(["--max-steps", "300", "-q"])
         .output()
         .unwrap();
-    let err = stderr(&out);
-    assert_eq!(out.status.code(), Some(0), "{err}");
-    let table = String::from_utf8_lossy(&out.stdout).to_string();
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let recs = std::fs::read_to_string(res.join("results.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    (recs, String::from_utf8_lossy(&out.stdout).to_string())
+}
+
+/// The split evaluates with the offline default under Habitat's protocol, with the episodes'
+/// own view points and shortest paths, and walks exactly as the native set does.
+fn evaluated_as_the_native_set(dir: &Path, d: &Hm3dSplit) {
+    let scenes = d.hm3d.join("scene_datasets");
+    let (recs, table) = eval_records(
+        dir,
+        "res",
+        &[
+            d.split.as_os_str(),
+            "--scenes-dir".as_ref(),
+            scenes.as_os_str(),
+            "--max-steps".as_ref(),
+            "300".as_ref(),
+            "-q".as_ref(),
+        ],
+    );
     assert!(
         table.contains("Success protocol: habitat: Stop within 0.10 m"),
         "{table}"
@@ -117,11 +164,6 @@ fn an_objectnav_hm3d_v2_split_evaluates_end_to_end_and_scene_info_lists_its_sema
         table.contains("SR") && table.contains("SPL") && table.contains("GROUND TRUTH"),
         "{table}"
     );
-    let recs: Vec<serde_json::Value> = std::fs::read_to_string(res.join("results.jsonl"))
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
     assert_eq!(recs.len(), 3);
     assert!(recs.iter().all(|r| r["error"].is_null()), "{recs:?}");
     assert!(
@@ -130,21 +172,19 @@ fn an_objectnav_hm3d_v2_split_evaluates_end_to_end_and_scene_info_lists_its_sema
         "{recs:?}"
     );
     // the same episodes on the native house under the same protocol: the same walks
-    let native_res = dir.path().join("native");
-    let out = panonav()
-        .arg("eval")
-        .arg(set.join("episodes.json"))
-        .arg("--out")
-        .arg(&native_res)
-        .args(["--success", "habitat", "--max-steps", "300", "-q"])
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
-    let native: Vec<serde_json::Value> = std::fs::read_to_string(native_res.join("results.jsonl"))
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
+    let native_set = d.set.join("episodes.json");
+    let (native, _) = eval_records(
+        dir,
+        "native",
+        &[
+            native_set.as_os_str(),
+            "--success".as_ref(),
+            "habitat".as_ref(),
+            "--max-steps".as_ref(),
+            "300".as_ref(),
+            "-q".as_ref(),
+        ],
+    );
     for r in &recs {
         let n = native
             .iter()
@@ -154,10 +194,13 @@ fn an_objectnav_hm3d_v2_split_evaluates_end_to_end_and_scene_info_lists_its_sema
             assert_eq!(r[k], n[k], "{k}: HM3D {r} vs native {n}");
         }
     }
-    // scene info reads the config above the file: semantics, categories, regions
+}
+
+/// `scene info` reads the config above the file: semantics, categories, regions.
+fn scene_info_lists_the_semantics(stage: &Path) {
     let out = panonav()
         .args(["scene", "info"])
-        .arg(&stage)
+        .arg(stage)
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", stderr(&out));
@@ -174,7 +217,7 @@ fn an_objectnav_hm3d_v2_split_evaluates_end_to_end_and_scene_info_lists_its_sema
     assert!(!stderr(&out).contains("warning"), "{}", stderr(&out));
     let out = panonav()
         .args(["scene", "info", "--json"])
-        .arg(&stage)
+        .arg(stage)
         .output()
         .unwrap();
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();

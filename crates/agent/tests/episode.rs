@@ -697,92 +697,7 @@ fn mllm_leg_over_http_replays_the_ground_truth_episode() {
     // 2. a server that answers those descriptions for the images it is shown, in the forms
     //    models write (some fenced with prose around), and checks every request's shape
     let seen = Arc::new(Mutex::new(Seen::default()));
-    let (rec2, seen2) = (rec.clone(), seen.clone());
-    let server = ScriptedServer::start(move |r| {
-        let body = r.json().expect("a JSON body");
-        let images = image_urls(&body);
-        let mut seen = seen2.lock().unwrap();
-        if r.path != "/v1/chat/completions" || r.method != "POST" {
-            seen.problems.push(format!("{} {}", r.method, r.path));
-        }
-        if body["response_format"]["type"] != "json_schema" {
-            seen.problems.push(format!(
-                "no json_schema response_format: {}",
-                body["response_format"]
-            ));
-        }
-        if images
-            .iter()
-            .any(|u| !u.starts_with("data:image/png;base64,"))
-        {
-            seen.problems
-                .push("an image that is not a PNG data URL".into());
-        }
-        match kind(&body).as_str() {
-            "local_description" => {
-                seen.local += 1;
-                if images.len() != 2 {
-                    seen.problems
-                        .push(format!("local request with {} images", images.len()));
-                    return ScriptedReply::new(400, "want 2 images");
-                }
-                let key = image_key(&decode_image(&images[0]));
-                let Some(l) = rec2.locals.lock().unwrap().get(&key).cloned() else {
-                    seen.problems
-                        .push("a local view the ground truth never saw".into());
-                    return ScriptedReply::chat(LOCAL_ANSWER);
-                };
-                let text = if seen.local % 2 == 0 {
-                    fenced("Here is my analysis of this direction:", &l)
-                } else {
-                    serde_json::to_string(&l).unwrap()
-                };
-                ScriptedReply::chat(&text)
-            }
-            "global_summary" => {
-                match images.len() {
-                    6 => seen.global_6 += 1,
-                    1 => seen.global_1 += 1,
-                    n => seen
-                        .problems
-                        .push(format!("global request with {n} images")),
-                }
-                let keys: Vec<u64> = images.iter().map(|u| image_key(&decode_image(u))).collect();
-                let Some(g) = rec2.globals.lock().unwrap().get(&keys).cloned() else {
-                    seen.problems
-                        .push("a panorama the ground truth never saw".into());
-                    return ScriptedReply::chat(GLOBAL_ANSWER);
-                };
-                ScriptedReply::chat(&fenced("Summary of the panorama:", &g))
-            }
-            "decision" => {
-                if !images.is_empty() {
-                    seen.problems
-                        .push(format!("decision request with {} images", images.len()));
-                }
-                if is_repair(&body) {
-                    seen.problems.push("an unexpected repair request".into());
-                }
-                let i = seen.decision;
-                seen.decision += 1;
-                let Some(d) = rec2.decisions.lock().unwrap().get(i).cloned() else {
-                    seen.problems
-                        .push(format!("decision {i} beyond the recorded run"));
-                    return ScriptedReply::chat(DECISION_AHEAD);
-                };
-                ScriptedReply::chat(&if i % 2 == 0 {
-                    fenced("Sure! Here is my decision:", &d)
-                } else {
-                    serde_json::to_string(&d).unwrap()
-                })
-            }
-            other => {
-                seen.problems
-                    .push(format!("unknown request kind {other:?}"));
-                ScriptedReply::new(400, "unknown")
-            }
-        }
-    });
+    let server = replaying_server(rec.clone(), seen.clone());
 
     // 3. the same episode with the MLLM parser and the LLM decider over HTTP
     let mllm = model(&server.url(), |_| {});
@@ -818,8 +733,104 @@ fn mllm_leg_over_http_replays_the_ground_truth_episode() {
     assert_eq!(report.model_calls, server.request_count());
     assert_eq!(report.prompt_tokens, 10 * server.request_count() as u64);
 
-    // the log keeps every prompt and raw answer
-    let log = read_log(&path).unwrap();
+    the_log_keeps_every_prompt_and_answer(&path, &report, seen.global_1);
+}
+
+/// A server that answers the recorded ground-truth descriptions and decisions for the images
+/// it is shown, in the forms models write (some fenced with prose around), and notes in
+/// `seen` every request whose shape is wrong.
+fn replaying_server(rec: Arc<Recorder>, seen_all: Arc<Mutex<Seen>>) -> ScriptedServer {
+    ScriptedServer::start(move |r| {
+        let body = r.json().expect("a JSON body");
+        let images = image_urls(&body);
+        let mut seen = seen_all.lock().unwrap();
+        if r.path != "/v1/chat/completions" || r.method != "POST" {
+            seen.problems.push(format!("{} {}", r.method, r.path));
+        }
+        if body["response_format"]["type"] != "json_schema" {
+            seen.problems.push(format!(
+                "no json_schema response_format: {}",
+                body["response_format"]
+            ));
+        }
+        if images
+            .iter()
+            .any(|u| !u.starts_with("data:image/png;base64,"))
+        {
+            seen.problems
+                .push("an image that is not a PNG data URL".into());
+        }
+        match kind(&body).as_str() {
+            "local_description" => {
+                seen.local += 1;
+                if images.len() != 2 {
+                    seen.problems
+                        .push(format!("local request with {} images", images.len()));
+                    return ScriptedReply::new(400, "want 2 images");
+                }
+                let key = image_key(&decode_image(&images[0]));
+                let Some(l) = rec.locals.lock().unwrap().get(&key).cloned() else {
+                    seen.problems
+                        .push("a local view the ground truth never saw".into());
+                    return ScriptedReply::chat(LOCAL_ANSWER);
+                };
+                let text = if seen.local.is_multiple_of(2) {
+                    fenced("Here is my analysis of this direction:", &l)
+                } else {
+                    serde_json::to_string(&l).unwrap()
+                };
+                ScriptedReply::chat(&text)
+            }
+            "global_summary" => {
+                match images.len() {
+                    6 => seen.global_6 += 1,
+                    1 => seen.global_1 += 1,
+                    n => seen
+                        .problems
+                        .push(format!("global request with {n} images")),
+                }
+                let keys: Vec<u64> = images.iter().map(|u| image_key(&decode_image(u))).collect();
+                let Some(g) = rec.globals.lock().unwrap().get(&keys).cloned() else {
+                    seen.problems
+                        .push("a panorama the ground truth never saw".into());
+                    return ScriptedReply::chat(GLOBAL_ANSWER);
+                };
+                ScriptedReply::chat(&fenced("Summary of the panorama:", &g))
+            }
+            "decision" => {
+                if !images.is_empty() {
+                    seen.problems
+                        .push(format!("decision request with {} images", images.len()));
+                }
+                if is_repair(&body) {
+                    seen.problems.push("an unexpected repair request".into());
+                }
+                let i = seen.decision;
+                seen.decision += 1;
+                let Some(d) = rec.decisions.lock().unwrap().get(i).cloned() else {
+                    seen.problems
+                        .push(format!("decision {i} beyond the recorded run"));
+                    return ScriptedReply::chat(DECISION_AHEAD);
+                };
+                ScriptedReply::chat(&if i.is_multiple_of(2) {
+                    fenced("Sure! Here is my decision:", &d)
+                } else {
+                    serde_json::to_string(&d).unwrap()
+                })
+            }
+            other => {
+                seen.problems
+                    .push(format!("unknown request kind {other:?}"));
+                ScriptedReply::new(400, "unknown")
+            }
+        }
+    })
+}
+
+/// The MLLM episode's log keeps every prompt and raw answer, each parse, and the approach's
+/// forward views (`global_1` of them).
+fn the_log_keeps_every_prompt_and_answer(path: &Path, report: &EpisodeReport, global_1: usize) {
+    let log = read_log(path).unwrap();
     let calls = json_of(&log, "/panonav/model_call");
     assert_eq!(calls.len(), report.model_calls);
     let decision_calls: Vec<_> = calls
@@ -843,9 +854,9 @@ fn mllm_leg_over_http_replays_the_ground_truth_episode() {
     assert_eq!(parses.len(), report.decisions);
     assert_eq!(parses[0]["source"]["kind"], "mllm");
     // the approach to the sofa parsed the forward view each step, and logged it
-    assert!(seen.global_1 > 0, "the episode approached the sofa");
+    assert!(global_1 > 0, "the episode approached the sofa");
     let approach = json_of(&log, "/panonav/approach");
-    assert_eq!(approach.len(), seen.global_1);
+    assert_eq!(approach.len(), global_1);
     assert!(approach.iter().any(|a| a["local"]["objects"]
         .as_array()
         .is_some_and(|o| o.iter().any(|o| o["name"] == "sofa"))));

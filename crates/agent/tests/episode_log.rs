@@ -191,34 +191,7 @@ fn every_kind_round_trips_through_the_mcap_reader() {
                 let decoded = image::load_from_memory(&img.data).unwrap();
                 assert_eq!((decoded.width(), decoded.height()), (8, 8));
             }
-            "/tf" => {
-                assert_eq!(name, "foxglove.FrameTransform");
-                let tf: FrameTransform = prost::Message::decode(data).unwrap();
-                assert_eq!(tf.parent_frame_id, "world");
-                assert_eq!(tf.child_frame_id, "agent");
-                assert_eq!(tf.translation.unwrap().to_array(), [1.0, 0.0, -2.5]);
-                assert_eq!(
-                    tf.rotation.unwrap().to_array(),
-                    [0.0, FRAC_1_SQRT_2, 0.0, FRAC_1_SQRT_2]
-                );
-                assert_eq!(
-                    field(&dynm, "child_frame_id"),
-                    PValue::String("agent".into())
-                );
-                let PValue::Message(t) = field(&dynm, "translation") else {
-                    panic!()
-                };
-                assert_eq!(field(&t, "z"), PValue::F64(-2.5));
-                let PValue::Message(r) = field(&dynm, "rotation") else {
-                    panic!()
-                };
-                assert_eq!(field(&r, "w"), PValue::F64(FRAC_1_SQRT_2));
-                let PValue::Message(ts) = field(&dynm, "timestamp") else {
-                    panic!()
-                };
-                assert_eq!(field(&ts, "seconds"), PValue::I64(1));
-                assert_eq!(field(&ts, "nanos"), PValue::I32(500_000_000));
-            }
+            "/tf" => check_tf(name, data, &dynm),
             "/agent/pose" => {
                 assert_eq!(name, "foxglove.PoseInFrame");
                 let p: PoseInFrame = prost::Message::decode(data).unwrap();
@@ -244,29 +217,7 @@ fn every_kind_round_trips_through_the_mcap_reader() {
                 };
                 assert_eq!(poses.len(), 2);
             }
-            "/camera/calibration" => {
-                assert_eq!(name, "foxglove.CameraCalibration");
-                let c: CameraCalibration = prost::Message::decode(data).unwrap();
-                assert_eq!((c.width, c.height), (640, 480));
-                assert_eq!(c.k.len(), 9);
-                assert_eq!(c.p.len(), 12);
-                assert!(
-                    (c.k[0] - 320.0).abs() < 1e-9,
-                    "fx for a 90° hfov: {}",
-                    c.k[0]
-                );
-                assert_eq!(c.k[2], 320.0);
-                assert_eq!(c.k[5], 240.0);
-                assert_eq!(field(&dynm, "width"), PValue::U32(640));
-                let PValue::List(k) = field(&dynm, "K") else {
-                    panic!()
-                };
-                assert_eq!(k.len(), 9);
-                assert_eq!(
-                    field(&dynm, "frame_id"),
-                    PValue::String("camera_optical".into())
-                );
-            }
+            "/camera/calibration" => check_calibration(name, data, &dynm),
             "/log" => {
                 assert_eq!(name, "foxglove.Log");
                 let l: Log = prost::Message::decode(data).unwrap();
@@ -585,5 +536,60 @@ fn a_killed_writer_loses_at_most_the_last_flush_interval() {
         !read.messages.is_empty() && read.messages.len() < n as usize,
         "{} of {n} messages in whole chunks after 1.3 s",
         read.messages.len()
+    );
+}
+
+/// The sample's `/tf` message, decoded as its type and through the log's own descriptors.
+fn check_tf(name: &str, data: &[u8], dynm: &DynamicMessage) {
+    assert_eq!(name, "foxglove.FrameTransform");
+    let tf: FrameTransform = prost::Message::decode(data).unwrap();
+    assert_eq!(tf.parent_frame_id, "world");
+    assert_eq!(tf.child_frame_id, "agent");
+    assert_eq!(tf.translation.unwrap().to_array(), [1.0, 0.0, -2.5]);
+    assert_eq!(
+        tf.rotation.unwrap().to_array(),
+        [0.0, FRAC_1_SQRT_2, 0.0, FRAC_1_SQRT_2]
+    );
+    assert_eq!(
+        field(dynm, "child_frame_id"),
+        PValue::String("agent".into())
+    );
+    let PValue::Message(t) = field(dynm, "translation") else {
+        panic!()
+    };
+    assert_eq!(field(&t, "z"), PValue::F64(-2.5));
+    let PValue::Message(r) = field(dynm, "rotation") else {
+        panic!()
+    };
+    assert_eq!(field(&r, "w"), PValue::F64(FRAC_1_SQRT_2));
+    let PValue::Message(ts) = field(dynm, "timestamp") else {
+        panic!()
+    };
+    assert_eq!(field(&ts, "seconds"), PValue::I64(1));
+    assert_eq!(field(&ts, "nanos"), PValue::I32(500_000_000));
+}
+
+/// The sample's `/camera/calibration` message, decoded as its type and through the log's own descriptors.
+fn check_calibration(name: &str, data: &[u8], dynm: &DynamicMessage) {
+    assert_eq!(name, "foxglove.CameraCalibration");
+    let c: CameraCalibration = prost::Message::decode(data).unwrap();
+    assert_eq!((c.width, c.height), (640, 480));
+    assert_eq!(c.k.len(), 9);
+    assert_eq!(c.p.len(), 12);
+    assert!(
+        (c.k[0] - 320.0).abs() < 1e-9,
+        "fx for a 90° hfov: {}",
+        c.k[0]
+    );
+    assert_eq!(c.k[2], 320.0);
+    assert_eq!(c.k[5], 240.0);
+    assert_eq!(field(dynm, "width"), PValue::U32(640));
+    let PValue::List(k) = field(dynm, "K") else {
+        panic!()
+    };
+    assert_eq!(k.len(), 9);
+    assert_eq!(
+        field(dynm, "frame_id"),
+        PValue::String("camera_optical".into())
     );
 }
