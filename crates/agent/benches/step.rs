@@ -22,7 +22,7 @@ use panonav_panorama::requests::{decision_request, global_request, local_request
 use panonav_panorama::{ChatModel, DotGrid, GlobalSummary, MllmParser};
 use panonav_sim::house::{generate_house, HouseSpec};
 use panonav_sim::render::{capture_panorama, CameraIntrinsics, Renderer, ViewLayout};
-use panonav_sim::{Embodiment, Simulator, SuccessCriterion};
+use panonav_sim::{AgentState, Embodiment, Simulator, SuccessCriterion};
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -190,35 +190,7 @@ fn main() {
     let input = panorama_input(&scene, &pano, "sofa", DotGrid::default(), None);
 
     // 1. model calls: parallel step against sequential calls
-    println!(
-        "\nmodel calls of one decision step (6 local + 1 global in parallel, then 1 decision):"
-    );
-    let zero = models(Duration::ZERO);
-    parallel_step(&zero.model, &fresh(&input)); // warm up (connections, encoders)
-    let d0 = time(reps, || parallel_step(&zero.model, &fresh(&input)));
-    println!(
-        "  d =   0 ms: step {:6.1} ms  (requests, image encoding, HTTP, answer parsing)",
-        d0 * 1e3
-    );
-    for d_ms in [200u64, 500] {
-        let m = models(Duration::from_millis(d_ms));
-        let d = d_ms as f64 / 1e3;
-        let par = time(reps.min(3), || parallel_step(&m.model, &fresh(&input)));
-        let seq = median(
-            (0..reps.min(2))
-                .map(|_| sequential_step(&m.model, &fresh(&input)).as_secs_f64())
-                .collect(),
-        );
-        println!(
-            "  d = {d_ms:3} ms: step {:6.1} ms = {:.2} d (goal <= 2.30 d: {})   sequential {:6.1} ms = {:.2} d (~8 d)   speed-up {:.1}x",
-            par * 1e3,
-            par / d,
-            verdict(par / d <= 2.3),
-            seq * 1e3,
-            seq / d,
-            seq / par
-        );
-    }
+    let d0 = model_call_rows(&input, reps);
 
     // 2. what a step costs outside model calls
     println!("\nper-step work outside model calls:");
@@ -264,6 +236,70 @@ fn main() {
     );
 
     // whole offline episodes, with and without the log: the per-decision cost of the loop
+    let (no_log, with_log) = episode_rows(&mut sim, &mut renderer, start, quick);
+    let log_share = (with_log - no_log).max(0.0);
+    println!(
+        "    logging share                           {:6.1} ms (difference of the two; noisy)",
+        (with_log - no_log) * 1e3
+    );
+    let gt_step = r_gt + dots_gt + parse_decide + log_share;
+    println!(
+        "  offline decision step (render + depth/ids, dots, ground truth, parse, decision, log): {:6.1} ms (goal < 150 ms: {})",
+        gt_step * 1e3,
+        verdict(gt_step < 0.150)
+    );
+    println!(
+        "  MLLM-path step overhead (render RGB + d=0 model work): {:6.1} ms (goal < 150 ms: {})",
+        (r_rgb + d0) * 1e3,
+        verdict(r_rgb + d0 < 0.150)
+    );
+}
+
+/// One decision step's model calls with a scripted delay d: in parallel (the episode's way)
+/// against one after the other. The d = 0 step time.
+fn model_call_rows(input: &PanoramaInput, reps: usize) -> f64 {
+    println!(
+        "\nmodel calls of one decision step (6 local + 1 global in parallel, then 1 decision):"
+    );
+    let zero = models(Duration::ZERO);
+    parallel_step(&zero.model, &fresh(input)); // warm up (connections, encoders)
+    let d0 = time(reps, || parallel_step(&zero.model, &fresh(input)));
+    println!(
+        "  d =   0 ms: step {:6.1} ms  (requests, image encoding, HTTP, answer parsing)",
+        d0 * 1e3
+    );
+    for d_ms in [200u64, 500] {
+        let m = models(Duration::from_millis(d_ms));
+        let d = d_ms as f64 / 1e3;
+        let par = time(reps.min(3), || parallel_step(&m.model, &fresh(input)));
+        let seq = median(
+            (0..reps.min(2))
+                .map(|_| sequential_step(&m.model, &fresh(input)).as_secs_f64())
+                .collect(),
+        );
+        println!(
+            "  d = {d_ms:3} ms: step {:6.1} ms = {:.2} d (goal <= 2.30 d: {})   sequential {:6.1} ms = {:.2} d (~8 d)   speed-up {:.1}x",
+            par * 1e3,
+            par / d,
+            verdict(par / d <= 2.3),
+            seq * 1e3,
+            seq / d,
+            seq / par
+        );
+    }
+
+    d0
+}
+
+/// Whole offline episodes, with and without the log: the per-decision cost of the loop
+/// (without, with).
+fn episode_rows(
+    sim: &mut Simulator,
+    renderer: &mut Renderer,
+    start: AgentState,
+    quick: bool,
+) -> (f64, f64) {
+    let gt = GroundTruthParser::default();
     let dir = std::env::temp_dir().join(format!("panonav-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let config = EpisodeConfig {
@@ -278,14 +314,14 @@ fn main() {
             let mut l = EpisodeLog::create(dir.join("bench.mcap")).unwrap();
             l.write_metadata(
                 "episode",
-                episode_metadata(&sim, &config, &gt, &HeuristicPlanner::default()),
+                episode_metadata(sim, &config, &gt, &HeuristicPlanner::default()),
             )
             .unwrap();
             l
         });
         let r = run_episode(
-            &mut sim,
-            &mut renderer,
+            sim,
+            renderer,
             &gt,
             &HeuristicPlanner::default(),
             &config,
@@ -324,21 +360,6 @@ fn main() {
         "    per decision with the MCAP log          {:6.1} ms",
         with_log * 1e3
     );
-    let log_share = (with_log - no_log).max(0.0);
-    println!(
-        "    logging share                           {:6.1} ms (difference of the two; noisy)",
-        (with_log - no_log) * 1e3
-    );
-    let gt_step = r_gt + dots_gt + parse_decide + log_share;
-    println!(
-        "  offline decision step (render + depth/ids, dots, ground truth, parse, decision, log): {:6.1} ms (goal < 150 ms: {})",
-        gt_step * 1e3,
-        verdict(gt_step < 0.150)
-    );
-    println!(
-        "  MLLM-path step overhead (render RGB + d=0 model work): {:6.1} ms (goal < 150 ms: {})",
-        (r_rgb + d0) * 1e3,
-        verdict(r_rgb + d0 < 0.150)
-    );
     let _ = std::fs::remove_dir_all(&dir);
+    (no_log, with_log)
 }

@@ -365,9 +365,23 @@ fn main() {
         results.push((b.clone(), run_backend(b, &spec)));
     }
     // pyrender on the same files and poses
-    let mut py: Vec<(&str, Result<Value, String>)> = Vec::new();
+    let py = measure_pyrender(&scenes, yfov);
+    print_panonav(&results, &scenes, &py);
+    print_pyrender(&py);
+    // the same poses: centre depths agree between the two renderers
+    print_centre_depths(&results, &py);
+}
+
+/// pyrender's figures per scene (its label), or why it was not measured.
+type Pyrender = Vec<(&'static str, Result<Value, String>)>;
+/// The children's rows per backend, or why the backend was not measured.
+type Backends = [(String, Result<Vec<Value>, String>)];
+
+/// pyrender on the same files and poses: EGL, else OSMesa (or `PYOPENGL_PLATFORM`).
+fn measure_pyrender(scenes: &[BenchScene], yfov: f32) -> Pyrender {
+    let mut py: Pyrender = Vec::new();
     let requested = std::env::var("PYOPENGL_PLATFORM").ok();
-    for s in &scenes {
+    for s in scenes {
         println!("measuring pyrender on the {} ...", s.label);
         let platforms: Vec<String> = match &requested {
             Some(p) => vec![p.clone()],
@@ -387,13 +401,18 @@ fn main() {
         py.push((s.label, got.ok_or_else(|| errors.join("; then "))));
     }
 
+    py
+}
+
+/// The table of panonav's panoramas per backend and scene, with the goals.
+fn print_panonav(results: &Backends, scenes: &[BenchScene], py: &Pyrender) {
     println!();
     println!(
         "{:<58} {:>10} {:>10} {:>9}  {:<30} verdict",
         "panorama (6 x 640x480)", "median ms", "p90 ms", "tris", "goal"
     );
     println!("{}", "-".repeat(128));
-    for (b, r) in &results {
+    for (b, r) in results {
         match r {
             Err(err) => println!("WGPU_BACKEND={b}: not measured: {err}"),
             Ok(rows) => {
@@ -455,8 +474,11 @@ fn main() {
             }
         }
     }
+}
+
+fn print_pyrender(py: &Pyrender) {
     println!();
-    for (label, r) in &py {
+    for (label, r) in py {
         match r {
             Err(err) => println!("pyrender {label}: not measured: {err}"),
             Ok(v) => {
@@ -472,8 +494,11 @@ fn main() {
         }
     }
     println!("habitat-sim (measured on this CPU kind, not in this run): 28 ms per six-view panorama of a 38k-triangle textured house, 27x faster than pyrender-EGL on it");
-    // the same poses: centre depths agree between the two renderers
-    for (b, r) in &results {
+}
+
+/// Centre depth per view from both renderers at the same poses.
+fn print_centre_depths(results: &Backends, py: &Pyrender) {
+    for (b, r) in results {
         if let Ok(rows) = r {
             for v in rows {
                 let label = v["scene"].as_str().unwrap_or("?");

@@ -209,6 +209,20 @@ fn main() {
 
     // 2. navigable grid of a 10 x 8 m house
     let (spec, h108) = house_10x8();
+    let e = Embodiment::default();
+    grid_rows(&mut rows, &spec, &h108, &e);
+    // 3. geodesics on the 10 x 8 m house
+    geodesic_rows(&mut rows, &h108, &e);
+    // 4. loading the written GLB
+    let dir = tempfile::tempdir().unwrap();
+    load_rows(&mut rows, &house, &dense, dir.path());
+    // 5. episode set-up on the speed goals' furnished house: load + simulator + goal
+    furnished_rows(&mut rows, dir.path(), &e);
+    print_rows(&rows);
+}
+
+/// The navigable grid of the 10 x 8 m house (and the same house at 200k triangles).
+fn grid_rows(rows: &mut Vec<Row>, spec: &HouseSpec, h108: &Scene, e: &Embodiment) {
     let ext = h108.bounds().extents();
     println!(
         "10x8 house: seed {} rooms {}: {:.2} m x {:.2} m, {} triangles",
@@ -218,7 +232,6 @@ fn main() {
         ext.z,
         h108.triangle_count()
     );
-    let e = Embodiment::default();
     let opts = NavGridOptions {
         cell_size: 0.05,
         floor_y: 0.0,
@@ -228,16 +241,16 @@ fn main() {
     let mut grid = None;
     for _ in 0..5 {
         let t = Instant::now();
-        let w = CollisionWorld::new(&h108);
+        let w = CollisionWorld::new(h108);
         world_times.push(t.elapsed().as_secs_f64());
         let t = Instant::now();
-        grid = Some(NavGrid::build(&w, &h108.bounds(), &e, &opts));
+        grid = Some(NavGrid::build(&w, &h108.bounds(), e, &opts));
         nav_times.push(t.elapsed().as_secs_f64());
     }
     let grid = grid.unwrap();
     let nav_s = median(&nav_times);
     row(
-        &mut rows,
+        rows,
         &format!(
             "NavGrid build, {:.1} x {:.1} m house, 5 cm cells",
             ext.x, ext.z
@@ -254,15 +267,15 @@ fn main() {
             median(&world_times) * 1e3
         ),
     );
-    let dense108 = densified(&h108, 200_000);
+    let dense108 = densified(h108, 200_000);
     let t = Instant::now();
     let w = CollisionWorld::new(&dense108);
     let bvh = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let _ = NavGrid::build(&w, &dense108.bounds(), &e, &opts);
+    let _ = NavGrid::build(&w, &dense108.bounds(), e, &opts);
     let dn = t.elapsed().as_secs_f64();
     row(
-        &mut rows,
+        rows,
         "NavGrid build, same house at 200k triangles",
         format!("{:.0} ms", dn * 1e3),
         "< 1 s [brief]",
@@ -273,8 +286,10 @@ fn main() {
             bvh * 1e3
         ),
     );
+}
 
-    // 3. geodesics on the 10 x 8 m house
+/// Goal set-up and geodesic queries on the 10 x 8 m house.
+fn geodesic_rows(rows: &mut Vec<Row>, h108: &Scene, e: &Embodiment) {
     let mut sim =
         Simulator::new(Arc::new(h108.clone()), e.clone(), 0.05, Some(0.0)).expect("simulator");
     let mut field_ms = Vec::new();
@@ -299,7 +314,7 @@ fn main() {
     }
     let worst = field_ms.iter().cloned().fold(0.0, f64::max);
     row(
-        &mut rows,
+        rows,
         "Goal set-up (make_goal: view points + distance field), 10x8 house",
         format!("{:.1} ms median, {:.1} ms worst", median(&field_ms), worst),
         "≤ 20 ms [issue 16]",
@@ -321,7 +336,7 @@ fn main() {
     }
     let pp = median(&per_point);
     row(
-        &mut rows,
+        rows,
         "Simulator::geodesic_to_goal per point, 10x8 house",
         format!(
             "{pp:.2} µs (p100 over goals {:.2} µs)",
@@ -335,13 +350,14 @@ fn main() {
             100.0 * finite as f64 / (points.len() * goals.len()) as f64
         ),
     );
+}
 
-    // 4. loading the written GLB
-    let dir = tempfile::tempdir().unwrap();
-    let hp = dir.path().join("house.glb");
-    write_house(&house, &hp).unwrap();
-    let dp = dir.path().join("dense.glb");
-    write_glb(&dense, &dp).unwrap();
+/// Loading the written GLBs of the bundled and the 200k-triangle house.
+fn load_rows(rows: &mut Vec<Row>, house: &Scene, dense: &Scene, dir: &std::path::Path) {
+    let hp = dir.join("house.glb");
+    write_house(house, &hp).unwrap();
+    let dp = dir.join("dense.glb");
+    write_glb(dense, &dp).unwrap();
     for (label, path, goal_ms) in [
         ("bundled house", &hp, 200.0),
         ("200k-triangle house", &dp, 1000.0),
@@ -356,7 +372,7 @@ fn main() {
         }
         let ms = median(&ts);
         row(
-            &mut rows,
+            rows,
             &format!("load_scene of the written GLB, {label}"),
             format!("{ms:.1} ms"),
             &format!("≤ {goal_ms:.0} ms [own]"),
@@ -367,9 +383,11 @@ fn main() {
             ),
         );
     }
+}
 
-    // 5. episode set-up on the speed goals' furnished house: load + simulator + goal
-    match furnished_house(dir.path()) {
+/// Episode set-up (load + simulator + goal) on the speed goals' furnished house.
+fn furnished_rows(rows: &mut Vec<Row>, dir: &std::path::Path, e: &Embodiment) {
+    match furnished_house(dir) {
         Err(why) => println!("  furnished house: not measured: {why}"),
         Ok((house, glb)) => {
             let mut ts = Vec::new();
@@ -387,7 +405,7 @@ fn main() {
             }
             let ms = median(&ts);
             row(
-                &mut rows,
+                rows,
                 "Scene load with a goal (load + simulator + sofa goal), furnished house",
                 format!("{ms:.0} ms"),
                 "≤ 200 ms [issue 16]",
@@ -403,11 +421,13 @@ fn main() {
             );
         }
     }
+}
 
+fn print_rows(rows: &[Row]) {
     println!();
     println!("{:<62} {:>30}  {:<16} verdict", "measure", "figure", "goal");
     println!("{}", "-".repeat(118));
-    for r in &rows {
+    for r in rows {
         println!(
             "{:<62} {:>30}  {:<16} {}",
             r.what,
