@@ -298,6 +298,41 @@ pub const LIVE_MAX_VIEWERS: IntLimit = IntLimit {
     max: 1000,
 };
 
+// The robot API's own ranges (`crate::robot::RobotConfig`; no CLI flag sets these).
+
+/// A robot's discrete turn (°).
+pub const ROBOT_TURN_DEG: FloatLimit = FloatLimit {
+    what: "the robot's turn",
+    min: 0.0,
+    min_open: true,
+    max: 180.0,
+    unit: "°",
+};
+/// A robot's forward step (m).
+pub const ROBOT_STEP_M: FloatLimit = FloatLimit {
+    what: "the robot's forward step",
+    min: 0.0,
+    min_open: true,
+    max: 10.0,
+    unit: " m",
+};
+/// The robot camera's height above the floor (m).
+pub const CAMERA_HEIGHT_M: FloatLimit = FloatLimit {
+    what: "the camera's height",
+    min: 0.0,
+    min_open: true,
+    max: 10.0,
+    unit: " m",
+};
+/// The robot camera's pitch (°, positive up).
+pub const CAMERA_PITCH_DEG: FloatLimit = FloatLimit {
+    what: "the camera's pitch",
+    min: -90.0,
+    min_open: false,
+    max: 90.0,
+    unit: "°",
+};
+
 /// Every integer range above, for the test that the CLI's help states each one.
 pub const INT_LIMITS: &[IntLimit] = &[
     MEMORY,

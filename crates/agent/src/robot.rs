@@ -106,6 +106,43 @@ pub struct RobotConfig {
     pub controller: ControllerConfig,
 }
 
+impl RobotConfig {
+    /// Checks the ranges of `limits` (the same ones, and messages, as the CLI's and the
+    /// wheel's): the turn, the step, the camera's height, pitch and field of view, the memory.
+    pub fn validate(&self) -> Result<(), String> {
+        use crate::limits::{self, named};
+        let c = &self.camera;
+        named(
+            "turn_deg",
+            self.turn_deg,
+            limits::ROBOT_TURN_DEG.check(self.turn_deg),
+        )?;
+        named(
+            "step_m",
+            self.step_m,
+            limits::ROBOT_STEP_M.check(self.step_m),
+        )?;
+        named(
+            "camera.height_m",
+            c.height_m,
+            limits::CAMERA_HEIGHT_M.check(c.height_m),
+        )?;
+        named(
+            "camera.pitch_deg",
+            c.pitch_deg,
+            limits::CAMERA_PITCH_DEG.check(c.pitch_deg),
+        )?;
+        named(
+            "camera.hfov_deg",
+            c.hfov_deg,
+            limits::HFOV_DEG.check(c.hfov_deg),
+        )?;
+        let n = self.memory_capacity as u64;
+        named("memory_capacity", n, limits::MEMORY.check(n))?;
+        Ok(())
+    }
+}
+
 impl Default for RobotConfig {
     fn default() -> Self {
         Self {
@@ -189,30 +226,7 @@ impl RobotAgent {
         decider: Box<dyn Decider>,
         config: RobotConfig,
     ) -> Result<Self, RobotError> {
-        if config.turn_deg.is_nan() || config.turn_deg <= 0.0 || config.turn_deg > 180.0 {
-            return Err(RobotError::Config(format!(
-                "turn_deg {} must be in (0, 180]",
-                config.turn_deg
-            )));
-        }
-        if config.step_m.is_nan() || config.step_m <= 0.0 {
-            return Err(RobotError::Config(format!(
-                "step_m {} must be positive",
-                config.step_m
-            )));
-        }
-        let c = &config.camera;
-        let usable = c.height_m.is_finite()
-            && c.height_m > 0.0
-            && c.hfov_deg.is_finite()
-            && c.hfov_deg > 0.0
-            && c.hfov_deg < 180.0
-            && c.pitch_deg.is_finite();
-        if !usable {
-            return Err(RobotError::Config(format!(
-                "camera {c:?}: the height must be positive and the field of view in (0, 180) degrees"
-            )));
-        }
+        config.validate().map_err(RobotError::Config)?;
         let memory = MemoryQueue::new(config.memory_capacity)?;
         let controller = Controller::new(
             config.controller.clone(),
@@ -923,6 +937,43 @@ mod tests {
         fn capture(&mut self) -> Result<Vec<RgbImage>, BoxError> {
             Err("camera 4 disconnected".into())
         }
+    }
+
+    #[test]
+    fn a_config_out_of_the_limits_ranges_is_refused_naming_the_field_and_range() {
+        assert!(RobotConfig::default().validate().is_ok());
+        let bad = |f: &dyn Fn(&mut RobotConfig)| {
+            let mut c = RobotConfig::default();
+            f(&mut c);
+            c.validate().unwrap_err()
+        };
+        let e = bad(&|c| c.turn_deg = 0.0);
+        assert!(
+            e.starts_with("turn_deg = 0") && e.contains("above 0 and at most 180"),
+            "{e}"
+        );
+        let e = bad(&|c| c.step_m = f32::NAN);
+        assert!(
+            e.contains("step_m = NaN") && e.contains("not a finite number"),
+            "{e}"
+        );
+        let e = bad(&|c| c.camera.hfov_deg = 180.0);
+        assert!(
+            e.contains("camera.hfov_deg") && e.contains("from 1 to 179"),
+            "{e}"
+        );
+        let e = bad(&|c| c.camera.height_m = -1.0);
+        assert!(e.contains("camera.height_m"), "{e}");
+        let e = bad(&|c| c.camera.pitch_deg = 120.0);
+        assert!(
+            e.contains("camera.pitch_deg") && e.contains("-90 to 90"),
+            "{e}"
+        );
+        let e = bad(&|c| c.memory_capacity = 0);
+        assert!(
+            e.contains("memory_capacity = 0") && e.contains("from 1 to 1000"),
+            "{e}"
+        );
     }
 
     #[test]
