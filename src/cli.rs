@@ -330,17 +330,8 @@ pub struct EvalRunArgs {
     /// Keep Habitat's file order (no shuffle, no grouping by scene).
     #[arg(long)]
     pub habitat_file_order: bool,
-    /// Largest horizontal side (m) of a scene's navigable grid, 1 to 100000 (see `run --help`).
-    #[arg(
-        long,
-        default_value_t = defaults::MAX_EXTENT,
-        value_parser = max_extent,
-        allow_negative_numbers = true
-    )]
-    pub max_extent: f32,
-    /// Navigable-grid cell size (m), 0.01 to 1.
-    #[arg(long, default_value_t = defaults::CELL, value_parser = cell, allow_negative_numbers = true)]
-    pub cell: f32,
+    #[command(flatten)]
+    pub grid: GridArgs,
     #[command(flatten)]
     pub agent: AgentArgs,
     #[command(flatten)]
@@ -372,6 +363,13 @@ pub struct SceneSource {
     /// The scene file is Z-up (rotated so that +Z becomes +Y).
     #[arg(long)]
     pub z_up: bool,
+    #[command(flatten)]
+    pub grid: GridArgs,
+}
+
+/// The navigable grid's flags, shared by every command that builds one.
+#[derive(Args, Debug, Clone)]
+pub struct GridArgs {
     /// Largest horizontal side (m) the navigable grid may cover, 1 to 100000; isolated outlier
     /// vertices beyond it are left out with a warning, a larger scene is an error.
     #[arg(
@@ -386,14 +384,21 @@ pub struct SceneSource {
     pub cell: f32,
 }
 
+impl GridArgs {
+    /// The grid's limits of these flags.
+    pub fn limits(&self) -> GridLimits {
+        GridLimits::with_max_extent(self.max_extent)
+    }
+}
+
 impl SceneSource {
     /// The library's scene source of these flags.
     pub fn to_source(&self) -> panonav_agent::job::SceneSource {
         panonav_agent::job::SceneSource {
             path: self.scene.clone(),
             z_up: self.z_up,
-            cell: self.cell,
-            grid_limits: GridLimits::with_max_extent(self.max_extent),
+            cell: self.grid.cell,
+            grid_limits: self.grid.limits(),
         }
     }
 }

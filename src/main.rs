@@ -18,7 +18,6 @@ use panonav_agent::setup::{Backends, RunOptions};
 use panonav_agent::{defaults, Stop, StopSignal};
 use panonav_panorama::{draw_dot_matrix, DotGrid};
 use panonav_sim::render::image_io;
-use panonav_sim::GridLimits;
 
 /// Exit codes scripts can rely on.
 const EXIT_FAILURE: i32 = 1; // the episode ran but did not succeed
@@ -361,8 +360,8 @@ fn eval_cmd(cmd: cli::EvalCommand) -> Result<i32> {
         write_logs: a.logs,
         resume: !a.no_resume,
         escape_radius: a.escape_radius,
-        cell: a.cell,
-        grid_limits: GridLimits::with_max_extent(a.max_extent),
+        cell: a.grid.cell,
+        grid_limits: a.grid.limits(),
         live: None,
     };
     let mut suite = EvalSuite::new(base, a.ablation.clone(), a.deadlock_test, a.repeats);

@@ -480,7 +480,9 @@ fn a_results_folder_takes_one_eval_at_a_time_and_a_killed_holder_does_not_block(
         .unwrap();
         let mut child = std::process::Command::new("sh")
             .arg("-c")
-            .arg(r#"exec 9>>"$0"; flock -n 9 || exit 3; exec sleep 60"#)
+            // `-w`, not `-n`: this test's own probe below holds the lock for an instant each
+            // time round, and a child that tried once could meet it (seen under load)
+            .arg(r#"exec 9>>"$0"; flock -w 10 9 || exit 3; exec sleep 60"#)
             .arg(&lock)
             .spawn()
             .unwrap();
