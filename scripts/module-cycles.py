@@ -32,7 +32,7 @@ def module_of(src, path):
 def expand_use(tree):
     """`a::{b, c::{d}}` -> ['a::b', 'a::c::d'] (aliases and globs kept as their path)."""
     tree = re.sub(r"\s+", "", tree)
-    depth, start, out = 0, None, []
+    depth, out = 0, []
     i = tree.find("{")
     if i < 0:
         return [tree.split(" as ")[0].rstrip(":*").rstrip(":")]

@@ -112,31 +112,15 @@ impl RobotConfig {
     pub fn validate(&self) -> Result<(), String> {
         use crate::limits::{self, named};
         let c = &self.camera;
-        named(
-            "turn_deg",
-            self.turn_deg,
-            limits::ROBOT_TURN_DEG.check(self.turn_deg),
-        )?;
-        named(
-            "step_m",
-            self.step_m,
-            limits::ROBOT_STEP_M.check(self.step_m),
-        )?;
-        named(
-            "camera.height_m",
-            c.height_m,
-            limits::CAMERA_HEIGHT_M.check(c.height_m),
-        )?;
-        named(
-            "camera.pitch_deg",
-            c.pitch_deg,
-            limits::CAMERA_PITCH_DEG.check(c.pitch_deg),
-        )?;
-        named(
-            "camera.hfov_deg",
-            c.hfov_deg,
-            limits::HFOV_DEG.check(c.hfov_deg),
-        )?;
+        for (name, v, limit) in [
+            ("turn_deg", self.turn_deg, limits::ROBOT_TURN_DEG),
+            ("step_m", self.step_m, limits::ROBOT_STEP_M),
+            ("camera.height_m", c.height_m, limits::CAMERA_HEIGHT_M),
+            ("camera.pitch_deg", c.pitch_deg, limits::CAMERA_PITCH_DEG),
+            ("camera.hfov_deg", c.hfov_deg, limits::HFOV_DEG),
+        ] {
+            named(name, v, limit.check(v))?;
+        }
         let n = self.memory_capacity as u64;
         named("memory_capacity", n, limits::MEMORY.check(n))?;
         Ok(())

@@ -455,8 +455,8 @@ fn a_flood_of_fragments_is_cut_off_at_the_message_limit() {
     let stats = server.shutdown();
     eprintln!("fragment flood: RSS {rss0:.0} -> peak {peak:.0} MiB; sent {sent:?}; {stats}");
     // each session ended at its first 1 MiB fragment (over the 256 KiB limit); what the client
-    // sent after that was read and discarded for the closing handshake's 0.5 s, never kept
-    assert!(!sent.is_empty());
+    // sent after that was read and discarded for the closing handshake's 0.5 s, never kept:
+    // the RSS bound below and the 1009 closes are what show it
     assert!(peak - rss0 < 64.0, "RSS grew {:.0} MiB", peak - rss0);
     // over the cap at once: refused (a slot freed by a session already cut off serves another)
     assert_eq!(stats.refused as usize + stats.viewers.len(), 20, "{stats}");

@@ -33,7 +33,7 @@ pub(super) const CLOSE_GRACE: Duration = Duration::from_millis(500);
 pub(super) fn serve(mut stream: TcpStream, id: u64, peer: String, shared: Arc<Shared>) {
     let _ = stream.set_nodelay(true);
     let deadline = Instant::now() + super::HANDSHAKE_DEADLINE;
-    let upgrade = match read_upgrade(&mut stream, deadline, &shared.stop) {
+    let mut upgrade = match read_upgrade(&mut stream, deadline, &shared.stop) {
         Ok(u) => u,
         Err(refusal) => {
             refusal.respond(&mut stream);
@@ -55,7 +55,7 @@ pub(super) fn serve(mut stream: TcpStream, id: u64, peer: String, shared: Arc<Sh
         .max_frame_size(Some(super::MAX_CLIENT_MESSAGE));
     let mut ws = WebSocket::from_partially_read(
         stream,
-        upgrade.leftover.clone(),
+        std::mem::take(&mut upgrade.leftover),
         Role::Server,
         Some(config),
     );
