@@ -9,7 +9,7 @@ use panonav_agent::limits;
 use panonav_agent::plot::PlotFormat;
 use panonav_memory::MemoryPolicy;
 use panonav_panorama::DotGrid;
-use panonav_sim::{GridLimits, SuccessProtocol};
+use panonav_sim::{GridLimits, InvalidValue, SuccessProtocol};
 use std::net::SocketAddr;
 use std::path::PathBuf;
 
@@ -18,105 +18,105 @@ use std::path::PathBuf;
 // `panonav_agent::limits`, which the library and the Python wheel check too. Numeric flags
 // take negative values (`--yaw -90`): `allow_negative_numbers` on each.
 
-fn seed(s: &str) -> Result<u64, String> {
+fn seed(s: &str) -> Result<u64, limits::LimitError> {
     limits::SEED.parse(s)
 }
-fn habitat_seed(s: &str) -> Result<u64, String> {
+fn habitat_seed(s: &str) -> Result<u64, limits::LimitError> {
     limits::HABITAT_SEED.parse(s)
 }
-fn houses(s: &str) -> Result<usize, String> {
+fn houses(s: &str) -> Result<usize, limits::LimitError> {
     limits::HOUSES.parse_usize(s)
 }
-fn episodes_per_house(s: &str) -> Result<usize, String> {
+fn episodes_per_house(s: &str) -> Result<usize, limits::LimitError> {
     limits::EPISODES_PER_HOUSE.parse_usize(s)
 }
-fn rooms(s: &str) -> Result<usize, String> {
+fn rooms(s: &str) -> Result<usize, limits::LimitError> {
     limits::ROOMS.parse_usize(s)
 }
-fn episode_sample(s: &str) -> Result<usize, String> {
+fn episode_sample(s: &str) -> Result<usize, limits::LimitError> {
     limits::EPISODE_SAMPLE.parse_usize(s)
 }
-fn workers(s: &str) -> Result<usize, String> {
+fn workers(s: &str) -> Result<usize, limits::LimitError> {
     limits::WORKERS.parse_usize(s)
 }
-fn repeats(s: &str) -> Result<usize, String> {
+fn repeats(s: &str) -> Result<usize, limits::LimitError> {
     limits::REPEATS.parse_usize(s)
 }
-fn memory(s: &str) -> Result<usize, String> {
+fn memory(s: &str) -> Result<usize, limits::LimitError> {
     limits::MEMORY.parse_usize(s)
 }
-fn max_steps(s: &str) -> Result<usize, String> {
+fn max_steps(s: &str) -> Result<usize, limits::LimitError> {
     limits::MAX_STEPS.parse_usize(s)
 }
-fn goal_steps(s: &str) -> Result<usize, String> {
+fn goal_steps(s: &str) -> Result<usize, limits::LimitError> {
     limits::GOAL_STEPS.parse_usize(s)
 }
-fn forward_steps(s: &str) -> Result<usize, String> {
+fn forward_steps(s: &str) -> Result<usize, limits::LimitError> {
     limits::FORWARD_STEPS.parse_usize(s)
 }
-fn stop_distance(s: &str) -> Result<f32, String> {
+fn stop_distance(s: &str) -> Result<f32, limits::LimitError> {
     limits::STOP_DISTANCE.parse(s)
 }
-fn max_goal(s: &str) -> Result<f32, String> {
+fn max_goal(s: &str) -> Result<f32, limits::LimitError> {
     limits::MAX_GOAL.parse(s)
 }
-fn agent_views(s: &str) -> Result<u8, String> {
+fn agent_views(s: &str) -> Result<u8, limits::LimitError> {
     limits::parse_agent_views(s)
 }
-fn render_views(s: &str) -> Result<u8, String> {
+fn render_views(s: &str) -> Result<u8, limits::LimitError> {
     limits::RENDER_VIEWS.parse(s).map(|v| v as u8)
 }
-fn cell(s: &str) -> Result<f32, String> {
+fn cell(s: &str) -> Result<f32, limits::LimitError> {
     limits::CELL.parse(s)
 }
-fn max_extent(s: &str) -> Result<f32, String> {
+fn max_extent(s: &str) -> Result<f32, limits::LimitError> {
     limits::MAX_EXTENT.parse(s)
 }
-fn yaw(s: &str) -> Result<f32, String> {
+fn yaw(s: &str) -> Result<f32, limits::LimitError> {
     limits::YAW_DEG.parse(s)
 }
-fn hfov(s: &str) -> Result<f32, String> {
+fn hfov(s: &str) -> Result<f32, limits::LimitError> {
     limits::HFOV_DEG.parse(s)
 }
-fn min_distance(s: &str) -> Result<f32, String> {
+fn min_distance(s: &str) -> Result<f32, limits::LimitError> {
     limits::MIN_DISTANCE.parse(s)
 }
-fn success_distance(s: &str) -> Result<f32, String> {
+fn success_distance(s: &str) -> Result<f32, limits::LimitError> {
     limits::SUCCESS_DISTANCE.parse(s)
 }
 /// habitat or pixnav (`custom` is `--success-distance`).
-fn success_protocol(s: &str) -> Result<SuccessProtocol, String> {
+fn success_protocol(s: &str) -> Result<SuccessProtocol, InvalidValue> {
     s.parse()
 }
-fn escape_radius(s: &str) -> Result<f32, String> {
+fn escape_radius(s: &str) -> Result<f32, limits::LimitError> {
     limits::ESCAPE_RADIUS.parse(s)
 }
-fn on_model_failure(s: &str) -> Result<OnModelFailure, String> {
+fn on_model_failure(s: &str) -> Result<OnModelFailure, InvalidValue> {
     s.parse()
 }
-fn shard(s: &str) -> Result<Shard, String> {
+fn shard(s: &str) -> Result<Shard, InvalidValue> {
     s.parse()
 }
-fn ablation(s: &str) -> Result<Ablation, String> {
+fn ablation(s: &str) -> Result<Ablation, InvalidValue> {
     s.parse()
 }
-fn start_spec(s: &str) -> Result<StartSpec, String> {
+fn start_spec(s: &str) -> Result<StartSpec, InvalidValue> {
     s.parse()
 }
 fn memory_policy(s: &str) -> Result<MemoryPolicy, String> {
     s.parse()
         .map_err(|e: <MemoryPolicy as std::str::FromStr>::Err| e.to_string())
 }
-fn live_addr(s: &str) -> Result<SocketAddr, String> {
+fn live_addr(s: &str) -> Result<SocketAddr, InvalidValue> {
     panonav_agent::live::parse_addr(s)
 }
-fn live_wait(s: &str) -> Result<f32, String> {
+fn live_wait(s: &str) -> Result<f32, limits::LimitError> {
     limits::LIVE_WAIT_SECS.parse(s)
 }
-fn live_max_viewers(s: &str) -> Result<usize, String> {
+fn live_max_viewers(s: &str) -> Result<usize, limits::LimitError> {
     limits::LIVE_MAX_VIEWERS.parse_usize(s)
 }
-fn plot_format(s: &str) -> Result<PlotFormat, String> {
+fn plot_format(s: &str) -> Result<PlotFormat, InvalidValue> {
     s.parse()
 }
 fn dot_grid(s: &str) -> Result<DotGrid, String> {

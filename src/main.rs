@@ -38,7 +38,7 @@ fn main() {
     let code = match dispatch(cli) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {}", panonav_agent::with_causes(e.as_ref()));
+            eprintln!("error: {}", panonav_sim::format_chain(e.as_ref()));
             // an error on the way out of a signalled run is still that signal's exit
             signals::last_exit_code().unwrap_or(EXIT_INPUT)
         }

@@ -27,41 +27,42 @@ pyo3::create_exception!(
 pub fn scene_err(e: SimSceneError) -> PyErr {
     match &e {
         SimSceneError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
-            PyFileNotFoundError::new_err(e.to_string())
+            PyFileNotFoundError::new_err(format_chain(&e))
         }
         SimSceneError::Io { .. }
         | SimSceneError::Write { .. }
         | SimSceneError::WriteFile { .. }
-        | SimSceneError::EncodeTexture { .. } => PyOSError::new_err(with_causes(&e)),
-        SimSceneError::UnknownTarget { .. } => PyValueError::new_err(e.to_string()),
-        _ => SceneError::new_err(e.to_string()),
+        | SimSceneError::EncodeTexture { .. } => PyOSError::new_err(format_chain(&e)),
+        SimSceneError::UnknownTarget { .. } => PyValueError::new_err(format_chain(&e)),
+        _ => SceneError::new_err(format_chain(&e)),
     }
 }
 
 /// Start, sampling and reachability errors are the caller's input: `ValueError`.
 pub fn nav_err(e: NavError) -> PyErr {
-    PyValueError::new_err(e.to_string())
+    PyValueError::new_err(format_chain(&e))
 }
 
 pub fn render_err(e: SimRenderError) -> PyErr {
-    RenderError::new_err(e.to_string())
+    RenderError::new_err(format_chain(&e))
 }
 
 pub fn log_err(e: LogError) -> PyErr {
     match e {
-        LogError::Create { .. } | LogError::Read { .. } => PyOSError::new_err(e.to_string()),
-        _ => PyRuntimeError::new_err(e.to_string()),
+        LogError::Create { .. } | LogError::Read { .. } => PyOSError::new_err(format_chain(&e)),
+        _ => PyRuntimeError::new_err(format_chain(&e)),
     }
 }
 
 pub fn agent_err(e: AgentError) -> PyErr {
     match e {
         AgentError::Log(l) => log_err(l),
-        AgentError::Render(_) => RenderError::new_err(with_causes(&e)),
+        AgentError::Render(_) => RenderError::new_err(format_chain(&e)),
         AgentError::Config(_)
+        | AgentError::Option(_)
         | AgentError::Prompts(_)
         | AgentError::Client(_)
-        | AgentError::Memory(_) => PyValueError::new_err(with_causes(&e)),
+        | AgentError::Memory(_) => PyValueError::new_err(format_chain(&e)),
     }
 }
 
@@ -75,8 +76,9 @@ pub fn job_err(e: JobError) -> PyErr {
     }
 }
 
-pub use panonav_agent::with_causes;
+pub use panonav_sim::format_chain;
 
-pub fn value_err(m: impl Into<String>) -> PyErr {
-    PyValueError::new_err(m.into())
+/// A `ValueError` with `m`'s message: a sentence, or a leaf error (a refused value).
+pub fn value_err(m: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(m.to_string())
 }

@@ -5,7 +5,7 @@
 
 use crate::convert::{from_py, to_py};
 use crate::episode::run_options;
-use crate::errors::{agent_err, job_err, value_err, with_causes};
+use crate::errors::{agent_err, format_chain, job_err, value_err};
 use crate::model::{backend_from_py, CallbackState};
 use panonav_agent::eval::LockError;
 use panonav_agent::eval::{
@@ -22,17 +22,17 @@ use std::path::PathBuf;
 
 fn results_err(e: ResultsError) -> PyErr {
     match e {
-        ResultsError::Parse { .. } => value_err(e.to_string()),
-        _ => PyOSError::new_err(e.to_string()),
+        ResultsError::Parse { .. } => value_err(format_chain(&e)),
+        _ => PyOSError::new_err(format_chain(&e)),
     }
 }
 
 fn set_err(e: EpisodeSetError) -> PyErr {
     match e {
         EpisodeSetError::Read { .. } | EpisodeSetError::Write { .. } => {
-            PyOSError::new_err(e.to_string())
+            PyOSError::new_err(format_chain(&e))
         }
-        _ => value_err(with_causes(&e)),
+        _ => value_err(format_chain(&e)),
     }
 }
 
@@ -40,13 +40,13 @@ fn eval_err(e: EvalError) -> PyErr {
     match e {
         EvalError::Results(r) => results_err(r),
         EvalError::Agent(a) => agent_err(a),
-        EvalError::Options(m) => value_err(format!("bad evaluation options: {m}")),
+        EvalError::Options(_) | EvalError::Option(_) => value_err(format_chain(&e)),
         // another evaluation writes into out_dir: BlockingIOError, as for a held lock
-        EvalError::Lock(l @ LockError::Busy { .. }) => PyBlockingIOError::new_err(l.to_string()),
-        EvalError::Lock(l) => PyOSError::new_err(l.to_string()),
+        EvalError::Lock(l @ LockError::Busy { .. }) => PyBlockingIOError::new_err(format_chain(&l)),
+        EvalError::Lock(l) => PyOSError::new_err(format_chain(&l)),
         EvalError::Job(j) => job_err(j),
-        EvalError::Write { .. } => PyOSError::new_err(with_causes(&e)),
-        EvalError::NotEmpty { .. } => value_err(e.to_string()),
+        EvalError::Write { .. } => PyOSError::new_err(format_chain(&e)),
+        EvalError::NotEmpty { .. } => value_err(format_chain(&e)),
     }
 }
 

@@ -14,6 +14,7 @@ use crate::setup::{Backends, RunOptions};
 use crate::stop::StopSignal;
 use crate::AgentError;
 use nalgebra::Point3;
+use panonav_sim::InvalidValue;
 use panonav_sim::{
     AgentState, Embodiment, GridLimits, NavError, Renderer, Scene, SceneError, Simulator,
     SuccessCriterion,
@@ -69,7 +70,7 @@ impl SceneSource {
         use crate::limits::{self, named};
         named("cell", self.cell, limits::CELL.check(self.cell))
             .map(drop)
-            .map_err(AgentError::Config)
+            .map_err(AgentError::Option)
     }
 
     /// The scene and the floor height its grid is built at (0 for the bundled house, `None`:
@@ -135,22 +136,22 @@ pub enum StartSpec {
 }
 
 impl std::str::FromStr for StartSpec {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = InvalidValue;
+    fn from_str(s: &str) -> Result<Self, InvalidValue> {
         let v: Vec<f32> = s
             .split(',')
             .map(|x| x.trim().parse::<f32>())
             .collect::<Result<_, _>>()
             .map_err(|_| format!("'{s}' is not x,z or x,y,z in metres"))?;
         if v.iter().any(|c| !c.is_finite()) {
-            return Err(format!(
+            return Err(InvalidValue(format!(
                 "'{s}': the coordinates must be finite numbers of metres"
-            ));
+            )));
         }
         match v.as_slice() {
             [x, z] => Ok(StartSpec::Xz(*x, *z)),
             [x, y, z] => Ok(StartSpec::Xyz(*x, *y, *z)),
-            _ => Err(format!("'{s}' is not x,z or x,y,z")),
+            _ => Err(InvalidValue(format!("'{s}' is not x,z or x,y,z"))),
         }
     }
 }
@@ -219,7 +220,7 @@ impl EpisodeJob {
                 )
             })
             .map(drop)
-            .map_err(AgentError::Config)
+            .map_err(AgentError::Option)
     }
 
     /// Builds the episode: scene, simulator, goal, start, the agent of `backends` and the
@@ -291,34 +292,72 @@ impl PreparedEpisode {
         stop: &dyn StopSignal,
         progress: Progress,
     ) -> Result<EpisodeOutcome, JobError> {
-        let mut md = episode_metadata(
-            &self.sim,
-            &self.parts.config,
-            self.parts.parser.as_ref(),
-            self.parts.decider.as_ref(),
-        );
-        md.insert(
-            "start".into(),
-            serde_json::to_string(&self.start).unwrap_or_default(),
-        );
-        if self.z_up {
-            md.insert("z_up".into(), "true".into());
-        }
-        let log = open_log(self.log.as_deref(), live, md)?;
-        let file = self.log.is_some();
-        let (report, summary) = run_logged(
+        let log = LogTarget {
+            path: self.log.as_deref(),
+            live,
+            start: self.start,
+            z_up: self.z_up,
+            extra: BTreeMap::new(),
+        };
+        run_prepared(
             &mut self.sim,
             &mut self.renderer,
             &self.parts,
             log,
             stop,
             progress,
-        )?;
-        Ok(EpisodeOutcome {
-            report,
-            log: summary.filter(|_| file),
-        })
+        )
     }
+}
+
+/// Where an episode's log goes, and what its `episode` record says besides the simulator's
+/// and the agent's metadata.
+pub struct LogTarget<'a> {
+    /// The MCAP file, if any.
+    pub path: Option<&'a Path>,
+    /// The live view, if any.
+    pub live: Option<LiveTap>,
+    /// The start as given (the simulator has put it on the floor).
+    pub start: AgentState,
+    /// The scene was read Z-up.
+    pub z_up: bool,
+    /// More metadata (an evaluation's episode id and variant).
+    pub extra: BTreeMap<String, String>,
+}
+
+/// The one road of every episode once its simulator is reset to a start and a goal and its
+/// agent is built ([`EpisodeJob`], `panonav eval`, the wheel and the tests take it): the
+/// `episode` metadata (the simulator's, the agent's, the start, `log.extra`), the log, the
+/// episode, the log closed on every path.
+pub fn run_prepared(
+    sim: &mut Simulator,
+    renderer: &mut Renderer,
+    parts: &AgentParts,
+    log: LogTarget<'_>,
+    stop: &dyn StopSignal,
+    progress: Progress,
+) -> Result<EpisodeOutcome, JobError> {
+    let mut md = episode_metadata(
+        sim,
+        &parts.config,
+        parts.parser.as_ref(),
+        parts.decider.as_ref(),
+    );
+    md.insert(
+        "start".into(),
+        serde_json::to_string(&log.start).unwrap_or_default(),
+    );
+    if log.z_up {
+        md.insert("z_up".into(), "true".into());
+    }
+    md.extend(log.extra);
+    let file = log.path.is_some();
+    let opened = open_log(log.path, log.live, md)?;
+    let (report, summary) = run_logged(sim, renderer, parts, opened, stop, progress)?;
+    Ok(EpisodeOutcome {
+        report,
+        log: summary.filter(|_| file),
+    })
 }
 
 /// The log of an episode: the file at `path` (with `metadata` as its `episode` record) and/or
@@ -378,11 +417,11 @@ mod tests {
             "1,0.2,3".parse::<StartSpec>(),
             Ok(StartSpec::Xyz(1.0, 0.2, 3.0))
         );
-        let e = "nan,2".parse::<StartSpec>().unwrap_err();
+        let e = "nan,2".parse::<StartSpec>().unwrap_err().0;
         assert!(e.contains("finite"), "{e}");
-        let e = "1".parse::<StartSpec>().unwrap_err();
+        let e = "1".parse::<StartSpec>().unwrap_err().0;
         assert!(e.contains("x,z or x,y,z"), "{e}");
-        let e = "a,b".parse::<StartSpec>().unwrap_err();
+        let e = "a,b".parse::<StartSpec>().unwrap_err().0;
         assert!(e.contains("in metres"), "{e}");
     }
 
@@ -395,13 +434,13 @@ mod tests {
             },
             ..Default::default()
         };
-        let e = bad_cell.validate().unwrap_err().to_string();
+        let e = panonav_sim::format_chain(&bad_cell.validate().unwrap_err());
         assert!(e.contains("cell"), "{e}");
         let bad_yaw = EpisodeJob {
             yaw_deg: 720.0,
             ..Default::default()
         };
-        assert!(bad_yaw.validate().unwrap_err().to_string().contains("yaw"));
+        assert!(panonav_sim::format_chain(&bad_yaw.validate().unwrap_err()).contains("yaw"));
         assert!(EpisodeJob::default().validate().is_ok());
     }
 }

@@ -19,5 +19,5 @@ pub mod stop;
 #[cfg(feature = "testing")]
 pub mod testing;
 
-pub use error::{with_causes, AgentError};
+pub use error::AgentError;
 pub use stop::{Cancel, Stop, StopSignal};

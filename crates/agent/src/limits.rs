@@ -3,11 +3,64 @@
 //! [`crate::eval::EvalOptions::validate`]) and the Python wheel all check values here, so that a
 //! value is accepted or refused with the same message everywhere.
 //!
-//! `check` returns the reason without the value (callers name the option and the value:
-//! clap as "invalid value 'X' for '--flag'", the wheel as "name = X: ..."); `parse` reads a
-//! command-line string first (negative and out-of-type integers get the range message too).
+//! `check` returns a [`LimitError`] without the value (callers name the option and the value:
+//! clap as "invalid value 'X' for '--flag'", the wheel and the library as "name = X: ..." with
+//! [`named`]); `parse` reads a command-line string first (negative and out-of-type integers get
+//! the range message too).
 
-use std::fmt::Display;
+use std::fmt::{self, Display};
+
+/// What is wrong with a value.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Problem {
+    /// A number outside the range.
+    OutOfRange,
+    /// Not an integer where one is needed.
+    NotInteger,
+    /// Not a number where one is needed.
+    NotNumber,
+    /// NaN or infinite.
+    NotFinite,
+}
+
+/// A value refused by a range: what is wrong, and the range as a sentence ("the step budget
+/// must be an integer from 1 to 100000"). With [`named`], the option and the value come first
+/// ("max_steps = 0: ...").
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LimitError {
+    /// `name = value`, where the caller named them.
+    pub option: Option<String>,
+    pub problem: Problem,
+    /// The accepted values, as a sentence.
+    pub range: String,
+}
+
+impl LimitError {
+    fn new(problem: Problem, range: String) -> Self {
+        LimitError {
+            option: None,
+            problem,
+            range,
+        }
+    }
+}
+
+impl Display for LimitError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if let Some(o) = &self.option {
+            write!(f, "{o}: ")?;
+        }
+        let what = match self.problem {
+            Problem::OutOfRange => "",
+            Problem::NotInteger => "not an integer; ",
+            Problem::NotNumber => "not a number; ",
+            Problem::NotFinite => "not a finite number; ",
+        };
+        write!(f, "{what}{}", self.range)
+    }
+}
+
+impl std::error::Error for LimitError {}
 
 /// An integer option's range (inclusive).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -19,7 +72,7 @@ pub struct IntLimit {
 }
 
 impl IntLimit {
-    /// Why a value is refused: what it is and its range.
+    /// The range as a sentence: what the value is and its bounds.
     pub fn reason(&self) -> String {
         format!(
             "{} must be an integer from {} to {}",
@@ -27,36 +80,40 @@ impl IntLimit {
         )
     }
 
+    fn refuse(&self, problem: Problem) -> LimitError {
+        LimitError::new(problem, self.reason())
+    }
+
     /// `v`, or why it is out of range.
-    pub fn check(&self, v: u64) -> Result<u64, String> {
+    pub fn check(&self, v: u64) -> Result<u64, LimitError> {
         if (self.min..=self.max).contains(&v) {
             Ok(v)
         } else {
-            Err(self.reason())
+            Err(self.refuse(Problem::OutOfRange))
         }
     }
 
     /// A command-line value: an integer in range.
-    pub fn parse(&self, s: &str) -> Result<u64, String> {
+    pub fn parse(&self, s: &str) -> Result<u64, LimitError> {
         let v: i128 = s
             .trim()
             .parse()
-            .map_err(|_| format!("not an integer; {}", self.reason()))?;
+            .map_err(|_| self.refuse(Problem::NotInteger))?;
         u64::try_from(v)
-            .map_err(|_| self.reason())
+            .map_err(|_| self.refuse(Problem::OutOfRange))
             .and_then(|v| self.check(v))
     }
 
     /// [`Self::parse`] as `usize`.
-    pub fn parse_usize(&self, s: &str) -> Result<usize, String> {
+    pub fn parse_usize(&self, s: &str) -> Result<usize, LimitError> {
         self.parse(s)
-            .and_then(|v| usize::try_from(v).map_err(|_| self.reason()))
+            .and_then(|v| usize::try_from(v).map_err(|_| self.refuse(Problem::OutOfRange)))
     }
 
     /// [`Self::parse`] as `u32`.
-    pub fn parse_u32(&self, s: &str) -> Result<u32, String> {
+    pub fn parse_u32(&self, s: &str) -> Result<u32, LimitError> {
         self.parse(s)
-            .and_then(|v| u32::try_from(v).map_err(|_| self.reason()))
+            .and_then(|v| u32::try_from(v).map_err(|_| self.refuse(Problem::OutOfRange)))
     }
 }
 
@@ -73,7 +130,7 @@ pub struct FloatLimit {
 }
 
 impl FloatLimit {
-    /// Why a value is refused: what it is and its range.
+    /// The range as a sentence: what the value is and its bounds.
     pub fn reason(&self) -> String {
         if self.min_open {
             format!(
@@ -88,8 +145,12 @@ impl FloatLimit {
         }
     }
 
+    fn refuse(&self, problem: Problem) -> LimitError {
+        LimitError::new(problem, self.reason())
+    }
+
     /// `v`, or why it is not finite or out of range.
-    pub fn check(&self, v: f32) -> Result<f32, String> {
+    pub fn check(&self, v: f32) -> Result<f32, LimitError> {
         let above = if self.min_open {
             v > self.min
         } else {
@@ -98,25 +159,33 @@ impl FloatLimit {
         if v.is_finite() && above && v <= self.max {
             Ok(v)
         } else if !v.is_finite() {
-            Err(format!("not a finite number; {}", self.reason()))
+            Err(self.refuse(Problem::NotFinite))
         } else {
-            Err(self.reason())
+            Err(self.refuse(Problem::OutOfRange))
         }
     }
 
     /// A command-line value: a finite number in range (NaN, inf and words are refused).
-    pub fn parse(&self, s: &str) -> Result<f32, String> {
+    pub fn parse(&self, s: &str) -> Result<f32, LimitError> {
         let v: f32 = s
             .trim()
             .parse()
-            .map_err(|_| format!("not a number; {}", self.reason()))?;
+            .map_err(|_| self.refuse(Problem::NotNumber))?;
         self.check(v)
     }
 }
 
-/// The Python wheel's and the library's message: "name = value: reason".
-pub fn named<T: Display, U>(name: &str, value: T, r: Result<U, String>) -> Result<U, String> {
-    r.map_err(|e| format!("{name} = {value}: {e}"))
+/// `r` with the option and its value named, for the wheel's and the library's messages:
+/// "name = value: reason".
+pub fn named<T: Display, U>(
+    name: &str,
+    value: T,
+    r: Result<U, LimitError>,
+) -> Result<U, LimitError> {
+    r.map_err(|e| LimitError {
+        option: Some(format!("{name} = {value}")),
+        ..e
+    })
 }
 
 /// Capacity n of the memory queue (the queue holds at most this many summaries).
@@ -367,20 +436,23 @@ pub const FLOAT_LIMITS: &[FloatLimit] = &[
     LIVE_WAIT_SECS,
 ];
 
+/// The accepted values of the agent's views.
+const AGENT_VIEWS: &str = "use 6 (panorama) or 3 (left, ahead, right)";
+
 /// Views of the agent's panorama: 6 (the paper) or 3 (left, ahead, right: the ablation).
-pub fn agent_views(v: u64) -> Result<u8, String> {
+pub fn agent_views(v: u64) -> Result<u8, LimitError> {
     match v {
         3 | 6 => Ok(v as u8),
-        _ => Err("use 6 (panorama) or 3 (left, ahead, right)".into()),
+        _ => Err(LimitError::new(Problem::OutOfRange, AGENT_VIEWS.into())),
     }
 }
 
 /// [`agent_views`] of a command-line value.
-pub fn parse_agent_views(s: &str) -> Result<u8, String> {
+pub fn parse_agent_views(s: &str) -> Result<u8, LimitError> {
     let v: i128 = s
         .trim()
         .parse()
-        .map_err(|_| "not an integer; use 6 (panorama) or 3 (left, ahead, right)".to_string())?;
+        .map_err(|_| LimitError::new(Problem::NotInteger, AGENT_VIEWS.into()))?;
     agent_views(u64::try_from(v).unwrap_or(0))
 }
 
@@ -392,26 +464,31 @@ mod tests {
     fn ranges_refuse_what_they_should_with_the_range_in_the_message() {
         assert_eq!(MEMORY.parse("5"), Ok(5));
         for bad in ["0", "-3", "4294967296", "18446744073709551615", "1e3", "x"] {
-            let e = MEMORY.parse(bad).unwrap_err();
+            let e = MEMORY.parse(bad).unwrap_err().to_string();
             assert!(e.contains("from 1 to 1000"), "{bad}: {e}");
         }
         assert_eq!(YAW_DEG.parse("-90"), Ok(-90.0));
         for bad in ["NaN", "inf", "-inf", "720", "north"] {
-            let e = YAW_DEG.parse(bad).unwrap_err();
+            let e = YAW_DEG.parse(bad).unwrap_err().to_string();
             assert!(e.contains("from -360 to 360°"), "{bad}: {e}");
         }
-        assert!(SUCCESS_DISTANCE.parse("0").unwrap_err().contains("above 0"));
+        assert!(SUCCESS_DISTANCE
+            .parse("0")
+            .unwrap_err()
+            .to_string()
+            .contains("above 0"));
         assert_eq!(SUCCESS_DISTANCE.parse("0.2"), Ok(0.2));
         assert!(CELL
             .check(f32::NAN)
             .unwrap_err()
+            .to_string()
             .contains("not a finite number"));
         assert_eq!(SEED.parse("18446744073709551615"), Ok(u64::MAX));
         assert!(SEED.parse("-1").is_err());
         assert_eq!(parse_agent_views("3"), Ok(3));
         assert!(parse_agent_views("4").is_err() && parse_agent_views("-6").is_err());
         assert_eq!(
-            named("memory", 0, MEMORY.check(0)).unwrap_err(),
+            named("memory", 0, MEMORY.check(0)).unwrap_err().to_string(),
             "memory = 0: the memory queue's capacity must be an integer from 1 to 1000"
         );
     }

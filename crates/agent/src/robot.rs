@@ -30,15 +30,7 @@ use std::sync::Arc;
 /// An error from the robot's own code (camera, motors).
 pub type BoxError = Box<dyn std::error::Error + Send + Sync>;
 
-/// One motion of the robot. Angles in degrees, distances in metres.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-pub enum RobotAction {
-    TurnLeft(f32),
-    TurnRight(f32),
-    MoveAhead(f32),
-    /// The target is reached: the episode ends.
-    Stop,
-}
+pub use crate::controller::motion::RobotAction;
 
 /// Captures the views of one panorama, in direction order: direction 1 along the heading, then
 /// clockwise in steps of 360° / n (six views: 0°, 60°, ... 300°; three views: 300°, 0°, 60°).
@@ -72,16 +64,16 @@ pub enum RobotError {
     },
     #[error("view {0} is empty (0 pixels)")]
     EmptyView(usize),
-    #[error("capturing the panorama failed: {0}")]
+    #[error("capturing the panorama failed")]
     Capture(#[source] BoxError),
-    #[error("the robot could not carry out {action:?}: {source}")]
+    #[error("the robot could not carry out {action:?}")]
     Motion {
         action: RobotAction,
         #[source]
         source: BoxError,
     },
-    #[error("bad robot configuration: {0}")]
-    Config(String),
+    #[error("bad robot configuration")]
+    Config(#[source] crate::limits::LimitError),
     #[error("bad robot configuration: the memory queue")]
     Memory(#[from] panonav_memory::MemoryError),
 }
@@ -109,7 +101,7 @@ pub struct RobotConfig {
 impl RobotConfig {
     /// Checks the ranges of `limits` (the same ones, and messages, as the CLI's and the
     /// wheel's): the turn, the step, the camera's height, pitch and field of view, the memory.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), crate::limits::LimitError> {
         use crate::limits::{self, named};
         let c = &self.camera;
         for (name, v, limit) in [
@@ -327,7 +319,7 @@ impl RobotAgent {
             }
             Err(e) => {
                 calls.extend(e.calls().iter().cloned());
-                (None, Some(e.to_string()))
+                (None, Some(panonav_sim::format_chain(&e)))
             }
         };
         let pose = self.controller.pose();
@@ -377,12 +369,7 @@ impl RobotAgent {
     pub fn next_command(&mut self) -> RobotCommand {
         let (turn, step) = (self.config.turn_deg, self.config.step_m);
         match self.controller.next_command() {
-            Command::Move(m) => RobotCommand::Move(match m {
-                Motion::TurnLeft => RobotAction::TurnLeft(turn),
-                Motion::TurnRight => RobotAction::TurnRight(turn),
-                Motion::Forward => RobotAction::MoveAhead(step),
-                Motion::Stop => RobotAction::Stop,
-            }),
+            Command::Move(m) => RobotCommand::Move(m.robot_action(turn, step)),
             Command::Look => RobotCommand::LookAhead,
             Command::Stop => RobotCommand::Stop,
             Command::Decide(report) => {
@@ -397,13 +384,7 @@ impl RobotAgent {
 
     /// Reports a [`RobotCommand::Move`]: `blocked` is the bump signal.
     pub fn moved(&mut self, action: &RobotAction, blocked: bool) {
-        let m = match action {
-            RobotAction::TurnLeft(_) => Motion::TurnLeft,
-            RobotAction::TurnRight(_) => Motion::TurnRight,
-            RobotAction::MoveAhead(_) => Motion::Forward,
-            RobotAction::Stop => Motion::Stop,
-        };
-        self.controller.moved(m, blocked);
+        self.controller.moved(Motion::from(action), blocked);
     }
 
     /// Answers a [`RobotCommand::LookAhead`]: parses the forward view and gives the controller
@@ -929,7 +910,7 @@ mod tests {
         let bad = |f: &dyn Fn(&mut RobotConfig)| {
             let mut c = RobotConfig::default();
             f(&mut c);
-            c.validate().unwrap_err()
+            c.validate().unwrap_err().to_string()
         };
         let e = bad(&|c| c.turn_deg = 0.0);
         assert!(
@@ -968,7 +949,10 @@ mod tests {
         );
         let mut a = agent(m, RobotConfig::default());
         let e = a.run(&mut Broken, &mut Recorder::default(), 3).unwrap_err();
-        assert!(e.to_string().contains("camera 4 disconnected"), "{e}");
+        assert!(
+            panonav_sim::format_chain(&e).contains("camera 4 disconnected"),
+            "{e}"
+        );
         struct Stuck;
         impl MotionExecutor for Stuck {
             fn execute(&mut self, _: &RobotAction) -> Result<bool, BoxError> {
@@ -983,7 +967,7 @@ mod tests {
                 ..
             }
         ));
-        assert!(e.to_string().contains("motor driver fault"));
+        assert!(panonav_sim::format_chain(&e).contains("motor driver fault"));
     }
 
     #[test]

@@ -140,7 +140,7 @@ impl RunOptions {
                     .into(),
             ));
         }
-        let ok = |r: Result<(), String>| r.map_err(AgentError::Config);
+        let ok = |r: Result<(), crate::limits::LimitError>| r.map_err(AgentError::Option);
         ok(named(
             "views",
             self.views,
@@ -416,7 +416,7 @@ mod tests {
         let e = build_agent(&four, &Backends::default(), "sofa")
             .err()
             .unwrap();
-        assert!(e.to_string().contains("use 6"), "{e}");
+        assert!(panonav_sim::format_chain(&e).contains("use 6"), "{e}");
         let one_step = RunOptions {
             one_step: true,
             ..Default::default()

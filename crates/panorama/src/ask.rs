@@ -1,7 +1,7 @@
 //! [`ask`]: one model call for a typed answer, with one repair retry when the answer cannot be
 //! read (or fails the caller's check), recording every call.
 
-use crate::answer::{parse_answer, Answer, AnswerError};
+use crate::answer::{parse_answer, Answer, AnswerError, AnswerProblem};
 use crate::calls::CallRecord;
 pub use crate::calls::{CallFailure, FailureKind};
 use crate::model::{ChatModel, ChatRequest, ModelError};
@@ -11,13 +11,13 @@ use crate::requests::repair_request;
 /// Why [`ask`] got no answer. Carries the calls made.
 #[derive(Debug, thiserror::Error)]
 pub enum AskError {
-    #[error("the model call {purpose} failed: {source}")]
+    #[error("the model call {purpose} failed")]
     Model {
         purpose: String,
         source: ModelError,
         calls: Vec<CallRecord>,
     },
-    #[error("the answer to {purpose} could not be read even after a repair retry: {source}")]
+    #[error("the answer to {purpose} could not be read even after a repair retry")]
     Answer {
         purpose: String,
         source: AnswerError,
@@ -79,7 +79,7 @@ pub fn ask_retrying<T, M>(
     model: &M,
     prompts: &PromptSet,
     request: &ChatRequest,
-    check: impl Fn(&T) -> Result<(), String>,
+    check: impl Fn(&T) -> Result<(), AnswerProblem>,
     retries: u32,
 ) -> Asked<T>
 where
@@ -120,7 +120,11 @@ where
                         .map(String::from)
                         .unwrap_or_else(|| request.purpose.clone()),
                     kind,
-                    error: e.to_string(),
+                    // the message and its cause (a model error or an answer error: leaves)
+                    error: match std::error::Error::source(&e) {
+                        Some(cause) => format!("{e}: {cause}"),
+                        None => e.to_string(),
+                    },
                     attempt,
                     retried: again,
                 });
@@ -144,7 +148,7 @@ pub fn ask<T, M>(
     model: &M,
     prompts: &PromptSet,
     request: &ChatRequest,
-    check: impl Fn(&T) -> Result<(), String>,
+    check: impl Fn(&T) -> Result<(), AnswerProblem>,
 ) -> Result<(T, Vec<CallRecord>), AskError>
 where
     T: Answer,
@@ -153,9 +157,9 @@ where
     let mut calls = Vec::new();
     let read = |raw: &str| -> Result<T, AnswerError> {
         let t = parse_answer::<T>(raw)?;
-        check(&t).map_err(|message| AnswerError {
+        check(&t).map_err(|p| AnswerError {
             expected: T::NAME,
-            message,
+            message: p.0,
             raw: raw.to_string(),
         })?;
         Ok(t)

@@ -18,8 +18,8 @@ pub mod requests;
 mod text;
 
 pub use answer::{
-    parse_answer, parse_decision, Answer, AnswerError, Decision, Distance, Dot, GlobalSummary,
-    LocalDescription, LocalObject, Relation,
+    parse_answer, parse_decision, Answer, AnswerError, AnswerProblem, Decision, Distance, Dot,
+    GlobalSummary, LocalDescription, LocalObject, Relation,
 };
 pub use ask::{ask, ask_retrying, AskError, Asked, CallFailure, FailureKind};
 pub use categories::{canonical_category, same_category};

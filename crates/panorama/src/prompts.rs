@@ -137,7 +137,9 @@ impl fmt::Display for PromptKind {
 /// Why prompts could not be loaded or rendered.
 #[derive(Debug, thiserror::Error)]
 pub enum PromptError {
-    #[error("cannot read prompt directory or file {path}: {source}; check the path given for prompt overrides")]
+    #[error(
+        "cannot read prompt directory or file {path} (check the path given for prompt overrides)"
+    )]
     Io {
         path: PathBuf,
         source: std::io::Error,

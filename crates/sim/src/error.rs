@@ -5,10 +5,37 @@ use std::path::PathBuf;
 /// An underlying error of any kind, kept as a cause (`#[source]`).
 pub type BoxError = Box<dyn std::error::Error + Send + Sync>;
 
+/// An error's message followed by each of its causes, outermost first (`message: cause: cause`),
+/// as rerun's `re_error::format` prints a chain: what the CLI prints after `error:`, the wheel
+/// raises and a failed episode's record keeps. Each message says what went wrong at its own
+/// level and does not repeat its source, so each cause appears once.
+pub fn format_chain(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut out = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        out.push_str(": ");
+        out.push_str(&c.to_string());
+        cause = c.source();
+    }
+    out
+}
+
+/// A text value (a flag's, a config field's, a record's) that does not read as what it
+/// should: the sentence names what was given and what is accepted.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct InvalidValue(pub String);
+
+impl From<String> for InvalidValue {
+    fn from(s: String) -> Self {
+        InvalidValue(s)
+    }
+}
+
 /// Loading or interpreting a scene failed.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
-    #[error("cannot read scene file {path}: {source}. Check that the path exists and is readable")]
+    #[error("cannot read scene file {path} (check that the path exists and is readable)")]
     Io {
         path: PathBuf,
         #[source]
@@ -26,31 +53,39 @@ pub enum SceneError {
     },
     #[error("{path}: {detail}")]
     Invalid { path: PathBuf, detail: String },
+    #[error("{path}: {image} does not decode")]
+    Texture {
+        path: PathBuf,
+        /// Which image, and as what it was read ("images[2] (KTX2)").
+        image: String,
+        #[source]
+        source: BoxError,
+    },
     #[error("the scene has no triangles to walk on or collide with ({path}); is it an empty or point/line-only file?")]
     Empty { path: PathBuf },
     #[error("unknown target '{target}'. This scene has: {available}. Pick one of these, or add the object with a scene.objects.json sidecar")]
     UnknownTarget { target: String, available: String },
     #[error("objects sidecar {path}: {detail}")]
     Sidecar { path: PathBuf, detail: String },
-    #[error("cannot read the objects sidecar {path}: {source}")]
+    #[error("cannot read the objects sidecar {path}")]
     SidecarRead {
         path: PathBuf,
         #[source]
         source: std::io::Error,
     },
-    #[error("objects sidecar {path} is not valid: {source} (expected {{\"objects\": [{{\"category\": .., \"node\" or \"box\": .., \"room\"?: ..}}], \"rooms\": [..]}})")]
+    #[error("objects sidecar {path} is not valid (expected {{\"objects\": [{{\"category\": .., \"node\" or \"box\": .., \"room\"?: ..}}], \"rooms\": [..]}})")]
     SidecarJson {
         path: PathBuf,
         #[source]
         source: serde_json::Error,
     },
-    #[error("cannot write {path}: {source}")]
+    #[error("cannot write {path}")]
     Write {
         path: PathBuf,
         #[source]
         source: BoxError,
     },
-    #[error("cannot write {path}: encoding a texture as {format} failed: {source}")]
+    #[error("cannot write {path}: encoding a texture as {format} failed")]
     EncodeTexture {
         path: PathBuf,
         format: &'static str,
@@ -63,13 +98,13 @@ pub enum SceneError {
         #[source]
         source: std::io::Error,
     },
-    #[error("{source} (the config covers {scene}; fix the config or load with it ignored)")]
+    #[error("the scene dataset config that covers {scene} cannot be used (fix the config or load the scene with it ignored)")]
     DatasetConfig {
         scene: PathBuf,
         #[source]
         source: ConfigError,
     },
-    #[error("{source} (the semantic annotation of {scene}; use the <hash>.semantic.txt of HM3D-Semantics v0.2)")]
+    #[error("the semantic annotation of {scene} cannot be used (use the <hash>.semantic.txt of HM3D-Semantics v0.2)")]
     Semantics {
         scene: PathBuf,
         #[source]
@@ -81,7 +116,7 @@ pub enum SceneError {
 #[derive(Debug, thiserror::Error)]
 pub enum EmbodimentError {
     #[error(
-        "cannot read URDF {path}: {source}. Check the file is a valid URDF (XML) robot description"
+        "cannot read URDF {path} (check that the file is a valid URDF (XML) robot description)"
     )]
     Urdf {
         path: PathBuf,
@@ -126,13 +161,13 @@ pub enum NavError {
 /// Why a scene dataset config (HM3D's `*.scene_dataset_config.json`) could not be used.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
-    #[error("cannot read the scene dataset config {path}: {source}")]
+    #[error("cannot read the scene dataset config {path}")]
     Io {
         path: PathBuf,
         #[source]
         source: std::io::Error,
     },
-    #[error("scene dataset config {path} is not valid JSON: {source}")]
+    #[error("scene dataset config {path} is not valid JSON")]
     Json {
         path: PathBuf,
         #[source]

@@ -20,7 +20,7 @@ pub mod view_points;
 
 pub use collision::CollisionWorld;
 pub use embodiment::Embodiment;
-pub use error::{BoxError, EmbodimentError, NavError, SceneError};
+pub use error::{format_chain, BoxError, EmbodimentError, InvalidValue, NavError, SceneError};
 pub use extent::{GridExtent, GridLimits};
 pub use metrics::{EpisodeMetrics, ShortestPathSource, SuccessCriterion, SuccessProtocol};
 pub use motion::{parse_actions, Action, AgentState, StepOutcome};

@@ -10,6 +10,8 @@
 //! - distance to object (the paper's DTS, "the distance between the robot's stopping position
 //!   and the object location"): straight-line horizontal distance to the nearest goal box.
 
+use crate::error::InvalidValue;
+
 /// Which evaluation protocol judges success. Every protocol measures to the goal's view points
 /// (see [`crate::view_points`]); they differ in how close a Stop must be.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -92,15 +94,15 @@ impl SuccessCriterion {
 }
 
 impl std::str::FromStr for SuccessProtocol {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = InvalidValue;
+    fn from_str(s: &str) -> Result<Self, InvalidValue> {
         match s.trim().to_ascii_lowercase().as_str() {
             "habitat" => Ok(Self::Habitat),
             "pixnav" => Ok(Self::Pixnav),
-            other => Err(format!(
+            other => Err(InvalidValue(format!(
                 "unknown success protocol '{other}': use habitat (0.1 m) or pixnav (1.0 m), or \
                  --success-distance D"
-            )),
+            ))),
         }
     }
 }

@@ -293,17 +293,13 @@ fn broken_hm3d_files_are_errors_that_name_the_file_and_the_fault() {
         txt.replacen(",\"floor\",", "X,\"floor\",", 1),
     )
     .unwrap();
-    let e = load_scene(&w.stage, &LoadOptions::default())
-        .unwrap_err()
-        .to_string();
+    let e = panonav_sim::format_chain(&load_scene(&w.stage, &LoadOptions::default()).unwrap_err());
     assert!(
         e.contains("semantic.txt") && e.contains("line 2") && e.contains("hex"),
         "{e}"
     );
     std::fs::write(&w.descriptor, "not a descriptor\n").unwrap();
-    let e = load_scene(&w.stage, &LoadOptions::default())
-        .unwrap_err()
-        .to_string();
+    let e = panonav_sim::format_chain(&load_scene(&w.stage, &LoadOptions::default()).unwrap_err());
     assert!(e.contains("HM3D Semantic Annotations"), "{e}");
     // a missing semantic mesh: objects from node names, with a warning naming the files
     std::fs::write(&w.descriptor, txt).unwrap();
@@ -321,9 +317,7 @@ fn broken_hm3d_files_are_errors_that_name_the_file_and_the_fault() {
         .join("hm3d_v0.2")
         .join("hm3d_annotated_basis.scene_dataset_config.json");
     std::fs::write(&cfg, "{\"stages\": ").unwrap();
-    let e = load_scene(&w.stage, &LoadOptions::default())
-        .unwrap_err()
-        .to_string();
+    let e = panonav_sim::format_chain(&load_scene(&w.stage, &LoadOptions::default()).unwrap_err());
     assert!(
         e.contains("scene_dataset_config.json") && e.contains("JSON"),
         "{e}"
@@ -339,9 +333,7 @@ fn broken_hm3d_files_are_errors_that_name_the_file_and_the_fault() {
     let at = glb.windows(2).position(|x| x == b"sB").unwrap();
     glb[at + 200] ^= 0x55;
     std::fs::write(&w.stage, glb).unwrap();
-    let e = load_scene(&w.stage, &LoadOptions::default())
-        .unwrap_err()
-        .to_string();
+    let e = panonav_sim::format_chain(&load_scene(&w.stage, &LoadOptions::default()).unwrap_err());
     assert!(e.contains("images[0]") && e.contains("checksum"), "{e}");
 }
 

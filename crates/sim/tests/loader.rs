@@ -1134,7 +1134,8 @@ fn a_bad_sidecar_is_a_sidecar_error_that_says_what_is_wrong() {
             panic!("expected a sidecar error, got {e:?}");
         };
         assert!(path.ends_with("flat.objects.json"));
-        assert!(e.to_string().contains(needle), "'{e}' lacks '{needle}'");
+        let e = panonav_sim::format_chain(&e);
+        assert!(e.contains(needle), "'{e}' lacks '{needle}'");
     }
     std::fs::write(d.0.path().join("flat.objects.json"), b"{ not json").unwrap();
     let e = load(&path).unwrap_err();

@@ -354,7 +354,7 @@ fn line_column(text: &str, offset: usize) -> (usize, usize) {
 /// Why a model configuration could not be used.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
-    #[error("cannot read the model config {}: {source}; check the path", path.display())]
+    #[error("cannot read the model config {} (check the path)", path.display())]
     Read {
         path: PathBuf,
         #[source]

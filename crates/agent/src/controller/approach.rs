@@ -6,7 +6,8 @@
 //! calls it near or the estimate puts it within the bump stop distance (whatever stands before
 //! it is then part of it or too close to pass). A target lost for a few looks gives the decision back.
 
-use super::odometry::{Motion, Pose2};
+use super::motion::Motion;
+use super::odometry::Pose2;
 use super::walker::{WalkEnd, Walker};
 use serde::Serialize;
 

@@ -12,11 +12,12 @@
 //!
 //! Stages of one decision's motion: [`plan`] (decision → floor goal), [`walker`] (go to a floor
 //! point around obstacles), [`approach`] (walk to a found target with looks), [`progress`]
-//! (deadlock detection); [`odometry`] and [`camera`] are the geometry; [`turns`] the discrete
+//! (deadlock detection); [`motion`] the vocabulary of motions; [`odometry`] and [`camera`] are the geometry; [`turns`] the discrete
 //! turns of panorama capture.
 
 pub mod approach;
 pub mod camera;
+pub mod motion;
 pub mod odometry;
 pub mod plan;
 pub mod progress;
@@ -25,7 +26,8 @@ pub mod walker;
 
 pub use approach::{Approach, ApproachEnd, ApproachStep, Sighting};
 pub use camera::CameraModel;
-pub use odometry::{Motion, Odometry, Pose2};
+pub use motion::{Motion, RobotAction};
+pub use odometry::{Odometry, Pose2};
 pub use plan::{sightings, GoalKind, GoalPlan};
 pub use progress::{MotionFeedback, MoveEnd, MoveReport, ProgressMonitor};
 pub use turns::{capture_turns, turns_to, Turn};

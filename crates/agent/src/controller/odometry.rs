@@ -6,16 +6,8 @@
 //! Frame: the agent's pose when the odometry started; `x` to its right, `y` ahead, headings
 //! clockwise from its heading, in degrees (the directions' convention).
 
+use crate::controller::motion::Motion;
 use serde::Serialize;
-
-/// One motion command, in the embodiment's units (one turn, one forward step).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, serde::Deserialize)]
-pub enum Motion {
-    TurnLeft,
-    TurnRight,
-    Forward,
-    Stop,
-}
 
 /// A planar pose in the odometry frame.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]

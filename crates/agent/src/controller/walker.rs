@@ -5,7 +5,8 @@
 //! no longer lies behind it). Gives the goal back when arrived, blocked all round, or over its
 //! step budget.
 
-use super::odometry::{Motion, Pose2};
+use super::motion::Motion;
+use super::odometry::Pose2;
 use serde::Serialize;
 
 /// Forward steps along an obstacle between two probes back towards it.

@@ -207,7 +207,13 @@ impl Decider for LlmDecider {
                 used_memory,
             },
             Err(e) => {
-                let mut out = fallback(parsed, &allowed, e.to_string(), asked.calls, used_memory);
+                let mut out = fallback(
+                    parsed,
+                    &allowed,
+                    panonav_sim::format_chain(&e),
+                    asked.calls,
+                    used_memory,
+                );
                 out.failures = asked.failures;
                 out
             }

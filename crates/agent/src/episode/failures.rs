@@ -5,6 +5,7 @@
 //! ([`panonav_panorama::ModelError::Interrupted`], a stop "now") is a stop, never a failure.
 
 use crate::limits::MODEL_FAILURE_RETRIES;
+use panonav_sim::InvalidValue;
 use std::fmt;
 use std::str::FromStr;
 
@@ -43,10 +44,10 @@ impl fmt::Display for OnModelFailure {
 }
 
 impl FromStr for OnModelFailure {
-    type Err = String;
+    type Err = InvalidValue;
 
     /// `skip`, `retry:N` (N in [`MODEL_FAILURE_RETRIES`]) or `abort`.
-    fn from_str(s: &str) -> Result<Self, String> {
+    fn from_str(s: &str) -> Result<Self, InvalidValue> {
         let t = s.trim();
         match t {
             "skip" => Ok(OnModelFailure::Skip),
@@ -54,13 +55,14 @@ impl FromStr for OnModelFailure {
             _ => match t.strip_prefix("retry:") {
                 Some(n) => MODEL_FAILURE_RETRIES
                     .parse_u32(n)
-                    .map(OnModelFailure::Retry),
-                None => Err(format!(
+                    .map(OnModelFailure::Retry)
+                    .map_err(|e| InvalidValue(e.to_string())),
+                None => Err(InvalidValue(format!(
                     "{t:?}: use skip (a failed call's part is left out; the default), \
                      retry:N (ask a failed call again up to N more times, N from {} to {}) \
                      or abort (end the episode at the failure)",
                     MODEL_FAILURE_RETRIES.min, MODEL_FAILURE_RETRIES.max
-                )),
+                ))),
             },
         }
     }
@@ -151,10 +153,10 @@ mod tests {
         }
         assert_eq!(OnModelFailure::default(), OnModelFailure::Skip);
         for bad in ["retry:0", "retry:11", "retry:-1", "retry:", "retry:x"] {
-            let e = bad.parse::<OnModelFailure>().unwrap_err();
+            let e = bad.parse::<OnModelFailure>().unwrap_err().0;
             assert!(e.contains("from 1 to 10"), "{bad}: {e}");
         }
-        let e = "ignore".parse::<OnModelFailure>().unwrap_err();
+        let e = "ignore".parse::<OnModelFailure>().unwrap_err().0;
         assert!(
             e.contains("skip") && e.contains("retry:N") && e.contains("abort"),
             "{e}"

@@ -48,7 +48,7 @@ pub(super) fn parse_error_failure(e: &SceneParseError) -> Option<CallFailure> {
     Some(CallFailure {
         purpose: purpose.clone(),
         kind,
-        error: e.to_string(),
+        error: panonav_sim::format_chain(e),
         attempt: 0,
         retried: false,
     })
@@ -110,7 +110,7 @@ impl Tally {
             "no_parse",
             f.as_ref().map(|f| f.purpose.as_str()),
             None,
-            &e.to_string(),
+            &panonav_sim::format_chain(e),
             self.policy,
         );
         (event, f)

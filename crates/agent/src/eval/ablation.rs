@@ -3,6 +3,7 @@
 
 use crate::setup::{Backends, RunOptions};
 use panonav_memory::MemoryPolicy;
+use panonav_sim::InvalidValue;
 
 /// One configuration of an ablation.
 #[derive(Debug, Clone, PartialEq)]
@@ -46,8 +47,8 @@ impl std::fmt::Display for Ablation {
 }
 
 impl std::str::FromStr for Ablation {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = InvalidValue;
+    fn from_str(s: &str) -> Result<Self, InvalidValue> {
         Ablation::ALL
             .into_iter()
             .find(|a| a.as_str() == s.trim())
@@ -58,6 +59,7 @@ impl std::str::FromStr for Ablation {
                     Ablation::ALL.map(Ablation::as_str).join(", ")
                 )
             })
+            .map_err(InvalidValue)
     }
 }
 
@@ -111,7 +113,7 @@ mod tests {
     #[test]
     fn ablations_parse_by_name_and_name_the_choices_otherwise() {
         assert_eq!(" memory".parse::<Ablation>(), Ok(Ablation::Memory));
-        let e = "colour".parse::<Ablation>().unwrap_err();
+        let e = "colour".parse::<Ablation>().unwrap_err().0;
         assert_eq!(
             e,
             "unknown ablation 'colour': use any of views, decoupling, memory"

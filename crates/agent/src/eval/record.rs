@@ -172,20 +172,22 @@ pub mod float {
 /// Why results could not be read or written.
 #[derive(Debug, thiserror::Error)]
 pub enum ResultsError {
-    #[error("cannot read results {path}: {source}")]
+    #[error("cannot read results {path}")]
     Read {
         path: PathBuf,
         #[source]
         source: std::io::Error,
     },
-    #[error("results {path}, line {line}: {source}. Is this a results.jsonl of `panonav eval`?")]
+    #[error(
+        "results {path}, line {line} is not a record (is this a results.jsonl of `panonav eval`?)"
+    )]
     Parse {
         path: PathBuf,
         line: usize,
         #[source]
         source: serde_json::Error,
     },
-    #[error("cannot write {path}: {source}")]
+    #[error("cannot write {path}")]
     Write {
         path: PathBuf,
         #[source]

@@ -23,7 +23,7 @@ pub enum ReportError {
     Results(#[from] ResultsError),
     #[error("no results under {0}: run `panonav eval` first")]
     Empty(PathBuf),
-    #[error("cannot write {path}: {source}")]
+    #[error("cannot write {path}")]
     Write {
         path: PathBuf,
         #[source]

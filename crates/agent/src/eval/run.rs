@@ -7,8 +7,7 @@ use super::record::{
     file_stem, read_results, EpisodeRecord, EscapeRule, ResultsError, ResultsWriter,
 };
 use super::scene_cache::SceneCache;
-use crate::episode::episode_metadata;
-use crate::job::{open_log, run_logged, JobError};
+use crate::job::{run_prepared, JobError, LogTarget};
 use crate::live::LiveTap;
 use crate::setup::{build_agent, load_scene_source, make_renderer, Backends, RunOptions};
 use crate::stop::StopSignal;
@@ -16,8 +15,9 @@ use crate::AgentError;
 use nalgebra::Point3;
 use panonav_sim::episodes::{EpisodeSet, EpisodeSpec};
 use panonav_sim::render::Renderer;
+use panonav_sim::InvalidValue;
 use panonav_sim::{Embodiment, GridLimits, Simulator, SuccessCriterion};
-use std::collections::HashSet;
+use std::collections::{BTreeMap, HashSet};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -34,6 +34,8 @@ pub enum EvalError {
     Lock(#[from] LockError),
     #[error("bad evaluation options: {0}")]
     Options(String),
+    #[error("bad evaluation options")]
+    Option(#[from] crate::limits::LimitError),
     /// An episode's setup (not an episode's own scene or start: those are error records).
     #[error(transparent)]
     Job(crate::job::JobError),
@@ -55,9 +57,9 @@ pub struct Shard {
 }
 
 impl std::str::FromStr for Shard {
-    type Err = String;
+    type Err = InvalidValue;
     /// `i/N` with `0 <= i < N`.
-    fn from_str(s: &str) -> Result<Self, String> {
+    fn from_str(s: &str) -> Result<Self, InvalidValue> {
         let (i, n) = s
             .split_once('/')
             .ok_or_else(|| format!("'{s}': use i/N, e.g. 0/4 for the first of four shards"))?;
@@ -70,7 +72,7 @@ impl std::str::FromStr for Shard {
             .parse()
             .map_err(|_| format!("'{s}': N is not a number"))?;
         if count == 0 || index >= count {
-            return Err(format!("'{s}': need 0 <= i < N"));
+            return Err(InvalidValue(format!("'{s}': need 0 <= i < N")));
         }
         Ok(Shard { index, count })
     }
@@ -131,7 +133,7 @@ impl EvalOptions {
     /// arguments: [`crate::limits`]).
     pub fn validate(&self) -> Result<(), EvalError> {
         use crate::limits::{self, named};
-        let ok = |r: Result<(), String>| r.map_err(EvalError::Options);
+        let ok = |r: Result<(), crate::limits::LimitError>| r.map_err(EvalError::Option);
         ok(named(
             "repeats",
             self.repeats,
@@ -232,7 +234,7 @@ impl Loaded {
             Some(start.y),
             limits,
         )
-        .map_err(|e| crate::with_causes(&e))?;
+        .map_err(|e| panonav_sim::format_chain(&e))?;
         if on(&sim) {
             self.levels.push(sim);
             return Ok(self.levels.len() - 1);
@@ -251,12 +253,12 @@ fn load_for(
     let scene = scenes.get(&ep.scene, ep.z_up, || {
         load_scene_source(Some(&ep.scene), ep.z_up)
             .map(|(s, _)| s)
-            .map_err(|e| crate::with_causes(&e))
+            .map_err(|e| panonav_sim::format_chain(&e))
     })?;
     let e = run.embodiment(Embodiment::default());
-    let renderer = make_renderer(&scene, &e).map_err(|e| crate::with_causes(&e))?;
-    let sim =
-        Simulator::with_limits(scene, e, cell, None, limits).map_err(|e| crate::with_causes(&e))?;
+    let renderer = make_renderer(&scene, &e).map_err(|e| panonav_sim::format_chain(&e))?;
+    let sim = Simulator::with_limits(scene, e, cell, None, limits)
+        .map_err(|e| panonav_sim::format_chain(&e))?;
     Ok(Loaded {
         scene: ep.scene.clone(),
         levels: vec![sim],
@@ -354,7 +356,7 @@ fn run_job(
     };
     let start = match start {
         Ok(s) => s,
-        Err(e) => return fail(record, crate::with_causes(&e)),
+        Err(e) => return fail(record, panonav_sim::format_chain(&e)),
     };
     if loaded.as_ref().is_none_or(|l| l.scene != ep.scene) {
         *loaded = None;
@@ -376,12 +378,12 @@ fn run_job(
     let sim = &mut levels[level];
     let goal = match ep.goal(sim, criterion) {
         Ok(g) => g,
-        Err(e) => return fail(record, crate::with_causes(&e)),
+        Err(e) => return fail(record, panonav_sim::format_chain(&e)),
     };
     record.view_points = goal.view_points.len();
     record.view_point_source = Some(goal.view_point_source);
     if let Err(e) = sim.reset(start, Some(goal)) {
-        return fail(record, crate::with_causes(&e));
+        return fail(record, panonav_sim::format_chain(&e));
     }
     let parts = build_agent(&opts.run, backends, &ep.object_category)?;
     let mut path = None;
@@ -393,26 +395,25 @@ fn run_job(
         })?;
         path = Some(dir.join(format!("{}_r{repeat}.mcap", file_stem(&ep.episode_id))));
     }
-    let mut md = episode_metadata(
-        sim,
-        &parts.config,
-        parts.parser.as_ref(),
-        parts.decider.as_ref(),
-    );
-    md.insert("episode_id".into(), ep.episode_id.clone());
-    md.insert("variant".into(), opts.variant.clone());
-    if ep.z_up {
-        md.insert("z_up".into(), "true".into());
-    }
-    let log = open_log(path.as_deref(), live.cloned(), md).map_err(AgentError::from)?;
-    record.log = path.map(|p| p.display().to_string());
+    let log = LogTarget {
+        path: path.as_deref(),
+        live: live.cloned(),
+        start,
+        z_up: ep.z_up,
+        extra: BTreeMap::from([
+            ("episode_id".to_string(), ep.episode_id.clone()),
+            ("variant".to_string(), opts.variant.clone()),
+        ]),
+    };
     let mut quiet = |_: &str| {};
-    let (report, _) =
-        run_logged(sim, renderer, &parts, log, stop, &mut quiet).map_err(|e| match e {
+    let outcome =
+        run_prepared(sim, renderer, &parts, log, stop, &mut quiet).map_err(|e| match e {
             JobError::Agent(a) => EvalError::Agent(a),
             JobError::Log(l) => EvalError::Agent(l.into()),
             other => EvalError::Job(other),
         })?;
+    record.log = path.map(|p| p.display().to_string());
+    let report = outcome.report;
     if report.interrupted {
         return Ok(None); // not a result: the rerun (resume) runs it again
     }

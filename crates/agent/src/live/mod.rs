@@ -186,7 +186,7 @@ fn lock<T>(m: &std::sync::Mutex<T>) -> std::sync::MutexGuard<'_, T> {
 }
 
 /// Parses `--live`'s value: `HOST:PORT`, `[V6]:PORT` or a bare `PORT` (on 127.0.0.1).
-pub fn parse_addr(s: &str) -> Result<SocketAddr, String> {
+pub fn parse_addr(s: &str) -> Result<SocketAddr, panonav_sim::InvalidValue> {
     let s = s.trim();
     if let Ok(port) = s.parse::<u16>() {
         return Ok(SocketAddr::from(([127, 0, 0, 1], port)));
@@ -198,11 +198,11 @@ pub fn parse_addr(s: &str) -> Result<SocketAddr, String> {
     match s.to_socket_addrs() {
         Ok(mut it) => it
             .next()
-            .ok_or_else(|| format!("'{s}' resolves to no address")),
-        Err(_) => Err(format!(
+            .ok_or_else(|| format!("'{s}' resolves to no address").into()),
+        Err(_) => Err(panonav_sim::InvalidValue(format!(
             "'{s}' is not an address: use HOST:PORT (e.g. 127.0.0.1:8765, [::1]:8765, \
              localhost:9000) or a PORT; a scene file goes before --live, or write --live=ADDR"
-        )),
+        ))),
     }
 }
 
@@ -224,7 +224,7 @@ mod tests {
         assert!(parse_addr("localhost:8765").unwrap().ip().is_loopback());
         for bad in ["scene.glb", "1.2.3.4", "99999", "host:port", ""] {
             let e = parse_addr(bad).unwrap_err();
-            assert!(e.contains("not an address"), "{bad}: {e}");
+            assert!(e.0.contains("not an address"), "{bad}: {e}");
         }
     }
 }

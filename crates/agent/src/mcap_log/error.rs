@@ -4,19 +4,19 @@ use std::path::PathBuf;
 
 #[derive(Debug, thiserror::Error)]
 pub enum LogError {
-    #[error("cannot create the episode log {}: {source}; check that the folder exists and is writable", path.display())]
+    #[error("cannot create the episode log {} (check that the folder exists and is writable)", path.display())]
     Create {
         path: PathBuf,
         #[source]
         source: std::io::Error,
     },
-    #[error("cannot read the episode log {}: {source}", path.display())]
+    #[error("cannot read the episode log {}", path.display())]
     Read {
         path: PathBuf,
         #[source]
         source: std::io::Error,
     },
-    #[error("the episode log {} failed: {source}", path.display())]
+    #[error("the episode log {} failed", path.display())]
     Mcap {
         path: PathBuf,
         #[source]
@@ -36,7 +36,7 @@ pub enum LogError {
         #[source]
         source: crate::image_encoding::EncodeError,
     },
-    #[error("cannot serialise the record for topic {topic}: {source}")]
+    #[error("cannot serialise the record for topic {topic}")]
     Json {
         topic: String,
         #[source]
@@ -44,7 +44,7 @@ pub enum LogError {
     },
     #[error("{0}")]
     BadInput(String),
-    #[error("cannot decode the {schema} message on {topic}: {source}")]
+    #[error("cannot decode the {schema} message on {topic}")]
     Decode {
         topic: String,
         schema: String,

@@ -26,6 +26,7 @@ pub use source::{
 
 use crate::mcap_log::{read_log, LogError};
 use image::Rgb;
+use panonav_sim::InvalidValue;
 use std::path::{Path, PathBuf};
 
 /// Why a plot could not be made.
@@ -51,13 +52,13 @@ pub enum PlotError {
     },
     #[error("the log has no trajectory (/agent/trajectory or /agent/pose)")]
     NoPath,
-    #[error("cannot write the plot {}: {source}", path.display())]
+    #[error("cannot write the plot {}", path.display())]
     Write {
         path: PathBuf,
         #[source]
         source: image::ImageError,
     },
-    #[error("cannot write the plot {}: {source}", path.display())]
+    #[error("cannot write the plot {}", path.display())]
     WriteSvg {
         path: PathBuf,
         #[source]
@@ -103,12 +104,14 @@ impl PlotFormat {
 }
 
 impl std::str::FromStr for PlotFormat {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = InvalidValue;
+    fn from_str(s: &str) -> Result<Self, InvalidValue> {
         match s.to_ascii_lowercase().as_str() {
             "png" => Ok(Self::Png),
             "svg" => Ok(Self::Svg),
-            _ => Err(format!("'{s}' is not a figure format; use png or svg")),
+            _ => Err(InvalidValue(format!(
+                "'{s}' is not a figure format; use png or svg"
+            ))),
         }
     }
 }
@@ -297,6 +300,7 @@ mod tests {
         assert!("pdf"
             .parse::<PlotFormat>()
             .unwrap_err()
+            .0
             .contains("png or svg"));
     }
 }

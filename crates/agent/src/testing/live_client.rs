@@ -42,9 +42,9 @@ impl Received {
 /// What can go wrong in a test client.
 #[derive(Debug, thiserror::Error)]
 pub enum LiveClientError {
-    #[error("websocket: {0}")]
+    #[error("websocket")]
     Ws(#[from] tungstenite::Error),
-    #[error("io: {0}")]
+    #[error("io")]
     Io(#[from] std::io::Error),
     #[error("protocol: {0}")]
     Protocol(String),

@@ -6,7 +6,7 @@ mod parse;
 mod schema;
 mod types;
 
-pub use parse::{parse_answer, parse_decision, Answer, AnswerError};
+pub use parse::{parse_answer, parse_decision, Answer, AnswerError, AnswerProblem};
 pub use types::{
     distance_of, Decision, Distance, Dot, GlobalSummary, LocalDescription, LocalObject, Relation,
     MID_MAX_M, NEAR_MAX_M,

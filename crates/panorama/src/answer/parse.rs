@@ -29,6 +29,24 @@ pub struct AnswerError {
     pub raw: String,
 }
 
+/// What is wrong with an answer, phrased for the model: the repair prompt shows it
+/// ("the field \"direction\" is missing").
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct AnswerProblem(pub String);
+
+impl From<String> for AnswerProblem {
+    fn from(s: String) -> Self {
+        AnswerProblem(s)
+    }
+}
+
+impl From<&str> for AnswerProblem {
+    fn from(s: &str) -> Self {
+        AnswerProblem(s.to_string())
+    }
+}
+
 /// An answer type the forgiving parser can read.
 pub trait Answer: Sized {
     /// Name used in errors and prompts.
@@ -38,7 +56,7 @@ pub trait Answer: Sized {
     /// The published JSON Schema.
     fn schema() -> Value;
     /// Builds the answer from a loosely-typed object.
-    fn from_loose(obj: &Map<String, Value>) -> Result<Self, String>;
+    fn from_loose(obj: &Map<String, Value>) -> Result<Self, AnswerProblem>;
 }
 
 /// Reads a `T` from a model's raw answer; see the module doc for what is tolerated.
@@ -62,7 +80,7 @@ pub fn parse_answer<T: Answer>(raw: &str) -> Result<T, AnswerError> {
                 match T::from_loose(obj) {
                     Ok(t) => return Ok(t),
                     Err(e) => {
-                        last_err.get_or_insert(e);
+                        last_err.get_or_insert(e.0);
                     }
                 }
             }
@@ -73,7 +91,7 @@ pub fn parse_answer<T: Answer>(raw: &str) -> Result<T, AnswerError> {
             match T::from_loose(&obj) {
                 Ok(t) => return Ok(t),
                 Err(e) => {
-                    last_err.get_or_insert(e);
+                    last_err.get_or_insert(e.0);
                 }
             }
         }
@@ -90,9 +108,9 @@ pub fn parse_answer<T: Answer>(raw: &str) -> Result<T, AnswerError> {
 /// [`parse_answer`] for a decision, also checking the direction is one of `allowed`.
 pub fn parse_decision(raw: &str, allowed: &[u8]) -> Result<Decision, AnswerError> {
     let d = parse_answer::<Decision>(raw)?;
-    d.validate(allowed).map_err(|message| AnswerError {
+    d.validate(allowed).map_err(|p| AnswerError {
         expected: Decision::NAME,
-        message,
+        message: p.0,
         raw: raw.to_string(),
     })?;
     Ok(d)
@@ -311,7 +329,7 @@ impl Answer for Decision {
     fn schema() -> Value {
         Decision::json_schema()
     }
-    fn from_loose(obj: &Map<String, Value>) -> Result<Self, String> {
+    fn from_loose(obj: &Map<String, Value>) -> Result<Self, AnswerProblem> {
         let dv = field(obj, DIRECTION).ok_or("the field \"direction\" is missing")?;
         let direction = coerce::direction(dv).map_err(|e| format!("\"direction\": {e}"))?;
         let found = match field(obj, FOUND) {
@@ -335,7 +353,7 @@ impl Answer for GlobalSummary {
     fn schema() -> Value {
         GlobalSummary::json_schema()
     }
-    fn from_loose(obj: &Map<String, Value>) -> Result<Self, String> {
+    fn from_loose(obj: &Map<String, Value>) -> Result<Self, AnswerProblem> {
         let objects = match field(obj, OBJECTS) {
             Some(v) => coerce::names(v).map_err(|e| format!("\"objects\": {e}"))?,
             None => Vec::new(),
@@ -372,7 +390,7 @@ impl Answer for LocalDescription {
     /// Required: `target_likelihood` and one of `objects` / `room_type`. Defaults: no objects
     /// or relations, room "unknown", information richness 0.5, explorable true, no notes;
     /// direction 0 (the caller sets it from the request).
-    fn from_loose(obj: &Map<String, Value>) -> Result<Self, String> {
+    fn from_loose(obj: &Map<String, Value>) -> Result<Self, AnswerProblem> {
         let objects_v = field(obj, OBJECTS);
         let room_v = field(obj, ROOM)
             .and_then(coerce::text)

@@ -10,13 +10,13 @@ use crate::prompts::PromptError;
 /// (`calls()`), so the episode log keeps every prompt and raw answer.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneParseError {
-    #[error("the model call {purpose} failed: {source}")]
+    #[error("the model call {purpose} failed")]
     Model {
         purpose: String,
         source: ModelError,
         calls: Vec<CallRecord>,
     },
-    #[error("the answer to {purpose} could not be read even after a repair retry: {source}")]
+    #[error("the answer to {purpose} could not be read even after a repair retry")]
     Answer {
         purpose: String,
         source: AnswerError,

@@ -28,7 +28,7 @@ use std::path::{Path, PathBuf};
 /// Why an episode set could not be read or used.
 #[derive(Debug, thiserror::Error)]
 pub enum EpisodeSetError {
-    #[error("cannot read episode set {path}: {source}")]
+    #[error("cannot read episode set {path}")]
     Read {
         path: PathBuf,
         #[source]
@@ -36,13 +36,13 @@ pub enum EpisodeSetError {
     },
     #[error("episode set {path} is not valid: {detail}")]
     Invalid { path: PathBuf, detail: String },
-    #[error("episode set {path} is not valid JSON of an episode set: {source}")]
+    #[error("episode set {path} is not valid JSON of an episode set")]
     Json {
         path: PathBuf,
         #[source]
         source: serde_json::Error,
     },
-    #[error("cannot write episode set {path}: {source}")]
+    #[error("cannot write episode set {path}")]
     Write {
         path: PathBuf,
         #[source]
@@ -164,19 +164,19 @@ pub fn quaternion_to_yaw(q: [f32; 4]) -> f32 {
 
 /// [`quaternion_to_yaw`], or why `q` is no rotation: a non-finite component, or all zeros. Any
 /// other quaternion is normalised (scaled first, so that huge components do not overflow).
-pub fn checked_yaw(q: [f32; 4]) -> Result<f32, String> {
+pub fn checked_yaw(q: [f32; 4]) -> Result<f32, crate::error::InvalidValue> {
     if q.iter().any(|c| !c.is_finite()) {
-        return Err(format!(
+        return Err(crate::error::InvalidValue(format!(
             "start_rotation {q:?} has a non-finite component; give a rotation quaternion \
              (x, y, z, w), e.g. [0, 0, 0, 1] for yaw 0"
-        ));
+        )));
     }
     let scale = q.iter().fold(0.0f32, |m, c| m.max(c.abs()));
     if scale < 1e-30 {
-        return Err(format!(
+        return Err(crate::error::InvalidValue(format!(
             "start_rotation {q:?} is the zero quaternion, which is no rotation; give a unit \
              quaternion (x, y, z, w), e.g. [0, 0, 0, 1] for yaw 0"
-        ));
+        )));
     }
     let q = q.map(|c| c / scale);
     let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[3], q[0], q[1], q[2]));
@@ -185,7 +185,9 @@ pub fn checked_yaw(q: [f32; 4]) -> Result<f32, String> {
     if yaw.is_finite() {
         Ok(yaw)
     } else {
-        Err(format!("start_rotation {q:?} gives no finite heading"))
+        Err(crate::error::InvalidValue(format!(
+            "start_rotation {q:?} gives no finite heading"
+        )))
     }
 }
 
@@ -204,7 +206,7 @@ impl EpisodeSpec {
                 "start_position {p:?} is not a finite position (x, y, z) in metres"
             )));
         }
-        let yaw = checked_yaw(self.start_rotation).map_err(err)?;
+        let yaw = checked_yaw(self.start_rotation).map_err(|e| err(e.0))?;
         Ok(AgentState::new(Point3::new(p[0], p[1], p[2]), yaw))
     }
 

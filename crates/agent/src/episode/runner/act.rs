@@ -2,7 +2,7 @@
 //! action at a time, and its report becomes the next decision's feedback.
 
 use super::{Episode, Flow};
-use crate::controller::{Command, Motion, MoveReport};
+use crate::controller::{Command, MoveReport};
 use crate::episode::decide::{note_on_memory, DecisionOutcome};
 use crate::episode::log::*;
 use crate::episode::topics;
@@ -41,7 +41,7 @@ impl Episode<'_> {
                     if self.budget_spent() {
                         return Ok(Flow::End);
                     }
-                    let bumped = self.step(motion_action(m))?;
+                    let bumped = self.step(Action::from(m))?;
                     self.controller.moved(m, bumped);
                 }
                 Command::Look => match self.look(size)? {
@@ -107,15 +107,5 @@ impl Episode<'_> {
             note_on_memory(&mut self.memory, f);
         }
         Ok(())
-    }
-}
-
-/// The simulator action of a controller motion.
-fn motion_action(m: Motion) -> Action {
-    match m {
-        Motion::TurnLeft => Action::TurnLeft,
-        Motion::TurnRight => Action::TurnRight,
-        Motion::Forward => Action::MoveAhead,
-        Motion::Stop => Action::Stop,
     }
 }

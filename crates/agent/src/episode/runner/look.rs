@@ -108,7 +108,7 @@ impl Episode<'_> {
                         .find(|f| f.purpose.starts_with("local:") && !f.retried)
                         .map(|f| f.error.clone()),
                 ),
-                Err(e) => (None, Some(e.to_string())),
+                Err(e) => (None, Some(panonav_sim::format_chain(e))),
             };
             topics::APPROACH.log(l, t, &json!({"step": step, "local": local, "error": error}))?;
             for e in &events {

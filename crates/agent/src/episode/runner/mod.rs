@@ -20,7 +20,7 @@ use super::failures::ModelFailureCounts;
 use super::log::*;
 use super::observation::panorama_input;
 use super::tally::*;
-use crate::controller::{capture_turns, CameraModel, Controller, MotionFeedback, Turn};
+use crate::controller::{capture_turns, CameraModel, Controller, Motion, MotionFeedback};
 use crate::mcap_log::EpisodeLog;
 use crate::stop::StopSignal;
 use panonav_memory::MemoryQueue;
@@ -217,10 +217,7 @@ impl<'a> Episode<'a> {
                 if self.budget_spent() {
                     return Ok(None);
                 }
-                self.sim.step(match t {
-                    Turn::Left => Action::TurnLeft,
-                    Turn::Right => Action::TurnRight,
-                });
+                self.sim.step(Action::from(Motion::from(t)));
                 self.capture_turns += 1;
             }
         }

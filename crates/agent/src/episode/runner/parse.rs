@@ -40,7 +40,11 @@ impl Episode<'_> {
                 let t = self.t();
                 if let Some(l) = self.log.as_deref_mut() {
                     log_calls(l, t, err.calls())?;
-                    topics::ERROR.log(l, t, &json!({"step": step, "error": err.to_string()}))?;
+                    topics::ERROR.log(
+                        l,
+                        t,
+                        &json!({"step": step, "error": panonav_sim::format_chain(&err)}),
+                    )?;
                     log_fallback(l, t, &event)?;
                 }
                 if let Some(f) = model_failure.and_then(|f| self.tally.abort_on(&[f])) {

@@ -17,6 +17,7 @@ use super::container::{
     self, Parts, SliceDesc, FLAG_ETC1S, FLAG_HAS_ALPHA_SLICES, FLAG_SRGB, FLAG_Y_FLIPPED,
     SLICE_HAS_ALPHA,
 };
+use super::error::TextureError;
 use basis_universal::{TranscodeParameters, Transcoder, TranscoderTextureFormat};
 use image::RgbaImage;
 
@@ -39,14 +40,16 @@ pub(crate) fn is_ktx2(bytes: &[u8]) -> bool {
     bytes.starts_with(&KTX2_MAGIC)
 }
 
-fn check_side(w: u32, h: u32, max_side: u32) -> Result<(), String> {
+fn check_side(w: u32, h: u32, max_side: u32) -> Result<(), TextureError> {
     if w == 0 || h == 0 {
-        return Err(format!("a texture of {w}x{h} pixels"));
+        return Err(TextureError::Malformed(format!(
+            "a texture of {w}x{h} pixels"
+        )));
     }
     if w > max_side || h > max_side {
-        return Err(format!(
+        return Err(TextureError::Malformed(format!(
             "a texture of {w}x{h} pixels, larger than the limit of {max_side} a side"
-        ));
+        )));
     }
     Ok(())
 }
@@ -67,7 +70,7 @@ fn proper_chain(mut levels: Levels) -> Levels {
 }
 
 /// Decodes a `.basis` file's first image, every level.
-pub(crate) fn decode_basis(bytes: &[u8], max_side: u32) -> Result<Levels, String> {
+pub(crate) fn decode_basis(bytes: &[u8], max_side: u32) -> Result<Levels, TextureError> {
     let header = container::parse(bytes)?;
     let y_flipped = header.flags & FLAG_Y_FLIPPED != 0;
     let mut t = Transcoder::new();
@@ -102,7 +105,7 @@ pub(crate) fn decode_basis(bytes: &[u8], max_side: u32) -> Result<Levels, String
                     ..Default::default()
                 },
             )
-            .map_err(|e| format!("a .basis file whose level {level} does not transcode ({e:?})"))?;
+            .map_err(|code| TextureError::Transcode { level, code })?;
         let mut img = to_image(rgba, w, h, level)?;
         if y_flipped {
             image::imageops::flip_vertical_in_place(&mut img);
@@ -113,17 +116,18 @@ pub(crate) fn decode_basis(bytes: &[u8], max_side: u32) -> Result<Levels, String
     Ok(proper_chain(out))
 }
 
-fn to_image(rgba: Vec<u8>, w: u32, h: u32, level: usize) -> Result<RgbaImage, String> {
+fn to_image(rgba: Vec<u8>, w: u32, h: u32, level: usize) -> Result<RgbaImage, TextureError> {
     let need = w as usize * h as usize * 4;
     if rgba.len() < need {
-        return Err(format!(
+        return Err(TextureError::Malformed(format!(
             "level {level} transcoded to {} bytes, {need} expected",
             rgba.len()
-        ));
+        )));
     }
     let mut rgba = rgba;
     rgba.truncate(need);
-    RgbaImage::from_raw(w, h, rgba).ok_or_else(|| format!("level {level} has no {w}x{h} image"))
+    RgbaImage::from_raw(w, h, rgba)
+        .ok_or_else(|| format!("level {level} has no {w}x{h} image").into())
 }
 
 /// What a KTX2 file's basic data format descriptor says.
@@ -134,7 +138,7 @@ struct Dfd {
     channels: Vec<u8>,
 }
 
-fn basic_dfd(r: &ktx2::Reader<&[u8]>) -> Result<Dfd, String> {
+fn basic_dfd(r: &ktx2::Reader<&[u8]>) -> Result<Dfd, TextureError> {
     let b = r
         .basic_dfd()
         .ok_or("a KTX2 file without a basic data format descriptor")?;
@@ -150,20 +154,20 @@ fn basic_dfd(r: &ktx2::Reader<&[u8]>) -> Result<Dfd, String> {
 }
 
 /// Decodes a KTX2 file holding Basis Universal data (ETC1S/BasisLZ or UASTC), every level.
-pub(crate) fn decode_ktx2(bytes: &[u8], max_side: u32) -> Result<Levels, String> {
-    let r = ktx2::Reader::new(bytes).map_err(|e| format!("not a readable KTX2 file: {e:?}"))?;
+pub(crate) fn decode_ktx2(bytes: &[u8], max_side: u32) -> Result<Levels, TextureError> {
+    let r = ktx2::Reader::new(bytes).map_err(TextureError::Ktx2)?;
     let h = r.header();
     if let Some(f) = h.format {
-        return Err(format!(
+        return Err(TextureError::Malformed(format!(
             "a KTX2 file of vkFormat {}; only Basis Universal KTX2 (vkFormat 0: ETC1S or UASTC) is read",
             f.value()
-        ));
+        )));
     }
     if h.pixel_depth > 1 || h.layer_count > 1 || h.face_count != 1 {
-        return Err(format!(
+        return Err(TextureError::Malformed(format!(
             "a KTX2 file of {} layers, {} faces and depth {}; only single 2D images are read",
             h.layer_count, h.face_count, h.pixel_depth
-        ));
+        )));
     }
     check_side(h.pixel_width, h.pixel_height.max(1), max_side)?;
     let dfd = basic_dfd(&r)?;
@@ -174,20 +178,20 @@ pub(crate) fn decode_ktx2(bytes: &[u8], max_side: u32) -> Result<Levels, String>
     let mut levels = match (scheme, dfd.model) {
         (1, 163) => ktx2_etc1s(&r, &dfd, max_side)?,
         (1, m) => {
-            return Err(format!(
+            return Err(TextureError::Malformed(format!(
                 "a BasisLZ KTX2 file of colour model {m} (ETC1S is 163)"
-            ))
+            )))
         }
         (0 | 2, 166) => ktx2_uastc(&r, &dfd, scheme == 2, max_side)?,
         (0 | 2, m) => {
-            return Err(format!(
+            return Err(TextureError::Malformed(format!(
                 "a KTX2 file of colour model {m}; only ETC1S (163) and UASTC (166) are read"
-            ))
+            )))
         }
         (s, _) => {
-            return Err(format!(
+            return Err(TextureError::Malformed(format!(
                 "a KTX2 file with supercompression scheme {s}; BasisLZ (1) and zstd (2) are read"
-            ))
+            )))
         }
     };
     if flip {
@@ -205,26 +209,24 @@ fn level_size(w: u32, h: u32, level: usize) -> (u32, u32) {
 
 /// ETC1S in BasisLZ: the global data's codebooks, tables and per-level slices, re-packed as
 /// the `.basis` file they are.
-fn ktx2_etc1s(r: &ktx2::Reader<&[u8]>, dfd: &Dfd, max_side: u32) -> Result<Levels, String> {
+fn ktx2_etc1s(r: &ktx2::Reader<&[u8]>, dfd: &Dfd, max_side: u32) -> Result<Levels, TextureError> {
     let h = r.header();
     let sgd = r.supercompression_global_data();
     let n_levels = h.level_count.max(1) as usize;
-    let rd = |at: usize, n: usize| -> Result<u32, String> {
+    let rd = |at: usize, n: usize| -> Result<u32, TextureError> {
         sgd.get(at..at + n)
             .map(|b| b.iter().rev().fold(0u32, |v, &x| (v << 8) | x as u32))
-            .ok_or_else(|| "a BasisLZ KTX2 file whose global data is cut short".to_string())
+            .ok_or_else(|| "a BasisLZ KTX2 file whose global data is cut short".into())
     };
     let endpoint_count = rd(0, 2)? as u16;
     let selector_count = rd(2, 2)? as u16;
     let (ep_len, sel_len, tab_len) = (rd(4, 4)? as usize, rd(8, 4)? as usize, rd(12, 4)? as usize);
     let descs_at = 20usize;
     let cb_at = descs_at + 20 * n_levels;
-    let span = |at: usize, len: usize| -> Result<&[u8], String> {
+    let span = |at: usize, len: usize| -> Result<&[u8], TextureError> {
         at.checked_add(len)
             .and_then(|end| sgd.get(at..end))
-            .ok_or_else(|| {
-                "a BasisLZ KTX2 file whose codebooks lie beyond its global data".to_string()
-            })
+            .ok_or_else(|| "a BasisLZ KTX2 file whose codebooks lie beyond its global data".into())
     };
     let endpoints = span(cb_at, ep_len)?;
     let selectors = span(cb_at + ep_len, sel_len)?;
@@ -247,7 +249,7 @@ fn ktx2_etc1s(r: &ktx2::Reader<&[u8]>, dfd: &Dfd, max_side: u32) -> Result<Level
             offset: 0,
             length: 0,
         };
-        let piece = |ofs: u32, len: u32| -> Result<&[u8], String> {
+        let piece = |ofs: u32, len: u32| -> Result<&[u8], TextureError> {
             (ofs as usize)
                 .checked_add(len as usize)
                 .and_then(|end| level.data.get(ofs as usize..end))
@@ -255,12 +257,13 @@ fn ktx2_etc1s(r: &ktx2::Reader<&[u8]>, dfd: &Dfd, max_side: u32) -> Result<Level
                     format!(
                         "a BasisLZ KTX2 file whose level {li} slice lies beyond the level's data"
                     )
+                    .into()
                 })
         };
         if w > u16::MAX as u32 || hh > u16::MAX as u32 {
-            return Err(format!(
+            return Err(TextureError::Malformed(format!(
                 "a BasisLZ KTX2 level of {w}x{hh}, beyond 65535 a side"
-            ));
+            )));
         }
         slices.push((desc(0), piece(rd(d + 4, 4)?, rd(d + 8, 4)?)?));
         if alpha {
@@ -299,31 +302,33 @@ fn ktx2_uastc(
     dfd: &Dfd,
     zstd: bool,
     max_side: u32,
-) -> Result<Levels, String> {
+) -> Result<Levels, TextureError> {
     let h = r.header();
     let mut data: Vec<Vec<u8>> = Vec::new();
     let mut descs = Vec::new();
     for (li, level) in r.levels().enumerate() {
         let (w, hh) = level_size(h.pixel_width, h.pixel_height.max(1), li);
         if w > u16::MAX as u32 || hh > u16::MAX as u32 {
-            return Err(format!(
+            return Err(TextureError::Malformed(format!(
                 "a UASTC KTX2 level of {w}x{hh}, beyond 65535 a side"
-            ));
+            )));
         }
         let (bx, by) = (w.div_ceil(4), hh.div_ceil(4));
         let need = bx as usize * by as usize * 16;
         let raw = if zstd {
-            zstd::bulk::decompress(level.data, need).map_err(|e| {
-                format!("KTX2 level {li} does not decompress as zstd within {need} bytes: {e}")
+            zstd::bulk::decompress(level.data, need).map_err(|source| TextureError::Zstd {
+                level: li,
+                need,
+                source,
             })?
         } else {
             level.data.to_vec()
         };
         if raw.len() != need {
-            return Err(format!(
+            return Err(TextureError::Malformed(format!(
                 "KTX2 level {li} ({w}x{hh}) holds {} bytes of UASTC; {need} expected",
                 raw.len()
-            ));
+            )));
         }
         descs.push(SliceDesc {
             image: 0,

@@ -332,8 +332,12 @@ mod tests {
         let basis = encode_basis(&img, BasisCodec::Etc1s, false).unwrap();
         assert!(decode_basis(&basis, 32)
             .unwrap_err()
+            .to_string()
             .contains("limit of 32"));
         let ktx = encode_ktx2(&img, BasisCodec::Uastc).unwrap();
-        assert!(decode_ktx2(&ktx, 32).unwrap_err().contains("limit of 32"));
+        assert!(decode_ktx2(&ktx, 32)
+            .unwrap_err()
+            .to_string()
+            .contains("limit of 32"));
     }
 }

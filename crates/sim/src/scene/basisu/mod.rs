@@ -5,5 +5,7 @@
 pub(crate) mod container;
 pub(crate) mod decode;
 pub mod encode;
+mod error;
 
 pub use encode::{encode_basis, encode_ktx2, BasisCodec, EncodeError};
+pub use error::TextureError;

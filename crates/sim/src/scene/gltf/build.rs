@@ -232,30 +232,32 @@ fn decode_bytes(
     bytes: &[u8],
     options: &LoadOptions,
 ) -> Result<Vec<image::RgbaImage>, SceneError> {
-    let what = format!("images[{src}]");
     let side = options.limits.max_texture_side;
+    let texture_err = |read_as: &str, e: crate::BoxError| SceneError::Texture {
+        path: path.to_path_buf(),
+        image: format!("images[{src}] ({read_as})"),
+        source: e,
+    };
     if crate::scene::basisu::decode::is_basis(bytes) {
         return crate::scene::basisu::decode::decode_basis(bytes, side)
-            .map_err(|e| fmt_err(path, format!("{what} (Basis Universal .basis): {e}")));
+            .map_err(|e| texture_err("Basis Universal .basis", e.into()));
     }
     if crate::scene::basisu::decode::is_ktx2(bytes) {
         return crate::scene::basisu::decode::decode_ktx2(bytes, side)
-            .map_err(|e| fmt_err(path, format!("{what} (KTX2): {e}")));
+            .map_err(|e| texture_err("KTX2", e.into()));
     }
+    let as_image = format!("PNG, JPEG, Basis or KTX2 within {side}x{side} pixels");
     let mut limits = image::Limits::default();
     limits.max_image_width = Some(side);
     limits.max_image_height = Some(side);
     limits.max_alloc = Some((side as u64 * side as u64 * 4).saturating_add(64 << 20));
     let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
         .with_guessed_format()
-        .map_err(|e| fmt_err(path, format!("{what}: {e}")))?;
+        .map_err(|e| texture_err(&as_image, e.into()))?;
     reader.limits(limits);
-    let decoded = reader.decode().map_err(|e| {
-        fmt_err(
-            path,
-            format!("{what} does not decode as PNG, JPEG, Basis or KTX2 within {side}x{side} pixels: {e}"),
-        )
-    })?;
+    let decoded = reader
+        .decode()
+        .map_err(|e| texture_err(&as_image, e.into()))?;
     Ok(vec![decoded.to_rgba8()])
 }
 

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 /// Why a descriptor could not be read.
 #[derive(Debug, thiserror::Error)]
 pub enum DescriptorError {
-    #[error("cannot read the HM3D semantic descriptor {path}: {source}")]
+    #[error("cannot read the HM3D semantic descriptor {path}")]
     Io {
         path: PathBuf,
         #[source]
