@@ -8,6 +8,7 @@
 
 use super::coerce::{self, field, norm_key};
 use super::loose_json::parse_loose;
+use super::problem::AnswerProblem;
 use super::types::{Decision, GlobalSummary, LocalDescription};
 use serde_json::{Map, Value};
 
@@ -27,24 +28,6 @@ pub struct AnswerError {
     pub message: String,
     /// The model's answer, unchanged.
     pub raw: String,
-}
-
-/// What is wrong with an answer, phrased for the model: the repair prompt shows it
-/// ("the field \"direction\" is missing").
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{0}")]
-pub struct AnswerProblem(pub String);
-
-impl From<String> for AnswerProblem {
-    fn from(s: String) -> Self {
-        AnswerProblem(s)
-    }
-}
-
-impl From<&str> for AnswerProblem {
-    fn from(s: &str) -> Self {
-        AnswerProblem(s.to_string())
-    }
 }
 
 /// An answer type the forgiving parser can read.

@@ -253,7 +253,7 @@ pub struct Decision {
 impl Decision {
     /// Checks that `direction` is one of the directions offered (e.g. `[1, 2, 3, 4, 5, 6]`, or
     /// `[6, 1, 2]` for the 3-view set). The message tells the model what to fix.
-    pub fn validate(&self, allowed: &[u8]) -> Result<(), super::AnswerProblem> {
+    pub fn validate(&self, allowed: &[u8]) -> Result<(), super::problem::AnswerProblem> {
         if allowed.contains(&self.direction) {
             Ok(())
         } else {
@@ -262,7 +262,7 @@ impl Decision {
                 .map(|d| d.to_string())
                 .collect::<Vec<_>>()
                 .join(", ");
-            Err(super::AnswerProblem(format!(
+            Err(super::problem::AnswerProblem(format!(
                 "direction {} is not one of the offered directions {list}; answer with one of them",
                 self.direction
             )))
