@@ -56,7 +56,7 @@ pub enum SceneError {
     #[error("{path}: {image} does not decode")]
     Texture {
         path: PathBuf,
-        /// Which image, and as what it was read ("images[2] (KTX2)").
+        /// Which image, and as what it was read (`images[2] (KTX2)`).
         image: String,
         #[source]
         source: BoxError,
