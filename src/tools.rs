@@ -3,21 +3,15 @@
 
 use crate::cli::{self, SceneSource};
 use anyhow::{anyhow, Context, Result};
-use panonav_agent::job::StartSpec;
 use panonav_sim::house::{generate_house, write_house, HouseSpec};
 use panonav_sim::render::{capture_panorama, image_io, CameraIntrinsics, Renderer, ViewLayout};
 use panonav_sim::{parse_actions, Embodiment, Scene, Simulator, SuccessCriterion};
 use std::sync::Arc;
 
-/// The scene of a source and its simulator (grid within `--max-extent`, on the floor of
-/// `start` when it gives a height); what the loader and the grid repaired or left out is
-/// printed as warnings.
-pub fn simulator(
-    source: &SceneSource,
-    e: Embodiment,
-    start: Option<&StartSpec>,
-) -> Result<(Arc<Scene>, Simulator)> {
-    let (scene, sim) = source.to_source().simulator_at(e, start)?;
+/// The scene of a source and its simulator (the navigable surface over every storey, within
+/// `--max-extent`); what the loader and the grid repaired or left out is printed as warnings.
+pub fn simulator(source: &SceneSource, e: Embodiment) -> Result<(Arc<Scene>, Simulator)> {
+    let (scene, sim) = source.to_source().simulator(e)?;
     for w in sim.warnings() {
         eprintln!("warning: {w}");
     }
@@ -49,7 +43,7 @@ pub fn scene_gen(
 }
 
 pub fn scene_info(source: &SceneSource, json: bool) -> Result<i32> {
-    let (scene, sim) = simulator(source, Embodiment::default(), None)?;
+    let (scene, sim) = simulator(source, Embodiment::default())?;
     let b = scene.bounds();
     let mut by_cat: std::collections::BTreeMap<String, Vec<&panonav_sim::ObjectInstance>> =
         Default::default();
@@ -136,7 +130,7 @@ pub fn sim_cmd(args: cli::SimArgs) -> Result<i32> {
         allow_sliding: args.sliding,
         ..Default::default()
     };
-    let (_, mut sim) = simulator(&args.source, e, args.start.as_ref())?;
+    let (_, mut sim) = simulator(&args.source, e)?;
     let actions = parse_actions(&args.actions).map_err(|e| anyhow!(e))?;
     let goal = match &args.target {
         Some(t) => Some(sim.make_goal(t, SuccessCriterion::default())?),
@@ -201,7 +195,7 @@ pub fn render_cmd(args: cli::RenderArgs) -> Result<i32> {
         hfov_deg: args.hfov,
         ..Default::default()
     };
-    let (scene, sim) = simulator(&args.source, e.clone(), args.at.as_ref())?;
+    let (scene, sim) = simulator(&args.source, e.clone())?;
     let state = match &args.at {
         Some(s) => s.state(&sim, args.yaw),
         None => {

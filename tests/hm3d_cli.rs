@@ -394,7 +394,7 @@ fn a_two_storey_hm3d_house_runs_each_episode_on_its_own_floor() {
 }
 
 #[test]
-fn a_start_with_a_height_maps_the_storey_under_it() {
+fn one_surface_holds_both_storeys_and_a_start_with_a_height_stands_on_its_own() {
     use panonav_agent::job::{SceneSource, StartSpec};
     use panonav_sim::house::{generate_house, write_house, HouseSpec};
     use panonav_sim::Embodiment;
@@ -407,40 +407,37 @@ fn a_start_with_a_height_maps_the_storey_under_it() {
         path: Some(path),
         ..Default::default()
     };
-    // a free place downstairs (a file's grid by default: the estimated, lowest floor)
-    let (_, below) = source.simulator_at(Embodiment::default(), None).unwrap();
-    let c = (0..below.grid.free.len())
-        .find(|&c| below.grid.free[c] && c % 7 == 0)
+    let (_, mut sim) = source.simulator(Embodiment::default()).unwrap();
+    // a free place downstairs, and the free place right above it upstairs: two cells
+    let c = (0..sim.grid.free.len())
+        .find(|&c| sim.grid.free[c] && sim.grid.ground[c].abs() < 0.05 && c % 7 == 0)
         .unwrap();
-    let p = below.grid.cell_center(c);
-    assert!(
-        p.y.abs() < 0.05,
-        "the default grid is the ground floor: {p:?}"
-    );
-    // the floor the grid maps under the start, and where the start stands
-    let storey = |spec: StartSpec| {
-        let (_, mut sim) = source
-            .simulator_at(Embodiment::default(), Some(&spec))
-            .unwrap();
+    let p = sim.grid.cell_center(c);
+    let above = sim
+        .grid
+        .cell_of(&nalgebra::Point3::new(p.x, dy, p.z))
+        .unwrap();
+    assert!(sim.grid.free[above] && above != c);
+    assert!((sim.grid.ground[above] - dy).abs() < 0.05);
+    // without stairs the storeys are apart: no path from one to the other
+    assert_ne!(sim.grid.component[c], sim.grid.component[above]);
+    // x,z: the ground floor; x,y,z upstairs: the upper floor
+    let mut stand = |spec: StartSpec| {
         let start = spec.state(&sim, 0.0);
         let cell = sim.grid.cell_of(&start.position).unwrap();
-        assert!(
-            sim.grid.free[cell],
-            "the start's cell is navigable on the mapped floor"
-        );
+        assert!(sim.grid.free[cell], "the start's cell is navigable");
         sim.reset(start, None).unwrap();
         (sim.grid.ground[cell], sim.state().position.y)
     };
-    // x,z: the ground floor; x,y,z upstairs: the upper floor's grid
-    let (ground, y) = storey(StartSpec::Xz(p.x, p.z));
+    let (ground, y) = stand(StartSpec::Xz(p.x, p.z));
     assert!(
         ground.abs() < 0.05 && y.abs() < 0.05,
-        "grid floor {ground}, start at {y} m"
+        "floor {ground}, start at {y} m"
     );
-    let (upper, y) = storey(StartSpec::Xyz(p.x, dy, p.z));
+    let (upper, y) = stand(StartSpec::Xyz(p.x, dy, p.z));
     assert!(
         (upper - dy).abs() < 0.05,
-        "grid floor {upper} under a start at {dy} m"
+        "floor {upper} under a start at {dy} m"
     );
     assert!((y - dy).abs() < 0.05, "the start stands at {y} m");
 }

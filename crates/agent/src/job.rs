@@ -73,8 +73,8 @@ impl SceneSource {
             .map_err(AgentError::Option)
     }
 
-    /// The scene and the floor height its grid is built at (0 for the bundled house, `None`:
-    /// estimated, for files).
+    /// The scene and the height of its main floor (0 for the bundled house, `None`: estimated,
+    /// for files).
     pub fn load(&self) -> Result<(Arc<Scene>, Option<f32>), SceneError> {
         load_scene_source(self.path.as_deref(), self.z_up)
     }
@@ -92,39 +92,6 @@ impl SceneSource {
             &self.grid_limits,
         )?;
         Ok((scene, sim))
-    }
-}
-
-impl SceneSource {
-    /// [`Self::simulator`], with the navigable grid on the floor of `start` when it gives a
-    /// height (`x,y,z`) whose floor is not the one the grid maps (an upper storey): the floor
-    /// under the point, found by a ray down from half an agent height above it. The scene is
-    /// loaded and its collision world built once; only the grid is built again.
-    pub fn simulator_at(
-        &self,
-        embodiment: Embodiment,
-        start: Option<&StartSpec>,
-    ) -> Result<(Arc<Scene>, Simulator), JobError> {
-        let (scene, sim) = self.simulator(embodiment)?;
-        let Some(&StartSpec::Xyz(x, y, z)) = start else {
-            return Ok((scene, sim));
-        };
-        let e = &sim.embodiment;
-        let Some(floor) = sim
-            .world
-            .ground_below(x, z, y + 0.5 * e.height, e.height + 1.0)
-        else {
-            return Ok((scene, sim)); // no floor there: the start's own error says so
-        };
-        let mapped = sim
-            .grid
-            .cell_of(&Point3::new(x, floor, z))
-            .map(|c| sim.grid.ground[c])
-            .is_some_and(|g| g.is_finite() && (g - floor).abs() <= e.height * 0.5);
-        if mapped {
-            return Ok((scene, sim));
-        }
-        Ok((scene, sim.on_floor(floor)))
     }
 }
 
@@ -228,9 +195,7 @@ impl EpisodeJob {
     pub fn prepare(&self, backends: &Backends) -> Result<PreparedEpisode, JobError> {
         self.validate()?;
         let embodiment = self.options.embodiment(Embodiment::default());
-        let (scene, mut sim) = self
-            .source
-            .simulator_at(embodiment.clone(), self.start.as_ref())?;
+        let (scene, mut sim) = self.source.simulator(embodiment.clone())?;
         let criterion = self.options.criterion(SuccessCriterion::default());
         let goal = sim.make_goal(&self.target, criterion)?;
         let start = match &self.start {

@@ -232,10 +232,7 @@ fn grid_rows(rows: &mut Vec<Row>, spec: &HouseSpec, h108: &Scene, e: &Embodiment
         ext.z,
         h108.triangle_count()
     );
-    let opts = NavGridOptions {
-        cell_size: 0.05,
-        floor_y: 0.0,
-    };
+    let opts = NavGridOptions { cell_size: 0.05 };
     let mut nav_times = Vec::new();
     let mut world_times = Vec::new();
     let mut grid = None;

@@ -1,10 +1,23 @@
-//! Navigability: a grid of floor cells where the agent's cylinder fits, connected by steps it
-//! can climb, and geodesic distances over it.
+//! Navigability: one surface over every storey, built the way Recast builds Habitat's navmesh
+//! (a heightfield of walkable spans, joined where the agent can step), and geodesic distances
+//! over it.
 //!
-//! A cell is navigable when a vertical ray finds floor under its centre and the body stands
-//! clear there. Distances come from a multi-source Lazy Theta* over the 8 neighbours
-//! ([`DistanceField`]): each cell keeps a parent towards the goal set that it sees in a straight
-//! line, so distances are any-angle, exact up to the cell size.
+//! The grid is a lattice of vertical columns (`nx` by `nz`, `cell_size` apart). A ray cast down
+//! each column from above the scene finds every surface in it, top to bottom; each is a *span*
+//! (a cell of the grid: cell indices are span indices). A span is navigable (`free`) when the
+//! agent's body stands clear on it: the surface above it is at least an agent height up (a
+//! cheap test) and the agent's cylinder meets no geometry there. Spans of neighbouring columns
+//! are joined when their floors differ by no more than the embodiment's step (`max_step`), so
+//! stairs and ramps join floors and a slab's underside or a table's top stays apart.
+//!
+//! Roofs: a component whose spans all have open sky above them (nothing over the surface) is
+//! the top of a roof or of a ceiling, not a floor, when the scene has a component under cover;
+//! it is left out. A scene open to the sky everywhere (a courtyard) keeps its spans.
+//!
+//! Distances come from a multi-source Lazy Theta* over the 8 neighbours ([`DistanceField`]):
+//! each cell keeps a parent towards the goal set that it sees in a straight line along the
+//! surface, so distances are any-angle, exact up to the cell size, and measured in 3D (a flight
+//! of stairs counts its rise).
 
 use crate::collision::CollisionWorld;
 use crate::scene::Aabb;
@@ -18,8 +31,6 @@ use std::collections::BinaryHeap;
 pub struct NavGridOptions {
     /// Cell edge (m).
     pub cell_size: f32,
-    /// Floor height (m) of the level to map; rays start one agent height above it.
-    pub floor_y: f32,
 }
 
 impl NavGridOptions {
@@ -28,7 +39,7 @@ impl NavGridOptions {
     /// The largest usable cell edge (m): coarser cells cannot tell a door from a wall.
     pub const MAX_CELL_SIZE: f32 = 1.0;
     /// The cell edge (m) unless one is given: 5 cm, fine enough for doorways at Habitat's
-    /// 0.18 m agent radius.
+    /// 0.18 m agent radius (and Habitat's `NavMeshSettings.cell_size`).
     pub const DEFAULT_CELL_SIZE: f32 = 0.05;
 }
 
@@ -36,29 +47,39 @@ impl Default for NavGridOptions {
     fn default() -> Self {
         Self {
             cell_size: Self::DEFAULT_CELL_SIZE,
-            floor_y: 0.0,
         }
     }
 }
 
-/// Navigable cells of one floor level.
+/// Surfaces a column may hold; more (a stack of thin shelves) are left out below the first.
+const MAX_SPANS_PER_COLUMN: usize = 32;
+
+/// How far below a surface the next ray down a column starts (m).
+const RAY_GAP: f32 = 0.01;
+
+/// Navigable spans of every storey.
 #[derive(Debug, Clone)]
 pub struct NavGrid {
     pub origin_x: f32,
     pub origin_z: f32,
     pub cell_size: f32,
+    /// Columns along x and z.
     pub nx: usize,
     pub nz: usize,
-    /// Floor height per cell (NaN where no floor was found).
+    /// The spans of column `k` are `column_start[k]..column_start[k + 1]`, top surface first.
+    pub column_start: Vec<u32>,
+    /// The column of each span (`iz * nx + ix`).
+    pub span_column: Vec<u32>,
+    /// Floor height per span.
     pub ground: Vec<f32>,
-    /// Body fits and floor found.
+    /// Body fits on the span (and it is not a roof).
     pub free: Vec<bool>,
-    /// Connected component id per free cell (u32::MAX for blocked cells).
+    /// Connected component id per free span (u32::MAX for blocked spans).
     pub component: Vec<u32>,
     pub max_step: f32,
 }
 
-const NEIGHBOURS: [(i32, i32); 16] = [
+const NEIGHBOURS: [(i32, i32); 8] = [
     (1, 0),
     (-1, 0),
     (0, 1),
@@ -67,18 +88,38 @@ const NEIGHBOURS: [(i32, i32); 16] = [
     (1, -1),
     (-1, 1),
     (-1, -1),
-    (2, 1),
-    (2, -1),
-    (-2, 1),
-    (-2, -1),
-    (1, 2),
-    (1, -2),
-    (-1, 2),
-    (-1, -2),
 ];
 
+/// One column's surfaces, top first: (floor height, body fits, open sky above).
+type ColumnSpans = Vec<(f32, bool, bool)>;
+
+/// The surfaces of the column at (x, z) between `top` and `bottom`, top first.
+fn column_spans(
+    world: &CollisionWorld,
+    e: &Embodiment,
+    x: f32,
+    z: f32,
+    top: f32,
+    bottom: f32,
+) -> ColumnSpans {
+    let mut out = Vec::new();
+    let mut from = top;
+    let mut above: Option<f32> = None;
+    while out.len() < MAX_SPANS_PER_COLUMN && from > bottom {
+        let Some(y) = world.ground_below(x, z, from, from - bottom) else {
+            break;
+        };
+        let headroom = above.map_or(f32::INFINITY, |a| a - y);
+        let fits = headroom >= e.height && world.body_is_clear(&Point3::new(x, y, z), e);
+        out.push((y, fits, above.is_none()));
+        above = Some(y);
+        from = y - RAY_GAP;
+    }
+    out
+}
+
 impl NavGrid {
-    /// Builds the grid over the horizontal extent of `bounds`, using both cores.
+    /// Builds the grid over the extent of `bounds` (every storey in it), using both cores.
     pub fn build(
         world: &CollisionWorld,
         bounds: &Aabb,
@@ -90,34 +131,11 @@ impl NavGrid {
         let origin_z = bounds.min.z;
         let nx = (((bounds.max.x - bounds.min.x) / cs).ceil() as usize).max(1);
         let nz = (((bounds.max.z - bounds.min.z) / cs).ceil() as usize).max(1);
-        let mut ground = vec![f32::NAN; nx * nz];
-        let mut free = vec![false; nx * nz];
-        let threads = std::thread::available_parallelism()
-            .map(|n| n.get())
-            .unwrap_or(1)
-            .min(8);
-        let rows_per = nz.div_ceil(threads);
-        std::thread::scope(|s| {
-            for (chunk, (g, f)) in ground
-                .chunks_mut(rows_per * nx)
-                .zip(free.chunks_mut(rows_per * nx))
-                .enumerate()
-            {
-                s.spawn(move || {
-                    for (k, (gc, fc)) in g.iter_mut().zip(f.iter_mut()).enumerate() {
-                        let idx = chunk * rows_per * nx + k;
-                        let (ix, iz) = (idx % nx, idx / nx);
-                        let x = origin_x + (ix as f32 + 0.5) * cs;
-                        let z = origin_z + (iz as f32 + 0.5) * cs;
-                        let from = options.floor_y + e.height;
-                        if let Some(y) = world.ground_below(x, z, from, e.height + 1.0) {
-                            *gc = y;
-                            *fc = (y - options.floor_y).abs() <= e.height
-                                && world.body_is_clear(&Point3::new(x, y, z), e);
-                        }
-                    }
-                });
-            }
+        let (top, bottom) = (bounds.max.y + 0.05, bounds.min.y - 0.05);
+        let columns = scan_columns(nx, nz, |ix, iz| {
+            let x = origin_x + (ix as f32 + 0.5) * cs;
+            let z = origin_z + (iz as f32 + 0.5) * cs;
+            column_spans(world, e, x, z, top, bottom)
         });
         let mut grid = NavGrid {
             origin_x,
@@ -125,13 +143,51 @@ impl NavGrid {
             cell_size: cs,
             nx,
             nz,
-            ground,
-            free,
-            component: vec![u32::MAX; nx * nz],
+            column_start: Vec::with_capacity(nx * nz + 1),
+            span_column: Vec::new(),
+            ground: Vec::new(),
+            free: Vec::new(),
+            component: Vec::new(),
             max_step: e.max_step_height,
         };
+        let mut open_sky = Vec::new();
+        for (k, spans) in columns.iter().enumerate() {
+            grid.column_start.push(grid.ground.len() as u32);
+            for &(y, fits, open) in spans {
+                grid.span_column.push(k as u32);
+                grid.ground.push(y);
+                grid.free.push(fits);
+                open_sky.push(open);
+            }
+        }
+        grid.column_start.push(grid.ground.len() as u32);
+        grid.component = vec![u32::MAX; grid.ground.len()];
         grid.label_components();
+        grid.drop_roofs(&open_sky);
         grid
+    }
+
+    /// Leaves out the components that have open sky over every span (roofs, the tops of
+    /// ceilings), when some component is under cover; then numbers the components again.
+    fn drop_roofs(&mut self, open_sky: &[bool]) {
+        let n = self.components_by_size().len();
+        let mut covered = vec![false; n];
+        for (s, &c) in self.component.iter().enumerate() {
+            if c != u32::MAX && !open_sky[s] {
+                covered[c as usize] = true;
+            }
+        }
+        if !covered.iter().any(|&c| c) || covered.iter().all(|&c| c) {
+            return;
+        }
+        for s in 0..self.free.len() {
+            let c = self.component[s];
+            if c != u32::MAX && !covered[c as usize] {
+                self.free[s] = false;
+            }
+        }
+        self.component.fill(u32::MAX);
+        self.label_components();
     }
 
     fn label_components(&mut self) {
@@ -144,7 +200,7 @@ impl NavGrid {
             self.component[start] = next;
             stack.push(start);
             while let Some(c) = stack.pop() {
-                for &(dx, dz) in &NEIGHBOURS[..8] {
+                for &(dx, dz) in &NEIGHBOURS {
                     if let Some(n) = self.step(c, dx, dz) {
                         if self.component[n] == u32::MAX {
                             self.component[n] = next;
@@ -157,38 +213,65 @@ impl NavGrid {
         }
     }
 
-    /// The neighbour of cell `c` at (dx, dz) if the agent can move there directly.
+    /// The spans of column `k`.
+    pub fn spans(&self, k: usize) -> std::ops::Range<usize> {
+        self.column_start[k] as usize..self.column_start[k + 1] as usize
+    }
+
+    /// The column of span `c` as (ix, iz).
+    pub fn column_xz(&self, c: usize) -> (usize, usize) {
+        let k = self.span_column[c] as usize;
+        (k % self.nx, k / self.nx)
+    }
+
+    /// The column at (ix + dx, iz + dz) of span `c`'s, if on the grid.
+    fn column_at(&self, c: usize, dx: i32, dz: i32) -> Option<usize> {
+        let (ix, iz) = self.column_xz(c);
+        let (jx, jz) = (ix as i32 + dx, iz as i32 + dz);
+        (jx >= 0 && jz >= 0 && (jx as usize) < self.nx && (jz as usize) < self.nz)
+            .then(|| jz as usize * self.nx + jx as usize)
+    }
+
+    /// The free span of column `k` nearest `y`, within a step of it.
+    fn free_near(&self, k: usize, y: f32) -> Option<usize> {
+        self.spans(k)
+            .filter(|&s| self.free[s] && (self.ground[s] - y).abs() <= self.max_step)
+            .min_by(|&a, &b| {
+                (self.ground[a] - y)
+                    .abs()
+                    .total_cmp(&(self.ground[b] - y).abs())
+            })
+    }
+
+    /// The neighbour of cell `c` at (dx, dz) if the agent can move there directly: a free span
+    /// of that column within a step of `c`'s floor (diagonal moves also need the two columns
+    /// they cut through).
     fn step(&self, c: usize, dx: i32, dz: i32) -> Option<usize> {
-        let (ix, iz) = ((c % self.nx) as i32, (c / self.nx) as i32);
-        let (jx, jz) = (ix + dx, iz + dz);
-        if jx < 0 || jz < 0 || jx >= self.nx as i32 || jz >= self.nz as i32 {
-            return None;
-        }
-        let n = jz as usize * self.nx + jx as usize;
-        if !self.free[n] || (self.ground[n] - self.ground[c]).abs() > self.max_step {
-            return None;
-        }
-        // diagonal and knight moves need the cells they cut through
-        if dx.abs() + dz.abs() > 1 {
-            let sx = dx.signum();
-            let sz = dz.signum();
-            for (ax, az) in [(sx, 0), (0, sz), (dx - sx, dz - sz)] {
-                if (ax, az) == (0, 0) || (ax, az) == (dx, dz) {
-                    continue;
-                }
-                let m = (iz + az) as usize * self.nx + (ix + ax) as usize;
-                if !self.free[m] {
-                    return None;
-                }
+        let y = self.ground[c];
+        let n = self.free_near(self.column_at(c, dx, dz)?, y)?;
+        if dx != 0 && dz != 0 {
+            for (ax, az) in [(dx, 0), (0, dz)] {
+                self.free_near(self.column_at(c, ax, az)?, y)?;
             }
         }
         Some(n)
     }
 
+    /// The cell under `p`: in `p`'s column, the span whose floor is the highest at most a step
+    /// above `p` (the floor `p` stands on, or the one below it). None off the grid or below
+    /// every surface.
     pub fn cell_of(&self, p: &Point3<f32>) -> Option<usize> {
-        let fx = (p.x - self.origin_x) / self.cell_size;
-        let fz = (p.z - self.origin_z) / self.cell_size;
-        if fx < 0.0 || fz < 0.0 {
+        let k = self.column_of(p.x, p.z)?;
+        // spans run top first: the first one not above p (with a step's slack) is under it
+        self.spans(k)
+            .find(|&s| self.ground[s] <= p.y + self.max_step + 0.05)
+    }
+
+    /// The column under (x, z), if on the grid.
+    pub fn column_of(&self, x: f32, z: f32) -> Option<usize> {
+        let fx = (x - self.origin_x) / self.cell_size;
+        let fz = (z - self.origin_z) / self.cell_size;
+        if !(fx >= 0.0 && fz >= 0.0) {
             return None;
         }
         let (ix, iz) = (fx as usize, fz as usize);
@@ -196,7 +279,7 @@ impl NavGrid {
     }
 
     pub fn cell_center(&self, c: usize) -> Point3<f32> {
-        let (ix, iz) = (c % self.nx, c / self.nx);
+        let (ix, iz) = self.column_xz(c);
         Point3::new(
             self.origin_x + (ix as f32 + 0.5) * self.cell_size,
             self.ground[c],
@@ -204,7 +287,8 @@ impl NavGrid {
         )
     }
 
-    /// The navigable cell nearest to `p` within `radius` (m), preferring `p`'s own cell.
+    /// The navigable cell nearest to `p` within `radius` (m), horizontally, on `p`'s floor
+    /// (within a step and 5 cm of its height), preferring `p`'s own column.
     pub fn nearest_free(&self, p: &Point3<f32>, radius: f32) -> Option<usize> {
         let r = (radius / self.cell_size).ceil() as i32;
         let fx = ((p.x - self.origin_x) / self.cell_size).floor() as i32;
@@ -216,14 +300,16 @@ impl NavGrid {
                 if ix < 0 || iz < 0 || ix >= self.nx as i32 || iz >= self.nz as i32 {
                     continue;
                 }
-                let c = iz as usize * self.nx + ix as usize;
-                if !self.free[c] || (self.ground[c] - p.y).abs() > self.max_step + 0.05 {
-                    continue;
-                }
-                let q = self.cell_center(c);
-                let d = ((q.x - p.x).powi(2) + (q.z - p.z).powi(2)).sqrt();
-                if d <= radius && best.is_none_or(|(bd, _)| d < bd) {
-                    best = Some((d, c));
+                let k = iz as usize * self.nx + ix as usize;
+                for c in self.spans(k) {
+                    if !self.free[c] || (self.ground[c] - p.y).abs() > self.max_step + 0.05 {
+                        continue;
+                    }
+                    let q = self.cell_center(c);
+                    let d = ((q.x - p.x).powi(2) + (q.z - p.z).powi(2)).sqrt();
+                    if d <= radius && best.is_none_or(|(bd, _)| d < bd) {
+                        best = Some((d, c));
+                    }
                 }
             }
         }
@@ -258,60 +344,126 @@ impl NavGrid {
             .collect()
     }
 
-    /// Whether the straight segment between two cell centres stays on free cells whose floor
-    /// changes by no more than a step between neighbours.
+    /// The free span a map shows at column `k`: the one nearest `y` (a storey's floor height).
+    pub fn shown_span(&self, k: usize, y: f32) -> Option<usize> {
+        self.spans(k).filter(|&s| self.free[s]).min_by(|&a, &b| {
+            (self.ground[a] - y)
+                .abs()
+                .total_cmp(&(self.ground[b] - y).abs())
+        })
+    }
+
+    /// 3D distance (m) between two cells' centres.
+    fn distance(&self, a: usize, b: usize) -> f32 {
+        let (ax, az) = self.column_xz(a);
+        let (bx, bz) = self.column_xz(b);
+        let h = ((ax as f32 - bx as f32).powi(2) + (az as f32 - bz as f32).powi(2)).sqrt()
+            * self.cell_size;
+        let v = self.ground[a] - self.ground[b];
+        if v == 0.0 {
+            h
+        } else {
+            (h * h + v * v).sqrt()
+        }
+    }
+}
+
+/// `scan(ix, iz)` for every column, rows split over the cores.
+fn scan_columns(
+    nx: usize,
+    nz: usize,
+    scan: impl Fn(usize, usize) -> ColumnSpans + Sync,
+) -> Vec<ColumnSpans> {
+    let threads = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+        .min(8);
+    let rows_per = nz.div_ceil(threads).max(1);
+    let mut out: Vec<ColumnSpans> = vec![Vec::new(); nx * nz];
+    std::thread::scope(|s| {
+        for (chunk, cols) in out.chunks_mut(rows_per * nx).enumerate() {
+            let scan = &scan;
+            s.spawn(move || {
+                for (k, col) in cols.iter_mut().enumerate() {
+                    let idx = chunk * rows_per * nx + k;
+                    *col = scan(idx % nx, idx / nx);
+                }
+            });
+        }
+    });
+    out
+}
+
+impl NavGrid {
+    /// Whether the straight segment between two cell centres stays on free cells of one
+    /// surface: at every sample the columns the body sweeps have a free span within a step of
+    /// the floor before it, and the segment ends on `b` (not on another storey's span of `b`'s
+    /// column).
     pub fn line_of_sight(&self, a: usize, b: usize) -> bool {
         self.sight_with(a, b, None)
+    }
+
+    /// The free span of column `k`, when it is the column's only one.
+    fn only_free(&self, k: usize) -> Option<usize> {
+        let mut it = self.spans(k).filter(|&s| self.free[s]);
+        let first = it.next()?;
+        it.next().is_none().then_some(first)
     }
 
     /// Per cell, its "core clearance" (see [`Sight`]).
     fn sight(&self) -> Sight {
         let (nx, nz) = (self.nx, self.nz);
-        // core: the 3 x 3 cells around it on the grid, free, and within a step of each other
-        let mut clearance = vec![0u16; nx * nz];
-        for iz in 1..nz.saturating_sub(1) {
-            for ix in 1..nx.saturating_sub(1) {
-                let (mut lo, mut hi, mut ok) = (f32::INFINITY, f32::NEG_INFINITY, true);
-                'block: for dz in 0..3 {
-                    for dx in 0..3 {
-                        let c = (iz + dz - 1) * nx + ix + dx - 1;
-                        if !self.free[c] {
+        let n = self.ground.len();
+        let mut clearance = vec![0u16; n];
+        // core: the 3 x 3 columns around it hold one free span each (one storey there), within
+        // a step of each other
+        for (k, s) in (0..nx * nz).filter_map(|k| Some((k, self.only_free(k)?))) {
+            let (ix, iz) = (k % nx, k / nx);
+            if ix == 0 || iz == 0 || ix + 1 >= nx || iz + 1 >= nz {
+                continue;
+            }
+            let (mut lo, mut hi, mut ok) = (f32::INFINITY, f32::NEG_INFINITY, true);
+            'block: for dz in 0..3 {
+                for dx in 0..3 {
+                    match self.only_free((iz + dz - 1) * nx + ix + dx - 1) {
+                        Some(m) => {
+                            lo = lo.min(self.ground[m]);
+                            hi = hi.max(self.ground[m]);
+                        }
+                        None => {
                             ok = false;
                             break 'block;
                         }
-                        lo = lo.min(self.ground[c]);
-                        hi = hi.max(self.ground[c]);
                     }
                 }
-                if ok && hi - lo <= self.max_step {
-                    clearance[iz * nx + ix] = u16::MAX;
-                }
+            }
+            if ok && hi - lo <= self.max_step {
+                clearance[s] = u16::MAX;
             }
         }
         // Chebyshev distance to the nearest non-core cell: a two-pass chamfer over the 8
-        // neighbours (exact for this metric); cells on the border are never core
-        let at = |ix: isize, iz: isize| -> Option<usize> {
-            (ix >= 0 && iz >= 0 && (ix as usize) < nx && (iz as usize) < nz)
-                .then(|| iz as usize * nx + ix as usize)
+        // neighbours (exact for this metric: core cells sit in one-storey columns, so around
+        // them the surface is a plain grid); a missing neighbour counts as a non-core one
+        let pass = |clearance: &mut Vec<u16>, s: usize, dirs: &[(i32, i32)]| {
+            for &(dx, dz) in dirs {
+                let v = match self.column_at(s, dx, dz) {
+                    Some(k) => match self.free_near(k, self.ground[s]) {
+                        Some(m) => clearance[m].saturating_add(1),
+                        None => 1,
+                    },
+                    None => continue,
+                };
+                clearance[s] = clearance[s].min(v);
+            }
         };
-        for iz in 0..nz as isize {
-            for ix in 0..nx as isize {
-                let c = iz as usize * nx + ix as usize;
-                for (dx, dz) in [(-1, -1), (0, -1), (1, -1), (-1, 0)] {
-                    if let Some(m) = at(ix + dx, iz + dz) {
-                        clearance[c] = clearance[c].min(clearance[m].saturating_add(1));
-                    }
-                }
+        for s in 0..n {
+            if clearance[s] > 0 {
+                pass(&mut clearance, s, &[(-1, -1), (0, -1), (1, -1), (-1, 0)]);
             }
         }
-        for iz in (0..nz as isize).rev() {
-            for ix in (0..nx as isize).rev() {
-                let c = iz as usize * nx + ix as usize;
-                for (dx, dz) in [(1, 1), (0, 1), (-1, 1), (1, 0)] {
-                    if let Some(m) = at(ix + dx, iz + dz) {
-                        clearance[c] = clearance[c].min(clearance[m].saturating_add(1));
-                    }
-                }
+        for s in (0..n).rev() {
+            if clearance[s] > 0 {
+                pass(&mut clearance, s, &[(1, 1), (0, 1), (-1, 1), (1, 0)]);
             }
         }
         Sight { clearance }
@@ -320,8 +472,11 @@ impl NavGrid {
     /// [`Self::line_of_sight`], skipping the samples that [`Sight`] proves pass: the same
     /// answer, without walking the open stretches of the segment.
     fn sight_with(&self, a: usize, b: usize, sight: Option<&Sight>) -> bool {
-        let (ax, az) = ((a % self.nx) as f32 + 0.5, (a / self.nx) as f32 + 0.5);
-        let (bx, bz) = ((b % self.nx) as f32 + 0.5, (b / self.nx) as f32 + 0.5);
+        let centre_xz = |c: usize| {
+            let (ix, iz) = self.column_xz(c);
+            (ix as f32 + 0.5, iz as f32 + 0.5)
+        };
+        let ((ax, az), (bx, bz)) = (centre_xz(a), centre_xz(b));
         let len = ((bx - ax).powi(2) + (bz - az).powi(2)).sqrt();
         let n = (len * 3.0).ceil().max(1.0) as usize;
         let sample = |i: usize| {
@@ -330,7 +485,7 @@ impl NavGrid {
         };
         // every sample and its four points lie at 0.25 or more on both axes (cell centres are at
         // 0.5 and more), so truncation is the floor there (and no libm call)
-        let centre_of = |(x, z): (f32, f32)| (z as usize) * self.nx + x as usize;
+        let column = |(x, z): (f32, f32)| (z as usize) * self.nx + x as usize;
         // Sample i lies (1 - t) L cells (Chebyshev) from b's centre, so its cell is at most
         // (1 - t) L + 0.5 cells from b's cell, and core when that is below b's clearance; the
         // same from a. Skip those samples, with a cell of margin for rounding.
@@ -339,25 +494,29 @@ impl NavGrid {
             let l = (bx - ax).abs().max((bz - az).abs());
             if l > 0.0 {
                 let free_run = |c: usize| (sight.clearance[c] as f32 - 2.0).max(0.0) / l;
-                // t < free_run(a): core; t > 1 - free_run(b): core
                 first = first.max((free_run(a) * n as f32).floor() as usize);
                 last = last.min(n - ((free_run(b) * n as f32).floor() as usize).min(n));
             }
         }
-        let mut prev = if first > 1 {
-            centre_of(sample(first - 1))
-        } else {
-            a
-        };
+        let mut prev = a;
+        if first > 1 {
+            // a core stretch: the columns there hold one free span each
+            match self.free_near(column(sample(first - 1)), self.ground[a]) {
+                Some(s) => prev = s,
+                None => return false,
+            }
+        }
         for i in first..=last {
             let (x, z) = sample(i);
-            // the sample's own cell
-            let centre = centre_of((x, z));
-            if sight.is_some_and(|s| s.clearance[centre] > 0) {
-                prev = centre;
-                continue;
+            let centre = self.free_near(column((x, z)), self.ground[prev]);
+            if let (Some(c), Some(s)) = (centre, sight) {
+                if s.clearance[c] > 0 {
+                    prev = c;
+                    continue;
+                }
             }
-            // the four cells around the sample point must be free (the body sweeps them)
+            // the four columns around the sample point need a free span within a step (the
+            // body sweeps them); the centre's is among them
             for (ox, oz) in [
                 (-0.25f32, -0.25f32),
                 (0.25, -0.25),
@@ -368,23 +527,29 @@ impl NavGrid {
                 if cx >= self.nx || cz >= self.nz {
                     return false;
                 }
-                let c = cz * self.nx + cx;
-                if !self.free[c] || (self.ground[c] - self.ground[prev]).abs() > self.max_step {
+                if self
+                    .free_near(cz * self.nx + cx, self.ground[prev])
+                    .is_none()
+                {
                     return false;
                 }
             }
-            prev = centre;
+            match centre {
+                Some(c) => prev = c,
+                None => return false,
+            }
         }
-        true
+        // the walk ends on b's storey, unless b's own core stretch was skipped
+        last < n || prev == b
     }
 }
 
 /// What makes [`NavGrid::line_of_sight`] cheap for [`DistanceField::new`]. A "core" cell has
-/// the 3 x 3 cells around it on the grid, free and within a step of each other in height: a
-/// sample of the line whose own cell is core passes, because the four cells around the sample
-/// and the previous sample's cell all lie in that block. `clearance` is each cell's Chebyshev
-/// distance (cells) to the nearest cell that is not core (0 for those), so every cell nearer
-/// than that is core.
+/// the 3 x 3 columns around it holding one free span each, within a step of each other in
+/// height: a sample of the line whose own cell is core passes, because the four cells around
+/// the sample and the previous sample's cell all lie in that block. `clearance` is each cell's
+/// Chebyshev distance (cells) to the nearest cell that is not core (0 for those), so every cell
+/// nearer than that is core.
 struct Sight {
     clearance: Vec<u16>,
 }
@@ -403,7 +568,7 @@ impl Ord for Entry {
     }
 }
 
-/// Geodesic distance (m) from every navigable cell to a goal set.
+/// Geodesic distance (m) from every navigable cell to a goal set, along the surface in 3D.
 ///
 /// Built with a multi-source Lazy Theta* (Nash et al. 2010): every cell keeps a parent towards
 /// the goal set that it sees in a straight line, so distances are any-angle (exact up to the
@@ -436,11 +601,6 @@ impl DistanceField {
                 heap.push(Entry(0.0, c));
             }
         }
-        let dist = |a: usize, b: usize| {
-            let (ax, az) = ((a % grid.nx) as f32, (a / grid.nx) as f32);
-            let (bx, bz) = ((b % grid.nx) as f32, (b / grid.nx) as f32);
-            ((ax - bx).powi(2) + (az - bz).powi(2)).sqrt() * grid.cell_size
-        };
         while let Some(Entry(d, s)) = heap.pop() {
             if closed[s] || d > g[s] + 1e-6 {
                 continue;
@@ -449,10 +609,10 @@ impl DistanceField {
             let p = parent[s] as usize;
             if p != s && !grid.sight_with(p, s, sight) {
                 let mut best = (f32::INFINITY, s);
-                for &(dx, dz) in &NEIGHBOURS[..8] {
+                for &(dx, dz) in &NEIGHBOURS {
                     if let Some(m) = grid.step(s, dx, dz) {
                         if closed[m] {
-                            let v = g[m] + dist(m, s);
+                            let v = g[m] + grid.distance(m, s);
                             if v < best.0 {
                                 best = (v, m);
                             }
@@ -466,12 +626,12 @@ impl DistanceField {
             }
             closed[s] = true;
             let ps = parent[s] as usize;
-            for &(dx, dz) in &NEIGHBOURS[..8] {
+            for &(dx, dz) in &NEIGHBOURS {
                 if let Some(m) = grid.step(s, dx, dz) {
                     if closed[m] {
                         continue;
                     }
-                    let v = g[ps] + dist(ps, m);
+                    let v = g[ps] + grid.distance(ps, m);
                     if v < g[m] {
                         g[m] = v;
                         parent[m] = ps as u32;
@@ -522,49 +682,115 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
 
-    /// A grid with walls, pillars and a raised platform reached by no ramp, one cell per unit.
-    fn cluttered_grid(seed: u64) -> NavGrid {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        let (nx, nz) = (90, 70);
-        let mut free = vec![true; nx * nz];
-        let mut ground = vec![0.0f32; nx * nz];
-        for _ in 0..25 {
-            let (x0, z0) = (rng.random_range(0..nx), rng.random_range(0..nz));
-            let (w, h) = (rng.random_range(1..12), rng.random_range(1..4));
-            let (w, h) = if rng.random_bool(0.5) { (w, h) } else { (h, w) };
-            for z in z0..(z0 + h).min(nz) {
-                for x in x0..(x0 + w).min(nx) {
-                    free[z * nx + x] = false;
-                }
-            }
-        }
-        for z in 40..60 {
-            for x in 10..30 {
-                ground[z * nx + x] = if (x + z) % 7 == 0 { 0.1 } else { 0.5 };
-            }
-        }
+    /// Column `k`'s spans as (floor, free), top first.
+    type Columns = Vec<Vec<(f32, bool)>>;
+
+    fn grid_of(nx: usize, nz: usize, columns: &Columns) -> NavGrid {
         let mut grid = NavGrid {
             origin_x: 0.0,
             origin_z: 0.0,
             cell_size: 0.05,
             nx,
             nz,
-            ground,
-            free,
-            component: vec![u32::MAX; nx * nz],
+            column_start: Vec::new(),
+            span_column: Vec::new(),
+            ground: Vec::new(),
+            free: Vec::new(),
+            component: Vec::new(),
             max_step: 0.2,
         };
+        for (k, spans) in columns.iter().enumerate() {
+            grid.column_start.push(grid.ground.len() as u32);
+            for &(y, free) in spans {
+                grid.span_column.push(k as u32);
+                grid.ground.push(y);
+                grid.free.push(free);
+            }
+        }
+        grid.column_start.push(grid.ground.len() as u32);
+        grid.component = vec![u32::MAX; grid.ground.len()];
         grid.label_components();
         grid
     }
 
+    /// Random walls over every column.
+    fn walls(rng: &mut impl Rng, nx: usize, nz: usize, n: usize) -> Vec<bool> {
+        let mut blocked = vec![false; nx * nz];
+        for _ in 0..n {
+            let (x0, z0) = (rng.random_range(0..nx), rng.random_range(0..nz));
+            let (w, h) = (rng.random_range(1..12), rng.random_range(1..4));
+            let (w, h) = if rng.random_bool(0.5) { (w, h) } else { (h, w) };
+            for z in z0..(z0 + h).min(nz) {
+                for x in x0..(x0 + w).min(nx) {
+                    blocked[z * nx + x] = true;
+                }
+            }
+        }
+        blocked
+    }
+
+    /// One storey with walls, pillars and a raised platform reached by no ramp.
+    fn cluttered_grid(seed: u64) -> NavGrid {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let (nx, nz) = (90, 70);
+        let blocked = walls(&mut rng, nx, nz, 25);
+        let columns = (0..nx * nz)
+            .map(|k| {
+                let (x, z) = (k % nx, k / nx);
+                let y = if (40..60).contains(&z) && (10..30).contains(&x) {
+                    if (x + z) % 7 == 0 {
+                        0.1
+                    } else {
+                        0.5
+                    }
+                } else {
+                    0.0
+                };
+                vec![(y, !blocked[k])]
+            })
+            .collect();
+        grid_of(nx, nz, &columns)
+    }
+
+    /// Two storeys: a ground floor everywhere, an upper floor 1.2 m up over the columns
+    /// x >= 40 (its slab's underside under it, not free), joined by a ramp along z in 0..8
+    /// (x from 20 to 40 rising 6 cm a column); walls on both floors.
+    fn two_storey_grid(seed: u64) -> NavGrid {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let (nx, nz) = (90, 70);
+        let down = walls(&mut rng, nx, nz, 20);
+        let up = walls(&mut rng, nx, nz, 20);
+        let columns = (0..nx * nz)
+            .map(|k| {
+                let (x, z) = (k % nx, k / nx);
+                let ramp = z < 8 && (20..40).contains(&x);
+                if ramp {
+                    vec![((x - 19) as f32 * 0.06, true)]
+                } else if x >= 40 {
+                    let mut v = vec![(1.2, !up[k] || z < 8), (1.1, false)];
+                    v.push((0.0, !down[k] && z >= 8));
+                    v
+                } else {
+                    vec![(0.0, !down[k] || z < 8)]
+                }
+            })
+            .collect();
+        grid_of(nx, nz, &columns)
+    }
+
+    fn grids() -> Vec<NavGrid> {
+        (0..4)
+            .map(cluttered_grid)
+            .chain((0..4).map(two_storey_grid))
+            .collect()
+    }
+
     #[test]
     fn the_fast_line_of_sight_answers_as_the_plain_one() {
-        for seed in 0..4 {
-            let grid = cluttered_grid(seed);
+        for (i, grid) in grids().into_iter().enumerate() {
             let sight = grid.sight();
             let free: Vec<usize> = (0..grid.free.len()).filter(|&c| grid.free[c]).collect();
-            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(100 + seed);
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(100 + i as u64);
             let (mut seen, mut blocked) = (0, 0);
             for _ in 0..20_000 {
                 let a = free[rng.random_range(0..free.len())];
@@ -580,17 +806,19 @@ mod tests {
             // both answers are common on these grids, so the comparison means something
             assert!(
                 seen > 1000 && blocked > 1000,
-                "{seen} seen, {blocked} blocked"
+                "grid {i}: {seen} seen, {blocked} blocked"
             );
         }
     }
 
     #[test]
     fn the_distance_field_is_the_same_with_the_fast_line_of_sight() {
-        for seed in 0..4 {
-            let grid = cluttered_grid(seed);
+        for grid in grids() {
             let goals: Vec<usize> = (0..grid.free.len())
-                .filter(|&c| grid.free[c] && c % grid.nx > 80 && c / grid.nx < 10)
+                .filter(|&c| {
+                    let (ix, iz) = grid.column_xz(c);
+                    grid.free[c] && ix > 80 && iz > 60
+                })
                 .collect();
             assert!(!goals.is_empty());
             let fast = DistanceField::new(&grid, &goals);
@@ -598,7 +826,57 @@ mod tests {
             assert_eq!(fast.distance, plain.distance);
             assert_eq!(fast.parent, plain.parent);
             let reachable = fast.distance.iter().filter(|d| d.is_finite()).count();
-            assert!(reachable > grid.free.len() / 2, "{reachable} reachable");
+            assert!(reachable > grid.free.len() / 3, "{reachable} reachable");
         }
+    }
+
+    #[test]
+    fn a_ramp_joins_the_storeys_and_a_slab_does_not() {
+        let grid = two_storey_grid(7);
+        let at = |ix: usize, iz: usize, y: f32| {
+            grid.spans(iz * grid.nx + ix)
+                .find(|&s| grid.free[s] && (grid.ground[s] - y).abs() < 0.05)
+                .unwrap()
+        };
+        // upstairs and the room under it, one column apart in plan
+        let (upper, under) = (at(60, 30, 1.2), at(39, 30, 0.0));
+        assert_eq!(grid.component[upper], grid.component[at(30, 2, 0.66)]);
+        let field = DistanceField::new(&grid, &[upper]);
+        let d = field.at(under);
+        // the way round: to the ramp's foot, up it, and back over the upper floor
+        assert!(d.is_finite() && d > 1.5, "{d}");
+        // straight up through the slab is no line of sight
+        assert!(!grid.line_of_sight(under, upper));
+        // a point under the upper floor is not on it: its column's free span is the ground's
+        let below = at(60, 30, 0.0);
+        assert_ne!(below, upper);
+        assert_eq!(
+            grid.cell_of(&Point3::new(60.5 * 0.05, 0.0, 30.5 * 0.05)),
+            Some(below)
+        );
+        assert_eq!(
+            grid.cell_of(&Point3::new(60.5 * 0.05, 1.2, 30.5 * 0.05)),
+            Some(upper)
+        );
+    }
+
+    #[test]
+    fn distances_count_the_rise_of_a_ramp() {
+        let grid = two_storey_grid(3);
+        let top = grid
+            .spans(2 * grid.nx + 39)
+            .find(|&s| grid.free[s])
+            .unwrap();
+        let foot = grid
+            .spans(2 * grid.nx + 20)
+            .find(|&s| grid.free[s])
+            .unwrap();
+        let d = DistanceField::new(&grid, &[top]).at(foot);
+        let run = 19.0 * 0.05;
+        let rise = grid.ground[top] - grid.ground[foot];
+        assert!(
+            (d - (run * run + rise * rise).sqrt()).abs() < 1e-4,
+            "{d} vs run {run} rise {rise}"
+        );
     }
 }

@@ -95,8 +95,9 @@ pub fn estimate_floor_y(world: &CollisionWorld, bounds: &Aabb) -> f32 {
 }
 
 impl Simulator {
-    /// Builds the collision world and the navigable grid (default [`GridLimits`]). `floor_y`
-    /// None estimates it.
+    /// Builds the collision world and the navigable surface over every storey (default
+    /// [`GridLimits`]). `floor_y` is the floor the agent stands on until [`Simulator::reset`]
+    /// (None: the main floor, estimated).
     pub fn new(
         scene: Arc<Scene>,
         embodiment: Embodiment,
@@ -141,21 +142,8 @@ impl Simulator {
         ))
     }
 
-    /// A fresh simulator (no goal, nothing walked) on the same scene, collision world, extent
-    /// and embodiment, with the navigable grid built on the floor at `floor_y` instead: another
-    /// storey, without loading or building the collision world again.
-    pub fn on_floor(&self, floor_y: f32) -> Self {
-        Self::on_world(
-            self.scene.clone(),
-            self.world.clone(),
-            self.extent.clone(),
-            self.embodiment.clone(),
-            self.grid.cell_size,
-            floor_y,
-        )
-    }
-
-    /// The navigable grid on `floor_y` over `extent`, and the simulator around it.
+    /// The navigable surface over `extent` (every storey), and the simulator around it, standing
+    /// at (0, `floor_y`, 0) until reset.
     fn on_world(
         scene: Arc<Scene>,
         world: Arc<CollisionWorld>,
@@ -168,7 +156,7 @@ impl Simulator {
             &world,
             &extent.bounds,
             &embodiment,
-            &NavGridOptions { cell_size, floor_y },
+            &NavGridOptions { cell_size },
         ));
         let mut warnings = scene.warnings.clone();
         warnings.extend(extent.warning.clone());
@@ -369,7 +357,7 @@ impl Simulator {
         };
         let corner = path.get(1).copied().unwrap_or(c);
         let q = self.grid.cell_center(corner);
-        g.field.at(corner) + ((q.x - p.x).powi(2) + (q.z - p.z).powi(2)).sqrt()
+        g.field.at(corner) + (q - p).norm()
     }
 
     /// Horizontal distance from `p` to the nearest goal box (the paper's distance to the

@@ -69,20 +69,20 @@ pub fn view_point_cells(
         return Vec::new();
     }
     let mut out = Vec::new();
-    for iz in z0 as usize..=z1 as usize {
-        for ix in x0 as usize..=x1 as usize {
-            let c = iz * grid.nx + ix;
-            if !grid.free[c] {
-                continue;
-            }
-            let p = grid.cell_center(c);
-            if b.horizontal_distance(&p) > radius {
-                continue;
-            }
-            let eye = Point3::new(p.x, p.y + embodiment.camera_height, p.z);
-            if on_same_storey(world, b, &p, &eye) && in_view(world, object, &samples, &eye) {
-                out.push(c);
-            }
+    let cells = (z0 as usize..=z1 as usize)
+        .flat_map(|iz| (x0 as usize..=x1 as usize).map(move |ix| iz * grid.nx + ix))
+        .flat_map(|k| grid.spans(k));
+    for c in cells {
+        if !grid.free[c] {
+            continue;
+        }
+        let p = grid.cell_center(c);
+        if b.horizontal_distance(&p) > radius {
+            continue;
+        }
+        let eye = Point3::new(p.x, p.y + embodiment.camera_height, p.z);
+        if on_same_storey(world, b, &p, &eye) && in_view(world, object, &samples, &eye) {
+            out.push(c);
         }
     }
     out

@@ -187,60 +187,12 @@ struct Job {
     repeat: usize,
 }
 
-/// A worker's scene: the renderer of the last scene it ran and one simulator per floor its
-/// episodes started on (the first at the floor the scene's grid is estimated at).
+/// A worker's scene: the renderer and the simulator (one surface over every storey) of the
+/// last scene it ran.
 struct Loaded {
     scene: PathBuf,
-    levels: Vec<Simulator>,
+    sim: Simulator,
     renderer: Renderer,
-}
-
-/// How far (m) a start may lie above or below the ground of its grid cell and still be on
-/// that grid's floor.
-const SAME_FLOOR: f32 = 0.5;
-
-impl Loaded {
-    /// The simulator whose navigable grid holds `start` on its floor: a loaded level, or a new
-    /// one built at the start's height (a multi-storey house's other floor). Where no grid
-    /// does, the first level (whose reset then names the problem).
-    fn level_for(
-        &mut self,
-        start: &nalgebra::Point3<f32>,
-        cell: f32,
-        limits: &GridLimits,
-    ) -> Result<usize, String> {
-        let on = |sim: &Simulator| {
-            sim.grid.cell_of(start).is_some_and(|c| {
-                let g = sim.grid.ground[c];
-                g.is_finite() && (g - start.y).abs() <= SAME_FLOOR
-            })
-        };
-        if let Some(i) = self.levels.iter().position(on) {
-            return Ok(i);
-        }
-        // another floor only where the first grid has a floor at this place, at another height
-        let first = &self.levels[0];
-        let elsewhere = first.grid.cell_of(start).is_some_and(|c| {
-            let g = first.grid.ground[c];
-            g.is_finite() && (g - start.y).abs() > SAME_FLOOR
-        });
-        if !elsewhere || !start.y.is_finite() {
-            return Ok(0);
-        }
-        let sim = Simulator::with_limits(
-            first.scene.clone(),
-            first.embodiment.clone(),
-            cell,
-            Some(start.y),
-            limits,
-        )
-        .map_err(|e| panonav_sim::format_chain(&e))?;
-        if on(&sim) {
-            self.levels.push(sim);
-            return Ok(self.levels.len() - 1);
-        }
-        Ok(0)
-    }
 }
 
 fn load_for(
@@ -261,7 +213,7 @@ fn load_for(
         .map_err(|e| panonav_sim::format_chain(&e))?;
     Ok(Loaded {
         scene: ep.scene.clone(),
-        levels: vec![sim],
+        sim,
         renderer,
     })
 }
@@ -368,14 +320,7 @@ fn run_job(
     let Some(l) = loaded.as_mut() else {
         return fail(record, "the scene did not load".into());
     };
-    let level = match l.level_for(&start.position, opts.cell, &opts.grid_limits) {
-        Ok(i) => i,
-        Err(e) => return fail(record, e),
-    };
-    let Loaded {
-        levels, renderer, ..
-    } = l;
-    let sim = &mut levels[level];
+    let Loaded { sim, renderer, .. } = l;
     let goal = match ep.goal(sim, criterion) {
         Ok(g) => g,
         Err(e) => return fail(record, panonav_sim::format_chain(&e)),

@@ -331,8 +331,8 @@ impl Legend {
     }
 }
 
-/// The base raster: the background, and on the map each pixel the grid cell under its centre
-/// (free or blocked).
+/// The base raster: the background, and on the map each pixel the grid column under its centre
+/// (free on some storey, or blocked).
 fn floor_raster(grid: &NavGrid, style: &PlotStyle, info: &PlotInfo) -> RgbImage {
     let mut base = RgbImage::from_pixel(info.width, info.height, style.background);
     let ppm = info.pixels_per_metre;
@@ -345,11 +345,12 @@ fn floor_raster(grid: &NavGrid, style: &PlotStyle, info: &PlotInfo) -> RgbImage 
             if fx < 0.0 || fz < 0.0 || fx as usize >= grid.nx || fz as usize >= grid.nz {
                 continue;
             }
-            let c = fz as usize * grid.nx + fx as usize;
+            // a column is free where any storey has free floor (storeys are drawn over each other)
+            let k = fz as usize * grid.nx + fx as usize;
             base.put_pixel(
                 px,
                 py,
-                if grid.free[c] {
+                if grid.spans(k).any(|s| grid.free[s]) {
                     style.free
                 } else {
                     style.blocked
