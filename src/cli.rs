@@ -30,6 +30,9 @@ fn houses(s: &str) -> Result<usize, limits::LimitError> {
 fn episodes_per_house(s: &str) -> Result<usize, limits::LimitError> {
     limits::EPISODES_PER_HOUSE.parse_usize(s)
 }
+fn storeys(s: &str) -> Result<usize, limits::LimitError> {
+    limits::STOREYS.parse_usize(s)
+}
 fn rooms(s: &str) -> Result<usize, limits::LimitError> {
     limits::ROOMS.parse_usize(s)
 }
@@ -213,6 +216,10 @@ pub enum EpisodesCommand {
         /// Add one house furnished with the GLB furniture in this folder.
         #[arg(long, value_name = "DIR")]
         furnished: Option<PathBuf>,
+        /// Storeys of the houses, 1 to 2: with 2 a staircase joins them and many goals are on
+        /// the other floor (episodes tagged storey-N and cross-floor).
+        #[arg(long, default_value_t = 1, value_parser = storeys, allow_negative_numbers = true)]
+        storeys: usize,
         /// Minimum geodesic start-to-goal distance (m), 0 to 1000.
         #[arg(long, default_value_t = defaults::MIN_DISTANCE, value_parser = min_distance, allow_negative_numbers = true)]
         min_distance: f32,
@@ -559,6 +566,10 @@ pub enum SceneCommand {
         /// Rooms, 1 to 12.
         #[arg(long, default_value_t = 4, value_parser = rooms, allow_negative_numbers = true)]
         rooms: usize,
+        /// Storeys, 1 to 2: the rooms again upstairs, joined by a staircase (beds upstairs,
+        /// the sofa and the tv downstairs).
+        #[arg(long, default_value_t = 1, value_parser = storeys, allow_negative_numbers = true)]
+        storeys: usize,
         /// Furnish with the GLB assets in this folder where a file name gives the category.
         #[arg(long)]
         furniture: Option<PathBuf>,

@@ -52,9 +52,10 @@ fn dispatch(cli: Cli) -> Result<i32> {
         Command::Scene(SceneCommand::Gen {
             seed,
             rooms,
+            storeys,
             furniture,
             output,
-        }) => tools::scene_gen(seed, rooms, furniture, &output),
+        }) => tools::scene_gen(seed, rooms, storeys, furniture, &output),
         Command::Scene(SceneCommand::Info { source, json }) => tools::scene_info(&source, json),
         Command::Sim(args) => tools::sim_cmd(args),
         Command::Render(args) => tools::render_cmd(args),

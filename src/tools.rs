@@ -22,6 +22,7 @@ pub fn simulator(source: &SceneSource, e: Embodiment) -> Result<(Arc<Scene>, Sim
 pub fn scene_gen(
     seed: u64,
     rooms: usize,
+    storeys: usize,
     furniture: Option<std::path::PathBuf>,
     output: &std::path::Path,
 ) -> Result<i32> {
@@ -30,6 +31,7 @@ pub fn scene_gen(
         rooms,
         furniture_dir: furniture,
         relocate: None,
+        storeys,
     })?;
     write_house(&scene, output)?;
     eprintln!(
@@ -261,6 +263,7 @@ pub fn episodes_cmd(cmd: cli::EpisodesCommand) -> Result<i32> {
             houses,
             episodes_per_house,
             furnished,
+            storeys,
             min_distance,
             deadlock,
             habitat: habitat_dir,
@@ -273,6 +276,7 @@ pub fn episodes_cmd(cmd: cli::EpisodesCommand) -> Result<i32> {
                     episodes_per_house,
                     furnished,
                     min_distance,
+                    storeys,
                     ..Default::default()
                 },
                 deadlock,

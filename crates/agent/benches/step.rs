@@ -162,6 +162,7 @@ fn main() {
             rooms: 3,
             furniture_dir: None,
             relocate: None,
+            storeys: 1,
         })
         .unwrap(),
     );

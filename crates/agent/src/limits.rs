@@ -249,6 +249,12 @@ pub const ROOMS: IntLimit = IntLimit {
     min: 1,
     max: panonav_sim::house::MAX_ROOMS as u64,
 };
+/// Storeys of a generated house (the second joined to the first by a staircase).
+pub const STOREYS: IntLimit = IntLimit {
+    what: "the storeys of a house",
+    min: 1,
+    max: 2,
+};
 /// Houses of a generated episode set.
 pub const HOUSES: IntLimit = IntLimit {
     what: "the houses",
@@ -414,6 +420,7 @@ pub const INT_LIMITS: &[IntLimit] = &[
     RENDER_VIEWS,
     IMAGE_SIDE,
     ROOMS,
+    STOREYS,
     HOUSES,
     EPISODES_PER_HOUSE,
     EPISODE_SAMPLE,

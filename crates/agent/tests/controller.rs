@@ -186,6 +186,7 @@ fn the_robot_api_and_the_simulator_loop_take_the_same_actions_for_the_same_obser
             rooms: 3,
             furniture_dir: None,
             relocate: None,
+            storeys: 1,
         })
         .unwrap(),
     );

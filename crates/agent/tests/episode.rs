@@ -62,6 +62,7 @@ fn world(house: (u64, usize), start_seed: u64) -> World {
             rooms: house.1,
             furniture_dir: None,
             relocate: None,
+            storeys: 1,
         })
         .unwrap(),
     );

@@ -175,6 +175,7 @@ fn house_10x8() -> (HouseSpec, Scene) {
                 rooms,
                 furniture_dir: None,
                 relocate: None,
+                storeys: 1,
             };
             let s = generate_house(&spec).unwrap();
             let e = s.bounds().extents();

@@ -75,6 +75,7 @@ fn main() {
                 rooms,
                 furniture_dir: None,
                 relocate: None,
+                storeys: 1,
             })
             .unwrap();
             for k in 0..4 {

@@ -10,9 +10,9 @@
 //! are joined when their floors differ by no more than the embodiment's step (`max_step`), so
 //! stairs and ramps join floors and a slab's underside or a table's top stays apart.
 //!
-//! Roofs: a component whose spans all have open sky above them (nothing over the surface) is
-//! the top of a roof or of a ceiling, not a floor, when the scene has a component under cover;
-//! it is left out. A scene open to the sky everywhere (a courtyard) keeps its spans.
+//! Roofs: a span with open sky above it (nothing over the surface) within [`ROOF_BAND`] of the
+//! scene's top is the top of a roof, of a ceiling or of a wall. A component of such spans only
+//! is left out when the scene has another component; a scene that is one open floor keeps it.
 //!
 //! Distances come from a multi-source Lazy Theta* over the 8 neighbours ([`DistanceField`]):
 //! each cell keeps a parent towards the goal set that it sees in a straight line along the
@@ -56,6 +56,9 @@ const MAX_SPANS_PER_COLUMN: usize = 32;
 
 /// How far below a surface the next ray down a column starts (m).
 const RAY_GAP: f32 = 0.01;
+
+/// How far below the scene's top (m) an open-sky surface counts as a roof.
+pub const ROOF_BAND: f32 = 0.5;
 
 /// Navigable spans of every storey.
 #[derive(Debug, Clone)]
@@ -150,39 +153,39 @@ impl NavGrid {
             component: Vec::new(),
             max_step: e.max_step_height,
         };
-        let mut open_sky = Vec::new();
+        let mut roof = Vec::new();
         for (k, spans) in columns.iter().enumerate() {
             grid.column_start.push(grid.ground.len() as u32);
             for &(y, fits, open) in spans {
                 grid.span_column.push(k as u32);
                 grid.ground.push(y);
                 grid.free.push(fits);
-                open_sky.push(open);
+                roof.push(open && y >= bounds.max.y - ROOF_BAND);
             }
         }
         grid.column_start.push(grid.ground.len() as u32);
         grid.component = vec![u32::MAX; grid.ground.len()];
         grid.label_components();
-        grid.drop_roofs(&open_sky);
+        grid.drop_roofs(&roof);
         grid
     }
 
-    /// Leaves out the components that have open sky over every span (roofs, the tops of
-    /// ceilings), when some component is under cover; then numbers the components again.
-    fn drop_roofs(&mut self, open_sky: &[bool]) {
+    /// Leaves out the components all of whose spans are `roof`, when another component exists;
+    /// then numbers the components again.
+    fn drop_roofs(&mut self, roof: &[bool]) {
         let n = self.components_by_size().len();
-        let mut covered = vec![false; n];
+        let mut floor = vec![false; n];
         for (s, &c) in self.component.iter().enumerate() {
-            if c != u32::MAX && !open_sky[s] {
-                covered[c as usize] = true;
+            if c != u32::MAX && !roof[s] {
+                floor[c as usize] = true;
             }
         }
-        if !covered.iter().any(|&c| c) || covered.iter().all(|&c| c) {
+        if !floor.iter().any(|&f| f) || floor.iter().all(|&f| f) {
             return;
         }
         for s in 0..self.free.len() {
             let c = self.component[s];
-            if c != u32::MAX && !covered[c as usize] {
+            if c != u32::MAX && !floor[c as usize] {
                 self.free[s] = false;
             }
         }

@@ -23,6 +23,7 @@ fn house() -> Scene {
         rooms: 4,
         furniture_dir: None,
         relocate: None,
+        storeys: 1,
     })
     .unwrap();
     texture_structure(&mut s, tile_texture(3));

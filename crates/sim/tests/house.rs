@@ -206,6 +206,7 @@ fn check_house_with_assets(
         rooms,
         furniture_dir: Some(dir.to_path_buf()),
         relocate: None,
+        storeys: 1,
     })
     .unwrap_or_else(|e| panic!("house from {}: {e}", dir.display()));
     let cats = scene.categories();

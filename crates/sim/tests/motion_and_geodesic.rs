@@ -14,6 +14,7 @@ fn house_sim(seed: u64, rooms: usize) -> Simulator {
         rooms,
         furniture_dir: None,
         relocate: None,
+        storeys: 1,
     })
     .unwrap();
     Simulator::new(Arc::new(scene), Embodiment::default(), 0.05, Some(0.0)).expect("simulator")
@@ -270,6 +271,7 @@ fn the_same_seed_gives_the_same_house() {
         rooms: 4,
         furniture_dir: None,
         relocate: None,
+        storeys: 1,
     })
     .unwrap();
     let b = generate_house(&HouseSpec {
@@ -277,6 +279,7 @@ fn the_same_seed_gives_the_same_house() {
         rooms: 4,
         furniture_dir: None,
         relocate: None,
+        storeys: 1,
     })
     .unwrap();
     let c = generate_house(&HouseSpec {
@@ -284,6 +287,7 @@ fn the_same_seed_gives_the_same_house() {
         rooms: 4,
         furniture_dir: None,
         relocate: None,
+        storeys: 1,
     })
     .unwrap();
     assert_eq!(a.objects, b.objects);

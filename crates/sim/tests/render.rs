@@ -15,6 +15,7 @@ fn setup() -> (Arc<Scene>, Renderer) {
             rooms: 3,
             furniture_dir: None,
             relocate: None,
+            storeys: 1,
         })
         .unwrap(),
     );

@@ -113,49 +113,41 @@ fn two_storeys(floor_y: f32) -> Simulator {
 }
 
 #[test]
-fn the_floor_above_does_not_count() {
+fn each_storey_sees_its_own_bed_and_the_floor_under_a_bed_is_no_goal() {
     let mut sim = two_storeys(0.0);
     let goal = sim.make_goal("bed", SuccessCriterion::pixnav()).unwrap();
-    assert!(!goal.view_points.is_empty());
-    // only the bed downstairs has view points on the ground floor
-    assert!(
-        goal.view_points
-            .iter()
-            .all(|v| v.x > 6.9 && v.y.abs() < 0.01),
-        "{:?}",
-        goal.view_points.iter().find(|v| v.x <= 6.9)
-    );
+    // both beds have view points, each on its own storey (Habitat's goal region spans storeys)
+    let down = |v: &&Point3<f32>| v.y.abs() < 0.01;
+    let up = |v: &&Point3<f32>| (v.y - 3.0).abs() < 0.01;
+    assert!(goal.view_points.iter().filter(down).all(|v| v.x > 6.9));
+    assert!(goal.view_points.iter().filter(up).all(|v| v.x < 4.1));
+    assert!(goal.view_points.iter().any(|v| down(&v)) && goal.view_points.iter().any(|v| up(&v)));
+    assert!(goal.view_points.iter().all(|v| down(&v) || up(&v)));
     // under the bed upstairs: inside its footprint, yet metres from the goal; a Stop fails
     let under = Point3::new(2.0, 0.0, 1.5);
     assert_eq!(sim.scene.objects[0].bounds.horizontal_distance(&under), 0.0);
     assert!(!stop_at(&mut sim, under, SuccessCriterion::pixnav(), "bed"));
     assert!(sim.metrics().distance_to_goal > 4.0);
-    // an object only upstairs is no goal from the ground floor: the error says why
+    // an object only upstairs, and no stairs: its view points are upstairs, out of reach
     let toilet = sim.make_goal("toilet", SuccessCriterion::pixnav()).unwrap();
-    assert!(toilet.view_points.is_empty());
+    assert!(!toilet.view_points.is_empty());
+    assert!(toilet.view_points.iter().all(|v| up(&v)));
     let e = sim
         .reset(AgentState::new(under, 0.0), Some(toilet))
         .unwrap_err();
-    assert!(matches!(e, NavError::NoViewPoints { .. }), "{e}");
-    assert!(e.to_string().contains("storey"), "{e}");
+    assert!(matches!(e, NavError::Unreachable { .. }), "{e}");
 }
 
 #[test]
-fn upstairs_the_bed_upstairs_is_the_goal() {
-    let sim = two_storeys(3.0);
+fn upstairs_the_bed_upstairs_is_the_nearest_goal() {
+    let mut sim = two_storeys(3.0);
     let goal = sim.make_goal("bed", SuccessCriterion::habitat()).unwrap();
-    assert!(!goal.view_points.is_empty());
-    assert!(
-        goal.view_points
-            .iter()
-            .all(|v| v.x < 4.1 && (v.y - 3.0).abs() < 0.01),
-        "{:?}",
-        goal.view_points.iter().find(|v| v.x >= 4.1)
-    );
-    let toilet = sim
-        .make_goal("toilet", SuccessCriterion::habitat())
-        .unwrap();
-    assert!(!toilet.view_points.is_empty());
+    let start = Point3::new(2.0, 3.0, 3.2);
+    sim.reset(AgentState::new(start, 0.0), Some(goal)).unwrap();
+    let d = sim.metrics().distance_to_goal;
+    // the bed upstairs is about a metre away; the one downstairs is out of reach
+    assert!(d.is_finite() && d < 1.5, "{d}");
+    assert!((sim.state().position.y - 3.0).abs() < 0.01);
 }
 
 #[test]

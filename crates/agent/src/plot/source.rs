@@ -24,14 +24,23 @@ pub fn scene_of(source: &str, z_up: bool) -> Result<Scene, PlotError> {
         source: e,
     };
     if let Some(rest) = source.strip_prefix("generated:house-seed") {
-        let (seed, rooms, relocate) = rest
+        let (seed, rooms, storeys, relocate) = rest
             .split_once("-rooms")
             .and_then(|(s, r)| {
                 let (r, relocate) = match r.split_once("-relocated-") {
                     Some((r, c)) => (r, Some(c.to_string())),
                     None => (r, None),
                 };
-                Some((s.parse::<u64>().ok()?, r.parse::<usize>().ok()?, relocate))
+                let (r, storeys) = match r.strip_suffix("-storeys2") {
+                    Some(r) => (r, 2),
+                    None => (r, 1),
+                };
+                Some((
+                    s.parse::<u64>().ok()?,
+                    r.parse::<usize>().ok()?,
+                    storeys,
+                    relocate,
+                ))
             })
             .ok_or_else(|| err(RebuildError::GeneratedName))?;
         return generate_house(&HouseSpec {
@@ -39,6 +48,7 @@ pub fn scene_of(source: &str, z_up: bool) -> Result<Scene, PlotError> {
             rooms,
             furniture_dir: None,
             relocate,
+            storeys,
         })
         .map_err(|e| err(e.into()));
     }

@@ -29,6 +29,7 @@ pub fn world() -> World {
             rooms: 3,
             furniture_dir: None,
             relocate: None,
+            storeys: 1,
         })
         .unwrap(),
     );

@@ -197,6 +197,7 @@ pub fn furnished_house(dir: &std::path::Path) -> Result<(Scene, std::path::PathB
         rooms: 4,
         furniture_dir: Some(picked),
         relocate: None,
+        storeys: 1,
     })
     .map_err(|e| e.to_string())?;
     let glb = dir.join("furnished.glb");

@@ -36,6 +36,9 @@ pub struct SetSpec {
     pub min_distance: f32,
     /// Navigable-grid cell size (m).
     pub cell: f32,
+    /// Storeys of the procedural houses: 1, or 2 (a staircase; beds upstairs, the sofa and the
+    /// tv downstairs, so that many goals are on the other floor).
+    pub storeys: usize,
 }
 
 impl Default for SetSpec {
@@ -47,6 +50,7 @@ impl Default for SetSpec {
             furnished: None,
             min_distance: 3.0,
             cell: crate::NavGridOptions::DEFAULT_CELL_SIZE,
+            storeys: 1,
         }
     }
 }
@@ -94,7 +98,10 @@ fn view_points(sim: &Simulator, o: &ObjectInstance) -> Vec<[f32; 3]> {
     };
     sim.view_point_cells(&object)
         .into_iter()
-        .filter(|&c| (c % g.nx).is_multiple_of(step) && (c / g.nx).is_multiple_of(step))
+        .filter(|&c| {
+            let (ix, iz) = g.column_xz(c);
+            ix.is_multiple_of(step) && iz.is_multiple_of(step)
+        })
         .map(|c| g.cell_center(c).into())
         .collect()
 }
@@ -137,6 +144,30 @@ fn episode(
         geodesic_distance: Some(geodesic),
         tags,
     }
+}
+
+/// In a house of several storeys, the start's storey (`storey-0` the ground floor) and
+/// `cross-floor` when no view point of the goal is on it; nothing in a house of one storey.
+fn storey_tags(sim: &Simulator, start: &crate::AgentState) -> Vec<String> {
+    let storey_h = crate::house::storeys::STOREY_H;
+    let top = sim
+        .scene
+        .rooms
+        .iter()
+        .map(|r| r.bounds.min.y)
+        .fold(0.0f32, f32::max);
+    if top < storey_h * 0.5 {
+        return Vec::new();
+    }
+    let storey = |y: f32| (y / storey_h).round() as i32;
+    let here = storey(start.position.y);
+    let mut tags = vec![format!("storey-{here}")];
+    if let Some(g) = sim.goal() {
+        if g.view_points.iter().all(|v| storey(v.y) != here) {
+            tags.push("cross-floor".into());
+        }
+    }
+    tags
 }
 
 /// Episodes of one house: targets cycle through the ObjectNav categories the house has (in a
@@ -186,15 +217,9 @@ fn house_episodes(
         }
         let d = sim.metrics().shortest_path;
         let id = format!("{name}:{}", out.len());
-        out.push(episode(
-            id,
-            path,
-            specs,
-            cat,
-            &start,
-            d,
-            vec![name.to_string()],
-        ));
+        let mut tags = vec![name.to_string()];
+        tags.extend(storey_tags(sim, &start));
+        out.push(episode(id, path, specs, cat, &start, d, tags));
     }
     if out.len() < n {
         return Err(gen_err(format!(
@@ -216,6 +241,7 @@ pub fn generate_set(spec: &SetSpec, dir: &Path) -> Result<EpisodeSet, EpisodeSet
             rooms: 4 + h % 3,
             furniture_dir: None,
             relocate: None,
+            storeys: spec.storeys,
         };
         let (path, mut sim) = write_and_load(&house, dir, &name, spec.cell)?;
         episodes.extend(house_episodes(
@@ -234,6 +260,7 @@ pub fn generate_set(spec: &SetSpec, dir: &Path) -> Result<EpisodeSet, EpisodeSet
             rooms: 5,
             furniture_dir: Some(furniture.clone()),
             relocate: None,
+            storeys: spec.storeys,
         };
         let (path, mut sim) = write_and_load(&house, dir, &name, spec.cell)?;
         let mut eps = house_episodes(
@@ -332,6 +359,7 @@ fn house_with(
             rooms,
             furniture_dir: None,
             relocate: relocate.map(str::to_string),
+            storeys: 1,
         };
         let (path, sim) = write_and_load(&house, dir, name, cell)?;
         if let Ok(goal) = sim.make_goal(category, SuccessCriterion::default()) {

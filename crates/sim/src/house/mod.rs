@@ -11,6 +11,7 @@ mod furniture;
 mod layout;
 mod parts;
 mod placement;
+pub mod storeys;
 
 use crate::scene::{canonical_category, Aabb, ObjectInstance, Room, Scene};
 use crate::SceneError;
@@ -36,6 +37,9 @@ pub struct HouseSpec {
     /// rooms where it usually stands (a sofa out of the living room) and placed in the last
     /// room of the house that would not usually hold it. `None` for ordinary houses.
     pub relocate: Option<String>,
+    /// 1, or 2: the rooms again upstairs, a staircase between (beds only upstairs, the sofa
+    /// and the tv only downstairs), see [`storeys`].
+    pub storeys: usize,
 }
 
 impl Default for HouseSpec {
@@ -45,6 +49,7 @@ impl Default for HouseSpec {
             rooms: 4,
             furniture_dir: None,
             relocate: None,
+            storeys: 1,
         }
     }
 }
@@ -66,12 +71,31 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
         materials: HashMap::new(),
     };
     let Layout { rooms, doors } = lay_out(&mut rng, &mut b, k);
+    let structure_end = b.scene.primitives.len();
+    let flight = if spec.storeys > 1 {
+        Some(storeys::site(&rooms, &doors)?)
+    } else {
+        None
+    };
+    let reserved: Vec<Aabb> = flight.iter().map(storeys::Flight::keep_free).collect();
     // furniture
     let catalog = match &spec.furniture_dir {
         Some(d) => asset_catalog(d)?,
         None => HashMap::new(),
     };
-    let placed = furnish(&mut rng, &rooms, &doors, spec.relocate.as_deref())?;
+    let mut placed = furnish(
+        &mut rng,
+        &rooms,
+        &doors,
+        spec.relocate.as_deref(),
+        &reserved,
+    )?;
+    if let Some(f) = &flight {
+        storeys::add_upper_structure(&mut b, structure_end, f);
+        let upper = storeys::upper_items(&placed, &["sofa", "tv"]);
+        placed.retain(|p| p.category != "bed");
+        placed.extend(upper);
+    }
     let mut assets = Assets::default();
     for item in &placed {
         let node = b.node(&item.name);
@@ -84,6 +108,7 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
             }
         }
     }
+    let stairs = flight.as_ref().map(|f| storeys::add_flight(&mut b, f));
     // objects: one per furniture node
     let mut scene = b.scene;
     scene.primitive_object = vec![0; scene.primitives.len()];
@@ -112,21 +137,54 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
             source_id: None,
         });
     }
-    scene.rooms = rooms
-        .iter()
-        .map(|RoomRect { kind, rect }| Room {
-            name: kind.clone(),
-            bounds: Aabb::new(
-                Point3::new(rect.x0, 0.0, rect.z0),
-                Point3::new(rect.x1, WALL_H, rect.z1),
-            ),
+    if let (Some(node), Some(f)) = (stairs, &flight) {
+        add_stairs_object(&mut scene, node, &rooms[f.room].kind);
+    }
+    let levels = if flight.is_some() { 2 } else { 1 };
+    scene.rooms = (0..levels)
+        .flat_map(|level| rooms.iter().map(move |r| (level, r)))
+        .map(|(level, RoomRect { kind, rect })| {
+            let y = level as f32 * storeys::STOREY_H;
+            Room {
+                name: kind.clone(),
+                bounds: Aabb::new(
+                    Point3::new(rect.x0, y, rect.z0),
+                    Point3::new(rect.x1, y + WALL_H, rect.z1),
+                ),
+            }
         })
         .collect();
+    let storeys = if flight.is_some() { "-storeys2" } else { "" };
     scene.source = PathBuf::from(match &spec.relocate {
-        None => format!("generated:house-seed{}-rooms{}", spec.seed, k),
-        Some(c) => format!("generated:house-seed{}-rooms{}-relocated-{c}", spec.seed, k),
+        None => format!("generated:house-seed{}-rooms{}{storeys}", spec.seed, k),
+        Some(c) => format!(
+            "generated:house-seed{}-rooms{}{storeys}-relocated-{c}",
+            spec.seed, k
+        ),
     });
     Ok(scene)
+}
+
+/// The staircase as an object (HM3D annotates `stairs` too): the primitives of `node`.
+fn add_stairs_object(scene: &mut Scene, node: usize, room: &str) {
+    let id = scene.objects.len() as u32 + 1;
+    let mut bounds = Aabb::empty();
+    for (pi, p) in scene.primitives.iter().enumerate() {
+        if p.node == node {
+            bounds = bounds.union(&p.bounds());
+            scene.primitive_object[pi] = id;
+        }
+    }
+    scene.objects.push(ObjectInstance {
+        id,
+        category: "stairs".into(),
+        name: "stairs".into(),
+        node: Some(node),
+        bounds,
+        room: Some(room.to_string()),
+        raw_category: None,
+        source_id: None,
+    });
 }
 
 /// Writes the house as GLB plus its `NAME.objects.json` sidecar (objects by node, rooms).

@@ -15,20 +15,22 @@ use std::collections::HashMap;
 use std::path::PathBuf;
 
 /// Places the furniture of every room (in list order: the ObjectNav categories first), and
-/// `relocate`'s item in its host room; items that find no spot are left out.
+/// `relocate`'s item in its host room, off the `reserved` boxes; items that find no spot are
+/// left out.
 pub(super) fn furnish(
     rng: &mut ChaCha8Rng,
     rooms: &[RoomRect],
     doors: &[Door],
     relocate: Option<&str>,
+    reserved: &[Aabb],
 ) -> Result<Vec<Placed>, SceneError> {
     let mut placed: Vec<Placed> = Vec::new();
     let mut counts: HashMap<String, usize> = HashMap::new();
     let relocated = relocation(relocate, rooms)?;
     for (room_index, RoomRect { kind, rect }) in rooms.iter().enumerate() {
         let Rect { x0, z0, x1, z1 } = *rect;
-        let mut taken: Vec<Aabb> = Vec::new();
-        // keep door approaches free
+        // keep what is reserved (a staircase) and the door approaches free
+        let mut taken: Vec<Aabb> = reserved.to_vec();
         for &(along_x, pos, fixed) in doors {
             let (cx, cz) = if along_x {
                 (pos + DOOR_W / 2.0, fixed)
