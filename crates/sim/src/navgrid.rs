@@ -10,6 +10,9 @@
 //! are joined when their floors differ by no more than the embodiment's step (`max_step`), so
 //! stairs and ramps join floors and a slab's underside or a table's top stays apart.
 //!
+//! Ledges: as Recast's ledge filter and erosion, the agent's footprint must stand on the
+//! surface: spans within the agent's radius of a drop of more than a step are not free.
+//!
 //! Roofs: a span with open sky above it (nothing over the surface) within [`ROOF_BAND`] of the
 //! scene's top is the top of a roof, of a ceiling or of a wall. A component of such spans only
 //! is left out when the scene has another component; a scene that is one open floor keeps it.
@@ -164,10 +167,59 @@ impl NavGrid {
             }
         }
         grid.column_start.push(grid.ground.len() as u32);
+        grid.erode_ledges(e.radius);
         grid.component = vec![u32::MAX; grid.ground.len()];
         grid.label_components();
         grid.drop_roofs(&roof);
         grid
+    }
+
+    /// Recast's ledge filter: a free span is a ledge when beside it (one of the four
+    /// neighbouring columns) the floor drops by more than a step, or ends; the agent's whole
+    /// footprint must stand on the surface, so free spans within `radius` of a ledge (on the
+    /// same surface) are left out. A wall beside a span is no ledge: the body test keeps the
+    /// radius from it already.
+    fn erode_ledges(&mut self, radius: f32) {
+        let ledge: Vec<usize> = (0..self.ground.len())
+            .filter(|&s| self.free[s] && self.is_ledge(s))
+            .collect();
+        let r = (radius / self.cell_size).floor() as i32;
+        let r2 = (radius / self.cell_size).powi(2);
+        let mut out = Vec::new();
+        for &s in &ledge {
+            for dz in -r..=r {
+                for dx in -r..=r {
+                    if (dx * dx + dz * dz) as f32 > r2 {
+                        continue;
+                    }
+                    let Some(k) = self.column_at(s, dx, dz) else {
+                        continue;
+                    };
+                    out.extend(self.spans(k).filter(|&m| {
+                        self.free[m] && (self.ground[m] - self.ground[s]).abs() <= self.max_step
+                    }));
+                }
+            }
+        }
+        for s in out {
+            self.free[s] = false;
+        }
+    }
+
+    /// Whether the floor beside span `s` drops by more than a step (or ends) in one of the four
+    /// directions.
+    fn is_ledge(&self, s: usize) -> bool {
+        let y = self.ground[s];
+        [(1, 0), (-1, 0), (0, 1), (0, -1)].iter().any(|&(dx, dz)| {
+            let Some(k) = self.column_at(s, dx, dz) else {
+                return true;
+            };
+            // the neighbour's floor under the span's height plus a step (top first)
+            match self.spans(k).find(|&m| self.ground[m] <= y + self.max_step) {
+                Some(m) => self.ground[m] < y - self.max_step,
+                None => true,
+            }
+        })
     }
 
     /// Leaves out the components all of whose spans are `roof`, when another component exists;

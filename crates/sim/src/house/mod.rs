@@ -64,19 +64,9 @@ pub const MAX_ROOMS: usize = 12;
 
 /// Generates a house. Returns the scene (objects and rooms annotated).
 pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
-    let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
     let k = spec.rooms.clamp(1, MAX_ROOMS);
-    let mut b = Builder {
-        scene: Scene::default(),
-        materials: HashMap::new(),
-    };
-    let Layout { rooms, doors } = lay_out(&mut rng, &mut b, k);
+    let (mut rng, mut b, Layout { rooms, doors }, flight) = laid_out(spec, k)?;
     let structure_end = b.scene.primitives.len();
-    let flight = if spec.storeys > 1 {
-        Some(storeys::site(&rooms, &doors)?)
-    } else {
-        None
-    };
     let reserved: Vec<Aabb> = flight.iter().map(storeys::Flight::keep_free).collect();
     // furniture
     let catalog = match &spec.furniture_dir {
@@ -163,6 +153,41 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
         ),
     });
     Ok(scene)
+}
+
+/// The layout of `spec`'s house and, with two storeys, where its flight of stairs stands: a
+/// layout without room for one is laid out again from the seed's next stream (up to
+/// [`storeys::LAYOUT_ATTEMPTS`] times), so the same seed still gives the same house.
+#[allow(clippy::type_complexity)]
+fn laid_out(
+    spec: &HouseSpec,
+    k: usize,
+) -> Result<(ChaCha8Rng, Builder, Layout, Option<storeys::Flight>), SceneError> {
+    let attempts = if spec.storeys > 1 {
+        storeys::LAYOUT_ATTEMPTS
+    } else {
+        1
+    };
+    let mut last = None;
+    for attempt in 0..attempts {
+        let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
+        if attempt > 0 {
+            rng.set_stream(attempt);
+        }
+        let mut b = Builder {
+            scene: Scene::default(),
+            materials: HashMap::new(),
+        };
+        let layout = lay_out(&mut rng, &mut b, k);
+        if spec.storeys <= 1 {
+            return Ok((rng, b, layout, None));
+        }
+        match storeys::site(&layout.rooms, &layout.doors) {
+            Ok(f) => return Ok((rng, b, layout, Some(f))),
+            Err(e) => last = Some(e),
+        }
+    }
+    Err(last.expect("at least one attempt"))
 }
 
 /// The staircase as an object (HM3D annotates `stairs` too): the primitives of `node`.

@@ -4,7 +4,8 @@
 //!
 //! Measures: a storey is [`STOREY_H`] (the walls and a 0.1 m slab); the flight climbs it in
 //! [`RISERS`] risers of 0.193 m (the body climbs 0.2 m) on treads of [`TREAD`] (longer than a
-//! 0.25 m step, so that a step forward climbs one riser at most).
+//! 0.25 m step, so that a step forward climbs one riser at most), with [`FOOT`] of floor before
+//! it and a [`LANDING`] of upper floor after it, in the run's direction.
 
 use super::builder::Builder;
 use super::layout::{Door, RoomRect};
@@ -24,6 +25,16 @@ pub const TREAD: f32 = 0.26;
 pub const STAIR_W: f32 = 1.0;
 /// Clear floor kept beside the flight (m), for the way on at its foot and its top.
 const APPROACH: f32 = 0.8;
+/// Floor before the first step (m): the flight is climbed head-on (from its side, the second
+/// step is within the body's radius of the first).
+pub const FOOT: f32 = 0.5;
+/// Upper floor beyond the last step (m), before the wall: the landing the flight leads onto
+/// head-on. Without it the way off the top is sideways past the open edge, which Recast's ledge
+/// filter (and PanoNav's) leaves too narrow for the agent.
+pub const LANDING: f32 = 0.5;
+/// Layouts tried for a house of two storeys before giving up (a layout needs a room with a wall
+/// long enough for the foot and the flight).
+pub const LAYOUT_ATTEMPTS: u64 = 32;
 
 /// Where the flight stands: its footprint, and which way it climbs.
 #[derive(Debug, Clone, Copy)]
@@ -63,52 +74,9 @@ pub(super) fn site(rooms: &[RoomRect], doors: &[Door]) -> Result<Flight, SceneEr
     order.sort_by(|&a, &b| area(&rooms[b].rect).total_cmp(&area(&rooms[a].rect)));
     for i in order {
         let r = rooms[i].rect;
-        let candidates = [
-            // along x, against the wall at z0 and at z1
-            (
-                true,
-                r.x1 - r.x0,
-                Rect {
-                    x0: r.x0 + inset,
-                    z0: r.z0 + inset,
-                    x1: r.x0 + inset + run,
-                    z1: r.z0 + inset + STAIR_W,
-                },
-            ),
-            (
-                true,
-                r.x1 - r.x0,
-                Rect {
-                    x0: r.x0 + inset,
-                    z0: r.z1 - inset - STAIR_W,
-                    x1: r.x0 + inset + run,
-                    z1: r.z1 - inset,
-                },
-            ),
-            // along z, against the wall at x0 and at x1
-            (
-                false,
-                r.z1 - r.z0,
-                Rect {
-                    x0: r.x0 + inset,
-                    z0: r.z0 + inset,
-                    x1: r.x0 + inset + STAIR_W,
-                    z1: r.z0 + inset + run,
-                },
-            ),
-            (
-                false,
-                r.z1 - r.z0,
-                Rect {
-                    x0: r.x1 - inset - STAIR_W,
-                    z0: r.z0 + inset,
-                    x1: r.x1 - inset,
-                    z1: r.z0 + inset + run,
-                },
-            ),
-        ];
+        let candidates = candidate_sites(&r, run, inset);
         for (along_x, length, rect) in candidates {
-            if length < run + 2.0 * inset + 0.05 {
+            if length < FOOT + run + LANDING + 2.0 * inset {
                 continue;
             }
             let near_door = doors.iter().any(|&(door_along_x, pos, fixed)| {
@@ -137,6 +105,55 @@ pub(super) fn site(rooms: &[RoomRect], doors: &[Door]) -> Result<Flight, SceneEr
             run + 0.2
         ),
     })
+}
+
+/// The four ways a flight may stand in room `r`: along x against the wall at z0 or z1, along z
+/// against the wall at x0 or x1, its foot [`FOOT`] from the corner; with the room's length
+/// along the flight.
+fn candidate_sites(r: &Rect, run: f32, inset: f32) -> [(bool, f32, Rect); 4] {
+    let (a, w) = (inset + FOOT, STAIR_W);
+    [
+        (
+            true,
+            r.x1 - r.x0,
+            Rect {
+                x0: r.x0 + a,
+                z0: r.z0 + inset,
+                x1: r.x0 + a + run,
+                z1: r.z0 + inset + w,
+            },
+        ),
+        (
+            true,
+            r.x1 - r.x0,
+            Rect {
+                x0: r.x0 + a,
+                z0: r.z1 - inset - w,
+                x1: r.x0 + a + run,
+                z1: r.z1 - inset,
+            },
+        ),
+        (
+            false,
+            r.z1 - r.z0,
+            Rect {
+                x0: r.x0 + inset,
+                z0: r.z0 + a,
+                x1: r.x0 + inset + w,
+                z1: r.z0 + a + run,
+            },
+        ),
+        (
+            false,
+            r.z1 - r.z0,
+            Rect {
+                x0: r.x1 - inset - w,
+                z0: r.z0 + a,
+                x1: r.x1 - inset,
+                z1: r.z0 + a + run,
+            },
+        ),
+    ]
 }
 
 /// The steps of `flight`: solid blocks, step `i` of `RISERS - 1` topped at (i + 1) risers.

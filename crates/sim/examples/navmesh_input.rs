@@ -1,0 +1,75 @@
+//! Writes what an independent navmesh build needs to check PanoNav's shortest paths: the
+//! scene's triangles (world frame, metres) and, per episode of a set, its start, its goal view
+//! points and PanoNav's shortest path to them (the geodesic the simulator computes at reset).
+//!
+//! `cargo run --release -p panonav-sim --example navmesh_input -- EPISODES OUT.json`
+//! (a native `episodes.json` or a Habitat split); `scripts/recast-check.mjs OUT.json` builds a
+//! Recast/Detour navmesh from the triangles and compares.
+
+use panonav_sim::episodes::load_episode_set;
+use panonav_sim::scene::{load_scene, LoadOptions, UpAxis};
+use panonav_sim::{Embodiment, NavGridOptions, Simulator, SuccessCriterion};
+use serde_json::json;
+use std::sync::Arc;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let [episodes, out] = args.as_slice() else {
+        return Err("usage: navmesh_input EPISODES OUT.json".into());
+    };
+    let set = load_episode_set(std::path::Path::new(episodes), None, &Default::default())?;
+    let mut scenes = Vec::new();
+    let mut rows = Vec::new();
+    let mut loaded: Option<(std::path::PathBuf, Simulator)> = None;
+    for ep in &set.episodes {
+        if loaded.as_ref().is_none_or(|(p, _)| *p != ep.scene) {
+            let options = LoadOptions {
+                up_axis: if ep.z_up { UpAxis::Z } else { UpAxis::Y },
+                ..Default::default()
+            };
+            let scene = load_scene(&ep.scene, &options)?;
+            let sim = Simulator::new(
+                Arc::new(scene),
+                Embodiment::default(),
+                NavGridOptions::DEFAULT_CELL_SIZE,
+                None,
+            )?;
+            let mut positions = Vec::new();
+            let mut indices = Vec::new();
+            for p in &sim.scene.primitives {
+                // the loader's positions are in the world frame already
+                let base = (positions.len() / 3) as u32;
+                for v in &p.positions {
+                    positions.extend([v.x, v.y, v.z]);
+                }
+                indices.extend(p.indices.iter().map(|i| base + i));
+            }
+            scenes.push(json!({
+                "scene": ep.scene.display().to_string(),
+                "positions": positions,
+                "indices": indices,
+            }));
+            loaded = Some((ep.scene.clone(), sim));
+        }
+        let (_, sim) = loaded.as_mut().expect("loaded above");
+        let goal = ep.goal(sim, SuccessCriterion::habitat())?;
+        let start = ep.start_state()?;
+        let view_points: Vec<[f32; 3]> = goal.view_points.iter().map(|v| (*v).into()).collect();
+        let shortest = match sim.reset(start, Some(goal)) {
+            Ok(()) => sim.metrics().computed_shortest_path,
+            Err(_) => f32::INFINITY,
+        };
+        rows.push(json!({
+            "episode_id": ep.episode_id,
+            "scene": scenes.len() - 1,
+            "tags": ep.tags,
+            "start": <[f32; 3]>::from(sim.start_state().position),
+            "view_points": view_points,
+            "panonav_shortest": if shortest.is_finite() { json!(shortest) } else { json!(null) },
+        }));
+    }
+    let doc = json!({ "scenes": scenes, "episodes": rows });
+    std::fs::write(out, serde_json::to_vec(&doc)?)?;
+    eprintln!("wrote {out}: {} episodes", rows.len());
+    Ok(())
+}
