@@ -14,8 +14,8 @@
 //! surface: spans within the agent's radius of a drop of more than a step are not free.
 //!
 //! Roofs: a span with open sky above it (nothing over the surface) within [`ROOF_BAND`] of the
-//! scene's top is the top of a roof, of a ceiling or of a wall. A component of such spans only
-//! is left out when the scene has another component; a scene that is one open floor keeps it.
+//! scene's top is the top of a roof, of a ceiling or of a wall, and not free; a scene with no
+//! other free span (one open floor: a plane, a courtyard) keeps them.
 //!
 //! Distances come from a multi-source Lazy Theta* over the 8 neighbours ([`DistanceField`]):
 //! each cell keeps a parent towards the goal set that it sees in a straight line along the
@@ -74,14 +74,20 @@ pub struct NavGrid {
     pub nz: usize,
     /// The spans of column `k` are `column_start[k]..column_start[k + 1]`, top surface first.
     pub column_start: Vec<u32>,
-    /// The column of each span (`iz * nx + ix`).
-    pub span_column: Vec<u32>,
+    /// The column of each span as (ix, iz).
+    pub span_xz: Vec<[u32; 2]>,
     /// Floor height per span.
     pub ground: Vec<f32>,
-    /// Body fits on the span (and it is not a roof).
+    /// Body fits on the span (and it is not a roof). After the build every span kept is free
+    /// (the others served the ledge test); a grid made from other sources may hold blocked ones.
     pub free: Vec<bool>,
     /// Connected component id per free span (u32::MAX for blocked spans).
     pub component: Vec<u32>,
+    /// Per free span, the free span of each neighbouring column (in [`NEIGHBOURS`] order)
+    /// within a step of its floor; u32::MAX where there is none.
+    links: Vec<[u32; 8]>,
+    /// What speeds up the lines of sight of every goal's distance field, made once.
+    sight: std::sync::OnceLock<Sight>,
     pub max_step: f32,
 }
 
@@ -96,28 +102,31 @@ const NEIGHBOURS: [(i32, i32); 8] = [
     (-1, -1),
 ];
 
-/// One column's surfaces, top first: (floor height, body fits, open sky above).
+/// One column's surfaces, top first: (floor height, body fits, a roof).
 type ColumnSpans = Vec<(f32, bool, bool)>;
 
-/// The surfaces of the column at (x, z) between `top` and `bottom`, top first.
-fn column_spans(
-    world: &CollisionWorld,
-    e: &Embodiment,
-    x: f32,
-    z: f32,
+/// The vertical range a column is scanned over, and where roofs begin.
+#[derive(Clone, Copy)]
+struct Scan {
     top: f32,
     bottom: f32,
-) -> ColumnSpans {
+    /// An open-sky surface at or above this height is a roof: not tested, not free.
+    roof_from: f32,
+}
+
+/// The surfaces of the column at (x, z), top first.
+fn column_spans(world: &CollisionWorld, e: &Embodiment, x: f32, z: f32, scan: Scan) -> ColumnSpans {
     let mut out = Vec::new();
-    let mut from = top;
+    let mut from = scan.top;
     let mut above: Option<f32> = None;
-    while out.len() < MAX_SPANS_PER_COLUMN && from > bottom {
-        let Some(y) = world.ground_below(x, z, from, from - bottom) else {
+    while out.len() < MAX_SPANS_PER_COLUMN && from > scan.bottom {
+        let Some(y) = world.ground_below(x, z, from, from - scan.bottom) else {
             break;
         };
+        let roof = above.is_none() && y >= scan.roof_from;
         let headroom = above.map_or(f32::INFINITY, |a| a - y);
-        let fits = headroom >= e.height && world.body_is_clear(&Point3::new(x, y, z), e);
-        out.push((y, fits, above.is_none()));
+        let fits = !roof && headroom >= e.height && world.body_is_clear(&Point3::new(x, y, z), e);
+        out.push((y, fits, roof));
         above = Some(y);
         from = y - RAY_GAP;
     }
@@ -137,11 +146,15 @@ impl NavGrid {
         let origin_z = bounds.min.z;
         let nx = (((bounds.max.x - bounds.min.x) / cs).ceil() as usize).max(1);
         let nz = (((bounds.max.z - bounds.min.z) / cs).ceil() as usize).max(1);
-        let (top, bottom) = (bounds.max.y + 0.05, bounds.min.y - 0.05);
+        let scan = Scan {
+            top: bounds.max.y + 0.05,
+            bottom: bounds.min.y - 0.05,
+            roof_from: bounds.max.y - ROOF_BAND,
+        };
         let columns = scan_columns(nx, nz, |ix, iz| {
             let x = origin_x + (ix as f32 + 0.5) * cs;
             let z = origin_z + (iz as f32 + 0.5) * cs;
-            column_spans(world, e, x, z, top, bottom)
+            column_spans(world, e, x, z, scan)
         });
         let mut grid = NavGrid {
             origin_x,
@@ -150,28 +163,82 @@ impl NavGrid {
             nx,
             nz,
             column_start: Vec::with_capacity(nx * nz + 1),
-            span_column: Vec::new(),
+            span_xz: Vec::new(),
             ground: Vec::new(),
             free: Vec::new(),
             component: Vec::new(),
+            links: Vec::new(),
+            sight: std::sync::OnceLock::new(),
             max_step: e.max_step_height,
         };
         let mut roof = Vec::new();
         for (k, spans) in columns.iter().enumerate() {
             grid.column_start.push(grid.ground.len() as u32);
-            for &(y, fits, open) in spans {
-                grid.span_column.push(k as u32);
+            for &(y, fits, is_roof) in spans {
+                grid.span_xz.push([(k % nx) as u32, (k / nx) as u32]);
                 grid.ground.push(y);
                 grid.free.push(fits);
-                roof.push(open && y >= bounds.max.y - ROOF_BAND);
+                roof.push(is_roof);
             }
         }
         grid.column_start.push(grid.ground.len() as u32);
+        if !grid.free.iter().any(|&f| f) {
+            // nothing but roofs: the scene is one open floor (a plane, a courtyard)
+            grid.test_roofs(world, e, &roof);
+        }
         grid.erode_ledges(e.radius);
-        grid.component = vec![u32::MAX; grid.ground.len()];
-        grid.label_components();
-        grid.drop_roofs(&roof);
+        grid.keep_free();
+        grid.finish();
         grid
+    }
+
+    /// Keeps the free spans only (in order): what is not free (under furniture, a slab's
+    /// underside, a roof, beside a ledge) has served the ledge test and is no cell.
+    fn keep_free(&mut self) {
+        let mut start = Vec::with_capacity(self.column_start.len());
+        let (mut xz, mut ground) = (Vec::new(), Vec::new());
+        for k in 0..self.nx * self.nz {
+            start.push(ground.len() as u32);
+            for s in self.spans(k).filter(|&s| self.free[s]) {
+                xz.push(self.span_xz[s]);
+                ground.push(self.ground[s]);
+            }
+        }
+        start.push(ground.len() as u32);
+        self.free = vec![true; ground.len()];
+        self.column_start = start;
+        self.span_xz = xz;
+        self.ground = ground;
+    }
+
+    /// Tests the body on the `roof` spans after all (a scene that is one open floor).
+    fn test_roofs(&mut self, world: &CollisionWorld, e: &Embodiment, roof: &[bool]) {
+        for s in (0..self.ground.len()).filter(|&s| roof[s]) {
+            self.free[s] = world.body_is_clear(&self.cell_center(s), e);
+        }
+    }
+
+    /// The links between free spans and the components, once `free` is final.
+    pub(crate) fn finish(&mut self) {
+        self.links = (0..self.ground.len())
+            .map(|s| {
+                let mut l = [u32::MAX; 8];
+                if self.free[s] {
+                    for (d, &(dx, dz)) in NEIGHBOURS.iter().enumerate() {
+                        if let Some(n) = self
+                            .column_at(s, dx, dz)
+                            .and_then(|k| self.free_near(k, self.ground[s]))
+                        {
+                            l[d] = n as u32;
+                        }
+                    }
+                }
+                l
+            })
+            .collect();
+        self.component = vec![u32::MAX; self.ground.len()];
+        self.label_components();
+        self.sight = std::sync::OnceLock::new();
     }
 
     /// Recast's ledge filter: a free span is a ledge when beside it (one of the four
@@ -222,29 +289,6 @@ impl NavGrid {
         })
     }
 
-    /// Leaves out the components all of whose spans are `roof`, when another component exists;
-    /// then numbers the components again.
-    fn drop_roofs(&mut self, roof: &[bool]) {
-        let n = self.components_by_size().len();
-        let mut floor = vec![false; n];
-        for (s, &c) in self.component.iter().enumerate() {
-            if c != u32::MAX && !roof[s] {
-                floor[c as usize] = true;
-            }
-        }
-        if !floor.iter().any(|&f| f) || floor.iter().all(|&f| f) {
-            return;
-        }
-        for s in 0..self.free.len() {
-            let c = self.component[s];
-            if c != u32::MAX && !floor[c as usize] {
-                self.free[s] = false;
-            }
-        }
-        self.component.fill(u32::MAX);
-        self.label_components();
-    }
-
     fn label_components(&mut self) {
         let mut next = 0u32;
         let mut stack = Vec::new();
@@ -255,8 +299,8 @@ impl NavGrid {
             self.component[start] = next;
             stack.push(start);
             while let Some(c) = stack.pop() {
-                for &(dx, dz) in &NEIGHBOURS {
-                    if let Some(n) = self.step(c, dx, dz) {
+                for d in 0..8 {
+                    if let Some(n) = self.step(c, d) {
                         if self.component[n] == u32::MAX {
                             self.component[n] = next;
                             stack.push(n);
@@ -275,8 +319,8 @@ impl NavGrid {
 
     /// The column of span `c` as (ix, iz).
     pub fn column_xz(&self, c: usize) -> (usize, usize) {
-        let k = self.span_column[c] as usize;
-        (k % self.nx, k / self.nx)
+        let [ix, iz] = self.span_xz[c];
+        (ix as usize, iz as usize)
     }
 
     /// The column at (ix + dx, iz + dz) of span `c`'s, if on the grid.
@@ -298,28 +342,35 @@ impl NavGrid {
             })
     }
 
-    /// The neighbour of cell `c` at (dx, dz) if the agent can move there directly: a free span
-    /// of that column within a step of `c`'s floor (diagonal moves also need the two columns
-    /// they cut through).
-    fn step(&self, c: usize, dx: i32, dz: i32) -> Option<usize> {
-        let y = self.ground[c];
-        let n = self.free_near(self.column_at(c, dx, dz)?, y)?;
-        if dx != 0 && dz != 0 {
-            for (ax, az) in [(dx, 0), (0, dz)] {
-                self.free_near(self.column_at(c, ax, az)?, y)?;
+    /// The neighbour of cell `c` in direction `d` (of [`NEIGHBOURS`]) if the agent can move
+    /// there directly: a free span of that column within a step of `c`'s floor (a diagonal move
+    /// also needs the two columns it cuts through).
+    fn step(&self, c: usize, d: usize) -> Option<usize> {
+        let l = &self.links[c];
+        let n = l[d];
+        if n == u32::MAX {
+            return None;
+        }
+        if d >= 4 {
+            let (dx, dz) = NEIGHBOURS[d];
+            let along_x = if dx > 0 { 0 } else { 1 };
+            let along_z = if dz > 0 { 2 } else { 3 };
+            if l[along_x] == u32::MAX || l[along_z] == u32::MAX {
+                return None;
             }
         }
-        Some(n)
+        Some(n as usize)
     }
 
-    /// The cell under `p`: in `p`'s column, the span whose floor is the highest at most a step
-    /// above `p` (the floor `p` stands on, or the one below it). None off the grid or below
-    /// every surface.
+    /// The cell `p` stands on: in `p`'s column, the free span whose floor is within a step (and
+    /// 5 cm) of `p`'s height, the highest if two are. None off the grid or where no free floor
+    /// is there (a wall, furniture, a ledge).
     pub fn cell_of(&self, p: &Point3<f32>) -> Option<usize> {
         let k = self.column_of(p.x, p.z)?;
-        // spans run top first: the first one not above p (with a step's slack) is under it
+        let tolerance = self.max_step + 0.05;
+        // spans run top first
         self.spans(k)
-            .find(|&s| self.ground[s] <= p.y + self.max_step + 0.05)
+            .find(|&s| self.free[s] && (self.ground[s] - p.y).abs() <= tolerance)
     }
 
     /// The column under (x, z), if on the grid.
@@ -458,6 +509,31 @@ impl NavGrid {
         self.sight_with(a, b, None)
     }
 
+    /// [`Self::free_near`] of column (cx, cz) at free span `prev`'s floor, through `prev`'s links
+    /// when that column is `prev`'s or a neighbouring one (always, along a line of sight's
+    /// samples).
+    fn beside(&self, prev: usize, cx: usize, cz: usize) -> Option<usize> {
+        let [px, pz] = self.span_xz[prev];
+        let dx = cx as i64 - px as i64;
+        let dz = cz as i64 - pz as i64;
+        let d = match (dx, dz) {
+            (0, 0) => return Some(prev),
+            (1, 0) => 0,
+            (-1, 0) => 1,
+            (0, 1) => 2,
+            (0, -1) => 3,
+            (1, 1) => 4,
+            (1, -1) => 5,
+            (-1, 1) => 6,
+            (-1, -1) => 7,
+            _ => return self.free_near(cz * self.nx + cx, self.ground[prev]),
+        };
+        match self.links[prev][d] {
+            u32::MAX => None,
+            n => Some(n as usize),
+        }
+    }
+
     /// The free span of column `k`, when it is the column's only one.
     fn only_free(&self, k: usize) -> Option<usize> {
         let mut it = self.spans(k).filter(|&s| self.free[s]);
@@ -466,7 +542,11 @@ impl NavGrid {
     }
 
     /// Per cell, its "core clearance" (see [`Sight`]).
-    fn sight(&self) -> Sight {
+    fn sight(&self) -> &Sight {
+        self.sight.get_or_init(|| self.core_clearance())
+    }
+
+    fn core_clearance(&self) -> Sight {
         let (nx, nz) = (self.nx, self.nz);
         let n = self.ground.len();
         let mut clearance = vec![0u16; n];
@@ -499,26 +579,28 @@ impl NavGrid {
         // Chebyshev distance to the nearest non-core cell: a two-pass chamfer over the 8
         // neighbours (exact for this metric: core cells sit in one-storey columns, so around
         // them the surface is a plain grid); a missing neighbour counts as a non-core one
-        let pass = |clearance: &mut Vec<u16>, s: usize, dirs: &[(i32, i32)]| {
-            for &(dx, dz) in dirs {
-                let v = match self.column_at(s, dx, dz) {
-                    Some(k) => match self.free_near(k, self.ground[s]) {
-                        Some(m) => clearance[m].saturating_add(1),
-                        None => 1,
-                    },
-                    None => continue,
+        let pass = |clearance: &mut Vec<u16>, s: usize, dirs: &[usize]| {
+            for &d in dirs {
+                let (dx, dz) = NEIGHBOURS[d];
+                if self.column_at(s, dx, dz).is_none() {
+                    continue;
+                }
+                let v = match self.links[s][d] {
+                    u32::MAX => 1,
+                    m => clearance[m as usize].saturating_add(1),
                 };
                 clearance[s] = clearance[s].min(v);
             }
         };
+        // NEIGHBOURS' order: (1,0) (-1,0) (0,1) (0,-1) (1,1) (1,-1) (-1,1) (-1,-1)
         for s in 0..n {
             if clearance[s] > 0 {
-                pass(&mut clearance, s, &[(-1, -1), (0, -1), (1, -1), (-1, 0)]);
+                pass(&mut clearance, s, &[7, 3, 5, 1]);
             }
         }
         for s in (0..n).rev() {
             if clearance[s] > 0 {
-                pass(&mut clearance, s, &[(1, 1), (0, 1), (-1, 1), (1, 0)]);
+                pass(&mut clearance, s, &[4, 2, 6, 0]);
             }
         }
         Sight { clearance }
@@ -540,7 +622,7 @@ impl NavGrid {
         };
         // every sample and its four points lie at 0.25 or more on both axes (cell centres are at
         // 0.5 and more), so truncation is the floor there (and no libm call)
-        let column = |(x, z): (f32, f32)| (z as usize) * self.nx + x as usize;
+        let column = |(x, z): (f32, f32)| (x as usize, z as usize);
         // Sample i lies (1 - t) L cells (Chebyshev) from b's centre, so its cell is at most
         // (1 - t) L + 0.5 cells from b's cell, and core when that is below b's clearance; the
         // same from a. Skip those samples, with a cell of margin for rounding.
@@ -553,17 +635,23 @@ impl NavGrid {
                 last = last.min(n - ((free_run(b) * n as f32).floor() as usize).min(n));
             }
         }
+        if first > last {
+            // the whole segment lies in a's and b's core stretches: one surface
+            return true;
+        }
         let mut prev = a;
         if first > 1 {
             // a core stretch: the columns there hold one free span each
-            match self.free_near(column(sample(first - 1)), self.ground[a]) {
+            let (cx, cz) = column(sample(first - 1));
+            match self.free_near(cz * self.nx + cx, self.ground[a]) {
                 Some(s) => prev = s,
                 None => return false,
             }
         }
         for i in first..=last {
             let (x, z) = sample(i);
-            let centre = self.free_near(column((x, z)), self.ground[prev]);
+            let (cx, cz) = column((x, z));
+            let centre = self.beside(prev, cx, cz);
             if let (Some(c), Some(s)) = (centre, sight) {
                 if s.clearance[c] > 0 {
                     prev = c;
@@ -582,10 +670,7 @@ impl NavGrid {
                 if cx >= self.nx || cz >= self.nz {
                     return false;
                 }
-                if self
-                    .free_near(cz * self.nx + cx, self.ground[prev])
-                    .is_none()
-                {
+                if self.beside(prev, cx, cz).is_none() {
                     return false;
                 }
             }
@@ -605,6 +690,7 @@ impl NavGrid {
 /// the sample and the previous sample's cell all lie in that block. `clearance` is each cell's
 /// Chebyshev distance (cells) to the nearest cell that is not core (0 for those), so every cell
 /// nearer than that is core.
+#[derive(Debug, Clone)]
 struct Sight {
     clearance: Vec<u16>,
 }
@@ -637,7 +723,7 @@ pub struct DistanceField {
 
 impl DistanceField {
     pub fn new(grid: &NavGrid, goal_cells: &[usize]) -> DistanceField {
-        Self::build(grid, goal_cells, Some(&grid.sight()))
+        Self::build(grid, goal_cells, Some(grid.sight()))
     }
 
     /// The field, with line-of-sight checks sped up by `sight` (the same answers) or not.
@@ -664,8 +750,8 @@ impl DistanceField {
             let p = parent[s] as usize;
             if p != s && !grid.sight_with(p, s, sight) {
                 let mut best = (f32::INFINITY, s);
-                for &(dx, dz) in &NEIGHBOURS {
-                    if let Some(m) = grid.step(s, dx, dz) {
+                for d in 0..8 {
+                    if let Some(m) = grid.step(s, d) {
                         if closed[m] {
                             let v = g[m] + grid.distance(m, s);
                             if v < best.0 {
@@ -681,8 +767,8 @@ impl DistanceField {
             }
             closed[s] = true;
             let ps = parent[s] as usize;
-            for &(dx, dz) in &NEIGHBOURS {
-                if let Some(m) = grid.step(s, dx, dz) {
+            for d in 0..8 {
+                if let Some(m) = grid.step(s, d) {
                     if closed[m] {
                         continue;
                     }
@@ -748,23 +834,24 @@ mod tests {
             nx,
             nz,
             column_start: Vec::new(),
-            span_column: Vec::new(),
+            span_xz: Vec::new(),
             ground: Vec::new(),
             free: Vec::new(),
             component: Vec::new(),
+            links: Vec::new(),
+            sight: std::sync::OnceLock::new(),
             max_step: 0.2,
         };
         for (k, spans) in columns.iter().enumerate() {
             grid.column_start.push(grid.ground.len() as u32);
             for &(y, free) in spans {
-                grid.span_column.push(k as u32);
+                grid.span_xz.push([(k % nx) as u32, (k / nx) as u32]);
                 grid.ground.push(y);
                 grid.free.push(free);
             }
         }
         grid.column_start.push(grid.ground.len() as u32);
-        grid.component = vec![u32::MAX; grid.ground.len()];
-        grid.label_components();
+        grid.finish();
         grid
     }
 
@@ -851,7 +938,7 @@ mod tests {
                 let a = free[rng.random_range(0..free.len())];
                 let b = free[rng.random_range(0..free.len())];
                 let plain = grid.line_of_sight(a, b);
-                assert_eq!(grid.sight_with(a, b, Some(&sight)), plain, "{a} -> {b}");
+                assert_eq!(grid.sight_with(a, b, Some(sight)), plain, "{a} -> {b}");
                 if plain {
                     seen += 1;
                 } else {
