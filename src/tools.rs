@@ -44,6 +44,15 @@ pub fn scene_gen(
     Ok(0)
 }
 
+/// Whether every storey's largest component is one and the same (stairs or a ramp join them).
+fn storeys_joined(levels: &[panonav_sim::Level]) -> bool {
+    let mut firsts = levels.iter().filter_map(|l| l.components.first());
+    match firsts.next() {
+        Some(c) => firsts.all(|d| d == c),
+        None => false,
+    }
+}
+
 pub fn scene_info(source: &SceneSource, json: bool) -> Result<i32> {
     let (scene, sim) = simulator(source, Embodiment::default())?;
     let b = scene.bounds();
@@ -53,12 +62,14 @@ pub fn scene_info(source: &SceneSource, json: bool) -> Result<i32> {
         by_cat.entry(o.category.clone()).or_default().push(o);
     }
     let area = sim.grid.largest_area();
+    let levels = sim.grid.levels();
+    let joined = storeys_joined(&levels);
     if json {
         let v = serde_json::json!({
             "source": scene.source, "triangles": scene.triangle_count(),
             "bounds": {"min": [b.min.x, b.min.y, b.min.z], "max": [b.max.x, b.max.y, b.max.z]},
-            "navigable_area_m2": area, "objects": scene.objects, "rooms": scene.rooms,
-            "semantics": scene.semantics,
+            "navigable_area_m2": area, "storeys": levels, "storeys_joined": joined,
+            "objects": scene.objects, "rooms": scene.rooms, "semantics": scene.semantics,
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(0);
@@ -73,6 +84,22 @@ pub fn scene_info(source: &SceneSource, json: bool) -> Result<i32> {
         "navigable  {area:.1} m² (largest connected area, agent radius {} m)",
         sim.embodiment.radius
     );
+    if levels.len() > 1 {
+        println!(
+            "storeys    {}: {}; {}",
+            levels.len(),
+            levels
+                .iter()
+                .map(|l| format!("floor at {:.2} m ({:.1} m²)", l.floor_y, l.area_m2))
+                .collect::<Vec<_>>()
+                .join(", "),
+            if joined {
+                "joined (stairs or a ramp: one component on several storeys)"
+            } else {
+                "not joined (no way between them for this agent)"
+            }
+        );
+    }
     if let Some(sem) = &scene.semantics {
         println!(
             "semantics  HM3D: {} annotated instances from {} (config {}); {} raw categories: {}",

@@ -24,7 +24,7 @@ pub use error::{format_chain, BoxError, EmbodimentError, InvalidValue, NavError,
 pub use extent::{GridExtent, GridLimits};
 pub use metrics::{EpisodeMetrics, ShortestPathSource, SuccessCriterion, SuccessProtocol};
 pub use motion::{parse_actions, Action, AgentState, StepOutcome};
-pub use navgrid::{DistanceField, NavGrid, NavGridOptions};
+pub use navgrid::{DistanceField, Level, NavGrid, NavGridOptions};
 pub use render::{CameraIntrinsics, RenderError, Renderer};
 pub use scene::{load_scene, Aabb, LoadOptions, ObjectInstance, Scene};
 pub use simulator::{Goal, Simulator, ViewPointSource};

@@ -474,6 +474,65 @@ impl NavGrid {
     }
 }
 
+/// A storey of the navigable surface: free floor at about one height.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Level {
+    /// The median floor height of its spans (m).
+    pub floor_y: f32,
+    /// Its free floor (m²).
+    pub area_m2: f32,
+    /// The components its floor belongs to, largest first (a component on two levels joins
+    /// them: stairs or a ramp).
+    pub components: Vec<u32>,
+}
+
+/// Free floor of at least this much (m²) at one height is a storey, not a table top.
+pub const MIN_LEVEL_AREA: f32 = 4.0;
+
+impl NavGrid {
+    /// The storeys: the free spans grouped by floor height (a gap of more than a metre between
+    /// heights parts two storeys), those of at least [`MIN_LEVEL_AREA`], lowest first. The
+    /// spans of a staircase or a ramp lie between storeys and belong to none.
+    pub fn levels(&self) -> Vec<Level> {
+        let cell_area = self.cell_size * self.cell_size;
+        // heights in 5 cm bins
+        let mut bins: std::collections::BTreeMap<i32, Vec<usize>> = Default::default();
+        for s in (0..self.ground.len()).filter(|&s| self.free[s]) {
+            bins.entry((self.ground[s] / 0.05).round() as i32)
+                .or_default()
+                .push(s);
+        }
+        // a storey is a bin holding MIN_LEVEL_AREA with the bins within 0.2 m of it
+        let mut levels: Vec<Level> = Vec::new();
+        let mut last_y = f32::NEG_INFINITY;
+        for (&bin, spans) in &bins {
+            let y = bin as f32 * 0.05;
+            if (spans.len() as f32) * cell_area < MIN_LEVEL_AREA || y - last_y < 1.0 {
+                continue;
+            }
+            let members: Vec<usize> = bins
+                .range(bin - 4..=bin + 4)
+                .flat_map(|(_, v)| v.iter().copied())
+                .collect();
+            let mut heights: Vec<f32> = members.iter().map(|&s| self.ground[s]).collect();
+            heights.sort_by(f32::total_cmp);
+            let mut counts: std::collections::HashMap<u32, usize> = Default::default();
+            for &s in &members {
+                *counts.entry(self.component[s]).or_default() += 1;
+            }
+            let mut components: Vec<(u32, usize)> = counts.into_iter().collect();
+            components.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+            levels.push(Level {
+                floor_y: heights[heights.len() / 2],
+                area_m2: members.len() as f32 * cell_area,
+                components: components.into_iter().map(|(c, _)| c).collect(),
+            });
+            last_y = y;
+        }
+        levels
+    }
+}
+
 /// `scan(ix, iz)` for every column, rows split over the cores.
 fn scan_columns(
     nx: usize,
