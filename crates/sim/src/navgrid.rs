@@ -156,32 +156,13 @@ impl NavGrid {
             let z = origin_z + (iz as f32 + 0.5) * cs;
             column_spans(world, e, x, z, scan)
         });
-        let mut grid = NavGrid {
-            origin_x,
-            origin_z,
-            cell_size: cs,
-            nx,
-            nz,
-            column_start: Vec::with_capacity(nx * nz + 1),
-            span_xz: Vec::new(),
-            ground: Vec::new(),
-            free: Vec::new(),
-            component: Vec::new(),
-            links: Vec::new(),
-            sight: std::sync::OnceLock::new(),
-            max_step: e.max_step_height,
-        };
-        let mut roof = Vec::new();
-        for (k, spans) in columns.iter().enumerate() {
-            grid.column_start.push(grid.ground.len() as u32);
-            for &(y, fits, is_roof) in spans {
-                grid.span_xz.push([(k % nx) as u32, (k / nx) as u32]);
-                grid.ground.push(y);
-                grid.free.push(fits);
-                roof.push(is_roof);
-            }
-        }
-        grid.column_start.push(grid.ground.len() as u32);
+        let (mut grid, roof) = NavGrid::from_columns(
+            (origin_x, origin_z),
+            cs,
+            (nx, nz),
+            e.max_step_height,
+            &columns,
+        );
         if !grid.free.iter().any(|&f| f) {
             // nothing but roofs: the scene is one open floor (a plane, a courtyard)
             grid.test_roofs(world, e, &roof);
@@ -209,6 +190,44 @@ impl NavGrid {
         self.column_start = start;
         self.span_xz = xz;
         self.ground = ground;
+    }
+
+    /// The grid of `columns` (row-major, `nx` by `nz`, each top first), before its ledges,
+    /// links and components; and which spans are roofs.
+    fn from_columns(
+        origin: (f32, f32),
+        cell_size: f32,
+        (nx, nz): (usize, usize),
+        max_step: f32,
+        columns: &[ColumnSpans],
+    ) -> (NavGrid, Vec<bool>) {
+        let mut grid = NavGrid {
+            origin_x: origin.0,
+            origin_z: origin.1,
+            cell_size,
+            nx,
+            nz,
+            column_start: Vec::with_capacity(nx * nz + 1),
+            span_xz: Vec::new(),
+            ground: Vec::new(),
+            free: Vec::new(),
+            component: Vec::new(),
+            links: Vec::new(),
+            sight: std::sync::OnceLock::new(),
+            max_step,
+        };
+        let mut roof = Vec::new();
+        for (k, spans) in columns.iter().enumerate() {
+            grid.column_start.push(grid.ground.len() as u32);
+            for &(y, fits, is_roof) in spans {
+                grid.span_xz.push([(k % nx) as u32, (k / nx) as u32]);
+                grid.ground.push(y);
+                grid.free.push(fits);
+                roof.push(is_roof);
+            }
+        }
+        grid.column_start.push(grid.ground.len() as u32);
+        (grid, roof)
     }
 
     /// Tests the body on the `roof` spans after all (a scene that is one open floor).
@@ -882,34 +901,11 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
 
-    /// Column `k`'s spans as (floor, free), top first.
-    type Columns = Vec<Vec<(f32, bool)>>;
+    /// Column `k`'s spans as (floor, free, roof), top first.
+    type Columns = Vec<ColumnSpans>;
 
     fn grid_of(nx: usize, nz: usize, columns: &Columns) -> NavGrid {
-        let mut grid = NavGrid {
-            origin_x: 0.0,
-            origin_z: 0.0,
-            cell_size: 0.05,
-            nx,
-            nz,
-            column_start: Vec::new(),
-            span_xz: Vec::new(),
-            ground: Vec::new(),
-            free: Vec::new(),
-            component: Vec::new(),
-            links: Vec::new(),
-            sight: std::sync::OnceLock::new(),
-            max_step: 0.2,
-        };
-        for (k, spans) in columns.iter().enumerate() {
-            grid.column_start.push(grid.ground.len() as u32);
-            for &(y, free) in spans {
-                grid.span_xz.push([(k % nx) as u32, (k / nx) as u32]);
-                grid.ground.push(y);
-                grid.free.push(free);
-            }
-        }
-        grid.column_start.push(grid.ground.len() as u32);
+        let (mut grid, _) = NavGrid::from_columns((0.0, 0.0), 0.05, (nx, nz), 0.2, columns);
         grid.finish();
         grid
     }
@@ -947,7 +943,7 @@ mod tests {
                 } else {
                     0.0
                 };
-                vec![(y, !blocked[k])]
+                vec![(y, !blocked[k], false)]
             })
             .collect();
         grid_of(nx, nz, &columns)
@@ -966,13 +962,15 @@ mod tests {
                 let (x, z) = (k % nx, k / nx);
                 let ramp = z < 8 && (20..40).contains(&x);
                 if ramp {
-                    vec![((x - 19) as f32 * 0.06, true)]
+                    vec![((x - 19) as f32 * 0.06, true, false)]
                 } else if x >= 40 {
-                    let mut v = vec![(1.2, !up[k] || z < 8), (1.1, false)];
-                    v.push((0.0, !down[k] && z >= 8));
-                    v
+                    vec![
+                        (1.2, !up[k] || z < 8, false),
+                        (1.1, false, false),
+                        (0.0, !down[k] && z >= 8, false),
+                    ]
                 } else {
-                    vec![(0.0, !down[k] || z < 8)]
+                    vec![(0.0, !down[k] || z < 8, false)]
                 }
             })
             .collect();

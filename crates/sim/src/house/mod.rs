@@ -108,27 +108,18 @@ pub fn generate_house(spec: &HouseSpec) -> Result<Scene, SceneError> {
             .iter()
             .position(|n| n.name == item.name)
             .unwrap();
-        let id = scene.objects.len() as u32 + 1;
-        let mut bounds = Aabb::empty();
-        for (pi, p) in scene.primitives.iter().enumerate() {
-            if p.node == node {
-                bounds = bounds.union(&p.bounds());
-                scene.primitive_object[pi] = id;
-            }
-        }
-        scene.objects.push(ObjectInstance {
-            id,
-            category: canonical_category(&item.category),
-            name: item.name.clone(),
-            node: Some(node),
-            bounds,
-            room: Some(item.room.clone()),
-            raw_category: None,
-            source_id: None,
-        });
+        let category = canonical_category(&item.category);
+        add_node_object(&mut scene, node, category, &item.name, &item.room);
     }
     if let (Some(node), Some(f)) = (stairs, &flight) {
-        add_stairs_object(&mut scene, node, &rooms[f.room].kind);
+        // HM3D annotates `stairs` too
+        add_node_object(
+            &mut scene,
+            node,
+            "stairs".into(),
+            "stairs",
+            &rooms[f.room].kind,
+        );
     }
     let levels = if flight.is_some() { 2 } else { 1 };
     scene.rooms = (0..levels)
@@ -190,8 +181,8 @@ fn laid_out(
     Err(last.expect("at least one attempt"))
 }
 
-/// The staircase as an object (HM3D annotates `stairs` too): the primitives of `node`.
-fn add_stairs_object(scene: &mut Scene, node: usize, room: &str) {
+/// An object of `category` made of `node`'s primitives, in `room`.
+fn add_node_object(scene: &mut Scene, node: usize, category: String, name: &str, room: &str) {
     let id = scene.objects.len() as u32 + 1;
     let mut bounds = Aabb::empty();
     for (pi, p) in scene.primitives.iter().enumerate() {
@@ -202,8 +193,8 @@ fn add_stairs_object(scene: &mut Scene, node: usize, room: &str) {
     }
     scene.objects.push(ObjectInstance {
         id,
-        category: "stairs".into(),
-        name: "stairs".into(),
+        category,
+        name: name.to_string(),
         node: Some(node),
         bounds,
         room: Some(room.to_string()),

@@ -112,47 +112,24 @@ pub(super) fn site(rooms: &[RoomRect], doors: &[Door]) -> Result<Flight, SceneEr
 /// along the flight.
 fn candidate_sites(r: &Rect, run: f32, inset: f32) -> [(bool, f32, Rect); 4] {
     let (a, w) = (inset + FOOT, STAIR_W);
+    let along_x = |z0: f32| Rect {
+        x0: r.x0 + a,
+        z0,
+        x1: r.x0 + a + run,
+        z1: z0 + w,
+    };
+    let along_z = |x0: f32| Rect {
+        x0,
+        z0: r.z0 + a,
+        x1: x0 + w,
+        z1: r.z0 + a + run,
+    };
+    let (x_len, z_len) = (r.x1 - r.x0, r.z1 - r.z0);
     [
-        (
-            true,
-            r.x1 - r.x0,
-            Rect {
-                x0: r.x0 + a,
-                z0: r.z0 + inset,
-                x1: r.x0 + a + run,
-                z1: r.z0 + inset + w,
-            },
-        ),
-        (
-            true,
-            r.x1 - r.x0,
-            Rect {
-                x0: r.x0 + a,
-                z0: r.z1 - inset - w,
-                x1: r.x0 + a + run,
-                z1: r.z1 - inset,
-            },
-        ),
-        (
-            false,
-            r.z1 - r.z0,
-            Rect {
-                x0: r.x0 + inset,
-                z0: r.z0 + a,
-                x1: r.x0 + inset + w,
-                z1: r.z0 + a + run,
-            },
-        ),
-        (
-            false,
-            r.z1 - r.z0,
-            Rect {
-                x0: r.x1 - inset - w,
-                z0: r.z0 + a,
-                x1: r.x1 - inset,
-                z1: r.z0 + a + run,
-            },
-        ),
+        (true, x_len, along_x(r.z0 + inset)),
+        (true, x_len, along_x(r.z1 - inset - w)),
+        (false, z_len, along_z(r.x0 + inset)),
+        (false, z_len, along_z(r.x1 - inset - w)),
     ]
 }
 
