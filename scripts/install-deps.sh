@@ -43,10 +43,14 @@ if [ "${1:-}" = "--test" ]; then
     $SUDO apt-get update -qq
     DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq nodejs npm >/dev/null
   fi
+  # and the independent Recast/Detour build of the storeys test (scripts/recast-check.mjs):
+  # recast-navigation-js, the C++ Recast and Detour compiled to WebAssembly
   node_dir="$(dirname "$0")/../target/node-viewer"
   if [ ! -f "$node_dir/node_modules/@foxglove/ws-protocol/package.json" ] \
-      || [ ! -f "$node_dir/node_modules/ws/package.json" ]; then
+      || [ ! -f "$node_dir/node_modules/ws/package.json" ] \
+      || [ ! -f "$node_dir/node_modules/@recast-navigation/generators/package.json" ]; then
     mkdir -p "$node_dir"
-    npm install --silent --no-audit --no-fund --prefix "$node_dir" @foxglove/ws-protocol@0.8.0 ws@8 >/dev/null
+    npm install --silent --no-audit --no-fund --prefix "$node_dir" @foxglove/ws-protocol@0.8.0 ws@8 \
+      @recast-navigation/core@0.43.1 @recast-navigation/generators@0.43.1 >/dev/null
   fi
 fi

@@ -5,8 +5,10 @@
 // with PanoNav's.
 //
 //   cargo run -p panonav-sim --example navmesh_input -- EPISODES input.json
-//   npm install --prefix target/recast-check @recast-navigation/core@0.43.1 @recast-navigation/generators@0.43.1
-//   NODE_PATH=target/recast-check/node_modules node scripts/recast-check.mjs input.json
+//   bash scripts/install-deps.sh --test     # npm packages into target/node-viewer
+//   NODE_PATH=target/node-viewer/node_modules node scripts/recast-check.mjs input.json
+//
+// crates/sim/tests/recast_check.rs runs it on a generated two-storey set in every test run.
 //
 // The navmesh's agent is PanoNav's default embodiment (radius 0.18 m, height 0.88 m, climb
 // 0.2 m), on Habitat's NavMeshSettings otherwise (cell 0.05 m, slope 45°); the cell height is

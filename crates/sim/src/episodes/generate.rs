@@ -20,7 +20,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// The six HM3D ObjectNav categories, the targets of generated sets.
-pub const OBJECTNAV_CATEGORIES: &[&str] = &["sofa", "chair", "bed", "toilet", "tv", "plant"];
+pub use crate::scene::categories::OBJECTNAV_CATEGORIES;
 
 /// What [`generate_set`] makes.
 #[derive(Debug, Clone)]

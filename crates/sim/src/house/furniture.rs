@@ -14,7 +14,7 @@ pub(super) type FurnitureItem = (&'static str, f32, f32, f32);
 pub(super) type BoxPart = ([f32; 3], [f32; 3], &'static str, [f32; 4]);
 
 /// The six categories of the HM3D ObjectNav benchmark.
-pub(super) const OBJECTNAV: &[&str] = crate::episodes::generate::OBJECTNAV_CATEGORIES;
+pub(super) const OBJECTNAV: &[&str] = crate::scene::categories::OBJECTNAV_CATEGORIES;
 
 /// Room kinds in the order a house takes them (cycled for larger houses).
 pub(super) fn room_order() -> impl Iterator<Item = &'static str> + Clone {

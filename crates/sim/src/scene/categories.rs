@@ -4,6 +4,9 @@
 //! name a `tv`. Longer phrases win over single words (`tv stand` is furniture of its own, not a
 //! tv). Words not in the table pass through normalised, so any category word can be a target.
 
+/// The six HM3D ObjectNav categories: the targets of generated sets and of HM3D ObjectNav.
+pub const OBJECTNAV_CATEGORIES: &[&str] = &["sofa", "chair", "bed", "toilet", "tv", "plant"];
+
 /// Phrase → canonical category. Phrases are lowercase words separated by single spaces.
 const SYNONYMS: &[(&str, &str)] = &[
     // the six HM3D ObjectNav categories

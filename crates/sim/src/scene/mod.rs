@@ -5,7 +5,7 @@
 //! object detection, and the object instances with world bounding boxes.
 
 pub mod basisu;
-mod categories;
+pub(crate) mod categories;
 mod frame;
 mod gltf;
 pub mod hm3d;
