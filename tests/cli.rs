@@ -610,7 +610,10 @@ fn eval_labels_ground_truth_everywhere_and_warns_when_a_model_decides_on_it() {
     let csv = std::fs::read_to_string(res.join("summary.csv")).unwrap();
     let header = csv.lines().next().unwrap();
     assert!(
-        header.ends_with("decision_fallbacks,parser,decider,ground_truth,protocol"),
+        header.ends_with(
+            "decision_fallbacks,parser,decider,ground_truth,protocol,failures,dts_over,\
+             dts_failures_over,dto_failures_over"
+        ),
         "{header}"
     );
     assert!(

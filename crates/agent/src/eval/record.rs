@@ -532,10 +532,11 @@ pub fn dedup(records: &[EpisodeRecord]) -> Vec<EpisodeRecord> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn record(id: &str) -> EpisodeRecord {
+    /// A failed episode's record with finite distances (the tests of this and other modules).
+    pub(crate) fn record(id: &str) -> EpisodeRecord {
         EpisodeRecord {
             episode_id: id.into(),
             repeat: 0,

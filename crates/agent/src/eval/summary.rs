@@ -65,6 +65,10 @@ pub struct SummaryRow {
     /// DTS (f) ("the distance between the robot's stopping position and the object").
     #[serde(default = "nan", with = "float::scalar")]
     pub dto_failures: f64,
+    /// How many episodes each mean above averages: those with a finite distance (an episode
+    /// whose goal is out of reach has none). The failures are `failures`.
+    #[serde(default)]
+    pub averaged: Averaged,
     /// Share of episodes that escaped (each record says by which rule: left the start room,
     /// or ended beyond the escape radius).
     #[serde(with = "float::scalar")]
@@ -93,6 +97,18 @@ pub struct SummaryRow {
     /// The records' model failure counts, summed.
     #[serde(default)]
     pub model_failures: ModelFailureCounts,
+}
+
+/// The episodes behind [`SummaryRow`]'s distance means.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Averaged {
+    /// Episodes with a finite distance to goal (of `episodes`): DTS.
+    pub dts: usize,
+    /// Failures, and of them those with a finite distance to goal (DTS (f)) and to the object
+    /// (DTO (f)).
+    pub failures: usize,
+    pub dts_failures: usize,
+    pub dto_failures: usize,
 }
 
 fn nan() -> f64 {
@@ -166,6 +182,24 @@ pub fn row(label: &str, records: &[&EpisodeRecord]) -> SummaryRow {
                 .filter(|r| !r.success)
                 .map(|r| r.distance_to_object),
         )),
+        averaged: Averaged {
+            dts: finite(records.iter().map(|r| r.distance_to_goal)).count(),
+            failures: records.iter().filter(|r| !r.success).count(),
+            dts_failures: finite(
+                records
+                    .iter()
+                    .filter(|r| !r.success)
+                    .map(|r| r.distance_to_goal),
+            )
+            .count(),
+            dto_failures: finite(
+                records
+                    .iter()
+                    .filter(|r| !r.success)
+                    .map(|r| r.distance_to_object),
+            )
+            .count(),
+        },
         escape_rate: rate(&|r| r.escaped),
         mean_steps: mean(records.iter().map(|r| r.steps as f64)),
         mean_capture_turns: mean(records.iter().map(|r| r.capture_turns as f64)),
@@ -258,6 +292,16 @@ fn metres(x: f64) -> String {
     }
 }
 
+/// A mean distance, and "(n of m)" when it averages fewer than all `of` episodes it is over
+/// (the others have no finite distance): an unreachable goal does not vanish from the column.
+fn averaged(mean: f64, over: usize, of: usize) -> String {
+    if over == of {
+        metres(mean)
+    } else {
+        format!("{} ({over} of {of})", metres(mean))
+    }
+}
+
 impl Summary {
     /// All rows, the overall one first.
     pub fn all_rows(&self) -> Vec<&SummaryRow> {
@@ -285,9 +329,9 @@ impl Summary {
                 r.episodes,
                 pct(r.success_rate),
                 pct(r.spl),
-                metres(r.dts),
-                metres(r.dts_failures),
-                metres(r.dto_failures),
+                averaged(r.dts, r.averaged.dts, r.episodes),
+                averaged(r.dts_failures, r.averaged.dts_failures, r.averaged.failures),
+                averaged(r.dto_failures, r.averaged.dto_failures, r.averaged.failures),
                 pct(r.escape_rate),
                 r.mean_steps,
                 r.mean_capture_turns,
@@ -313,11 +357,11 @@ impl Summary {
 
     /// CSV with a header line.
     pub fn to_csv(&self) -> String {
-        let mut s = format!("{},episodes,errors,success_rate,spl,dts,dts_failures,dto_failures,escape_rate,mean_steps,mean_capture_turns,model_calls,prompt_tokens,completion_tokens,wall_seconds,failed_calls,repaired_answers,retried_calls,parse_fallbacks,unavailable_views,missing_summaries,decision_fallbacks,parser,decider,ground_truth,protocol\n", self.grouped_by);
+        let mut s = format!("{},episodes,errors,success_rate,spl,dts,dts_failures,dto_failures,escape_rate,mean_steps,mean_capture_turns,model_calls,prompt_tokens,completion_tokens,wall_seconds,failed_calls,repaired_answers,retried_calls,parse_fallbacks,unavailable_views,missing_summaries,decision_fallbacks,parser,decider,ground_truth,protocol,failures,dts_over,dts_failures_over,dto_failures_over\n", self.grouped_by);
         for r in self.all_rows() {
             let f = &r.model_failures;
             s += &format!(
-                "{},{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.2},{:.2},{},{},{},{:.2},{},{},{},{},{},{},{},{},{},{},{}\n",
+                "{},{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.2},{:.2},{},{},{},{:.2},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
                 csv_field(&r.label),
                 r.episodes,
                 r.errors,
@@ -343,7 +387,11 @@ impl Summary {
                 csv_field(&r.parser),
                 csv_field(&r.decider),
                 r.ground_truth,
-                csv_field(&self.protocol)
+                csv_field(&self.protocol),
+                r.averaged.failures,
+                r.averaged.dts,
+                r.averaged.dts_failures,
+                r.averaged.dto_failures,
             );
         }
         s
@@ -370,6 +418,26 @@ mod tests {
         assert!(json.contains("\"success_rate\":\"NaN\""), "{json}");
         let back: Summary = serde_json::from_str(&json).unwrap();
         assert!(back.overall.success_rate.is_nan() && back.overall.dts.is_nan());
+    }
+
+    #[test]
+    fn a_distance_column_says_how_many_episodes_it_averages() {
+        use crate::eval::record::tests::record;
+        let (mut far, mut lost) = (record("a"), record("b"));
+        far.distance_to_goal = Some(3.0);
+        // a goal out of reach: no finite distance to goal
+        lost.distance_to_goal = None;
+        let s = summarize(&[far.clone(), lost]);
+        assert_eq!(s.overall.averaged.dts, 1);
+        assert_eq!(s.overall.averaged.failures, 2);
+        let table = s.to_markdown();
+        assert!(
+            table.contains("| 3.00 (1 of 2) | 3.00 (1 of 2) | 2.00 |"),
+            "{table}"
+        );
+        // all finite: no count
+        let table = summarize(&[far]).to_markdown();
+        assert!(table.contains("| 3.00 | 3.00 | 2.00 |"), "{table}");
     }
 
     #[test]
