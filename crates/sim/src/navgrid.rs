@@ -801,23 +801,31 @@ pub struct DistanceField {
 
 impl DistanceField {
     pub fn new(grid: &NavGrid, goal_cells: &[usize]) -> DistanceField {
-        Self::build(grid, goal_cells, Some(grid.sight()))
+        let goals: Vec<(usize, f32)> = goal_cells.iter().map(|&c| (c, 0.0)).collect();
+        Self::build(grid, &goals, Some(grid.sight()))
+    }
+
+    /// The field to goal points that are not cell centres: each goal cell with the distance (m)
+    /// from its centre to the goal point it stands for, where the field starts (so that a
+    /// dataset's view point snapped to a cell is still measured to, not moved).
+    pub fn to_points(grid: &NavGrid, goals: &[(usize, f32)]) -> DistanceField {
+        Self::build(grid, goals, Some(grid.sight()))
     }
 
     /// The field, with line-of-sight checks sped up by `sight` (the same answers) or not.
-    fn build(grid: &NavGrid, goal_cells: &[usize], sight: Option<&Sight>) -> DistanceField {
+    fn build(grid: &NavGrid, goal_cells: &[(usize, f32)], sight: Option<&Sight>) -> DistanceField {
         let n = grid.free.len();
         let mut g = vec![f32::INFINITY; n];
         let mut parent = vec![u32::MAX; n];
         let mut goals = vec![false; n];
         let mut closed = vec![false; n];
         let mut heap = BinaryHeap::new();
-        for &c in goal_cells {
-            if grid.free[c] {
-                g[c] = 0.0;
+        for &(c, offset) in goal_cells {
+            if grid.free[c] && offset < g[c] {
+                g[c] = offset;
                 parent[c] = c as u32;
                 goals[c] = true;
-                heap.push(Entry(0.0, c));
+                heap.push(Entry(offset, c));
             }
         }
         while let Some(Entry(d, s)) = heap.pop() {
@@ -1021,7 +1029,8 @@ mod tests {
                 .collect();
             assert!(!goals.is_empty());
             let fast = DistanceField::new(&grid, &goals);
-            let plain = DistanceField::build(&grid, &goals, None);
+            let with_zero: Vec<(usize, f32)> = goals.iter().map(|&c| (c, 0.0)).collect();
+            let plain = DistanceField::build(&grid, &with_zero, None);
             assert_eq!(fast.distance, plain.distance);
             assert_eq!(fast.parent, plain.parent);
             let reachable = fast.distance.iter().filter(|d| d.is_finite()).count();

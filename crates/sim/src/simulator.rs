@@ -94,6 +94,10 @@ pub fn estimate_floor_y(world: &CollisionWorld, bounds: &Aabb) -> f32 {
     hs[hs.len() / 2]
 }
 
+/// Within this distance (m) of a view point the straight line is the way to it: less than the
+/// body's diameter plus a wall, so nothing the agent could not cross lies between.
+const DIRECT_REACH: f32 = 0.3;
+
 impl Simulator {
     /// Builds the collision world and the navigable surface over every storey (default
     /// [`GridLimits`]). `floor_y` is the floor the agent stands on until [`Simulator::reset`]
@@ -237,30 +241,42 @@ impl Simulator {
         view_points: &[Point3<f32>],
         criterion: SuccessCriterion,
     ) -> Goal {
-        let (mut cells, source) = if view_points.is_empty() {
-            let cells: Vec<usize> = objects
+        if view_points.is_empty() {
+            let mut cells: Vec<usize> = objects
                 .iter()
                 .flat_map(|o| self.view_point_cells(o))
                 .collect();
-            (cells, ViewPointSource::Computed)
-        } else {
-            let cells = view_points
-                .iter()
-                .filter_map(|v| self.grid.nearest_free(v, 2.0 * self.grid.cell_size))
-                .collect();
-            (cells, ViewPointSource::Episode)
-        };
-        cells.sort_unstable();
-        cells.dedup();
+            cells.sort_unstable();
+            cells.dedup();
+            return Goal {
+                category: canonical_category(category),
+                instance_ids: Vec::new(),
+                boxes: objects.iter().map(|o| o.bounds).collect(),
+                view_points: cells.iter().map(|&c| self.grid.cell_center(c)).collect(),
+                view_point_source: ViewPointSource::Computed,
+                criterion,
+                episode_geodesic: None,
+                field: Arc::new(DistanceField::new(&self.grid, &cells)),
+            };
+        }
+        // a dataset's view points stay where they are: each starts the field at the free cell
+        // under it (within 2 cells) with its distance from that cell's centre
+        let (points, goals): (Vec<Point3<f32>>, Vec<(usize, f32)>) = view_points
+            .iter()
+            .filter_map(|v| {
+                let c = self.grid.nearest_free(v, 2.0 * self.grid.cell_size)?;
+                Some((*v, (c, (self.grid.cell_center(c) - v).norm())))
+            })
+            .unzip();
         Goal {
             category: canonical_category(category),
             instance_ids: Vec::new(),
             boxes: objects.iter().map(|o| o.bounds).collect(),
-            view_points: cells.iter().map(|&c| self.grid.cell_center(c)).collect(),
-            view_point_source: source,
+            view_points: points,
+            view_point_source: ViewPointSource::Episode,
             criterion,
             episode_geodesic: None,
-            field: Arc::new(DistanceField::new(&self.grid, &cells)),
+            field: Arc::new(DistanceField::to_points(&self.grid, &goals)),
         }
     }
 
@@ -348,16 +364,24 @@ impl Simulator {
         else {
             return f32::INFINITY;
         };
-        if g.field.is_goal(c) {
-            return 0.0;
-        }
-        // from the point itself to the first corner of the cell's path (no snapping error)
+        // from the point itself to the first corner of the cell's path (no snapping error); in
+        // a goal cell, to that cell's view point (its centre, or the dataset's point it holds)
         let Some(path) = g.field.path(&self.grid, c) else {
             return f32::INFINITY;
         };
         let corner = path.get(1).copied().unwrap_or(c);
         let q = self.grid.cell_center(corner);
-        g.field.at(corner) + (q - p).norm()
+        let d = g.field.at(corner) + (q - p).norm();
+        if d > DIRECT_REACH {
+            return d;
+        }
+        // near the goal: straight to the nearest view point itself (Habitat measures to the
+        // point, not to the cell that holds it)
+        g.view_points
+            .iter()
+            .map(|v| (v - p).norm())
+            .filter(|&x| x <= DIRECT_REACH)
+            .fold(d, f32::min)
     }
 
     /// Horizontal distance from `p` to the nearest goal box (the paper's distance to the

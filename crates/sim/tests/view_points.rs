@@ -68,9 +68,11 @@ fn a_point_behind_the_wall_the_object_stands_against_is_no_goal() {
     ));
     assert!(!stop_at(&mut sim, behind, SuccessCriterion::pixnav(), "tv"));
     assert!(stop_at(&mut sim, front, SuccessCriterion::habitat(), "tv"));
-    assert_eq!(sim.geodesic_to_goal(&front), 0.0);
+    // measured to the view point itself, the centre of the cell (2.025, 2.025): not zeroed
+    let d = sim.geodesic_to_goal(&front);
+    assert!((d - 0.025 * 2f32.sqrt()).abs() < 1e-4, "{d}");
     let m = sim.metrics();
-    assert_eq!(m.distance_to_goal, 0.0);
+    assert_eq!(m.distance_to_goal, d);
     assert!(
         (m.distance_to_object - 0.4).abs() < 1e-4,
         "{}",
@@ -182,4 +184,16 @@ fn given_view_points_are_the_region_as_they_are() {
         panonav_sim::ShortestPathSource::Episode
     );
     assert!(m.computed_shortest_path > 1.0 && m.computed_shortest_path < 3.0);
+    // distances measure to the dataset's points, not to the cells that hold them: 0.12 m from
+    // (1.6, 1.0) is no success under Habitat's 0.1 m, 0.08 m is
+    let goal = sim.goal_from("tv", &objects, &given, SuccessCriterion::habitat());
+    assert_eq!(goal.view_points[1], given[1]);
+    for (dx, succeeds) in [(0.12f32, false), (0.08, true)] {
+        let p = Point3::new(1.6 + dx, 0.0, 1.0);
+        sim.reset(AgentState::new(p, 0.0), Some(goal.clone())).unwrap();
+        let d = sim.geodesic_to_goal(&p);
+        assert!((d - dx).abs() < 1e-3, "{dx}: {d}");
+        sim.step(Action::Stop);
+        assert_eq!(sim.metrics().success, succeeds, "{dx}: {d}");
+    }
 }
