@@ -190,7 +190,8 @@ fn given_view_points_are_the_region_as_they_are() {
     assert_eq!(goal.view_points[1], given[1]);
     for (dx, succeeds) in [(0.12f32, false), (0.08, true)] {
         let p = Point3::new(1.6 + dx, 0.0, 1.0);
-        sim.reset(AgentState::new(p, 0.0), Some(goal.clone())).unwrap();
+        sim.reset(AgentState::new(p, 0.0), Some(goal.clone()))
+            .unwrap();
         let d = sim.geodesic_to_goal(&p);
         assert!((d - dx).abs() < 1e-3, "{dx}: {d}");
         sim.step(Action::Stop);
