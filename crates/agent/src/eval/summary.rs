@@ -124,6 +124,12 @@ fn mean(v: impl Iterator<Item = f64>) -> f64 {
     }
 }
 
+/// The mean of the finite values of `v`, and how many there are.
+fn mean_of_finite(v: impl Iterator<Item = Option<f32>>) -> (f64, usize) {
+    let x: Vec<f64> = finite(v).collect();
+    (mean(x.iter().copied()), x.len())
+}
+
 /// The finite values of `v`, as f64.
 fn finite(v: impl Iterator<Item = Option<f32>>) -> impl Iterator<Item = f64> {
     v.flatten().filter(|x| x.is_finite()).map(f64::from)
@@ -163,42 +169,24 @@ pub fn row(label: &str, records: &[&EpisodeRecord]) -> SummaryRow {
             records.iter().filter(|r| f(r)).count() as f64 / n as f64
         }
     };
+    let failures: Vec<&EpisodeRecord> = records.iter().copied().filter(|r| !r.success).collect();
+    let dts = mean_of_finite(records.iter().map(|r| r.distance_to_goal));
+    let dts_failures = mean_of_finite(failures.iter().map(|r| r.distance_to_goal));
+    let dto_failures = mean_of_finite(failures.iter().map(|r| r.distance_to_object));
     SummaryRow {
         label: label.to_string(),
         episodes: n,
         errors: records.iter().filter(|r| r.error.is_some()).count(),
         success_rate: rate(&|r| r.success),
         spl: mean(records.iter().map(|r| r.spl as f64)),
-        dts: mean(finite(records.iter().map(|r| r.distance_to_goal))),
-        dts_failures: mean(finite(
-            records
-                .iter()
-                .filter(|r| !r.success)
-                .map(|r| r.distance_to_goal),
-        )),
-        dto_failures: mean(finite(
-            records
-                .iter()
-                .filter(|r| !r.success)
-                .map(|r| r.distance_to_object),
-        )),
+        dts: dts.0,
+        dts_failures: dts_failures.0,
+        dto_failures: dto_failures.0,
         averaged: Averaged {
-            dts: finite(records.iter().map(|r| r.distance_to_goal)).count(),
-            failures: records.iter().filter(|r| !r.success).count(),
-            dts_failures: finite(
-                records
-                    .iter()
-                    .filter(|r| !r.success)
-                    .map(|r| r.distance_to_goal),
-            )
-            .count(),
-            dto_failures: finite(
-                records
-                    .iter()
-                    .filter(|r| !r.success)
-                    .map(|r| r.distance_to_object),
-            )
-            .count(),
+            dts: dts.1,
+            failures: failures.len(),
+            dts_failures: dts_failures.1,
+            dto_failures: dto_failures.1,
         },
         escape_rate: rate(&|r| r.escaped),
         mean_steps: mean(records.iter().map(|r| r.steps as f64)),
