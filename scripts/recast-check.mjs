@@ -16,7 +16,8 @@
 // and exits 1 when an episode differs by more than --tolerance (default 5 %).
 
 import { createRequire } from 'node:module';
-import { readFileSync } from 'node:fs';
+import { readFileSync, writeFileSync } from 'node:fs';
+import { basename, join } from 'node:path';
 
 const require = createRequire(import.meta.url);
 const resolve = (name) => require.resolve(name, { paths: (process.env.NODE_PATH || '').split(':') });
@@ -28,6 +29,15 @@ const input = args.find((a) => !a.startsWith('--'));
 const tolArg = args.find((a) => a.startsWith('--tolerance='));
 const tolerance = tolArg ? Number(tolArg.split('=')[1]) : 0.05;
 const chArg = args.find((a) => a.startsWith('--cell-height='));
+// --export-dir=D: also save each navmesh built as D/<scene>.navmesh (Detour's MSET, version 1);
+// --import-dir=D: query D/<scene>.navmesh (a navmesh written elsewhere) instead of building one
+const dirArg = (name) => {
+  const a = args.find((x) => x.startsWith(`--${name}=`));
+  return a ? a.slice(name.length + 3) : null;
+};
+const exportDir = dirArg('export-dir');
+const importDir = dirArg('import-dir');
+const navmeshName = (scene) => basename(scene).replace(/\.(glb|gltf)$/, '') + '.navmesh';
 if (!input) {
   console.error('usage: node scripts/recast-check.mjs INPUT.json [--tolerance=0.05]');
   process.exit(2);
@@ -65,12 +75,19 @@ const length = (path) => {
 
 const queries = doc.scenes.map((s) => {
   const t0 = process.hrtime.bigint();
+  if (importDir) {
+    const bytes = new Uint8Array(readFileSync(join(importDir, navmeshName(s.scene))));
+    const { navMesh } = core.importNavMesh(bytes);
+    const ms = Number(process.hrtime.bigint() - t0) / 1e6;
+    return { query: new core.NavMeshQuery(navMesh), ms, scene: s.scene, imported: true };
+  }
   const { success, navMesh, error } = generators.generateSoloNavMesh(s.positions, s.indices, config);
   const ms = Number(process.hrtime.bigint() - t0) / 1e6;
   if (!success) {
     console.error(`${s.scene}: the navmesh build failed: ${error}`);
     process.exit(2);
   }
+  if (exportDir) writeFileSync(join(exportDir, navmeshName(s.scene)), core.exportNavMesh(navMesh));
   return { query: new core.NavMeshQuery(navMesh), ms, scene: s.scene };
 });
 
@@ -104,6 +121,6 @@ for (const r of rows) {
   if (!Number.isFinite(r.rel) || Math.abs(r.rel) > tolerance) bad += 1;
   if (Number.isFinite(r.rel)) worst = Math.max(worst, Math.abs(r.rel));
 }
-for (const q of queries) console.log(`\nnavmesh of ${q.scene}: built in ${q.ms.toFixed(0)} ms (recast-navigation-js, WebAssembly)`);
+for (const q of queries) console.log(`\nnavmesh of ${q.scene}: ${q.imported ? 'imported' : 'built'} in ${q.ms.toFixed(0)} ms (recast-navigation-js, WebAssembly)`);
 console.log(`\n${rows.length - bad} of ${rows.length} episodes within ${(100 * tolerance).toFixed(0)} %; largest difference ${(100 * worst).toFixed(1)} %`);
 process.exit(bad ? 1 : 0);

@@ -9,7 +9,7 @@ use panonav_agent::limits;
 use panonav_agent::plot::PlotFormat;
 use panonav_memory::MemoryPolicy;
 use panonav_panorama::DotGrid;
-use panonav_sim::{GridLimits, InvalidValue, SuccessProtocol};
+use panonav_sim::{GridLimits, InvalidValue, NavMeshChoice, SuccessProtocol};
 use std::net::SocketAddr;
 use std::path::PathBuf;
 
@@ -389,6 +389,10 @@ pub struct GridArgs {
     /// Navigable-grid cell size (m), 0.01 to 1.
     #[arg(long, default_value_t = defaults::CELL, value_parser = cell, allow_negative_numbers = true)]
     pub cell: f32,
+    /// The navigable surface: auto (the scene's own Habitat navmesh, X.navmesh beside X.glb,
+    /// when present; else built from the scene), build, or a .navmesh file.
+    #[arg(long, default_value = "auto", value_name = "auto|build|FILE")]
+    pub navmesh: NavMeshChoice,
 }
 
 impl GridArgs {
@@ -406,6 +410,7 @@ impl SceneSource {
             z_up: self.z_up,
             cell: self.grid.cell,
             grid_limits: self.grid.limits(),
+            navmesh: self.grid.navmesh.clone(),
         }
     }
 }

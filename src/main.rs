@@ -311,6 +311,16 @@ fn eval_header(
             );
         }
         eprintln!("on model failure {}", suite.base.run.on_model_failure);
+        eprintln!(
+            "surface  --navmesh {}{}",
+            a.grid.navmesh,
+            match a.grid.navmesh {
+                panonav_sim::NavMeshChoice::Auto =>
+                    " (each scene's .navmesh where one lies beside it, else built)",
+                panonav_sim::NavMeshChoice::Build => " (built from each scene)",
+                panonav_sim::NavMeshChoice::File(_) => " (this file for every scene)",
+            }
+        );
     }
     // a model decides from the simulator's ground truth: say so, whatever --quiet says
     if backends.mllm.is_none() && backends.llm.is_some() {
@@ -363,6 +373,7 @@ fn eval_cmd(cmd: cli::EvalCommand) -> Result<i32> {
         escape_radius: a.escape_radius,
         cell: a.grid.cell,
         grid_limits: a.grid.limits(),
+        navmesh: a.grid.navmesh.clone(),
         live: None,
     };
     let mut suite = EvalSuite::new(base, a.ablation.clone(), a.deadlock_test, a.repeats);

@@ -22,6 +22,7 @@ pub fn episode_setup(ep: &PreparedEpisode, target: &str, backends: &Backends) {
         start.yaw.to_degrees(),
         ep.sim.metrics().shortest_path
     );
+    eprintln!("surface  {}", ep.sim.surface);
     eprintln!(
         "protocol {} ({} view points)",
         ep.criterion.describe(),

@@ -69,6 +69,7 @@ pub fn scene_info(source: &SceneSource, json: bool) -> Result<i32> {
             "source": scene.source, "triangles": scene.triangle_count(),
             "bounds": {"min": [b.min.x, b.min.y, b.min.z], "max": [b.max.x, b.max.y, b.max.z]},
             "navigable_area_m2": area, "storeys": levels, "storeys_joined": joined,
+            "surface": sim.surface,
             "objects": scene.objects, "rooms": scene.rooms, "semantics": scene.semantics,
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
@@ -84,6 +85,7 @@ pub fn scene_info(source: &SceneSource, json: bool) -> Result<i32> {
         "navigable  {area:.1} m² (largest connected area, agent radius {} m)",
         sim.embodiment.radius
     );
+    println!("surface    {}", sim.surface);
     if levels.len() > 1 {
         println!(
             "storeys    {}: {}; {}",

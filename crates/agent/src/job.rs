@@ -14,11 +14,13 @@ use crate::setup::{Backends, RunOptions};
 use crate::stop::StopSignal;
 use crate::AgentError;
 use nalgebra::Point3;
+use panonav_sim::scene::LoadLimits;
 use panonav_sim::InvalidValue;
 use panonav_sim::{
     AgentState, Embodiment, GridLimits, NavError, Renderer, Scene, SceneError, Simulator,
     SuccessCriterion,
 };
+use panonav_sim::{NavMeshChoice, NavMeshError};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -38,6 +40,9 @@ pub enum JobError {
     /// Creating, writing or closing the log.
     #[error(transparent)]
     Log(#[from] LogError),
+    /// The `.navmesh` file asked for or found beside the scene.
+    #[error(transparent)]
+    NavMesh(#[from] NavMeshError),
 }
 
 /// Where a scene comes from and how its navigable grid is built.
@@ -51,6 +56,8 @@ pub struct SceneSource {
     pub cell: f32,
     /// Bounds of the navigable grid.
     pub grid_limits: GridLimits,
+    /// Where the navigable surface comes from (the scene's `.navmesh` if present, by default).
+    pub navmesh: NavMeshChoice,
 }
 
 impl Default for SceneSource {
@@ -60,6 +67,7 @@ impl Default for SceneSource {
             z_up: false,
             cell: defaults::CELL,
             grid_limits: GridLimits::default(),
+            navmesh: NavMeshChoice::Auto,
         }
     }
 }
@@ -84,15 +92,36 @@ impl SceneSource {
     pub fn simulator(&self, embodiment: Embodiment) -> Result<(Arc<Scene>, Simulator), JobError> {
         self.validate()?;
         let (scene, floor) = self.load()?;
-        let sim = Simulator::with_limits(
+        let sim = simulator_on(
             scene.clone(),
+            self.path.as_deref(),
             embodiment,
-            self.cell,
-            floor,
-            &self.grid_limits,
+            (self.cell, floor, &self.grid_limits),
+            &self.navmesh,
         )?;
         Ok((scene, sim))
     }
+}
+
+/// The simulator of `scene` (read from `path`; `None`: the bundled house) with its surface from
+/// `navmesh`'s choice: the one setup of `run`, `eval`, the wheel and `plot`.
+pub fn simulator_on(
+    scene: Arc<Scene>,
+    path: Option<&Path>,
+    embodiment: Embodiment,
+    (cell, floor, limits): (f32, Option<f32>, &GridLimits),
+    navmesh: &NavMeshChoice,
+) -> Result<Simulator, JobError> {
+    let mesh = navmesh.load(path, LoadLimits::default().max_file_bytes)?;
+    let sim = Simulator::with_surface(
+        scene,
+        embodiment,
+        cell,
+        floor,
+        limits,
+        mesh.as_ref().map(|(m, o)| (m, o.clone())),
+    )?;
+    Ok(sim)
 }
 
 /// A start position given as `x,z` (on the floor there) or `x,y,z`, in metres.

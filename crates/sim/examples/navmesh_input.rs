@@ -2,20 +2,39 @@
 //! scene's triangles (world frame, metres) and, per episode of a set, its start, its goal view
 //! points and PanoNav's shortest path to them (the geodesic the simulator computes at reset).
 //!
-//! `cargo run --release -p panonav-sim --example navmesh_input -- EPISODES OUT.json`
-//! (a native `episodes.json` or a Habitat split); `scripts/recast-check.mjs OUT.json` builds a
-//! Recast/Detour navmesh from the triangles and compares.
+//! `cargo run --release -p panonav-sim --example navmesh_input -- EPISODES OUT.json
+//! [--navmesh auto|build|FILE] [--write-navmesh DIR]` (a native `episodes.json` or a Habitat
+//! split); `scripts/recast-check.mjs OUT.json` builds a Recast/Detour navmesh from the
+//! triangles and compares. `--navmesh` picks PanoNav's surface as `run` does (default: built);
+//! `--write-navmesh` also saves each scene's Recast navmesh as PanoNav builds it for
+//! `episodes to-hm3d` (rerecast) as `DIR/<scene>.navmesh` (version 1, which
+//! recast-navigation-js imports: `recast-check.mjs --import-dir=DIR`).
 
 use panonav_sim::episodes::load_episode_set;
+use panonav_sim::navmesh::{build_recast, NavMeshSettings};
 use panonav_sim::scene::{load_scene, LoadOptions, UpAxis};
-use panonav_sim::{Embodiment, NavGridOptions, Simulator, SuccessCriterion};
+use panonav_sim::{Embodiment, GridLimits, NavGridOptions, NavMeshChoice};
+use panonav_sim::{Simulator, SuccessCriterion};
 use serde_json::json;
 use std::sync::Arc;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let usage = "usage: navmesh_input EPISODES OUT.json [--navmesh auto|build|FILE] \
+                 [--write-navmesh DIR]";
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let [episodes, out] = args.as_slice() else {
-        return Err("usage: navmesh_input EPISODES OUT.json".into());
+    let (mut positional, mut choice, mut write_dir) = (Vec::new(), NavMeshChoice::Build, None);
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--navmesh" => choice = it.next().ok_or(usage)?.parse()?,
+            "--write-navmesh" => {
+                write_dir = Some(std::path::PathBuf::from(it.next().ok_or(usage)?))
+            }
+            _ => positional.push(a.clone()),
+        }
+    }
+    let [episodes, out] = positional.as_slice() else {
+        return Err(usage.into());
     };
     let set = load_episode_set(std::path::Path::new(episodes), None, &Default::default())?;
     let mut scenes = Vec::new();
@@ -28,12 +47,29 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 ..Default::default()
             };
             let scene = load_scene(&ep.scene, &options)?;
-            let sim = Simulator::new(
+            let mesh = choice.load(Some(&ep.scene), u64::MAX)?;
+            let sim = Simulator::with_surface(
                 Arc::new(scene),
                 Embodiment::default(),
                 NavGridOptions::DEFAULT_CELL_SIZE,
                 None,
+                &GridLimits::default(),
+                mesh.as_ref().map(|(m, o)| (m, o.clone())),
             )?;
+            eprintln!("{}: surface {}", ep.scene.display(), sim.surface);
+            if let Some(dir) = &write_dir {
+                let stem = ep.scene.file_stem().unwrap_or_default().to_string_lossy();
+                let e = &sim.embodiment;
+                let settings = NavMeshSettings {
+                    cell_height: 0.05,
+                    agent_height: e.height,
+                    agent_radius: e.radius,
+                    agent_max_climb: e.max_step_height,
+                    ..Default::default()
+                };
+                let bytes = build_recast(&sim.scene, &settings)?.to_bytes(1);
+                std::fs::write(dir.join(format!("{stem}.navmesh")), bytes)?;
+            }
             let mut positions = Vec::new();
             let mut indices = Vec::new();
             for p in &sim.scene.primitives {

@@ -2,9 +2,11 @@
 //!
 //! - success (Habitat): the agent called Stop within the protocol's success distance, geodesic,
 //!   of a view point of a goal object ([`SuccessCriterion`]);
-//! - SPL = S · ℓ / max(ρ, ℓ) (Anderson et al. 2018, the paper's equation), ℓ the episode's
-//!   `info.geodesic_distance` when the set gives one (Habitat's SPL), else the simulator's
-//!   geodesic from the start to the nearest view point, ρ the path walked;
+//! - SPL = S · ℓ / max(ρ, ℓ) (Anderson et al. 2018, the paper's equation), ρ the path walked,
+//!   ℓ the distance to goal at reset (the simulator's geodesic from the start to the nearest
+//!   view point), as habitat-lab's `SPL` measure takes it since habitat-lab #352 (its
+//!   `_start_end_episode_distance` is `DistanceToGoal` at `reset_metric`); a set's own
+//!   `info.geodesic_distance` is kept beside it (`dataset_geodesic`), not used;
 //! - distance to goal (Habitat's `distance_to_goal`, the DTS of the tables): geodesic distance
 //!   from where the episode ended to the nearest view point;
 //! - distance to object (the paper's DTS, "the distance between the robot's stopping position
@@ -111,9 +113,11 @@ impl std::str::FromStr for SuccessProtocol {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ShortestPathSource {
-    /// The episode set's `info.geodesic_distance` (Habitat's SPL uses it).
+    /// The episode set's `info.geodesic_distance`: what records written before SPL followed
+    /// habitat-lab #352 may say; no metric is computed so now.
     Episode,
-    /// The simulator's geodesic from the start to the nearest view point.
+    /// The simulator's geodesic from the start to the nearest view point at reset (habitat-lab's
+    /// `DistanceToGoal` at reset).
     Computed,
 }
 
@@ -128,9 +132,12 @@ pub struct EpisodeMetrics {
     /// Horizontal distance (m) from the end position to the nearest goal box (the paper's
     /// "distance to the object").
     pub distance_to_object: f32,
-    /// The shortest path SPL used (m).
+    /// The shortest path SPL used (m): the distance to goal at reset.
     pub shortest_path: f32,
     pub shortest_path_source: ShortestPathSource,
+    /// The episode set's `info.geodesic_distance` (m), when it gives one: kept beside
+    /// `shortest_path` to compare, not used by SPL.
+    pub dataset_geodesic: Option<f32>,
     /// The simulator's geodesic from the start to the nearest view point (m).
     pub computed_shortest_path: f32,
     /// Length of the path the agent walked.

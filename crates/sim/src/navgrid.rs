@@ -103,7 +103,7 @@ const NEIGHBOURS: [(i32, i32); 8] = [
 ];
 
 /// One column's surfaces, top first: (floor height, body fits, a roof).
-type ColumnSpans = Vec<(f32, bool, bool)>;
+pub(crate) type ColumnSpans = Vec<(f32, bool, bool)>;
 
 /// The vertical range a column is scanned over, and where roofs begin.
 #[derive(Clone, Copy)]
@@ -194,7 +194,7 @@ impl NavGrid {
 
     /// The grid of `columns` (row-major, `nx` by `nz`, each top first), before its ledges,
     /// links and components; and which spans are roofs.
-    fn from_columns(
+    pub(crate) fn from_columns(
         origin: (f32, f32),
         cell_size: f32,
         (nx, nz): (usize, usize),

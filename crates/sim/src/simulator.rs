@@ -6,6 +6,7 @@ use crate::extent::{grid_extent, GridExtent, GridLimits};
 use crate::metrics::{spl, EpisodeMetrics, ShortestPathSource, SuccessCriterion};
 use crate::motion::{apply_action, Action, AgentState, StepOutcome};
 use crate::navgrid::{DistanceField, NavGrid, NavGridOptions};
+use crate::navmesh::{NavMesh, NavMeshOrigin};
 use crate::scene::{canonical_category, Aabb, Scene};
 use crate::view_points::{view_point_cells, GoalObject, VIEW_POINT_RADIUS};
 use crate::{Embodiment, NavError, SceneError};
@@ -29,8 +30,8 @@ pub struct Goal {
     /// Where the view points came from.
     pub view_point_source: ViewPointSource,
     pub criterion: SuccessCriterion,
-    /// The episode set's start-to-goal geodesic (Habitat's `info.geodesic_distance`): SPL's
-    /// shortest path when given.
+    /// The episode set's start-to-goal geodesic (Habitat's `info.geodesic_distance`), kept in
+    /// the metrics beside SPL's shortest path (which is the distance to goal at reset).
     pub episode_geodesic: Option<f32>,
     pub field: Arc<DistanceField>,
 }
@@ -53,6 +54,8 @@ pub struct Simulator {
     pub embodiment: Embodiment,
     /// What the navigable grid covers (outlier vertices left out).
     pub extent: GridExtent,
+    /// What the navigable surface was made from (built, or a `.navmesh` file).
+    pub surface: NavMeshOrigin,
     warnings: Vec<String>,
     state: AgentState,
     goal: Option<Goal>,
@@ -127,6 +130,19 @@ impl Simulator {
         floor_y: Option<f32>,
         limits: &GridLimits,
     ) -> Result<Self, NavError> {
+        Self::with_surface(scene, embodiment, cell_size, floor_y, limits, None)
+    }
+
+    /// [`Simulator::with_limits`] on the polygons of `navmesh` (with what to call it in
+    /// headers and records) instead of a surface built from the scene, when given.
+    pub fn with_surface(
+        scene: Arc<Scene>,
+        embodiment: Embodiment,
+        cell_size: f32,
+        floor_y: Option<f32>,
+        limits: &GridLimits,
+        navmesh: Option<(&NavMesh, NavMeshOrigin)>,
+    ) -> Result<Self, NavError> {
         if !(NavGridOptions::MIN_CELL_SIZE..=NavGridOptions::MAX_CELL_SIZE).contains(&cell_size) {
             return Err(NavError::BadCellSize {
                 size: cell_size,
@@ -141,27 +157,60 @@ impl Simulator {
             Some(y) if y.is_finite() => y,
             _ => estimate_floor_y(&world, &extent.bounds),
         };
-        Ok(Self::on_world(
-            scene, world, extent, embodiment, cell_size, floor,
-        ))
+        let options = NavGridOptions { cell_size };
+        let (grid, surface) = match navmesh {
+            Some((mesh, origin)) => (
+                NavGrid::from_navmesh(mesh, &world, &extent.bounds, &embodiment, &options),
+                origin,
+            ),
+            None => (
+                NavGrid::build(&world, &extent.bounds, &embodiment, &options),
+                NavMeshOrigin::Built,
+            ),
+        };
+        let mut sim = Self::on_world(
+            scene,
+            world,
+            extent,
+            embodiment,
+            (Arc::new(grid), surface),
+            floor,
+        );
+        if let NavMeshOrigin::File {
+            file,
+            agent: Some([h, r, c]),
+            ..
+        } = &sim.surface
+        {
+            let e = &sim.embodiment;
+            // Recast rounds the radius up to its cell (0.05 m in Habitat's settings), the
+            // height up and the climb down to its cell height (0.2 m)
+            if (r - e.radius).abs() > 0.05
+                || (c - e.max_step_height).abs() > 0.2
+                || (h - e.height).abs() > 0.2
+            {
+                sim.warnings.push(format!(
+                    "the navmesh {file} was built for an agent of radius {r:.2} m, height \
+                     {h:.2} m and climb {c:.2} m; this agent's are {:.2}, {:.2} and {:.2} m: the \
+                     navmesh decides where it may stand and the distances, collisions are checked \
+                     with its own body (rebuild the navmesh for it, or pass --navmesh build)",
+                    e.radius, e.height, e.max_step_height
+                ));
+            }
+        }
+        Ok(sim)
     }
 
-    /// The navigable surface over `extent` (every storey), and the simulator around it, standing
-    /// at (0, `floor_y`, 0) until reset.
+    /// The simulator around its navigable surface (every storey), standing at
+    /// (0, `floor_y`, 0) until reset.
     fn on_world(
         scene: Arc<Scene>,
         world: Arc<CollisionWorld>,
         extent: GridExtent,
         embodiment: Embodiment,
-        cell_size: f32,
+        (grid, surface): (Arc<NavGrid>, NavMeshOrigin),
         floor_y: f32,
     ) -> Self {
-        let grid = Arc::new(NavGrid::build(
-            &world,
-            &extent.bounds,
-            &embodiment,
-            &NavGridOptions { cell_size },
-        ));
         let mut warnings = scene.warnings.clone();
         warnings.extend(extent.warning.clone());
         let start = AgentState::new(Point3::new(0.0, floor_y, 0.0), 0.0);
@@ -171,6 +220,7 @@ impl Simulator {
             grid,
             embodiment,
             extent,
+            surface,
             warnings,
             state: start,
             goal: None,
@@ -410,18 +460,19 @@ impl Simulator {
     pub fn metrics(&self) -> EpisodeMetrics {
         let p = &self.state.position;
         let success = self.called_stop && self.is_success_position(p);
-        let episode = self.goal.as_ref().and_then(|g| g.episode_geodesic);
-        let (shortest, source) = match episode {
-            Some(d) if d.is_finite() && d >= 0.0 => (d, ShortestPathSource::Episode),
-            _ => (self.shortest, ShortestPathSource::Computed),
-        };
+        let dataset_geodesic = self
+            .goal
+            .as_ref()
+            .and_then(|g| g.episode_geodesic)
+            .filter(|d| d.is_finite() && *d >= 0.0);
         EpisodeMetrics {
             success,
-            spl: spl(success, shortest, self.path_length),
+            spl: spl(success, self.shortest, self.path_length),
             distance_to_goal: self.geodesic_to_goal(p),
             distance_to_object: self.distance_to_target(p),
-            shortest_path: shortest,
-            shortest_path_source: source,
+            shortest_path: self.shortest,
+            shortest_path_source: ShortestPathSource::Computed,
+            dataset_geodesic,
             computed_shortest_path: self.shortest,
             path_length: self.path_length,
             steps: self.steps,

@@ -173,17 +173,23 @@ fn given_view_points_are_the_region_as_they_are() {
         2,
         "the one upstairs snaps to nothing"
     );
-    // Habitat's SPL takes the episode's geodesic distance when it gives one
+    // habitat-lab's SPL takes the distance to goal at reset (habitat-lab #352); the episode's
+    // own geodesic distance is kept beside it
     goal.episode_geodesic = Some(7.5);
     let start = Point3::new(1.0, 0.0, 3.5);
     sim.reset(AgentState::new(start, 0.0), Some(goal)).unwrap();
     let m = sim.metrics();
-    assert_eq!(m.shortest_path, 7.5);
+    assert_eq!(m.dataset_geodesic, Some(7.5));
     assert_eq!(
         m.shortest_path_source,
-        panonav_sim::ShortestPathSource::Episode
+        panonav_sim::ShortestPathSource::Computed
     );
+    assert_eq!(m.shortest_path, m.computed_shortest_path);
     assert!(m.computed_shortest_path > 1.0 && m.computed_shortest_path < 3.0);
+    assert_eq!(
+        m.shortest_path,
+        sim.geodesic_to_goal(&sim.start_state().position)
+    );
     // distances measure to the dataset's points, not to the cells that hold them: 0.12 m from
     // (1.6, 1.0) is no success under Habitat's 0.1 m, 0.08 m is
     let goal = sim.goal_from("tv", &objects, &given, SuccessCriterion::habitat());

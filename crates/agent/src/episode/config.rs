@@ -117,6 +117,7 @@ pub fn episode_metadata(
         json(serde_json::to_string(&sim.embodiment)),
     );
     md.insert("cell_size".into(), sim.grid.cell_size.to_string());
+    md.insert("surface".into(), json(serde_json::to_string(&sim.surface)));
     md.insert("floor_y".into(), sim.start_state().position.y.to_string());
     // the goal's boxes and view points, for figures (`panonav plot`, `eval report`)
     if let Some(goal) = sim.goal() {

@@ -2,7 +2,7 @@
 //! (so that an interrupted evaluation loses nothing and resumes where it stopped).
 
 use crate::episode::{EpisodeReport, ModelFailureCounts};
-use panonav_sim::{ShortestPathSource, SuccessCriterion, ViewPointSource};
+use panonav_sim::{NavMeshOrigin, ShortestPathSource, SuccessCriterion, ViewPointSource};
 use std::collections::BTreeMap;
 use std::io::{Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
@@ -257,9 +257,16 @@ pub struct EpisodeRecord {
     /// The shortest path (m) SPL used; NaN when unknown (an episode that could not run).
     #[serde(with = "float::scalar")]
     pub shortest_path: f32,
-    /// Where `shortest_path` came from: the episode's `info.geodesic_distance`, or computed.
+    /// Where `shortest_path` came from: computed (the distance to goal at reset, habitat-lab's
+    /// SPL); records written before may say the episode's `info.geodesic_distance`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shortest_path_source: Option<ShortestPathSource>,
+    /// The episode set's `info.geodesic_distance` (m), when it gives one, beside SPL's.
+    #[serde(default, with = "float::option")]
+    pub dataset_geodesic: Option<f32>,
+    /// What the navigable surface was made from: built from the scene, or its `.navmesh`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub surface: Option<NavMeshOrigin>,
     /// The simulator's geodesic (m) from the start to the nearest view point.
     #[serde(default = "nan", with = "float::scalar")]
     pub computed_shortest_path: f32,
@@ -336,6 +343,7 @@ impl EpisodeRecord {
         self.distance_to_object = finite(m.distance_to_object);
         self.shortest_path = m.shortest_path;
         self.shortest_path_source = Some(m.shortest_path_source);
+        self.dataset_geodesic = m.dataset_geodesic;
         self.computed_shortest_path = m.computed_shortest_path;
         self.path_length = m.path_length;
         self.steps = m.steps;
@@ -551,6 +559,8 @@ pub(crate) mod tests {
             distance_to_object: Some(2.0),
             shortest_path: 4.25,
             shortest_path_source: Some(ShortestPathSource::Computed),
+            dataset_geodesic: None,
+            surface: None,
             computed_shortest_path: 4.25,
             view_points: 12,
             view_point_source: Some(ViewPointSource::Computed),

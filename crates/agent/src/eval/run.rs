@@ -7,7 +7,7 @@ use super::record::{
     file_stem, read_results, EpisodeRecord, EscapeRule, ResultsError, ResultsWriter,
 };
 use super::scene_cache::SceneCache;
-use crate::job::{run_prepared, JobError, LogTarget};
+use crate::job::{run_prepared, simulator_on, JobError, LogTarget};
 use crate::live::LiveTap;
 use crate::setup::{build_agent, load_scene_source, make_renderer, Backends, RunOptions};
 use crate::stop::StopSignal;
@@ -16,7 +16,7 @@ use nalgebra::Point3;
 use panonav_sim::episodes::{EpisodeSet, EpisodeSpec};
 use panonav_sim::render::Renderer;
 use panonav_sim::InvalidValue;
-use panonav_sim::{Embodiment, GridLimits, Simulator, SuccessCriterion};
+use panonav_sim::{Embodiment, GridLimits, NavMeshChoice, Simulator, SuccessCriterion};
 use std::collections::{BTreeMap, HashSet};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -104,6 +104,8 @@ pub struct EvalOptions {
     pub cell: f32,
     /// Bounds of each scene's navigable grid.
     pub grid_limits: GridLimits,
+    /// Where each scene's navigable surface comes from.
+    pub navmesh: NavMeshChoice,
     /// The live view (`eval --live`): the first worker publishes its episodes to it, one
     /// after the other (one stream, so that episodes do not mix on its channels).
     pub live: Option<LiveTap>,
@@ -123,6 +125,7 @@ impl Default for EvalOptions {
             escape_radius: crate::defaults::ESCAPE_RADIUS,
             cell: crate::defaults::CELL,
             grid_limits: GridLimits::default(),
+            navmesh: NavMeshChoice::Auto,
             live: None,
         }
     }
@@ -198,7 +201,7 @@ struct Loaded {
 fn load_for(
     ep: &EpisodeSpec,
     cell: f32,
-    limits: &GridLimits,
+    (limits, navmesh): (&GridLimits, &NavMeshChoice),
     run: &RunOptions,
     scenes: &SceneCache,
 ) -> Result<Loaded, String> {
@@ -209,7 +212,7 @@ fn load_for(
     })?;
     let e = run.embodiment(Embodiment::default());
     let renderer = make_renderer(&scene, &e).map_err(|e| panonav_sim::format_chain(&e))?;
-    let sim = Simulator::with_limits(scene, e, cell, None, limits)
+    let sim = simulator_on(scene, Some(&ep.scene), e, (cell, None, limits), navmesh)
         .map_err(|e| panonav_sim::format_chain(&e))?;
     Ok(Loaded {
         scene: ep.scene.clone(),
@@ -240,8 +243,10 @@ fn blank_record(
         spl: 0.0,
         distance_to_goal: None,
         distance_to_object: None,
-        shortest_path: ep.geodesic_distance.unwrap_or(f32::NAN),
+        shortest_path: f32::NAN,
         shortest_path_source: None,
+        dataset_geodesic: ep.geodesic_distance,
+        surface: None,
         computed_shortest_path: f32::NAN,
         view_points: 0,
         view_point_source: None,
@@ -312,7 +317,13 @@ fn run_job(
     };
     if loaded.as_ref().is_none_or(|l| l.scene != ep.scene) {
         *loaded = None;
-        match load_for(ep, opts.cell, &opts.grid_limits, &opts.run, scenes) {
+        match load_for(
+            ep,
+            opts.cell,
+            (&opts.grid_limits, &opts.navmesh),
+            &opts.run,
+            scenes,
+        ) {
             Ok(l) => *loaded = Some(l),
             Err(e) => return fail(record, e),
         }
@@ -321,6 +332,7 @@ fn run_job(
         return fail(record, "the scene did not load".into());
     };
     let Loaded { sim, renderer, .. } = l;
+    record.surface = Some(sim.surface.clone());
     let goal = match ep.goal(sim, criterion) {
         Ok(g) => g,
         Err(e) => return fail(record, panonav_sim::format_chain(&e)),

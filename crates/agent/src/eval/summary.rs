@@ -159,6 +159,25 @@ pub fn protocol_of(records: &[&EpisodeRecord]) -> String {
     }
 }
 
+/// What the records' navigable surfaces were made from, with counts: "built from the scene
+/// (24 episodes)", or each kind with its count when they differ (a record of an episode that
+/// did not reach its scene has none).
+pub fn surface_of(records: &[&EpisodeRecord]) -> String {
+    let mut seen: BTreeMap<&str, usize> = BTreeMap::new();
+    for r in records {
+        let kind = match &r.surface {
+            Some(panonav_sim::NavMeshOrigin::Built) => "built from the scene",
+            Some(panonav_sim::NavMeshOrigin::File { .. }) => "the scene's .navmesh",
+            None => "none (the scene did not load, or written before surfaces were recorded)",
+        };
+        *seen.entry(kind).or_default() += 1;
+    }
+    seen.iter()
+        .map(|(k, n)| format!("{k} ({n} episodes)"))
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
 /// The row of `records` (already deduplicated).
 pub fn row(label: &str, records: &[&EpisodeRecord]) -> SummaryRow {
     let n = records.len();
@@ -215,6 +234,9 @@ pub struct Summary {
     /// The success protocol of the records ([`protocol_of`]).
     #[serde(default)]
     pub protocol: String,
+    /// What the navigable surfaces of the records were made from ([`surface_of`]).
+    #[serde(default)]
+    pub surface: String,
     /// What the rows after the first are grouped by ("category", "variant").
     pub grouped_by: String,
     pub overall: SummaryRow,
@@ -235,6 +257,7 @@ pub fn summarize_by(
     }
     Summary {
         protocol: protocol_of(&all),
+        surface: surface_of(&all),
         grouped_by: grouped_by.to_string(),
         overall: row("all", &all),
         rows: groups.iter().map(|(k, v)| row(k, v)).collect(),
@@ -301,8 +324,8 @@ impl Summary {
     /// paper's distance to the object.
     pub fn to_markdown(&self) -> String {
         let mut s = format!(
-            "Success protocol: {}\n\n| {} | episodes | SR (%) | SPL (%) | DTS (m) | DTS (f) (m) | DTO (f) (m) | ER (%) | mean steps (capture turns) | model calls | failed calls | repaired answers | parse fallbacks | decision fallbacks | tokens (prompt/completion) | wall (s) | parser | decider |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---|\n",
-            self.protocol, self.grouped_by
+            "Success protocol: {}\nNavigable surface: {}\n\n| {} | episodes | SR (%) | SPL (%) | DTS (m) | DTS (f) (m) | DTO (f) (m) | ER (%) | mean steps (capture turns) | model calls | failed calls | repaired answers | parse fallbacks | decision fallbacks | tokens (prompt/completion) | wall (s) | parser | decider |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---|\n",
+            self.protocol, self.surface, self.grouped_by
         );
         for r in self.all_rows() {
             let f = &r.model_failures;
