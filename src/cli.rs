@@ -255,6 +255,9 @@ pub enum EpisodesCommand {
         /// ships), basis-uastc, ktx2 (KHR_texture_basisu, ETC1S), ktx2-uastc, png.
         #[arg(long, default_value = "basis", value_parser = ["basis", "basis-uastc", "ktx2", "ktx2-uastc", "png"])]
         textures: String,
+        /// Do not write each scene's Recast navmesh (`<hash>.basis.navmesh`) beside it.
+        #[arg(long)]
+        no_navmesh: bool,
         #[arg(short, long)]
         output: PathBuf,
     },

@@ -353,8 +353,10 @@ pub fn episodes_cmd(cmd: cli::EpisodesCommand) -> Result<i32> {
             episodes,
             split,
             textures,
+            no_navmesh,
             output,
         } => {
+            use panonav_sim::episodes::hm3d;
             use panonav_sim::scene::{basisu::BasisCodec, TextureEncoding};
             let set = native::load(&episodes)?;
             let encoding = match textures.as_str() {
@@ -364,11 +366,13 @@ pub fn episodes_cmd(cmd: cli::EpisodesCommand) -> Result<i32> {
                 "ktx2-uastc" => TextureEncoding::Ktx2(BasisCodec::Uastc),
                 _ => TextureEncoding::Png,
             };
+            let settings = (!no_navmesh).then(hm3d::navmesh_settings);
             let out =
-                panonav_sim::episodes::hm3d::export_objectnav_v2(&set, &output, &split, encoding)?;
+                hm3d::export_objectnav_v2(&set, &output, &split, encoding, settings.as_ref())?;
             eprintln!(
-                "wrote {} scenes and {} episodes as HM3D v0.2 + ObjectNav HM3D v2 '{split}'; evaluate with:\n  panonav eval {} --scenes-dir {}",
+                "wrote {} scenes ({} with a .basis.navmesh) and {} episodes as HM3D v0.2 + ObjectNav HM3D v2 '{split}'; evaluate with:\n  panonav eval {} --scenes-dir {}",
                 out.stages.len(),
+                out.navmeshes.len(),
                 set.episodes.len(),
                 out.split_dir.display(),
                 out.scenes_dir.display()

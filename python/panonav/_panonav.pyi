@@ -90,6 +90,7 @@ def run_episode(
     min_distance: float = 3.0,
     z_up: bool = False,
     cell: float = 0.05,
+    navmesh: Optional[StrPath] = None,
     progress: Optional[Callable[[str], Any]] = None,
     views: int = 6,
     memory: int = 5,
@@ -129,6 +130,7 @@ def evaluate(
     resume: bool = True,
     escape_radius: float = 2.0,
     cell: float = 0.05,
+    navmesh: Optional[StrPath] = None,
     scenes_dir: Optional[StrPath] = None,
     num_episode_sample: Optional[int] = None,
     habitat_seed: int = 100,
@@ -188,6 +190,7 @@ class Simulator:
         z_up: bool = False,
         cell: float = 0.05,
         embodiment: Optional[Mapping[str, Any]] = None,
+        navmesh: Optional[StrPath] = None,
     ) -> None: ...
     def reset(
         self,

@@ -52,7 +52,7 @@ pub fn start_from_py(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<StartSpec> 
 /// option, bad start), OSError (unreadable files), panonav.SceneError (broken scene files).
 #[pyfunction]
 #[pyo3(signature = (scene=None, target="sofa", seed=0, start=None, yaw=0.0, log=None, mllm=None,
-    llm=None, *, min_distance=3.0, z_up=false, cell=0.05, progress=None, **options))]
+    llm=None, *, min_distance=3.0, z_up=false, cell=0.05, navmesh=None, progress=None, **options))]
 #[allow(clippy::too_many_arguments)]
 pub fn run_episode(
     py: Python<'_>,
@@ -67,6 +67,7 @@ pub fn run_episode(
     min_distance: f32,
     z_up: bool,
     cell: f32,
+    navmesh: Option<String>,
     progress: Option<Py<PyAny>>,
     options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Py<PyAny>> {
@@ -79,6 +80,7 @@ pub fn run_episode(
             path: scene,
             z_up,
             cell,
+            navmesh: crate::simulator::navmesh_choice(navmesh)?,
             ..Default::default()
         },
         target: target.to_string(),

@@ -6,7 +6,9 @@
 use panonav_agent::job::JobError;
 use panonav_agent::mcap_log::LogError;
 use panonav_agent::AgentError;
-use panonav_sim::{NavError, RenderError as SimRenderError, SceneError as SimSceneError};
+use panonav_sim::{
+    NavError, NavMeshError, RenderError as SimRenderError, SceneError as SimSceneError,
+};
 use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
@@ -73,6 +75,19 @@ pub fn job_err(e: JobError) -> PyErr {
         JobError::Nav(n) => nav_err(n),
         JobError::Agent(a) => agent_err(a),
         JobError::Log(l) => log_err(l),
+        JobError::NavMesh(m) => navmesh_err(m),
+    }
+}
+
+/// An unreadable navmesh is an `OSError` (`FileNotFoundError` when missing), a malformed one a
+/// `panonav.SceneError`.
+pub fn navmesh_err(e: NavMeshError) -> PyErr {
+    match &e {
+        NavMeshError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
+            PyFileNotFoundError::new_err(format_chain(&e))
+        }
+        NavMeshError::Io { .. } => PyOSError::new_err(format_chain(&e)),
+        _ => SceneError::new_err(format_chain(&e)),
     }
 }
 

@@ -108,7 +108,7 @@ fn records_from_py(records: &Bound<'_, PyAny>) -> PyResult<Vec<EpisodeRecord>> {
 #[pyfunction]
 #[pyo3(signature = (episodes, out_dir, *, mllm=None, llm=None, variant="default", repeats=None,
     workers=1, shard=None, write_logs=false, resume=true,
-    escape_radius=2.0, cell=0.05, scenes_dir=None, num_episode_sample=None, habitat_seed=100,
+    escape_radius=2.0, cell=0.05, navmesh=None, scenes_dir=None, num_episode_sample=None, habitat_seed=100,
     habitat_file_order=false, ablation=None, deadlock_test=false, progress=None, **options))]
 #[allow(clippy::too_many_arguments)]
 pub fn evaluate(
@@ -125,6 +125,7 @@ pub fn evaluate(
     resume: bool,
     escape_radius: f32,
     cell: f32,
+    navmesh: Option<String>,
     scenes_dir: Option<PathBuf>,
     num_episode_sample: Option<usize>,
     habitat_seed: u64,
@@ -144,6 +145,7 @@ pub fn evaluate(
         resume,
         escape_radius,
         cell,
+        navmesh: crate::simulator::navmesh_choice(navmesh)?,
         ..Default::default()
     };
     let suite = EvalSuite::new(base, parse_ablations(ablation)?, deadlock_test, repeats);

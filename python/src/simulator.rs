@@ -105,11 +105,19 @@ impl PySimulator {
     }
 }
 
+/// `navmesh=` of the wheel: "auto" (the default), "build", or a `.navmesh` path.
+pub(crate) fn navmesh_choice(v: Option<String>) -> PyResult<panonav_sim::NavMeshChoice> {
+    v.as_deref()
+        .unwrap_or("auto")
+        .parse()
+        .map_err(crate::errors::value_err)
+}
+
 #[pymethods]
 impl PySimulator {
     #[new]
     #[pyo3(signature = (scene=None, target=None, seed=0, start=None, yaw=None, *,
-        min_distance=0.0, success=None, success_distance=None, z_up=false, cell=0.05, embodiment=None))]
+        min_distance=0.0, success=None, success_distance=None, z_up=false, cell=0.05, embodiment=None, navmesh=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -124,11 +132,13 @@ impl PySimulator {
         z_up: bool,
         cell: f32,
         embodiment: Option<&Bound<'_, PyDict>>,
+        navmesh: Option<String>,
     ) -> PyResult<Self> {
         let source = SceneSource {
             path: scene,
             z_up,
             cell,
+            navmesh: navmesh_choice(navmesh)?,
             ..Default::default()
         };
         source.validate().map_err(agent_err)?;

@@ -541,3 +541,137 @@ fn the_loader_survives_mutated_real_files() {
         "the mutations are too weak or too strong: {summary}"
     );
 }
+
+/// One structured mutation of a `.navmesh`: a 4-byte word of the headers (the set header and
+/// settings, a tile record, a tile's `dtMeshHeader`) or of the arrays after them replaced by
+/// an interesting number.
+fn mutate_navmesh(bytes: &mut [u8], rng: &mut ChaCha8Rng) {
+    if bytes.len() < 8 {
+        return;
+    }
+    let words = bytes.len() / 4;
+    let w = if rng.random_bool(0.7) {
+        rng.random_range(0..words.min(60))
+    } else {
+        rng.random_range(0..words)
+    };
+    let old = i32::from_le_bytes(bytes[4 * w..4 * w + 4].try_into().unwrap());
+    let v: i32 = match rng.random_range(0..8) {
+        0 => 0,
+        1 => -1,
+        2 => i32::MAX,
+        3 => i32::MIN,
+        4 => old.wrapping_add(1),
+        5 => old.wrapping_sub(1),
+        6 => old.wrapping_mul(1 << rng.random_range(1..16)),
+        _ => f32::NAN.to_bits() as i32,
+    };
+    bytes[4 * w..4 * w + 4].copy_from_slice(&v.to_le_bytes());
+}
+
+#[test]
+fn the_navmesh_reader_survives_mutated_navmeshes() {
+    use panonav_sim::episodes::hm3d::navmesh_settings;
+    use panonav_sim::navmesh::{build_recast, parse_navmesh, NavMeshOrigin};
+    let secs: f64 = std::env::var("PANONAV_FUZZ_SECS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .map(|s: f64| s / 2.0)
+        .unwrap_or(10.0);
+    let mut rng = ChaCha8Rng::seed_from_u64(0x0a5e_7e57);
+    let mut seeds: Vec<(String, Vec<u8>)> = Vec::new();
+    let mut worlds = Vec::new();
+    for storeys in [1, 2] {
+        let scene = generate_house(&HouseSpec {
+            seed: 3,
+            rooms: 4,
+            storeys,
+            ..Default::default()
+        })
+        .unwrap();
+        let mesh = build_recast(&scene, &navmesh_settings()).unwrap();
+        for version in [1, 2] {
+            seeds.push((
+                format!("house-{storeys}-storeys-v{version}.navmesh"),
+                mesh.to_bytes(version),
+            ));
+        }
+        worlds.push(Arc::new(scene));
+    }
+    let limits = GridLimits {
+        max_extent: 60.0,
+        max_cells: 1 << 16,
+    };
+    let failures_dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("../fuzz-failures");
+    let start = Instant::now();
+    let budget = Duration::from_secs_f64(secs);
+    let (mut cases, mut read, mut errors) = (0u64, 0u64, 0u64);
+    let mut panics = Vec::new();
+    let mut queue = seeds.clone();
+    while start.elapsed() < budget || !queue.is_empty() {
+        let (name, bytes) = match queue.pop() {
+            Some(c) => c,
+            None => {
+                let (name, s) = &seeds[rng.random_range(0..seeds.len())];
+                let mut b = s.clone();
+                for _ in 0..rng.random_range(1..=3) {
+                    if rng.random_bool(0.6) {
+                        mutate_navmesh(&mut b, &mut rng);
+                    } else {
+                        mutate_bytes(&mut b, &mut rng);
+                    }
+                }
+                (name.clone(), b)
+            }
+        };
+        cases += 1;
+        let scene = worlds[(cases % 2) as usize].clone();
+        let outcome = std::panic::catch_unwind(AssertUnwindSafe(|| {
+            let parsed = parse_navmesh(&bytes);
+            if let Ok(mesh) = &parsed {
+                // what a loaded navmesh is for: the surface rasterised from it
+                let origin = NavMeshOrigin::File {
+                    file: name.clone(),
+                    polygons: mesh.walkable_polys(),
+                    agent: None,
+                };
+                let _ = Simulator::with_surface(
+                    scene,
+                    Embodiment::default(),
+                    0.25,
+                    None,
+                    &limits,
+                    Some((mesh, origin)),
+                );
+            }
+            parsed.is_ok()
+        }));
+        match outcome {
+            Ok(true) => read += 1,
+            Ok(false) => errors += 1,
+            Err(p) => {
+                std::fs::create_dir_all(&failures_dir).unwrap();
+                let f = failures_dir.join(format!("navmesh-case-{cases}-{name}"));
+                std::fs::write(&f, &bytes).unwrap();
+                let msg = p
+                    .downcast_ref::<String>()
+                    .cloned()
+                    .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+                    .unwrap_or_default();
+                panics.push(format!("{} (from {name}): {msg}", f.display()));
+            }
+        }
+    }
+    let summary = format!(
+        "fuzz navmesh: {cases} cases in {:.1} s ({} seeds): {read} read and rasterised, {errors} clean errors, {} panics",
+        start.elapsed().as_secs_f64(),
+        seeds.len(),
+        panics.len()
+    );
+    eprintln!("{summary}");
+    assert!(panics.is_empty(), "{summary}\n{}", panics.join("\n"));
+    assert!(
+        read > 0 && errors > 0,
+        "the mutations are too weak or too strong: {summary}"
+    );
+}

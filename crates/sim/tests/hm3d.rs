@@ -357,6 +357,7 @@ fn objectnav_v2_goals_name_the_hm3d_instances_by_their_semantic_ids() {
         &d.path().join("data"),
         "val",
         TextureEncoding::Ktx2(BasisCodec::Etc1s),
+        Some(&hm3d::navmesh_settings()),
     )
     .unwrap();
     let split = habitat::load(

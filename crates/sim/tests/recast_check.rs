@@ -43,6 +43,77 @@ fn navmesh_input() -> PathBuf {
     p
 }
 
+/// `navmesh_input EPISODES INPUT ARGS...`, then `recast-check.mjs INPUT CHECK_ARGS...`: its
+/// table (the run must succeed).
+fn check(episodes: &Path, input: &Path, args: &[&str], check_args: &[&str]) -> String {
+    let out = Command::new(navmesh_input())
+        .arg(episodes)
+        .arg(input)
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = Command::new("node")
+        .arg(repo().join("scripts/recast-check.mjs"))
+        .arg(input)
+        .args(check_args)
+        .env("NODE_PATH", node_modules())
+        .output()
+        .expect("node (installed by scripts/install-deps.sh --test)");
+    let table = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "{table}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    table
+}
+
+#[test]
+fn navmeshes_cross_between_panonav_and_detour() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = SetSpec {
+        seed: 3,
+        houses: 1,
+        episodes_per_house: 6,
+        storeys: 2,
+        ..Default::default()
+    };
+    let (set, path) = generate_into(&spec, false, dir.path()).unwrap();
+    let scene = &set.episodes[0].scene;
+    let exported = dir.path().join("detour");
+    let ours = dir.path().join("ours");
+    std::fs::create_dir_all(&exported).unwrap();
+    std::fs::create_dir_all(&ours).unwrap();
+    // 1. Detour's navmesh, written by recast-navigation-js, read by PanoNav (beside the scene,
+    //    `--navmesh auto`): PanoNav's distances on its polygons within 5 % of Detour's own
+    let input = dir.path().join("input.json");
+    let export_arg = format!("--export-dir={}", exported.display());
+    check(&path, &input, &[], &[&export_arg]);
+    let name = scene.with_extension("navmesh");
+    let name = name.file_name().unwrap();
+    std::fs::copy(exported.join(name), scene.with_extension("navmesh")).unwrap();
+    let table = check(&path, &input, &["--navmesh", "auto"], &[]);
+    assert!(table.contains("6 of 6 episodes within 5 %"), "{table}");
+    std::fs::remove_file(scene.with_extension("navmesh")).unwrap();
+    // 2. PanoNav's Recast navmesh (rerecast, the file `episodes to-hm3d` writes), imported by
+    //    Detour: Detour's paths on it within 5 % of PanoNav's built surface
+    let ours_arg = ours.display().to_string();
+    let import_arg = format!("--import-dir={}", ours.display());
+    let table = check(
+        &path,
+        &input,
+        &["--write-navmesh", &ours_arg],
+        &[&import_arg],
+    );
+    assert!(table.contains("6 of 6 episodes within 5 %"), "{table}");
+    assert!(table.contains("imported"), "{table}");
+}
+
 #[test]
 fn every_shortest_path_of_a_two_storey_set_is_within_5_percent_of_detours() {
     let dir = tempfile::tempdir().unwrap();

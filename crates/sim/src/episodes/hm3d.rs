@@ -2,7 +2,7 @@
 //! layout and names of a real download, for evaluating the HM3D path end to end without one.
 //!
 //! `OUT/scene_datasets/hm3d_v0.2/` holds the scene dataset config and `<split>/<NNNNN-hash>/`
-//! with each scene's `<hash>.basis.glb`, `.semantic.glb` and `.semantic.txt`
+//! with each scene's `<hash>.basis.glb`, `.semantic.glb`, `.semantic.txt` and `.basis.navmesh`
 //! ([`crate::scene::hm3d::export`]); `OUT/objectnav_hm3d_v2/<split>/` holds `<split>.json.gz`
 //! and `content/<hash>.json.gz` with scene ids `hm3d_v0.2/<split>/<NNNNN-hash>/<hash>.basis.glb`,
 //! goals keyed `<hash>.basis.glb_<category>`, HM3D instance ids as `object_id`, ObjectNav's
@@ -10,6 +10,7 @@
 //! `panonav eval OUT/objectnav_hm3d_v2/<split> --scenes-dir OUT/scene_datasets`.
 
 use super::{EpisodeSet, EpisodeSetError};
+use crate::navmesh::{build_recast, NavMeshSettings};
 use crate::scene::hm3d::export::{
     texture_structure, tile_texture, write_dataset_config, write_hm3d_scene, SemanticPaint,
 };
@@ -26,6 +27,8 @@ pub struct Hm3dSplit {
     pub scenes_dir: PathBuf,
     /// The stage files written.
     pub stages: Vec<PathBuf>,
+    /// The `.basis.navmesh` files written beside them.
+    pub navmeshes: Vec<PathBuf>,
 }
 
 /// ObjectNav HM3D's name of a category.
@@ -52,13 +55,31 @@ fn scene_hash(name: &str) -> String {
         .collect()
 }
 
+/// The settings of the `.basis.navmesh` written beside each scene: habitat-sim's defaults for
+/// the default embodiment's body (radius 0.18 m, height 0.88 m, climb 0.2 m), with a cell
+/// height of 0.05 m instead of 0.2 m, so that the 0.2 m climb is not rounded against the
+/// generator's 0.19 m stair risers.
+pub fn navmesh_settings() -> NavMeshSettings {
+    let e = crate::Embodiment::default();
+    NavMeshSettings {
+        cell_height: 0.05,
+        agent_height: e.height,
+        agent_radius: e.radius,
+        agent_max_climb: e.max_step_height,
+        ..NavMeshSettings::default()
+    }
+}
+
 /// Writes `set`'s scenes (with a tiled texture on their structure, encoded as `textures`) and
-/// episodes as an HM3D v0.2 dataset and ObjectNav v2 split `split` under `out`.
+/// episodes as an HM3D v0.2 dataset and ObjectNav v2 split `split` under `out`; with
+/// `navmesh`, each scene's Recast navmesh built with those settings beside it
+/// (`<hash>.basis.navmesh`, habitat-sim's version 2 file, as HM3D ships).
 pub fn export_objectnav_v2(
     set: &EpisodeSet,
     out: &Path,
     split: &str,
     textures: TextureEncoding,
+    navmesh: Option<&NavMeshSettings>,
 ) -> Result<Hm3dSplit, EpisodeSetError> {
     let scenes_dir = out.join("scene_datasets");
     let root = scenes_dir.join("hm3d_v0.2");
@@ -72,6 +93,7 @@ pub fn export_objectnav_v2(
     }
     let mut episodes = Vec::new();
     let mut stages = Vec::new();
+    let mut navmeshes = Vec::new();
     for (k, (scene_path, eps)) in by_scene.iter().enumerate() {
         let options = LoadOptions {
             ignore_dataset_config: true,
@@ -87,6 +109,12 @@ pub fn export_objectnav_v2(
         let dir = root.join(split).join(format!("{:05}-{hash}", 800 + k));
         let written = write_hm3d_scene(&scene, &dir, &hash, textures, SemanticPaint::Texture)
             .map_err(|e| werr(&dir, e.into()))?;
+        if let Some(settings) = navmesh {
+            let path = dir.join(format!("{hash}.basis.navmesh"));
+            let mesh = build_recast(&scene, settings).map_err(|e| werr(&path, e.into()))?;
+            std::fs::write(&path, mesh.to_bytes(2)).map_err(|e| werr(&path, e.into()))?;
+            navmeshes.push(path);
+        }
         for &i in eps {
             let mut e = set.episodes[i].clone();
             e.scene = written.stage.clone();
@@ -116,5 +144,6 @@ pub fn export_objectnav_v2(
         split_dir,
         scenes_dir,
         stages,
+        navmeshes,
     })
 }

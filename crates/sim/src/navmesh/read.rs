@@ -182,13 +182,27 @@ pub fn parse_navmesh(data: &[u8]) -> Result<NavMesh, NavMeshFormatError> {
         max_polys: c.i32("params.maxPolys")?,
     };
     debug_assert_eq!(c.pos, SET_HEADER_BYTES);
-    if params.max_tiles < tiles as i32 {
+    if params.max_tiles < (tiles as i32).max(1) {
         return bad(
             "params.maxTiles",
             32,
-            format!("{} is below the file's {tiles} tiles", params.max_tiles),
+            format!(
+                "{} is below the file's {} tiles",
+                params.max_tiles,
+                tiles.max(1)
+            ),
         );
     }
+    if params.max_polys < 1 {
+        return bad(
+            "params.maxPolys",
+            36,
+            format!("{} is not a polygon count (>= 1)", params.max_polys),
+        );
+    }
+    // Detour's references: tile and polygon bits below the salt's 10 (32-bit references)
+    let bits = |n: i32| (n as u32).next_power_of_two().trailing_zeros();
+    let poly_bits = bits(params.max_polys);
     let settings = if version >= 2 {
         Some(settings(&mut c)?)
     } else {
@@ -214,7 +228,29 @@ pub fn parse_navmesh(data: &[u8]) -> Result<NavMesh, NavMeshFormatError> {
         }
         let start = c.pos;
         let bytes = c.take(size, &field("data"))?;
-        out.push(tile(bytes, start, i, tile_ref, wide_refs)?);
+        let t = tile(bytes, start, i, tile_ref, wide_refs)?;
+        if t.polys.len() > 1usize << poly_bits {
+            return bad(
+                field("polyCount"),
+                start + 24,
+                format!(
+                    "{} polygons, more than params.maxPolys = {} allows",
+                    t.polys.len(),
+                    params.max_polys
+                ),
+            );
+        }
+        out.push(t);
+    }
+    if !wide_refs && bits(params.max_tiles) + poly_bits > 22 {
+        return bad(
+            "params.maxTiles",
+            32,
+            format!(
+                "{} tiles of {} polygons do not fit Detour's 32-bit references",
+                params.max_tiles, params.max_polys
+            ),
+        );
     }
     Ok(NavMesh {
         version,
