@@ -116,6 +116,7 @@ fn parallel_step(m: &Arc<dyn ChatModel>, input: &PanoramaInput) {
         memory: &memory,
         policy: MemoryPolicy::WhenFull,
         feedback: None,
+        floor: Default::default(),
     });
     assert!(out.fallback.is_none());
 }
@@ -217,6 +218,7 @@ fn main() {
             memory: &memory,
             policy: MemoryPolicy::WhenFull,
             feedback: None,
+            floor: Default::default(),
         })
     });
     println!(

@@ -334,6 +334,7 @@ impl RobotAgent {
             memory: &self.memory,
             policy: self.config.memory_policy,
             feedback: feedback.as_ref(),
+            floor: self.controller.floors.context(),
         });
         calls.extend(outcome.calls.iter().cloned());
         if let Some(g) = parsed.as_ref().and_then(|p| p.global.as_ref()) {

@@ -31,6 +31,7 @@ fn global() -> GlobalSummary {
         objects: vec!["plant".into()],
         room_type: "hallway".into(),
         description: "a hallway".into(),
+        floor: None,
     }
 }
 

@@ -59,6 +59,7 @@ fn schemas_name_every_serialised_field() {
         objects: vec![],
         room_type: "x".into(),
         description: "y".into(),
+        floor: None,
     })
     .unwrap();
     for k in g.as_object().unwrap().keys() {

@@ -13,10 +13,11 @@
 //! Stages of one decision's motion: [`plan`] (decision → floor goal), [`walker`] (go to a floor
 //! point around obstacles), [`approach`] (walk to a found target with looks), [`progress`]
 //! (deadlock detection); [`motion`] the vocabulary of motions; [`odometry`] and [`camera`] are the geometry; [`turns`] the discrete
-//! turns of panorama capture.
+//! turns of panorama capture; [`floors`] which floor the agent is on.
 
 pub mod approach;
 pub mod camera;
+pub mod floors;
 pub mod motion;
 pub mod odometry;
 pub mod plan;
@@ -26,6 +27,7 @@ pub mod walker;
 
 pub use approach::{Approach, ApproachEnd, ApproachStep, Sighting};
 pub use camera::CameraModel;
+pub use floors::{FloorContext, FloorTracker};
 pub use motion::{Motion, RobotAction};
 pub use odometry::{Odometry, Pose2};
 pub use plan::{sightings, GoalKind, GoalPlan};
@@ -109,6 +111,8 @@ pub struct Controller {
     pub grid: DotGrid,
     pub odometry: Odometry,
     pub monitor: ProgressMonitor,
+    /// The floor the agent is on, from the heights [`Controller::observe_height`] is given.
+    pub floors: FloorTracker,
     active: Option<Active>,
     start_pose: Pose2,
     start_walked: f32,
@@ -128,6 +132,7 @@ impl Controller {
             grid,
             odometry: Odometry::new(turn_deg, step_m),
             monitor: ProgressMonitor::default(),
+            floors: FloorTracker::default(),
             active: None,
             start_pose: Pose2::default(),
             start_walked: 0.0,
@@ -162,6 +167,12 @@ impl Controller {
         );
         self.start(plan.clone());
         plan
+    }
+
+    /// The agent's height (m, up positive) after a motion, where the robot or simulator knows
+    /// it: follows the floor ([`FloorTracker`]).
+    pub fn observe_height(&mut self, y: f32) {
+        self.floors.observe_height(y);
     }
 
     /// Starts a walk to the floor point seen at `pixel` of a view turned `view_angle_cw_deg`

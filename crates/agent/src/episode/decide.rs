@@ -5,6 +5,7 @@
 //! co-occurrence priors, openness, and a penalty for directions that look like remembered
 //! places — deterministic, so that `panonav run` always works and is reproducible.
 
+use crate::controller::FloorContext;
 use panonav_memory::{MemoryPolicy, MemoryQueue};
 use panonav_panorama::answer::{Decision, Distance, GlobalSummary, LocalDescription};
 use panonav_panorama::ask::CallFailure;
@@ -79,6 +80,9 @@ pub struct DecisionInput<'a> {
     pub memory: &'a MemoryQueue<GlobalSummary>,
     pub policy: MemoryPolicy,
     pub feedback: Option<&'a DecisionFeedback>,
+    /// The floor the decision is made on (what the agent knows of its height); the default
+    /// (floor 0, nothing decided yet) where the caller does not follow floors.
+    pub floor: FloorContext,
 }
 
 /// Chooses a direction from one step's parse and the memory.
@@ -124,6 +128,7 @@ impl Decider for LlmDecider {
             memory,
             policy,
             feedback,
+            floor: _,
         } = *d;
         let all: Vec<u8> = input.views.iter().map(|v| v.direction).collect();
         let used_memory = policy.include(memory);
@@ -283,6 +288,17 @@ impl Default for HeuristicPlanner {
     }
 }
 
+/// The remembered summaries made on `floor` (or on no known floor): a place remembered on
+/// another floor does not resemble this floor's (a bedroom upstairs is not the one downstairs).
+fn on_floor<'a>(
+    memory: impl Iterator<Item = &'a GlobalSummary>,
+    floor: FloorContext,
+) -> Vec<&'a GlobalSummary> {
+    memory
+        .filter(|g| g.floor.is_none_or(|f| f == floor.floor))
+        .collect()
+}
+
 /// How much a direction's description resembles a remembered summary: shared room type and
 /// the Jaccard overlap of object names.
 fn resemblance(local: &LocalDescription, remembered: &GlobalSummary) -> f32 {
@@ -355,6 +371,7 @@ impl Decider for HeuristicPlanner {
             memory,
             policy,
             feedback,
+            floor,
         } = *d;
         let all: Vec<u8> = input.views.iter().map(|v| v.direction).collect();
         let used_memory = policy.include(memory);
@@ -370,7 +387,7 @@ impl Decider for HeuristicPlanner {
         };
 
         let remembered: Vec<&GlobalSummary> = if used_memory {
-            memory.iter().collect()
+            on_floor(memory.iter(), floor)
         } else {
             vec![]
         };
@@ -386,6 +403,7 @@ impl Decider for HeuristicPlanner {
             if avoid == Some(l.direction) && !found {
                 s -= self.dead_end_penalty;
             }
+
             table.push(format!("{}:{s:.2}", l.direction));
             // ties go to the smaller turn (direction 1, then 2/6, ...)
             let turn = (l.direction as f32 - 1.0).min(7.0 - l.direction as f32);
@@ -430,5 +448,33 @@ impl Decider for HeuristicPlanner {
             failures: Vec::new(),
             used_memory,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn places_remembered_on_another_floor_are_not_this_floors() {
+        let room = |floor| GlobalSummary {
+            objects: vec!["nightstand".into()],
+            room_type: "bedroom".into(),
+            description: "a bedroom".into(),
+            floor,
+        };
+        let memory = [room(Some(0)), room(Some(1)), room(None)];
+        let here = |floor| on_floor(memory.iter(), FloorContext { floor });
+        assert_eq!(here(1), vec![&memory[1], &memory[2]]);
+        assert_eq!(here(0), vec![&memory[0], &memory[2]]);
+        // the memory as a model reads it says the floor when it is not the start's
+        assert_eq!(
+            memory[1].to_string(),
+            "a bedroom (floor +1; room: bedroom; objects: nightstand)"
+        );
+        assert_eq!(
+            memory[0].to_string(),
+            "a bedroom (room: bedroom; objects: nightstand)"
+        );
     }
 }

@@ -359,6 +359,7 @@ impl Answer for GlobalSummary {
             objects,
             room_type,
             description,
+            floor: None,
         })
     }
 }

@@ -220,17 +220,21 @@ pub struct GlobalSummary {
     pub objects: Vec<String>,
     pub room_type: String,
     pub description: String,
+    /// The floor the summary was made on, counted from the episode's start floor (0), up
+    /// positive: set by the agent when the summary enters its memory (no model gives it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub floor: Option<i32>,
 }
 
 impl fmt::Display for GlobalSummary {
-    /// "living room with sofa, tv (room: living room; objects: sofa, tv, plant)".
+    /// "living room with sofa, tv (room: living room; objects: sofa, tv, plant)", with
+    /// "floor 1; " before the room when the floor is known and not the start's.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "{} (room: {}; objects: ",
-            self.description.trim(),
-            self.room_type
-        )?;
+        write!(f, "{} (", self.description.trim())?;
+        if let Some(n) = self.floor.filter(|&n| n != 0) {
+            write!(f, "floor {n:+}; ")?;
+        }
+        write!(f, "room: {}; objects: ", self.room_type)?;
         if self.objects.is_empty() {
             f.write_str("none")?;
         } else {

@@ -209,6 +209,7 @@ impl GroundTruthParser {
             objects,
             room_type: room.to_string(),
             description,
+            floor: None,
         }
     }
 }

@@ -65,6 +65,7 @@ impl Episode<'_> {
     /// One action in the simulator, logged; whether it collided.
     pub(super) fn step(&mut self, a: Action) -> Result<bool, crate::AgentError> {
         let out = self.sim.step(a);
+        self.controller.observe_height(out.state.position.y);
         self.trajectory.push(pos3(&out.state));
         let t = self.t();
         let camera_height = self.sim.embodiment.camera_height;

@@ -33,7 +33,9 @@ impl Episode<'_> {
             memory: &self.memory,
             policy: self.config.memory_policy,
             feedback: feedback.as_ref(),
+            floor: self.controller.floors.context(),
         });
+        self.controller.floors.decided();
         self.waits = !self.needs_gt || wait.elapsed() > SLOW_WAIT;
         if self.stop.stop_now() {
             // the decision may be a fallback after cancelled calls: not carried out

@@ -37,6 +37,7 @@ impl Episode<'_> {
                 memory: &self.memory,
                 policy: self.config.memory_policy,
                 feedback: None,
+                floor: self.controller.floors.context(),
             });
             self.waits = !self.needs_gt || wait.elapsed() > SLOW_WAIT;
             self.usage.add(out.calls.iter());

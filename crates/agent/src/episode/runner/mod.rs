@@ -250,7 +250,10 @@ impl<'a> Episode<'a> {
     /// Stage 6, memory: the step's global summary (a step without one adds nothing).
     fn remember(&mut self, parsed: Option<&ParsedPanorama>) {
         if let Some(g) = parsed.and_then(|p| p.global.as_ref()) {
-            self.memory.push(g.clone());
+            self.memory.push(GlobalSummary {
+                floor: Some(self.controller.floors.context().floor),
+                ..g.clone()
+            });
         }
     }
 
