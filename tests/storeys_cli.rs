@@ -107,3 +107,116 @@ fn a_two_storey_house_is_one_surface_and_its_cross_floor_episodes_all_run() {
         }
     }
 }
+
+#[test]
+fn the_hm3d_export_ships_a_navmesh_that_run_and_eval_use_and_say_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().to_str().unwrap();
+    let set = format!("{d}/set");
+    ok(&[
+        "episodes",
+        "gen",
+        "--seed",
+        "3",
+        "--houses",
+        "1",
+        "--episodes-per-house",
+        "3",
+        "--storeys",
+        "2",
+        "-o",
+        &set,
+    ]);
+    let hm3d = format!("{d}/hm3d");
+    ok(&[
+        "episodes",
+        "to-hm3d",
+        &format!("{set}/episodes.json"),
+        "--textures",
+        "png",
+        "-o",
+        &hm3d,
+    ]);
+    let stage = glob_one(
+        &format!("{hm3d}/scene_datasets/hm3d_v0.2/val"),
+        ".basis.glb",
+    );
+    let navmesh = stage.replace(".basis.glb", ".basis.navmesh");
+    assert!(std::path::Path::new(&navmesh).is_file(), "{navmesh}");
+    // scene info reads it beside the scene, and the stairs join the storeys on it too
+    let info: serde_json::Value =
+        serde_json::from_str(&ok(&["scene", "info", &stage, "--json"])).unwrap();
+    assert_eq!(info["surface"]["kind"], "file", "{}", info["surface"]);
+    assert_eq!(info["storeys_joined"], true);
+    let built: serde_json::Value = serde_json::from_str(&ok(&[
+        "scene",
+        "info",
+        &stage,
+        "--json",
+        "--navmesh",
+        "build",
+    ]))
+    .unwrap();
+    assert_eq!(built["surface"]["kind"], "built");
+    // eval: each record and the summary say which surface
+    let out = format!("{d}/eval");
+    let out_err = panonav()
+        .args([
+            "eval",
+            &format!("{hm3d}/objectnav_hm3d_v2/val"),
+            "--scenes-dir",
+            &format!("{hm3d}/scene_datasets"),
+            "--out",
+            &out,
+            "--max-steps",
+            "30",
+            "-q",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out_err.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out_err.stderr)
+    );
+    let summary = std::fs::read_to_string(format!("{out}/summary.json")).unwrap();
+    assert!(
+        summary.contains("the scene's .navmesh (3 episodes)"),
+        "{summary}"
+    );
+    let recs = std::fs::read_to_string(format!("{out}/results.jsonl")).unwrap();
+    assert!(
+        recs.lines()
+            .all(|l| l.contains(r#""surface":{"kind":"file""#)),
+        "{recs}"
+    );
+    // a broken navmesh is an error naming it and what to do, not a panic
+    std::fs::write(&navmesh, b"MSET but not really").unwrap();
+    let bad = panonav().args(["scene", "info", &stage]).output().unwrap();
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(!bad.status.success());
+    assert!(
+        err.contains(".basis.navmesh")
+            && err.contains("--navmesh build")
+            && !err.contains("panicked"),
+        "{err}"
+    );
+}
+
+/// The one file under `dir` (recursively) whose name ends with `suffix`.
+fn glob_one(dir: &str, suffix: &str) -> String {
+    let mut found = Vec::new();
+    let mut stack = vec![std::path::PathBuf::from(dir)];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.to_string_lossy().ends_with(suffix) {
+                found.push(p.to_string_lossy().into_owned());
+            }
+        }
+    }
+    assert_eq!(found.len(), 1, "{found:?}");
+    found.remove(0)
+}

@@ -102,6 +102,88 @@ fn a_floor_goal_3_m_ahead_behind_a_table_is_reached_around_the_table_in_one_deci
     assert!(report.walked_m > 3.2, "{report:?}");
 }
 
+#[test]
+fn a_flight_of_stairs_is_walked_up_and_down_without_a_bump_and_changes_the_floor() {
+    // 14 risers of 2.7/14 m (0.19 m, under the 0.2 m step) and 0.26 m treads up -Z from 0.4 m
+    // ahead of the agent, to an upper floor at 2.7 m
+    let rise = 2.7 / 14.0;
+    let mut b = BoxScene::new().wall([-1.5, -0.1, -2.0], [1.5, 0.0, 1.5]);
+    for i in 0..14 {
+        let z0 = -(0.4 + i as f32 * 0.26);
+        b = b.wall([-0.5, 0.0, z0 - 0.26], [0.5, (i + 1) as f32 * rise, z0]);
+    }
+    let top = -(0.4 + 14.0 * 0.26);
+    // the upper floor, and a roof over both (an open-sky top is a roof, not a floor)
+    let scene = b
+        .wall([-1.5, 2.6, -9.0], [1.5, 2.7, top])
+        .wall([-1.5, 5.3, -9.0], [1.5, 5.4, 1.5])
+        .build();
+    let e = Embodiment::default();
+    let mut sim = Simulator::new(Arc::new(scene), e.clone(), 0.05, Some(0.0)).unwrap();
+    sim.reset(AgentState::new(Point3::new(0.0, 0.0, 0.0), 0.0), None)
+        .unwrap();
+    let mut c = Controller::new(
+        ControllerConfig::default(),
+        CameraModel::of(&e),
+        DotGrid::default(),
+        e.turn_deg,
+        e.forward_step,
+    );
+    // the goal 5.5 m ahead (on the upper floor, 1.5 m past the flight's top)
+    let (w, h) = (e.image_width, e.image_height);
+    let fx = w as f32 * 0.5 / (e.hfov_deg.to_radians() * 0.5).tan();
+    let pixel = [w as f32 * 0.5, h as f32 * 0.5 + fx * e.camera_height / 5.5];
+    c.goto_pixel(pixel, 0.0, (w, h)).expect("below the horizon");
+    let mut bumps = 0;
+    let report = loop {
+        match c.next_command() {
+            Command::Move(m) => {
+                let out = sim.step(action(m));
+                bumps += out.collided as usize;
+                c.moved(m, out.collided);
+                c.observe_height(out.state.position.y);
+            }
+            Command::Decide(r) => break r,
+            other => panic!("a pixel goal neither looks nor stops: {other:?}"),
+        }
+    };
+    assert_eq!(report.end, MoveEnd::Arrived, "{report:?}");
+    assert_eq!(bumps, 0, "a step up is not a bump: {report:?}");
+    let up = sim.state().position;
+    assert!((up.y - 2.7).abs() < 0.05, "on the upper floor: {up:?}");
+    assert_eq!(c.floors.context().floor, 1);
+    // and back down: turned round, a goal 5.3 m ahead, past the foot of the flight
+    for _ in 0..6 {
+        let out = sim.step(Action::TurnRight);
+        c.moved(Motion::TurnRight, out.collided);
+    }
+    c.floors.decided();
+    let pixel = [w as f32 * 0.5, h as f32 * 0.5 + fx * e.camera_height / 5.3];
+    c.goto_pixel(pixel, 0.0, (w, h)).expect("below the horizon");
+    let report = loop {
+        match c.next_command() {
+            Command::Move(m) => {
+                let out = sim.step(action(m));
+                bumps += out.collided as usize;
+                c.moved(m, out.collided);
+                c.observe_height(out.state.position.y);
+            }
+            Command::Decide(r) => break r,
+            other => panic!("a pixel goal neither looks nor stops: {other:?}"),
+        }
+    };
+    assert_eq!(report.end, MoveEnd::Arrived, "{report:?}");
+    assert_eq!(bumps, 0, "a step down is not a bump: {report:?}");
+    assert!(sim.state().position.y.abs() < 0.05, "{:?}", sim.state());
+    assert_eq!(c.floors.context().floor, 0);
+    // and the simulator's surface joins the two floors through the flight
+    let levels = sim.grid.levels();
+    assert!(levels.len() >= 1);
+    let start = sim.grid.cell_of(&Point3::new(0.0, 0.0, 0.0)).unwrap();
+    let end = sim.grid.cell_of(&up).unwrap();
+    assert_eq!(sim.grid.component[start], sim.grid.component[end]);
+}
+
 /// A parser that answers with the ground truth and records each parse in order.
 struct Recording {
     inner: GroundTruthParser,

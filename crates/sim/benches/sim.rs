@@ -214,6 +214,8 @@ fn main() {
     grid_rows(&mut rows, &spec, &h108, &e);
     // 3. geodesics on the 10 x 8 m house
     geodesic_rows(&mut rows, &h108, &e);
+    // 3b. the surface from a Habitat .navmesh: Recast build (rerecast), read, rasterise
+    navmesh_rows(&mut rows, &h108, &e);
     // 4. loading the written GLB
     let dir = tempfile::tempdir().unwrap();
     load_rows(&mut rows, &house, &dense, dir.path());
@@ -284,6 +286,59 @@ fn grid_rows(rows: &mut Vec<Row>, spec: &HouseSpec, h108: &Scene, e: &Embodiment
             bvh * 1e3
         ),
     );
+}
+
+/// A `.navmesh` of the 10 x 8 m house (and of the same house densified to HM3D's 1.33M
+/// triangles): its Recast build with rerecast, reading the file and rasterising its polygons
+/// into the simulator's surface, beside the surface built from the scene.
+fn navmesh_rows(rows: &mut Vec<Row>, h108: &Scene, e: &Embodiment) {
+    use panonav_sim::episodes::hm3d::navmesh_settings;
+    use panonav_sim::navmesh::{build_recast, parse_navmesh};
+    let opts = NavGridOptions { cell_size: 0.05 };
+    let dense = densified(h108, 1_330_000);
+    for (label, scene) in [
+        ("10x8 house", h108),
+        ("same house at 1.33M triangles", &dense),
+    ] {
+        let (mut build, mut read, mut raster, mut grid) = (vec![], vec![], vec![], vec![]);
+        let w = CollisionWorld::new(scene);
+        let mut bytes = Vec::new();
+        let mut polys = 0;
+        for _ in 0..3 {
+            let t = Instant::now();
+            let mesh = build_recast(scene, &navmesh_settings()).unwrap();
+            build.push(t.elapsed().as_secs_f64() * 1e3);
+            bytes = mesh.to_bytes(2);
+            let t = Instant::now();
+            let mesh = parse_navmesh(&bytes).unwrap();
+            read.push(t.elapsed().as_secs_f64() * 1e3);
+            polys = mesh.walkable_polys();
+            let t = Instant::now();
+            let _ = NavGrid::from_navmesh(&mesh, &w, &scene.bounds(), e, &opts);
+            raster.push(t.elapsed().as_secs_f64() * 1e3);
+            let t = Instant::now();
+            let _ = NavGrid::build(&w, &scene.bounds(), e, &opts);
+            grid.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+        row(
+            rows,
+            &format!("Surface from its .navmesh (read + rasterise), {label}"),
+            format!(
+                "{:.1} ms (read {:.2} ms)",
+                median(&read) + median(&raster),
+                median(&read)
+            ),
+            "– [issue 26: report]",
+            None,
+            format!(
+                "{polys} polygons, {:.0} kB file, median of 3; the built surface {:.0} ms in the same run ({:.1}x); the Recast build of the navmesh (rerecast, cell height 0.05 m) {:.0} ms",
+                bytes.len() as f64 / 1e3,
+                median(&grid),
+                median(&grid) / (median(&read) + median(&raster)),
+                median(&build)
+            ),
+        );
+    }
 }
 
 /// Goal set-up and geodesic queries on the 10 x 8 m house.

@@ -221,12 +221,19 @@ pub fn try_move(
         return None; // a ledge down or a step up higher than the base climbs
     }
     let p = Point3::new(x, ground, z);
-    // the half-way point too, so that a thin obstacle cannot be stepped over
-    let mid = Point3::new(
-        foot.x + delta.x * 0.5,
-        (foot.y + ground) * 0.5,
-        foot.z + delta.z * 0.5,
-    );
+    // the half-way point too, so that a thin obstacle cannot be stepped over: at the floor
+    // under it when that is within a step of both ends (a stair's tread between two risers:
+    // the body there stands on it, not half way up the riser), else half way between them
+    let (mx, mz) = (foot.x + delta.x * 0.5, foot.z + delta.z * 0.5);
+    let top = foot.y.max(ground);
+    let mid_y = world
+        .ground_below(mx, mz, top + 0.01, top - foot.y.min(ground) + 0.02)
+        .filter(|y| {
+            (y - foot.y).abs() <= e.max_step_height + 1e-4
+                && (y - ground).abs() <= e.max_step_height + 1e-4
+        })
+        .unwrap_or((foot.y + ground) * 0.5);
+    let mid = Point3::new(mx, mid_y, mz);
     (world.body_is_clear(&p, e) && world.body_is_clear(&mid, e)).then_some(p)
 }
 

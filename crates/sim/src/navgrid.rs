@@ -141,11 +141,7 @@ impl NavGrid {
         e: &Embodiment,
         options: &NavGridOptions,
     ) -> NavGrid {
-        let cs = options.cell_size.max(NavGridOptions::MIN_CELL_SIZE);
-        let origin_x = bounds.min.x;
-        let origin_z = bounds.min.z;
-        let nx = (((bounds.max.x - bounds.min.x) / cs).ceil() as usize).max(1);
-        let nz = (((bounds.max.z - bounds.min.z) / cs).ceil() as usize).max(1);
+        let (cs, (origin_x, origin_z), (nx, nz)) = lattice(bounds, options);
         let scan = Scan {
             top: bounds.max.y + 0.05,
             bottom: bounds.min.y - 0.05,
@@ -550,6 +546,18 @@ impl NavGrid {
         }
         levels
     }
+}
+
+/// The columns over the extent of `bounds`: the cell edge, the origin (x, z) and the columns
+/// along x and z (at least one each).
+pub(crate) fn lattice(
+    bounds: &Aabb,
+    options: &NavGridOptions,
+) -> (f32, (f32, f32), (usize, usize)) {
+    let cs = options.cell_size.max(NavGridOptions::MIN_CELL_SIZE);
+    let nx = (((bounds.max.x - bounds.min.x) / cs).ceil() as usize).max(1);
+    let nz = (((bounds.max.z - bounds.min.z) / cs).ceil() as usize).max(1);
+    (cs, (bounds.min.x, bounds.min.z), (nx, nz))
 }
 
 /// `scan(ix, iz)` for every column, rows split over the cores.

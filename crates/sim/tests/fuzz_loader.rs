@@ -449,6 +449,20 @@ fn mutate(seed: &[u8], rng: &mut ChaCha8Rng) -> Vec<u8> {
     bytes
 }
 
+/// A case that panicked, saved as `target/fuzz-failures/NAME`: its path and the panic's text.
+fn saved_panic(name: &str, bytes: &[u8], p: Box<dyn std::any::Any + Send>) -> String {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("../fuzz-failures");
+    std::fs::create_dir_all(&dir).unwrap();
+    let f = dir.join(name);
+    std::fs::write(&f, bytes).unwrap();
+    let msg = p
+        .downcast_ref::<String>()
+        .cloned()
+        .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+        .unwrap_or_default();
+    format!("{}: {msg}", f.display())
+}
+
 #[test]
 fn the_loader_survives_mutated_real_files() {
     let secs: f64 = std::env::var("PANONAV_FUZZ_SECS")
@@ -469,7 +483,6 @@ fn the_loader_survives_mutated_real_files() {
         max_extent: 60.0,
         max_cells: 1 << 16,
     };
-    let failures_dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("../fuzz-failures");
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let start = Instant::now();
     let budget = Duration::from_secs_f64(secs);
@@ -510,17 +523,7 @@ fn the_loader_survives_mutated_real_files() {
                 }
                 grids += grid as u64;
             }
-            Err(p) => {
-                std::fs::create_dir_all(&failures_dir).unwrap();
-                let f = failures_dir.join(format!("case-{cases}-{name}"));
-                std::fs::write(&f, &bytes).unwrap();
-                let msg = p
-                    .downcast_ref::<String>()
-                    .cloned()
-                    .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
-                    .unwrap_or_default();
-                panics.push(format!("{} (from {name}): {msg}", f.display()));
-            }
+            Err(p) => panics.push(saved_panic(&format!("case-{cases}-{name}"), &bytes, p)),
         }
     }
     let summary = format!(
@@ -602,7 +605,6 @@ fn the_navmesh_reader_survives_mutated_navmeshes() {
         max_extent: 60.0,
         max_cells: 1 << 16,
     };
-    let failures_dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("../fuzz-failures");
     let start = Instant::now();
     let budget = Duration::from_secs_f64(secs);
     let (mut cases, mut read, mut errors) = (0u64, 0u64, 0u64);
@@ -649,17 +651,11 @@ fn the_navmesh_reader_survives_mutated_navmeshes() {
         match outcome {
             Ok(true) => read += 1,
             Ok(false) => errors += 1,
-            Err(p) => {
-                std::fs::create_dir_all(&failures_dir).unwrap();
-                let f = failures_dir.join(format!("navmesh-case-{cases}-{name}"));
-                std::fs::write(&f, &bytes).unwrap();
-                let msg = p
-                    .downcast_ref::<String>()
-                    .cloned()
-                    .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
-                    .unwrap_or_default();
-                panics.push(format!("{} (from {name}): {msg}", f.display()));
-            }
+            Err(p) => panics.push(saved_panic(
+                &format!("navmesh-case-{cases}-{name}"),
+                &bytes,
+                p,
+            )),
         }
     }
     let summary = format!(

@@ -73,9 +73,8 @@ fn check(episodes: &Path, input: &Path, args: &[&str], check_args: &[&str]) -> S
     table
 }
 
-#[test]
-fn navmeshes_cross_between_panonav_and_detour() {
-    let dir = tempfile::tempdir().unwrap();
+/// The generated two-storey set both tests check (one house, six episodes).
+fn two_storey_set(dir: &Path) -> (panonav_sim::episodes::EpisodeSet, PathBuf) {
     let spec = SetSpec {
         seed: 3,
         houses: 1,
@@ -83,7 +82,13 @@ fn navmeshes_cross_between_panonav_and_detour() {
         storeys: 2,
         ..Default::default()
     };
-    let (set, path) = generate_into(&spec, false, dir.path()).unwrap();
+    generate_into(&spec, false, dir).unwrap()
+}
+
+#[test]
+fn navmeshes_cross_between_panonav_and_detour() {
+    let dir = tempfile::tempdir().unwrap();
+    let (set, path) = two_storey_set(dir.path());
     let scene = &set.episodes[0].scene;
     let exported = dir.path().join("detour");
     let ours = dir.path().join("ours");
@@ -117,14 +122,7 @@ fn navmeshes_cross_between_panonav_and_detour() {
 #[test]
 fn every_shortest_path_of_a_two_storey_set_is_within_5_percent_of_detours() {
     let dir = tempfile::tempdir().unwrap();
-    let spec = SetSpec {
-        seed: 3,
-        houses: 1,
-        episodes_per_house: 6,
-        storeys: 2,
-        ..Default::default()
-    };
-    let (set, path) = generate_into(&spec, false, dir.path()).unwrap();
+    let (set, path) = two_storey_set(dir.path());
     let cross = set
         .episodes
         .iter()
@@ -132,28 +130,7 @@ fn every_shortest_path_of_a_two_storey_set_is_within_5_percent_of_detours() {
         .count();
     assert!(cross >= 1, "the set has no cross-floor episode");
     let input = dir.path().join("input.json");
-    let out = Command::new(navmesh_input())
-        .arg(&path)
-        .arg(&input)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let out = Command::new("node")
-        .arg(repo().join("scripts/recast-check.mjs"))
-        .arg(&input)
-        .env("NODE_PATH", node_modules())
-        .output()
-        .expect("node (installed by scripts/install-deps.sh --test)");
-    let table = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{table}{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let table = check(&path, &input, &[], &[]);
     assert!(table.contains("6 of 6 episodes within 5 %"), "{table}");
     // the cross-floor rows are there, with finite paths on both sides
     let rows: Vec<&str> = table

@@ -7,7 +7,7 @@
 
 use super::{NavMesh, PolyType};
 use crate::collision::CollisionWorld;
-use crate::navgrid::{ColumnSpans, NavGrid, NavGridOptions};
+use crate::navgrid::{lattice, ColumnSpans, NavGrid, NavGridOptions};
 use crate::scene::Aabb;
 use crate::Embodiment;
 
@@ -28,10 +28,7 @@ impl NavGrid {
         e: &Embodiment,
         options: &NavGridOptions,
     ) -> NavGrid {
-        let cs = options.cell_size.max(NavGridOptions::MIN_CELL_SIZE);
-        let (ox, oz) = (bounds.min.x, bounds.min.z);
-        let nx = (((bounds.max.x - bounds.min.x) / cs).ceil() as usize).max(1);
-        let nz = (((bounds.max.z - bounds.min.z) / cs).ceil() as usize).max(1);
+        let (cs, (ox, oz), (nx, nz)) = lattice(bounds, options);
         let mut heights: Vec<Vec<f32>> = vec![Vec::new(); nx * nz];
         for tile in &mesh.tiles {
             for (p, poly) in tile.polys.iter().enumerate() {
