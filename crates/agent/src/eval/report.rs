@@ -10,7 +10,9 @@ use super::summary::{
     backend_label, is_ground_truth, is_heuristic, protocol_of, summarize, summarize_by,
 };
 use crate::mcap_log::read_log;
-use crate::plot::{draw_plot, figure_grid, scene_of, GoalMarks, GridCell, PlotGoal, PlotStyle};
+use crate::plot::{
+    draw_plot, figure_grid, scene_of, surface_of, GoalMarks, GridCell, PlotGoal, PlotStyle,
+};
 use panonav_sim::{Embodiment, Simulator};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -270,11 +272,12 @@ fn episode_figure(
 ) -> Result<(image::RgbImage, PlotGoal), String> {
     let sim = sims.entry(r.scene.clone()).or_insert_with(|| {
         let scene = scene_of(&r.scene, false).ok()?;
-        Simulator::new(
+        surface_of(
             Arc::new(scene),
+            &r.scene,
+            r.surface.as_ref(),
             Embodiment::default(),
-            crate::defaults::CELL,
-            None,
+            (crate::defaults::CELL, None),
         )
         .ok()
     });

@@ -21,7 +21,8 @@ pub use draw::{draw_figure, draw_plot, PlotInput, PlotObject};
 pub use figure::{Figure, Shape};
 pub use grid::{figure_grid, GridCell};
 pub use source::{
-    progress_map, render_figure, render_plot, scene_objects, scene_of, GoalMarks, PlotGoal,
+    progress_map, render_figure, render_plot, scene_objects, scene_of, surface_of, GoalMarks,
+    PlotGoal,
 };
 
 use crate::mcap_log::{read_log, LogError};
@@ -84,6 +85,8 @@ pub enum RebuildError {
     Scene(#[from] panonav_sim::SceneError),
     #[error(transparent)]
     Grid(#[from] panonav_sim::NavError),
+    #[error(transparent)]
+    NavMesh(#[from] panonav_sim::NavMeshError),
 }
 
 /// The file format of a figure.

@@ -11,11 +11,39 @@ use nalgebra::Point3;
 use panonav_sim::house::{generate_house, HouseSpec};
 use panonav_sim::scene::UpAxis;
 use panonav_sim::{
-    load_scene, Aabb, AgentState, Embodiment, Goal, LoadOptions, NavGrid, Scene, Simulator,
-    SuccessCriterion,
+    load_scene, Aabb, AgentState, Embodiment, Goal, LoadOptions, NavGrid, NavMeshChoice,
+    NavMeshOrigin, Scene, Simulator, SuccessCriterion,
 };
 use std::path::Path;
 use std::sync::Arc;
+
+/// The simulator of a scene a log or record names, on the surface it was run on: the scene's
+/// `.navmesh` beside it when the run used one, else built.
+pub fn surface_of(
+    scene: Arc<Scene>,
+    source: &str,
+    surface: Option<&NavMeshOrigin>,
+    embodiment: Embodiment,
+    (cell, floor): (f32, Option<f32>),
+) -> Result<Simulator, RebuildError> {
+    let choice = match surface {
+        Some(NavMeshOrigin::File { .. }) => NavMeshChoice::Auto,
+        _ => NavMeshChoice::Build,
+    };
+    let path = (!source.starts_with("generated:")).then(|| Path::new(source));
+    let mesh = choice.load(
+        path,
+        panonav_sim::scene::LoadLimits::default().max_file_bytes,
+    )?;
+    Ok(Simulator::with_surface(
+        scene,
+        embodiment,
+        cell,
+        floor,
+        &panonav_sim::GridLimits::default(),
+        mesh.as_ref().map(|(m, o)| (m, o.clone())),
+    )?)
+}
 
 /// Rebuilds the scene a log names (see the module doc).
 pub fn scene_of(source: &str, z_up: bool) -> Result<Scene, PlotError> {
@@ -149,11 +177,20 @@ pub fn render_figure(log: &ReadLog, style: &PlotStyle) -> Result<(Figure, PlotIn
     };
     let z_up = md.get("z_up").is_some_and(|v| v == "true");
     let scene = Arc::new(scene_of(&source, z_up)?);
-    let sim =
-        Simulator::new(scene.clone(), embodiment, cell, floor).map_err(|e| PlotError::Scene {
-            scene: source.clone(),
-            source: e.into(),
-        })?;
+    let surface = md
+        .get("surface")
+        .and_then(|s| serde_json::from_str::<NavMeshOrigin>(s).ok());
+    let sim = surface_of(
+        scene.clone(),
+        &source,
+        surface.as_ref(),
+        embodiment,
+        (cell, floor),
+    )
+    .map_err(|e| PlotError::Scene {
+        scene: source.clone(),
+        source: e,
+    })?;
 
     // the path: the final trajectory message, else the poses one by one
     let mut path: Vec<(f32, f32)> = match log
