@@ -126,3 +126,11 @@ pub fn point_from_py(
 pub fn xyz(p: &Point3<f32>) -> [f32; 3] {
     [p.x, p.y, p.z]
 }
+
+/// `navmesh=` of the wheel: "auto" (the default), "build", or a `.navmesh` path.
+pub(crate) fn navmesh_choice(v: Option<String>) -> PyResult<panonav_sim::NavMeshChoice> {
+    v.as_deref()
+        .unwrap_or("auto")
+        .parse()
+        .map_err(crate::errors::value_err)
+}

@@ -80,7 +80,7 @@ pub fn run_episode(
             path: scene,
             z_up,
             cell,
-            navmesh: crate::simulator::navmesh_choice(navmesh)?,
+            navmesh: crate::convert::navmesh_choice(navmesh)?,
             ..Default::default()
         },
         target: target.to_string(),

@@ -145,7 +145,7 @@ pub fn evaluate(
         resume,
         escape_radius,
         cell,
-        navmesh: crate::simulator::navmesh_choice(navmesh)?,
+        navmesh: crate::convert::navmesh_choice(navmesh)?,
         ..Default::default()
     };
     let suite = EvalSuite::new(base, parse_ablations(ablation)?, deadlock_test, repeats);

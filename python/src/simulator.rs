@@ -105,14 +105,6 @@ impl PySimulator {
     }
 }
 
-/// `navmesh=` of the wheel: "auto" (the default), "build", or a `.navmesh` path.
-pub(crate) fn navmesh_choice(v: Option<String>) -> PyResult<panonav_sim::NavMeshChoice> {
-    v.as_deref()
-        .unwrap_or("auto")
-        .parse()
-        .map_err(crate::errors::value_err)
-}
-
 #[pymethods]
 impl PySimulator {
     #[new]
@@ -138,7 +130,7 @@ impl PySimulator {
             path: scene,
             z_up,
             cell,
-            navmesh: navmesh_choice(navmesh)?,
+            navmesh: crate::convert::navmesh_choice(navmesh)?,
             ..Default::default()
         };
         source.validate().map_err(agent_err)?;

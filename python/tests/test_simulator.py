@@ -203,3 +203,34 @@ def test_letters_and_names_are_the_same_actions():
     )
     assert panonav.ACTIONS == ["move_ahead", "turn_left", "turn_right", "look_up", "look_down",
                                "stop"]
+
+
+def test_the_navmesh_beside_a_scene_is_used_and_a_bad_one_is_an_error(tmp_path, panonav_bin):
+    # a two-storey house written as HM3D, with its Recast .basis.navmesh beside the stage
+    subprocess.run(
+        [panonav_bin, "episodes", "gen", "--seed", "3", "--houses", "1",
+         "--episodes-per-house", "2", "--storeys", "2", "-o", str(tmp_path / "set")],
+        check=True, capture_output=True,
+    )
+    subprocess.run(
+        [panonav_bin, "episodes", "to-hm3d", str(tmp_path / "set" / "episodes.json"),
+         "--textures", "png", "-o", str(tmp_path / "hm3d")],
+        check=True, capture_output=True,
+    )
+    (stage,) = (tmp_path / "hm3d").rglob("*.basis.glb")
+    navmesh = stage.with_name(stage.name.replace(".basis.glb", ".basis.navmesh"))
+    assert navmesh.is_file()
+    on_mesh = panonav.Simulator(str(stage), target="bed", seed=1)
+    built = panonav.Simulator(str(stage), target="bed", seed=1, navmesh="build")
+    # the same start: the shortest paths agree within 5 %
+    start = built.reset(seed=1)["position"]
+    on_mesh.reset(start=tuple(start), yaw=0.0)
+    a = on_mesh.metrics()["shortest_path"]
+    b = built.metrics()["shortest_path"]
+    assert math.isfinite(a) and math.isfinite(b)
+    assert abs(a - b) / b < 0.05, (a, b)
+    with pytest.raises(FileNotFoundError, match="missing.navmesh"):
+        panonav.Simulator(str(stage), navmesh=str(tmp_path / "missing.navmesh"))
+    navmesh.write_bytes(b"MSET and nothing else")
+    with pytest.raises(panonav.SceneError, match="--navmesh build"):
+        panonav.Simulator(str(stage))

@@ -177,8 +177,6 @@ fn a_flight_of_stairs_is_walked_up_and_down_without_a_bump_and_changes_the_floor
     assert!(sim.state().position.y.abs() < 0.05, "{:?}", sim.state());
     assert_eq!(c.floors.context().floor, 0);
     // and the simulator's surface joins the two floors through the flight
-    let levels = sim.grid.levels();
-    assert!(levels.len() >= 1);
     let start = sim.grid.cell_of(&Point3::new(0.0, 0.0, 0.0)).unwrap();
     let end = sim.grid.cell_of(&up).unwrap();
     assert_eq!(sim.grid.component[start], sim.grid.component[end]);

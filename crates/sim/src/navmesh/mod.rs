@@ -16,7 +16,7 @@
 //! against what it indexes): a malformed file is a [`NavMeshFormatError`] naming the field and
 //! its byte offset. [`raster`] turns the polygons into the navigable surface the simulator
 //! measures on ([`crate::NavGrid::from_navmesh`]); [`recast`] builds a scene's navmesh as
-//! habitat-sim does, and [`write`] saves one in the same format (`episodes to-hm3d`).
+//! habitat-sim does, and [`write`](mod@write) saves one in the same format (`episodes to-hm3d`).
 
 pub mod raster;
 pub mod read;

@@ -213,8 +213,7 @@ pub fn parse_navmesh(data: &[u8]) -> Result<NavMesh, NavMeshFormatError> {
     for i in 0..tiles {
         let field = |f: &str| format!("tile {i} {f}");
         let tile_ref = if wide_refs {
-            let r = c.u64(&field("tileRef"))?;
-            r
+            c.u64(&field("tileRef"))?
         } else {
             c.u32(&field("tileRef"))? as u64
         };
@@ -415,6 +414,53 @@ fn parse_tile(c: &mut Cursor, i: usize, tile_ref: u64, wide: bool) -> Parsed<Til
             Ok([b[0], b[1], b[2], b[3]])
         })
         .collect::<Parsed<Vec<_>>>()?;
+    check_details(
+        i,
+        &polys,
+        (&detail_meshes, details_at),
+        (&detail_tris, tris_at),
+        detail_vert_count,
+    )?;
+    c.take(bv_node_count * BV_NODE_BYTES, &field("bvTree"))?;
+    c.take(
+        off_mesh_con_count * OFF_MESH_CON_BYTES,
+        &field("offMeshCons"),
+    )?;
+    Ok(Tile {
+        tile_ref,
+        x,
+        y,
+        layer,
+        user_id,
+        walkable_height,
+        walkable_radius,
+        walkable_climb,
+        bmin,
+        bmax,
+        bv_quant_factor,
+        verts,
+        polys,
+        max_link_count: max_link_count as u32,
+        detail_meshes,
+        detail_verts,
+        detail_tris,
+        bv_node_count: bv_node_count as u32,
+        off_mesh_con_count: off_mesh_con_count as u32,
+        off_mesh_base: off_mesh_base as u32,
+    })
+}
+
+/// Every detail mesh's vertices and triangles within the tile's arrays, and every detail
+/// triangle's vertices within its polygon's and its own.
+fn check_details(
+    i: usize,
+    polys: &[Poly],
+    (detail_meshes, details_at): (&[PolyDetail], usize),
+    (detail_tris, tris_at): (&[[u8; 4]], usize),
+    detail_vert_count: usize,
+) -> Parsed<()> {
+    let field = |f: &str| format!("tile {i} {f}");
+    let detail_tri_count = detail_tris.len();
     for (p, d) in detail_meshes.iter().enumerate() {
         let at = details_at + p * DETAIL_BYTES;
         let f = field(&format!("detailMeshes[{p}]"));
@@ -445,33 +491,7 @@ fn parse_tile(c: &mut Cursor, i: usize, tile_ref: u64, wide: bool) -> Parsed<Til
             }
         }
     }
-    c.take(bv_node_count * BV_NODE_BYTES, &field("bvTree"))?;
-    c.take(
-        off_mesh_con_count * OFF_MESH_CON_BYTES,
-        &field("offMeshCons"),
-    )?;
-    Ok(Tile {
-        tile_ref,
-        x,
-        y,
-        layer,
-        user_id,
-        walkable_height,
-        walkable_radius,
-        walkable_climb,
-        bmin,
-        bmax,
-        bv_quant_factor,
-        verts,
-        polys,
-        max_link_count: max_link_count as u32,
-        detail_meshes,
-        detail_verts,
-        detail_tris,
-        bv_node_count: bv_node_count as u32,
-        off_mesh_con_count: off_mesh_con_count as u32,
-        off_mesh_base: off_mesh_base as u32,
-    })
+    Ok(())
 }
 
 fn poly(c: &mut Cursor, field: &str, vert_count: usize) -> Parsed<Poly> {
