@@ -166,9 +166,12 @@ fn evaluated_as_the_native_set(dir: &Path, d: &Hm3dSplit) {
     );
     assert_eq!(recs.len(), 3);
     assert!(recs.iter().all(|r| r["error"].is_null()), "{recs:?}");
+    // SPL's shortest path is the distance at reset (habitat-lab #352); the split's own
+    // geodesic is kept beside it
     assert!(
-        recs.iter()
-            .all(|r| r["view_point_source"] == "episode" && r["shortest_path_source"] == "episode"),
+        recs.iter().all(|r| r["view_point_source"] == "episode"
+            && r["shortest_path_source"] == "computed"
+            && r["dataset_geodesic"].as_f64().is_some_and(|d| d > 0.0)),
         "{recs:?}"
     );
     // the same episodes on the native house under the same protocol: the same walks
