@@ -193,9 +193,16 @@ fn evaluated_as_the_native_set(dir: &Path, d: &Hm3dSplit) {
             .iter()
             .find(|n| n["episode_id"] == r["episode_id"])
             .unwrap();
-        for k in ["success", "spl", "steps", "trajectory"] {
+        for k in ["success", "steps", "trajectory"] {
             assert_eq!(r[k], n[k], "{k}: HM3D {r} vs native {n}");
         }
+        // SPL's shortest path is each one's own distance at reset: the HM3D scene's on its
+        // .navmesh, the native's on the built surface; the same walk, within 2 %
+        let spl = |x: &serde_json::Value| x["spl"].as_f64().unwrap();
+        assert!(
+            (spl(r) - spl(n)).abs() <= 0.02 * spl(n).max(1e-6),
+            "spl: HM3D {r} vs native {n}"
+        );
     }
 }
 
