@@ -161,10 +161,14 @@ fn fallback_schema() -> serde_json::Value {
 }
 
 fn memory_schema() -> serde_json::Value {
+    // a memory entry is a model's summary with the floor the agent made it on
+    let mut entry = GlobalSummary::json_schema();
+    entry["properties"]["floor"] = json!({"type": "integer",
+        "description": "the floor the summary was made on, from the start's (0), up positive"});
     json!({"type": "object", "properties": {
         "step": {"type": "integer"}, "capacity": {"type": "integer"}, "full": {"type": "boolean"},
         "used_in_decision": {"type": "boolean"},
-        "entries": {"type": "array", "items": GlobalSummary::json_schema()}}})
+        "entries": {"type": "array", "items": entry}}})
 }
 
 fn decision_schema() -> serde_json::Value {

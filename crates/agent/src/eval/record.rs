@@ -262,7 +262,11 @@ pub struct EpisodeRecord {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shortest_path_source: Option<ShortestPathSource>,
     /// The episode set's `info.geodesic_distance` (m), when it gives one, beside SPL's.
-    #[serde(default, with = "float::option")]
+    #[serde(
+        default,
+        with = "float::option",
+        skip_serializing_if = "Option::is_none"
+    )]
     pub dataset_geodesic: Option<f32>,
     /// What the navigable surface was made from: built from the scene, or its `.navmesh`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
