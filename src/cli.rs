@@ -458,8 +458,8 @@ pub struct RunArgs {
     /// Seed of the random start pose (ignored with --start), 0 to 18446744073709551615.
     #[arg(long, default_value_t = 0, value_parser = seed, allow_negative_numbers = true)]
     pub seed: u64,
-    /// Start position x,z (or x,y,z) in metres, instead of a random start; with a height, the
-    /// grid maps the floor under it (another storey).
+    /// Start position x,z (or x,y,z) in metres, instead of a random start; with a height, on
+    /// the storey at that height.
     #[arg(long, value_name = "X,Z", allow_hyphen_values = true, value_parser = start_spec)]
     pub start: Option<StartSpec>,
     /// Start heading in degrees, -360 to 360 (0 looks along -Z, positive turns left).
@@ -597,8 +597,8 @@ pub enum SceneCommand {
 pub struct SimArgs {
     #[command(flatten)]
     pub source: SceneSource,
-    /// Start position x,y,z (or x,z); with a height, the grid maps the floor under it (another
-    /// storey).
+    /// Start position x,y,z (or x,z: on the floor of the nearest navigable cell); with a height,
+    /// on the storey at that height.
     #[arg(long, allow_hyphen_values = true, value_parser = start_spec)]
     pub start: Option<StartSpec>,
     /// Heading in degrees, -360 to 360 (0 looks along -Z, positive turns left).
