@@ -393,8 +393,9 @@ pub struct GridArgs {
     #[arg(long, default_value_t = defaults::CELL, value_parser = cell, allow_negative_numbers = true)]
     pub cell: f32,
     /// The navigable surface: auto (the scene's own Habitat navmesh, X.navmesh beside X.glb,
-    /// when present; else built from the scene), build, or a .navmesh file.
-    #[arg(long, default_value = "auto", value_name = "auto|build|FILE")]
+    /// when present; else built from the scene), build, recast (a Recast navmesh of the scene
+    /// built at load, as habitat-sim builds one), or a .navmesh file.
+    #[arg(long, default_value = "auto", value_name = "auto|build|recast|FILE")]
     pub navmesh: NavMeshChoice,
 }
 

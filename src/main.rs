@@ -318,6 +318,8 @@ fn eval_header(
                 panonav_sim::NavMeshChoice::Auto =>
                     " (each scene's .navmesh where one lies beside it, else built)",
                 panonav_sim::NavMeshChoice::Build => " (built from each scene)",
+                panonav_sim::NavMeshChoice::Recast =>
+                    " (a Recast navmesh of each scene, built at load)",
                 panonav_sim::NavMeshChoice::File(_) => " (this file for every scene)",
             }
         );

@@ -112,7 +112,12 @@ pub fn simulator_on(
     (cell, floor, limits): (f32, Option<f32>, &GridLimits),
     navmesh: &NavMeshChoice,
 ) -> Result<Simulator, JobError> {
-    let mesh = navmesh.load(path, LoadLimits::default().max_file_bytes)?;
+    let mesh = navmesh.surface(
+        &scene,
+        path,
+        &embodiment,
+        LoadLimits::default().max_file_bytes,
+    )?;
     let sim = Simulator::with_surface(
         scene,
         embodiment,

@@ -456,6 +456,38 @@ fn furnished_rows(rows: &mut Vec<Row>, dir: &std::path::Path, e: &Embodiment) {
                 ts.push(total * 1e3);
                 parts = (loaded * 1e3, (built - loaded) * 1e3, (total - built) * 1e3);
             }
+            // the surface alone: built from the scene, and as a Recast navmesh (--navmesh recast)
+            let scene = Arc::new(load_scene(&glb, &LoadOptions::default()).unwrap());
+            let w = CollisionWorld::new(&scene);
+            let opts = NavGridOptions { cell_size: 0.05 };
+            let (mut built, mut recast) = (Vec::new(), Vec::new());
+            let mut polys = 0;
+            for _ in 0..5 {
+                let t = Instant::now();
+                let _ = NavGrid::build(&w, &scene.bounds(), e, &opts);
+                built.push(t.elapsed().as_secs_f64() * 1e3);
+                let t = Instant::now();
+                let mesh = panonav_sim::navmesh::build_recast(
+                    &scene,
+                    &panonav_sim::navmesh::NavMeshSettings::for_body(e),
+                )
+                .unwrap();
+                let _ = NavGrid::from_navmesh(&mesh, &w, &scene.bounds(), e, &opts);
+                recast.push(t.elapsed().as_secs_f64() * 1e3);
+                polys = mesh.walkable_polys();
+            }
+            row(
+                rows,
+                "Surface of the furnished house: --navmesh recast (Recast build + rasterise)",
+                format!("{:.0} ms", median(&recast)),
+                "≤ 17 ms [issue 26: habitat-sim's navmesh]",
+                Some(median(&recast) <= 17.0),
+                format!(
+                    "{polys} polygons, median of 5; the built surface (--navmesh build) {:.0} ms in the same run ({:.1}x); habitat-sim's navmesh build: 17 ms on this CPU kind (not in this run)",
+                    median(&built),
+                    median(&built) / median(&recast)
+                ),
+            );
             let ms = median(&ts);
             row(
                 rows,

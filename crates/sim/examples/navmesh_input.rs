@@ -47,7 +47,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 ..Default::default()
             };
             let scene = load_scene(&ep.scene, &options)?;
-            let mesh = choice.load(Some(&ep.scene), u64::MAX)?;
+            let e = Embodiment::default();
+            let mesh = choice.surface(&scene, Some(&ep.scene), &e, u64::MAX)?;
             let sim = Simulator::with_surface(
                 Arc::new(scene),
                 Embodiment::default(),
@@ -59,14 +60,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             eprintln!("{}: surface {}", ep.scene.display(), sim.surface);
             if let Some(dir) = &write_dir {
                 let stem = ep.scene.file_stem().unwrap_or_default().to_string_lossy();
-                let e = &sim.embodiment;
-                let settings = NavMeshSettings {
-                    cell_height: 0.05,
-                    agent_height: e.height,
-                    agent_radius: e.radius,
-                    agent_max_climb: e.max_step_height,
-                    ..Default::default()
-                };
+                let settings = NavMeshSettings::for_body(&sim.embodiment);
                 let bytes = build_recast(&sim.scene, &settings)?.to_bytes(1);
                 std::fs::write(dir.join(format!("{stem}.navmesh")), bytes)?;
             }

@@ -168,6 +168,7 @@ pub fn surface_of(records: &[&EpisodeRecord]) -> String {
         let kind = match &r.surface {
             Some(panonav_sim::NavMeshOrigin::Built) => "built from the scene",
             Some(panonav_sim::NavMeshOrigin::File { .. }) => "the scene's .navmesh",
+            Some(panonav_sim::NavMeshOrigin::Recast { .. }) => "a Recast navmesh built at load",
             None => "none (the scene did not load, or written before surfaces were recorded)",
         };
         *seen.entry(kind).or_default() += 1;

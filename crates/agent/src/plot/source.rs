@@ -28,11 +28,14 @@ pub fn surface_of(
 ) -> Result<Simulator, RebuildError> {
     let choice = match surface {
         Some(NavMeshOrigin::File { .. }) => NavMeshChoice::Auto,
+        Some(NavMeshOrigin::Recast { .. }) => NavMeshChoice::Recast,
         _ => NavMeshChoice::Build,
     };
     let path = (!source.starts_with("generated:")).then(|| Path::new(source));
-    let mesh = choice.load(
+    let mesh = choice.surface(
+        &scene,
         path,
+        &embodiment,
         panonav_sim::scene::LoadLimits::default().max_file_bytes,
     )?;
     Ok(Simulator::with_surface(

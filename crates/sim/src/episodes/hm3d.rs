@@ -60,14 +60,7 @@ fn scene_hash(name: &str) -> String {
 /// height of 0.05 m instead of 0.2 m, so that the 0.2 m climb is not rounded against the
 /// generator's 0.19 m stair risers.
 pub fn navmesh_settings() -> NavMeshSettings {
-    let e = crate::Embodiment::default();
-    NavMeshSettings {
-        cell_height: 0.05,
-        agent_height: e.height,
-        agent_radius: e.radius,
-        agent_max_climb: e.max_step_height,
-        ..NavMeshSettings::default()
-    }
+    NavMeshSettings::for_body(&crate::Embodiment::default())
 }
 
 /// Writes `set`'s scenes (with a tiled texture on their structure, encoded as `textures`) and

@@ -73,6 +73,21 @@ pub struct NavMeshSettings {
     pub include_static_objects: bool,
 }
 
+impl NavMeshSettings {
+    /// habitat-sim's defaults for the body `e` (radius, height, climb, slope), with a cell
+    /// height of 0.05 m instead of 0.2 m so that a 0.2 m climb is not rounded against 0.19 m
+    /// stair risers.
+    pub fn for_body(e: &crate::Embodiment) -> Self {
+        Self {
+            cell_height: 0.05,
+            agent_height: e.height,
+            agent_radius: e.radius,
+            agent_max_climb: e.max_step_height,
+            ..Self::default()
+        }
+    }
+}
+
 impl Default for NavMeshSettings {
     /// habitat-sim's `NavMeshSettings::setDefaults`.
     fn default() -> Self {

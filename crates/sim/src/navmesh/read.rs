@@ -45,6 +45,9 @@ pub enum NavMeshError {
         #[source]
         source: NavMeshFormatError,
     },
+    /// `--navmesh recast`: the build failed (pass --navmesh build instead).
+    #[error("the Recast navmesh of the scene could not be built (pass --navmesh build)")]
+    Build(#[from] super::RecastBuildError),
 }
 
 /// Reads and parses `path`; files over `max_bytes` are refused before they are read.

@@ -10,8 +10,11 @@ pub enum NavMeshChoice {
     /// `X.glb`, so HM3D's `X.basis.navmesh` for `X.basis.glb`), else built from the scene.
     #[default]
     Auto,
-    /// Always built from the scene's triangles.
+    /// Always built from the scene's triangles (PanoNav's own heightfield of rays).
     Build,
+    /// A Recast navmesh of the scene's triangles, built at load as habitat-sim builds one
+    /// ([`super::build_recast`], Habitat's settings for the agent's body), and its polygons.
+    Recast,
     /// This file (an error if it cannot be read).
     File(PathBuf),
 }
@@ -22,9 +25,10 @@ impl std::str::FromStr for NavMeshChoice {
         match s {
             "auto" => Ok(Self::Auto),
             "build" => Ok(Self::Build),
+            "recast" => Ok(Self::Recast),
             "" => Err(InvalidValue(
                 "--navmesh needs a value: auto (the scene's .navmesh if present, else built), \
-                 build, or a .navmesh file"
+                 build, recast, or a .navmesh file"
                     .into(),
             )),
             path => Ok(Self::File(PathBuf::from(path))),
@@ -37,6 +41,7 @@ impl std::fmt::Display for NavMeshChoice {
         match self {
             Self::Auto => f.write_str("auto"),
             Self::Build => f.write_str("build"),
+            Self::Recast => f.write_str("recast"),
             Self::File(p) => write!(f, "{}", p.display()),
         }
     }
@@ -48,7 +53,7 @@ impl NavMeshChoice {
     pub fn file_for(&self, scene: &Path) -> Option<PathBuf> {
         match self {
             Self::Auto => Some(beside(scene)).filter(|p| p.is_file()),
-            Self::Build => None,
+            Self::Build | Self::Recast => None,
             Self::File(p) => Some(p.clone()),
         }
     }
@@ -65,6 +70,11 @@ pub fn beside(scene: &Path) -> PathBuf {
 pub enum NavMeshOrigin {
     /// Built from the scene's triangles (Recast-like heightfield, [`crate::NavGrid::build`]).
     Built,
+    /// A Recast navmesh built from the scene at load (`--navmesh recast`), rasterised.
+    Recast {
+        /// Walkable polygons built.
+        polygons: usize,
+    },
     /// Rasterised from a `.navmesh` file's polygons.
     File {
         /// The file's name (not its directory: records stay free of machine paths).
@@ -80,6 +90,12 @@ impl std::fmt::Display for NavMeshOrigin {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Self::Built => f.write_str("built from the scene"),
+            Self::Recast { polygons } => {
+                write!(
+                    f,
+                    "a Recast navmesh of the scene, built at load ({polygons} polygons)"
+                )
+            }
             Self::File {
                 file,
                 polygons,
@@ -99,6 +115,23 @@ impl std::fmt::Display for NavMeshOrigin {
 }
 
 impl NavMeshChoice {
+    /// The navmesh this choice gives for `scene` (read from `path`; `None`: the bundled house):
+    /// [`NavMeshChoice::load`], or for `recast` the scene's Recast build for the body `e`.
+    pub fn surface(
+        &self,
+        scene: &crate::Scene,
+        path: Option<&Path>,
+        e: &crate::Embodiment,
+        max_bytes: u64,
+    ) -> Result<Option<(super::NavMesh, NavMeshOrigin)>, super::NavMeshError> {
+        if *self != Self::Recast {
+            return self.load(path, max_bytes);
+        }
+        let mesh = super::build_recast(scene, &super::NavMeshSettings::for_body(e))?;
+        let polygons = mesh.walkable_polys();
+        Ok(Some((mesh, NavMeshOrigin::Recast { polygons })))
+    }
+
     /// The navmesh this choice gives for `scene` (`None`: the bundled house), read and parsed,
     /// with what headers and records call it; `None` when the surface is to be built.
     pub fn load(
