@@ -158,6 +158,18 @@ fn the_hm3d_export_ships_a_navmesh_that_run_and_eval_use_and_say_so() {
     ]))
     .unwrap();
     assert_eq!(built["surface"]["kind"], "built");
+    // a Recast navmesh of the scene built at load joins them too
+    let recast: serde_json::Value = serde_json::from_str(&ok(&[
+        "scene",
+        "info",
+        &stage,
+        "--json",
+        "--navmesh",
+        "recast",
+    ]))
+    .unwrap();
+    assert_eq!(recast["surface"]["kind"], "recast");
+    assert_eq!(recast["storeys_joined"], true);
     // eval: each record and the summary say which surface
     let out = format!("{d}/eval");
     let out_err = panonav()
