@@ -101,6 +101,24 @@ pub fn canonical_room(name: &str) -> String {
     }
 }
 
+/// The room types the priors know (canonical names): an annotated room name that is none of
+/// them (HM3D's numbered regions, `region 3`) says nothing about what is in it.
+pub const ROOM_TYPES: &[&str] = &[
+    "living room",
+    "bedroom",
+    "bathroom",
+    "kitchen",
+    "hallway",
+    "dining room",
+    "office",
+];
+
+/// `name` as a room type the priors know ([`ROOM_TYPES`]), if it is one.
+pub fn room_type(name: &str) -> Option<String> {
+    let r = canonical_room(name);
+    ROOM_TYPES.contains(&r.as_str()).then_some(r)
+}
+
 /// Objects that identify a room on their own.
 const ROOM_MARKERS: &[(&str, &str)] = &[
     ("bed", "bedroom"),
@@ -136,6 +154,14 @@ pub fn infer_room<S: AsRef<str>>(objects: &[S]) -> Option<&'static str> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn numbered_regions_are_no_room_type() {
+        assert_eq!(room_type("Living_Room").as_deref(), Some("living room"));
+        assert_eq!(room_type("master bedroom").as_deref(), Some("bedroom"));
+        assert_eq!(room_type("region 3"), None);
+        assert_eq!(room_type("unknown"), None);
+    }
 
     #[test]
     fn known_pairs_and_defaults() {

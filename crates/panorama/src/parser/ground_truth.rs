@@ -19,7 +19,7 @@ use super::{
 use crate::answer::{distance_of, Dot, GlobalSummary, LocalDescription, LocalObject, Relation};
 use crate::categories::canonical_category;
 use crate::dots::{nearest_dot, DotGrid};
-use crate::priors::{canonical_room, co_occurrence, infer_room};
+use crate::priors::{co_occurrence, infer_room, room_type};
 
 /// A view whose central band is deeper than this (metres) is explorable.
 pub const EXPLORABLE_MIN_M: f32 = 1.0;
@@ -128,10 +128,14 @@ impl GroundTruthParser {
                 distinct.push(&o.name);
             }
         }
-        let room_type = match gt.room.as_deref().map(str::trim).filter(|r| !r.is_empty()) {
-            Some(r) => canonical_room(r),
-            None => infer_room(&distinct).unwrap_or("unknown").to_string(),
-        };
+        // the annotated room when it is a room type; else (none, or HM3D's `region N`) the
+        // room the objects in view suggest
+        let room_type = gt
+            .room
+            .as_deref()
+            .and_then(room_type)
+            .or_else(|| infer_room(&distinct).map(String::from))
+            .unwrap_or_else(|| "unknown".into());
         let target_visible = distinct.contains(&target_c.as_str());
         let target_likelihood = if target_visible {
             1.0
@@ -384,6 +388,20 @@ mod tests {
         );
         let empty = p.local(1, &gt(vec![], None, 0.2), "bed");
         assert_eq!(empty.room_type, "unknown");
+        // HM3D's numbered regions are no room type: the room comes from what is in view, and
+        // its prior with it (a nightstand in "region 4" is a bedroom's: a bed is likely near)
+        let region = p.local(
+            1,
+            &gt(
+                vec![obj(1, "bed", 500, (10.0, 10.0), 2.0)],
+                Some("region 4"),
+                2.0,
+            ),
+            "nightstand",
+        );
+        assert_eq!(region.room_type, "bedroom");
+        let bare = p.local(1, &gt(vec![], Some("region 4"), 2.0), "bed");
+        assert_eq!(bare.room_type, "unknown");
         assert_eq!(empty.target_likelihood, 0.0);
         assert!((empty.information_richness - 0.3 * 0.04).abs() < 1e-6);
     }
