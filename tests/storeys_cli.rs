@@ -17,11 +17,10 @@ fn ok(args: &[&str]) -> String {
     String::from_utf8(out.stdout).unwrap()
 }
 
-#[test]
-fn a_two_storey_house_is_one_surface_and_its_cross_floor_episodes_all_run() {
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path().to_str().unwrap();
+/// A generated set of `episodes` episodes in one two-storey house under `d`: its folder.
+fn two_storey_set(d: &str, episodes: usize) -> String {
     let set = format!("{d}/set");
+    let n = episodes.to_string();
     ok(&[
         "episodes",
         "gen",
@@ -30,12 +29,20 @@ fn a_two_storey_house_is_one_surface_and_its_cross_floor_episodes_all_run() {
         "--houses",
         "1",
         "--episodes-per-house",
-        "6",
+        &n,
         "--storeys",
         "2",
         "-o",
         &set,
     ]);
+    set
+}
+
+#[test]
+fn a_two_storey_house_is_one_surface_and_its_cross_floor_episodes_all_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().to_str().unwrap();
+    let set = two_storey_set(d, 6);
     // the house: two storeys, joined
     let info: serde_json::Value = serde_json::from_str(&ok(&[
         "scene",
@@ -112,21 +119,7 @@ fn a_two_storey_house_is_one_surface_and_its_cross_floor_episodes_all_run() {
 fn the_hm3d_export_ships_a_navmesh_that_run_and_eval_use_and_say_so() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path().to_str().unwrap();
-    let set = format!("{d}/set");
-    ok(&[
-        "episodes",
-        "gen",
-        "--seed",
-        "3",
-        "--houses",
-        "1",
-        "--episodes-per-house",
-        "3",
-        "--storeys",
-        "2",
-        "-o",
-        &set,
-    ]);
+    let set = two_storey_set(d, 3);
     let hm3d = format!("{d}/hm3d");
     ok(&[
         "episodes",

@@ -102,6 +102,27 @@ fn a_floor_goal_3_m_ahead_behind_a_table_is_reached_around_the_table_in_one_deci
     assert!(report.walked_m > 3.2, "{report:?}");
 }
 
+/// The controller's walk to its pixel goal in the simulator, the floor followed: its report
+/// and the bumps on the way.
+fn walk_to_goal(
+    c: &mut Controller,
+    sim: &mut Simulator,
+) -> (panonav_agent::controller::MoveReport, usize) {
+    let mut bumps = 0;
+    loop {
+        match c.next_command() {
+            Command::Move(m) => {
+                let out = sim.step(action(m));
+                bumps += out.collided as usize;
+                c.moved(m, out.collided);
+                c.observe_height(out.state.position.y);
+            }
+            Command::Decide(r) => return (r, bumps),
+            other => panic!("a pixel goal neither looks nor stops: {other:?}"),
+        }
+    }
+}
+
 #[test]
 fn a_flight_of_stairs_is_walked_up_and_down_without_a_bump_and_changes_the_floor() {
     // 14 risers of 2.7/14 m (0.19 m, under the 0.2 m step) and 0.26 m treads up -Z from 0.4 m
@@ -134,19 +155,7 @@ fn a_flight_of_stairs_is_walked_up_and_down_without_a_bump_and_changes_the_floor
     let fx = w as f32 * 0.5 / (e.hfov_deg.to_radians() * 0.5).tan();
     let pixel = [w as f32 * 0.5, h as f32 * 0.5 + fx * e.camera_height / 5.5];
     c.goto_pixel(pixel, 0.0, (w, h)).expect("below the horizon");
-    let mut bumps = 0;
-    let report = loop {
-        match c.next_command() {
-            Command::Move(m) => {
-                let out = sim.step(action(m));
-                bumps += out.collided as usize;
-                c.moved(m, out.collided);
-                c.observe_height(out.state.position.y);
-            }
-            Command::Decide(r) => break r,
-            other => panic!("a pixel goal neither looks nor stops: {other:?}"),
-        }
-    };
+    let (report, mut bumps) = walk_to_goal(&mut c, &mut sim);
     assert_eq!(report.end, MoveEnd::Arrived, "{report:?}");
     assert_eq!(bumps, 0, "a step up is not a bump: {report:?}");
     let up = sim.state().position;
@@ -160,18 +169,8 @@ fn a_flight_of_stairs_is_walked_up_and_down_without_a_bump_and_changes_the_floor
     c.floors.decided();
     let pixel = [w as f32 * 0.5, h as f32 * 0.5 + fx * e.camera_height / 5.3];
     c.goto_pixel(pixel, 0.0, (w, h)).expect("below the horizon");
-    let report = loop {
-        match c.next_command() {
-            Command::Move(m) => {
-                let out = sim.step(action(m));
-                bumps += out.collided as usize;
-                c.moved(m, out.collided);
-                c.observe_height(out.state.position.y);
-            }
-            Command::Decide(r) => break r,
-            other => panic!("a pixel goal neither looks nor stops: {other:?}"),
-        }
-    };
+    let (report, down_bumps) = walk_to_goal(&mut c, &mut sim);
+    bumps += down_bumps;
     assert_eq!(report.end, MoveEnd::Arrived, "{report:?}");
     assert_eq!(bumps, 0, "a step down is not a bump: {report:?}");
     assert!(sim.state().position.y.abs() < 0.05, "{:?}", sim.state());
