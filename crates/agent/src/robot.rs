@@ -396,7 +396,7 @@ impl RobotAgent {
         }
         let size = view.dimensions();
         let input = self.input(vec![view], &[(1, 0.0)]);
-        let (local, calls) = match self.parser.parse(&input) {
+        let (local, calls) = match self.parser.parse_view(&input) {
             Ok(p) => (p.locals.into_iter().next(), p.calls),
             Err(e) => (None, e.calls().to_vec()),
         };

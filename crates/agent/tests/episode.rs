@@ -726,6 +726,16 @@ fn mllm_leg_over_http_replays_the_ground_truth_episode() {
         "one 6-image summary per decision"
     );
     assert!(seen.local >= 6 * report.decisions);
+    // an approach's look parses the forward view alone: its local description, no summary
+    assert_eq!(seen.global_1, 0, "a look asks for no global summary");
+    let looks = seen.local - 6 * report.decisions;
+    eprintln!(
+        "model calls: {} ({} decisions x (6 local + 1 global + 1 decision) + {looks} looks x 1 local; \
+         with a summary per look as before: {})",
+        report.model_calls,
+        report.decisions,
+        report.model_calls + looks
+    );
     assert_eq!(report.fallbacks, 0);
     // the model answered what the ground truth says: the same episode, to the step
     assert_eq!(report.metrics, truth.metrics);
@@ -734,7 +744,7 @@ fn mllm_leg_over_http_replays_the_ground_truth_episode() {
     assert_eq!(report.model_calls, server.request_count());
     assert_eq!(report.prompt_tokens, 10 * server.request_count() as u64);
 
-    the_log_keeps_every_prompt_and_answer(&path, &report, seen.global_1);
+    the_log_keeps_every_prompt_and_answer(&path, &report, looks);
 }
 
 /// A server that answers the recorded ground-truth descriptions and decisions for the images
@@ -830,7 +840,7 @@ fn replaying_server(rec: Arc<Recorder>, seen_all: Arc<Mutex<Seen>>) -> ScriptedS
 
 /// The MLLM episode's log keeps every prompt and raw answer, each parse, and the approach's
 /// forward views (`global_1` of them).
-fn the_log_keeps_every_prompt_and_answer(path: &Path, report: &EpisodeReport, global_1: usize) {
+fn the_log_keeps_every_prompt_and_answer(path: &Path, report: &EpisodeReport, looks: usize) {
     let log = read_log(path).unwrap();
     let calls = json_of(&log, "/panonav/model_call");
     assert_eq!(calls.len(), report.model_calls);
@@ -855,9 +865,9 @@ fn the_log_keeps_every_prompt_and_answer(path: &Path, report: &EpisodeReport, gl
     assert_eq!(parses.len(), report.decisions);
     assert_eq!(parses[0]["source"]["kind"], "mllm");
     // the approach to the sofa parsed the forward view each step, and logged it
-    assert!(global_1 > 0, "the episode approached the sofa");
+    assert!(looks > 0, "the episode approached the sofa");
     let approach = json_of(&log, "/panonav/approach");
-    assert_eq!(approach.len(), global_1);
+    assert_eq!(approach.len(), looks);
     assert!(approach.iter().any(|a| a["local"]["objects"]
         .as_array()
         .is_some_and(|o| o.iter().any(|o| o["name"] == "sofa"))));

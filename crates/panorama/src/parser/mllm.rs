@@ -73,6 +73,22 @@ impl<M: ChatModel> SceneParser for MllmParser<M> {
     }
 
     fn parse(&self, input: &PanoramaInput) -> Result<ParsedPanorama, SceneParseError> {
+        self.parse_with(input, true)
+    }
+
+    /// One model call per view, without the global summary's.
+    fn parse_view(&self, input: &PanoramaInput) -> Result<ParsedPanorama, SceneParseError> {
+        self.parse_with(input, false)
+    }
+}
+
+impl<M: ChatModel> MllmParser<M> {
+    /// The views' local descriptions in parallel and, with `global`, the global summary.
+    fn parse_with(
+        &self,
+        input: &PanoramaInput,
+        global: bool,
+    ) -> Result<ParsedPanorama, SceneParseError> {
         if input.views.is_empty() {
             return Err(SceneParseError::NoViews);
         }
@@ -82,10 +98,12 @@ impl<M: ChatModel> SceneParser for MllmParser<M> {
             .iter()
             .map(|v| local_request(&self.prompts, &input.target, v, self.grid))
             .collect::<Result<Vec<_>, _>>()?;
-        let global_req = global_request(&self.prompts, &input.target, &input.views)?;
+        let global_req = global
+            .then(|| global_request(&self.prompts, &input.target, &input.views))
+            .transpose()?;
         let retries = self.retries;
 
-        let (local_results, global_result): (Vec<LocalResult>, GlobalResult) =
+        let (local_results, global_result): (Vec<LocalResult>, Option<GlobalResult>) =
             std::thread::scope(|s| {
                 let locals: Vec<_> = local_reqs
                     .iter()
@@ -101,14 +119,16 @@ impl<M: ChatModel> SceneParser for MllmParser<M> {
                         })
                     })
                     .collect();
-                let global = s.spawn(|| {
-                    ask_retrying::<GlobalSummary, M>(
-                        &self.model,
-                        &self.prompts,
-                        &global_req,
-                        |_| Ok(()),
-                        retries,
-                    )
+                let global = global_req.as_ref().map(|req| {
+                    s.spawn(move || {
+                        ask_retrying::<GlobalSummary, M>(
+                            &self.model,
+                            &self.prompts,
+                            req,
+                            |_| Ok(()),
+                            retries,
+                        )
+                    })
                 });
                 let locals = locals
                     .into_iter()
@@ -116,9 +136,7 @@ impl<M: ChatModel> SceneParser for MllmParser<M> {
                     .collect();
                 (
                     locals,
-                    global
-                        .join()
-                        .unwrap_or_else(|p| std::panic::resume_unwind(p)),
+                    global.map(|g| g.join().unwrap_or_else(|p| std::panic::resume_unwind(p))),
                 )
             });
 
@@ -147,17 +165,19 @@ impl<M: ChatModel> SceneParser for MllmParser<M> {
                 }
             }
         }
-        calls.extend(global_result.calls);
-        failures.extend(global_result.failures);
-        let global = match global_result.answer {
-            Ok(g) => Some(g),
-            Err(e) => {
-                if e.is_interrupted() {
-                    interrupted.get_or_insert(e);
+        let mut global = None;
+        if let Some(r) = global_result {
+            calls.extend(r.calls);
+            failures.extend(r.failures);
+            match r.answer {
+                Ok(g) => global = Some(g),
+                Err(e) => {
+                    if e.is_interrupted() {
+                        interrupted.get_or_insert(e);
+                    }
                 }
-                None
             }
-        };
+        }
         if let Some(e) = interrupted {
             return Err(SceneParseError::from_ask(e, calls));
         }

@@ -29,4 +29,9 @@ pub trait SceneParser: Send + Sync {
     }
     /// Parses one panorama. `locals` come back in the order of `input.views`.
     fn parse(&self, input: &PanoramaInput) -> Result<ParsedPanorama, SceneParseError>;
+    /// Parses the views of an approach's look (the forward view): their local descriptions
+    /// only, no global summary (a look adds nothing to the memory). By default the whole parse.
+    fn parse_view(&self, input: &PanoramaInput) -> Result<ParsedPanorama, SceneParseError> {
+        self.parse(input)
+    }
 }

@@ -77,7 +77,7 @@ impl Episode<'_> {
                     .collect(),
             ));
         }
-        let parsed_one = self.parser.parse(&one);
+        let parsed_one = self.parser.parse_view(&one);
         self.waits = !self.needs_gt || wait.elapsed() > SLOW_WAIT;
         let one_calls = match &parsed_one {
             Ok(p) => p.calls.clone(),
