@@ -68,9 +68,10 @@ class ScriptedMLLM:
     request shapes. It is called from several threads at once.
 
     A step's local request for direction 1 and its global request show the same first view; an
-    approach step (the forward view alone, while closing in on the target) looks like that too,
-    so the two are paired through the global request's image count (6: a decision step, 1: an
-    approach step)."""
+    approach step (the forward view alone, while closing in on the target) asks for its local
+    description only: a view the ground truth's panoramas never showed is an approach step, and
+    a panorama's view is paired with its step's global request (sent beside it), which an
+    approach step's never is."""
 
     name = "scripted-mllm"
 
@@ -105,13 +106,16 @@ class ScriptedMLLM:
             self.problems.append("local images %s" % [(a.shape, a.dtype) for a in arrays])
         key = sha(req.images[0])
         approach = False
-        if req.purpose == "local:1":
+        if req.purpose == "local:1" and key not in self.truth["locals"]:
+            approach = True
+        elif req.purpose == "local:1":
+            # a panorama's view comes with its step's global request; an approach step's view
+            # that a panorama also showed (a look after a blocked step) comes alone
             with self.lock:
-                ok = self.lock.wait_for(lambda: self.globals_seen[key], timeout=60)
-                if not ok:
-                    self.problems.append("no global request beside %s" % req.purpose)
-                    raise AssertionError("no global request beside local:1")
-                approach = self.globals_seen[key].popleft() == 1
+                paired = self.lock.wait_for(lambda: self.globals_seen[key], timeout=10)
+                approach = not paired
+                if paired:
+                    self.globals_seen[key].popleft()
                 if not approach and len(self.first_views) < 1:
                     self.first_views.append(arrays[0])
         if approach:
