@@ -40,8 +40,9 @@ pub const MAX_EXTENT: f32 = panonav_sim::GridLimits::DEFAULT_MAX_EXTENT;
 
 // The controller's budgets (`crate::controller::ControllerConfig`).
 
-/// PixNav's policy runs a pixel goal for at most 64 steps (its history length); the same
-/// budget per goal here.
+/// Motions per floor goal. PixNav's released policy (`Policy_Agent.step`, Pixel-Navigator)
+/// keeps a 64-frame history but ends a pixel goal after 32 predictions (`early_stop`); this
+/// budget is PanoNav's own, 64 motions, chosen on the generated houses.
 pub const GOAL_STEPS: usize = 64;
 /// An approach that has not stopped after this many motions (going round furniture that
 /// hides the target) gives the decision back: a new panorama from there does better.
