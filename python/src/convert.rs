@@ -127,10 +127,13 @@ pub fn xyz(p: &Point3<f32>) -> [f32; 3] {
     [p.x, p.y, p.z]
 }
 
-/// `navmesh=` of the wheel: "auto" (the default), "build", or a `.navmesh` path.
-pub(crate) fn navmesh_choice(v: Option<String>) -> PyResult<panonav_sim::NavMeshChoice> {
+/// `navmesh=` of the wheel: "auto" (the default), "build", "recast", or a `.navmesh` path
+/// (a `str` or any path-like object).
+pub(crate) fn navmesh_choice(
+    v: Option<std::path::PathBuf>,
+) -> PyResult<panonav_sim::NavMeshChoice> {
     v.as_deref()
-        .unwrap_or("auto")
+        .map_or(std::borrow::Cow::Borrowed("auto"), |p| p.to_string_lossy())
         .parse()
         .map_err(crate::errors::value_err)
 }

@@ -67,7 +67,7 @@ pub fn run_episode(
     min_distance: f32,
     z_up: bool,
     cell: f32,
-    navmesh: Option<String>,
+    navmesh: Option<PathBuf>,
     progress: Option<Py<PyAny>>,
     options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Py<PyAny>> {

@@ -125,7 +125,7 @@ pub fn evaluate(
     resume: bool,
     escape_radius: f32,
     cell: f32,
-    navmesh: Option<String>,
+    navmesh: Option<PathBuf>,
     scenes_dir: Option<PathBuf>,
     num_episode_sample: Option<usize>,
     habitat_seed: u64,

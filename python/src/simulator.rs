@@ -124,7 +124,7 @@ impl PySimulator {
         z_up: bool,
         cell: f32,
         embodiment: Option<&Bound<'_, PyDict>>,
-        navmesh: Option<String>,
+        navmesh: Option<PathBuf>,
     ) -> PyResult<Self> {
         let source = SceneSource {
             path: scene,

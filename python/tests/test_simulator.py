@@ -230,7 +230,8 @@ def test_the_navmesh_beside_a_scene_is_used_and_a_bad_one_is_an_error(tmp_path, 
     assert math.isfinite(a) and math.isfinite(b)
     assert abs(a - b) / b < 0.05, (a, b)
     with pytest.raises(FileNotFoundError, match="missing.navmesh"):
-        panonav.Simulator(str(stage), navmesh=str(tmp_path / "missing.navmesh"))
+        # a path-like object is a path, as the stub says
+        panonav.Simulator(str(stage), navmesh=tmp_path / "missing.navmesh")
     navmesh.write_bytes(b"MSET and nothing else")
     with pytest.raises(panonav.SceneError, match="--navmesh build"):
         panonav.Simulator(str(stage))

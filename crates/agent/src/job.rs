@@ -14,13 +14,12 @@ use crate::setup::{Backends, RunOptions};
 use crate::stop::StopSignal;
 use crate::AgentError;
 use nalgebra::Point3;
-use panonav_sim::scene::LoadLimits;
 use panonav_sim::InvalidValue;
 use panonav_sim::{
     AgentState, Embodiment, GridLimits, NavError, Renderer, Scene, SceneError, Simulator,
     SuccessCriterion,
 };
-use panonav_sim::{NavMeshChoice, NavMeshError};
+use panonav_sim::{NavMeshChoice, NavMeshError, SurfaceError};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -92,7 +91,7 @@ impl SceneSource {
     pub fn simulator(&self, embodiment: Embodiment) -> Result<(Arc<Scene>, Simulator), JobError> {
         self.validate()?;
         let (scene, floor) = self.load()?;
-        let sim = simulator_on(
+        let sim = Simulator::on_choice(
             scene.clone(),
             self.path.as_deref(),
             embodiment,
@@ -103,30 +102,13 @@ impl SceneSource {
     }
 }
 
-/// The simulator of `scene` (read from `path`; `None`: the bundled house) with its surface from
-/// `navmesh`'s choice: the one setup of `run`, `eval`, the wheel and `plot`.
-pub fn simulator_on(
-    scene: Arc<Scene>,
-    path: Option<&Path>,
-    embodiment: Embodiment,
-    (cell, floor, limits): (f32, Option<f32>, &GridLimits),
-    navmesh: &NavMeshChoice,
-) -> Result<Simulator, JobError> {
-    let mesh = navmesh.surface(
-        &scene,
-        path,
-        &embodiment,
-        LoadLimits::default().max_file_bytes,
-    )?;
-    let sim = Simulator::with_surface(
-        scene,
-        embodiment,
-        cell,
-        floor,
-        limits,
-        mesh.as_ref().map(|(m, o)| (m, o.clone())),
-    )?;
-    Ok(sim)
+impl From<SurfaceError> for JobError {
+    fn from(e: SurfaceError) -> Self {
+        match e {
+            SurfaceError::Nav(e) => JobError::Nav(e),
+            SurfaceError::NavMesh(e) => JobError::NavMesh(e),
+        }
+    }
 }
 
 /// A start position given as `x,z` (on the floor there) or `x,y,z`, in metres.

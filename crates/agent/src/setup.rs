@@ -377,7 +377,7 @@ pub fn load_scene_source(
     match path {
         Some(p) => {
             let options = LoadOptions {
-                up_axis: if z_up { UpAxis::Z } else { UpAxis::Y },
+                up_axis: UpAxis::of(z_up),
                 ..Default::default()
             };
             Ok((Arc::new(load_scene(p, &options)?), None))

@@ -7,7 +7,6 @@
 //! `cargo run --release -p panonav-sim --example leniency -- EPISODES [habitat|pixnav]`
 
 use panonav_sim::episodes::load_episode_set;
-use panonav_sim::scene::{load_scene, LoadOptions, UpAxis};
 use panonav_sim::{AgentState, Embodiment, Simulator, SuccessCriterion};
 use std::sync::Arc;
 
@@ -26,11 +25,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut seen = std::collections::HashSet::new();
     for ep in &set.episodes {
         if loaded.as_ref().is_none_or(|(p, _)| *p != ep.scene) {
-            let options = LoadOptions {
-                up_axis: if ep.z_up { UpAxis::Z } else { UpAxis::Y },
-                ..Default::default()
-            };
-            let scene = load_scene(&ep.scene, &options)?;
+            let scene = ep.load_scene()?;
             let sim = Simulator::new(Arc::new(scene), Embodiment::default(), 0.05, None)?;
             loaded = Some((ep.scene.clone(), sim));
         }

@@ -12,7 +12,6 @@
 
 use panonav_sim::episodes::load_episode_set;
 use panonav_sim::navmesh::{build_recast, NavMeshSettings};
-use panonav_sim::scene::{load_scene, LoadOptions, UpAxis};
 use panonav_sim::{Embodiment, GridLimits, NavGridOptions, NavMeshChoice};
 use panonav_sim::{Simulator, SuccessCriterion};
 use serde_json::json;
@@ -42,20 +41,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut loaded: Option<(std::path::PathBuf, Simulator)> = None;
     for ep in &set.episodes {
         if loaded.as_ref().is_none_or(|(p, _)| *p != ep.scene) {
-            let options = LoadOptions {
-                up_axis: if ep.z_up { UpAxis::Z } else { UpAxis::Y },
-                ..Default::default()
-            };
-            let scene = load_scene(&ep.scene, &options)?;
-            let e = Embodiment::default();
-            let mesh = choice.surface(&scene, Some(&ep.scene), &e, u64::MAX)?;
-            let sim = Simulator::with_surface(
+            let scene = ep.load_scene()?;
+            let cell = NavGridOptions::DEFAULT_CELL_SIZE;
+            let sim = Simulator::on_choice(
                 Arc::new(scene),
+                Some(&ep.scene),
                 Embodiment::default(),
-                NavGridOptions::DEFAULT_CELL_SIZE,
-                None,
-                &GridLimits::default(),
-                mesh.as_ref().map(|(m, o)| (m, o.clone())),
+                (cell, None, &GridLimits::default()),
+                &choice,
             )?;
             eprintln!("{}: surface {}", ep.scene.display(), sim.surface);
             if let Some(dir) = &write_dir {

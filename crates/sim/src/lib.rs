@@ -29,5 +29,5 @@ pub use navgrid::{DistanceField, Level, NavGrid, NavGridOptions};
 pub use navmesh::{NavMesh, NavMeshChoice, NavMeshError, NavMeshOrigin};
 pub use render::{CameraIntrinsics, RenderError, Renderer};
 pub use scene::{load_scene, Aabb, LoadOptions, ObjectInstance, Scene};
-pub use simulator::{Goal, Simulator, ViewPointSource};
+pub use simulator::{Goal, Simulator, SurfaceError, ViewPointSource};
 pub use view_points::{GoalObject, VIEW_POINT_RADIUS};

@@ -505,9 +505,10 @@ pub struct Level {
 pub const MIN_LEVEL_AREA: f32 = 4.0;
 
 impl NavGrid {
-    /// The storeys: the free spans grouped by floor height (a gap of more than a metre between
-    /// heights parts two storeys), those of at least [`MIN_LEVEL_AREA`], lowest first. The
-    /// spans of a staircase or a ramp lie between storeys and belong to none.
+    /// The storeys, lowest first: the free spans in 5 cm height bins; a bin holding at least
+    /// [`MIN_LEVEL_AREA`] and 1 m or more above the last storey's bin starts a storey, made of
+    /// the spans within 0.2 m of it. The spans of a staircase or a ramp lie between storeys and
+    /// belong to none.
     pub fn levels(&self) -> Vec<Level> {
         let cell_area = self.cell_size * self.cell_size;
         // heights in 5 cm bins
@@ -885,10 +886,6 @@ impl DistanceField {
     /// Distance (m) from a cell's centre to the goal set.
     pub fn at(&self, cell: usize) -> f32 {
         self.distance[cell]
-    }
-
-    pub fn is_goal(&self, cell: usize) -> bool {
-        self.goals[cell]
     }
 
     /// The shortest path from `from` to the goal set as cell indices, start first: straight

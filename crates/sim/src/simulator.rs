@@ -6,7 +6,7 @@ use crate::extent::{grid_extent, GridExtent, GridLimits};
 use crate::metrics::{spl, EpisodeMetrics, ShortestPathSource, SuccessCriterion};
 use crate::motion::{apply_action, Action, AgentState, StepOutcome};
 use crate::navgrid::{DistanceField, NavGrid, NavGridOptions};
-use crate::navmesh::{NavMesh, NavMeshOrigin};
+use crate::navmesh::{NavMesh, NavMeshChoice, NavMeshError, NavMeshOrigin};
 use crate::scene::{canonical_category, Aabb, Scene};
 use crate::view_points::{view_point_cells, GoalObject, VIEW_POINT_RADIUS};
 use crate::{Embodiment, NavError, SceneError};
@@ -34,6 +34,17 @@ pub struct Goal {
     /// the metrics beside SPL's shortest path (which is the distance to goal at reset).
     pub episode_geodesic: Option<f32>,
     pub field: Arc<DistanceField>,
+}
+
+/// Why a simulator could not be set up on the surface asked for ([`Simulator::on_choice`]).
+#[derive(Debug, thiserror::Error)]
+pub enum SurfaceError {
+    /// The grid over the scene (its extent, the cell size).
+    #[error(transparent)]
+    Nav(#[from] NavError),
+    /// The `.navmesh` asked for or found beside the scene, or the Recast build.
+    #[error(transparent)]
+    NavMesh(#[from] NavMeshError),
 }
 
 /// Where a goal's view points came from.
@@ -131,6 +142,24 @@ impl Simulator {
         limits: &GridLimits,
     ) -> Result<Self, NavError> {
         Self::with_surface(scene, embodiment, cell_size, floor_y, limits, None)
+    }
+
+    /// The simulator of `scene` (read from `path`; `None`: a generated scene) on the surface
+    /// `choice` gives: the scene's `.navmesh`, a Recast build, or built from the scene
+    /// ([`NavMeshChoice`]). The one setup of `run`, `eval`, the wheel, `plot` and the examples.
+    pub fn on_choice(
+        scene: Arc<Scene>,
+        path: Option<&std::path::Path>,
+        embodiment: Embodiment,
+        (cell_size, floor_y, limits): (f32, Option<f32>, &GridLimits),
+        choice: &NavMeshChoice,
+    ) -> Result<Self, SurfaceError> {
+        let max = crate::scene::LoadLimits::default().max_file_bytes;
+        let mesh = choice.surface(&scene, path, &embodiment, max)?;
+        let navmesh = mesh.as_ref().map(|(m, o)| (m, o.clone()));
+        Ok(Self::with_surface(
+            scene, embodiment, cell_size, floor_y, limits, navmesh,
+        )?)
     }
 
     /// [`Simulator::with_limits`] on the polygons of `navmesh` (with what to call it in

@@ -169,8 +169,9 @@ impl Controller {
         plan
     }
 
-    /// The agent's height (m, up positive) after a motion, where the robot or simulator knows
-    /// it: follows the floor ([`FloorTracker`]).
+    /// The agent's height (m, up positive) after a motion: follows the floor
+    /// ([`FloorTracker`]). The episode loop gives the simulator's; `RobotAgent` gives none yet,
+    /// so a robot's floor stays 0.
     pub fn observe_height(&mut self, y: f32) {
         self.floors.observe_height(y);
     }

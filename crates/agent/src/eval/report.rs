@@ -11,7 +11,7 @@ use super::summary::{
 };
 use crate::mcap_log::read_log;
 use crate::plot::{
-    draw_plot, figure_grid, scene_of, surface_of, GoalMarks, GridCell, PlotGoal, PlotStyle,
+    draw_plot, figure_grid, rebuilt_simulator, scene_of, GoalMarks, GridCell, PlotGoal, PlotStyle,
 };
 use panonav_sim::{Embodiment, Simulator};
 use std::collections::BTreeMap;
@@ -272,7 +272,7 @@ fn episode_figure(
 ) -> Result<(image::RgbImage, PlotGoal), String> {
     let sim = sims.entry(r.scene.clone()).or_insert_with(|| {
         let scene = scene_of(&r.scene, false).ok()?;
-        surface_of(
+        rebuilt_simulator(
             Arc::new(scene),
             &r.scene,
             r.surface.as_ref(),

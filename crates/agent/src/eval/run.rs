@@ -7,7 +7,7 @@ use super::record::{
     file_stem, read_results, EpisodeRecord, EscapeRule, ResultsError, ResultsWriter,
 };
 use super::scene_cache::SceneCache;
-use crate::job::{run_prepared, simulator_on, JobError, LogTarget};
+use crate::job::{run_prepared, JobError, LogTarget};
 use crate::live::LiveTap;
 use crate::setup::{build_agent, load_scene_source, make_renderer, Backends, RunOptions};
 use crate::stop::StopSignal;
@@ -212,7 +212,7 @@ fn load_for(
     })?;
     let e = run.embodiment(Embodiment::default());
     let renderer = make_renderer(&scene, &e).map_err(|e| panonav_sim::format_chain(&e))?;
-    let sim = simulator_on(scene, Some(&ep.scene), e, (cell, None, limits), navmesh)
+    let sim = Simulator::on_choice(scene, Some(&ep.scene), e, (cell, None, limits), navmesh)
         .map_err(|e| panonav_sim::format_chain(&e))?;
     Ok(Loaded {
         scene: ep.scene.clone(),

@@ -21,8 +21,8 @@ pub use draw::{draw_figure, draw_plot, PlotInput, PlotObject};
 pub use figure::{Figure, Shape};
 pub use grid::{figure_grid, GridCell};
 pub use source::{
-    progress_map, render_figure, render_plot, scene_objects, scene_of, surface_of, GoalMarks,
-    PlotGoal,
+    progress_map, rebuilt_simulator, render_figure, render_plot, scene_objects, scene_of,
+    GoalMarks, PlotGoal,
 };
 
 use crate::mcap_log::{read_log, LogError};
@@ -86,7 +86,7 @@ pub enum RebuildError {
     #[error(transparent)]
     Grid(#[from] panonav_sim::NavError),
     #[error(transparent)]
-    NavMesh(#[from] panonav_sim::NavMeshError),
+    Surface(#[from] panonav_sim::SurfaceError),
 }
 
 /// The file format of a figure.

@@ -17,9 +17,11 @@ use panonav_sim::{
 use std::path::Path;
 use std::sync::Arc;
 
-/// The simulator of a scene a log or record names, on the surface it was run on: the scene's
-/// `.navmesh` beside it when the run used one, else built.
-pub fn surface_of(
+/// The simulator of a scene a log or record names, on the kind of surface it was run on: a
+/// run on a `.navmesh` is redrawn on the one beside the scene (records keep the file's name,
+/// not its path, so a `--navmesh FILE` elsewhere is not found again and the surface is built),
+/// a Recast build on a Recast build, else the built surface.
+pub fn rebuilt_simulator(
     scene: Arc<Scene>,
     source: &str,
     surface: Option<&NavMeshOrigin>,
@@ -32,19 +34,13 @@ pub fn surface_of(
         _ => NavMeshChoice::Build,
     };
     let path = (!source.starts_with("generated:")).then(|| Path::new(source));
-    let mesh = choice.surface(
-        &scene,
-        path,
-        &embodiment,
-        panonav_sim::scene::LoadLimits::default().max_file_bytes,
-    )?;
-    Ok(Simulator::with_surface(
+    let limits = panonav_sim::GridLimits::default();
+    Ok(Simulator::on_choice(
         scene,
+        path,
         embodiment,
-        cell,
-        floor,
-        &panonav_sim::GridLimits::default(),
-        mesh.as_ref().map(|(m, o)| (m, o.clone())),
+        (cell, floor, &limits),
+        &choice,
     )?)
 }
 
@@ -86,7 +82,7 @@ pub fn scene_of(source: &str, z_up: bool) -> Result<Scene, PlotError> {
     load_scene(
         Path::new(source),
         &LoadOptions {
-            up_axis: if z_up { UpAxis::Z } else { UpAxis::Y },
+            up_axis: UpAxis::of(z_up),
             ..Default::default()
         },
     )
@@ -183,7 +179,7 @@ pub fn render_figure(log: &ReadLog, style: &PlotStyle) -> Result<(Figure, PlotIn
     let surface = md
         .get("surface")
         .and_then(|s| serde_json::from_str::<NavMeshOrigin>(s).ok());
-    let sim = surface_of(
+    let sim = rebuilt_simulator(
         scene.clone(),
         &source,
         surface.as_ref(),

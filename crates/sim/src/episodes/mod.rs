@@ -192,6 +192,15 @@ pub fn checked_yaw(q: [f32; 4]) -> Result<f32, crate::error::InvalidValue> {
 }
 
 impl EpisodeSpec {
+    /// The episode's scene, loaded in its frame (`z_up`).
+    pub fn load_scene(&self) -> Result<crate::Scene, crate::SceneError> {
+        let options = crate::LoadOptions {
+            up_axis: crate::scene::UpAxis::of(self.z_up),
+            ..Default::default()
+        };
+        crate::load_scene(&self.scene, &options)
+    }
+
     /// The start pose, or why the episode's start is unusable: a non-finite start position, a
     /// zero or non-finite rotation quaternion. An evaluation turns the error into the episode's
     /// error record (a failure), never a NaN pose.

@@ -9,3 +9,14 @@ pub enum UpAxis {
     /// Z-up files (many CAD and robotics exports): rotated so that +Z becomes +Y.
     Z,
 }
+
+impl UpAxis {
+    /// `Z` for a Z-up file (a `--z-up` flag, an episode's `z_up`), else `Y`.
+    pub fn of(z_up: bool) -> Self {
+        if z_up {
+            Self::Z
+        } else {
+            Self::Y
+        }
+    }
+}
